@@ -1,0 +1,440 @@
+//! The watchdog: decides Nominal / Degraded / Hover every frame from what the
+//! frame observed, with the reason recorded (DESIGN.md, "Health and fallback").
+//!
+//! Hover reasons (stale or missing scan, stale IMU, repeated overrun, invalid
+//! estimate, too few points, free radius below the UAV half span) stop the
+//! vehicle at once. Degraded reasons (CNN and geometric ψd disagreeing) make it
+//! fly on at vmin. After the last bad frame the watchdog waits for
+//! `recovery_frames` good frames, flying Degraded, before it returns to Nominal.
+//!
+//! ```
+//! use tunnel_executive::health::{FrameObservation, HealthConfig, Watchdog};
+//! use tunnel_ipc::{Mode, Reason};
+//! let mut w = Watchdog::new(HealthConfig::default());
+//! let good = FrameObservation::good();
+//! assert_eq!(w.update(&good).mode, Mode::Degraded); // startup: recovering first
+//! let stale = FrameObservation { scan_fresh: false, ..good };
+//! for _ in 0..10 { w.update(&stale); }
+//! assert!(w.update(&stale).reason.contains(Reason::STALE_SCAN));
+//! ```
+
+use tunnel_ipc::{Mode, Reason};
+
+/// Thresholds of the watchdog.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HealthConfig {
+    /// Frames in a row without a new scan before Hover. A 40 Hz LiDAR under a
+    /// 60 Hz frame leaves at most one frame without a new scan, so ≥ 2.
+    pub stale_scan_frames: u32,
+    /// Frames in a row without a new IMU sample before Hover.
+    pub stale_imu_frames: u32,
+    /// Consecutive frames a task may exceed its budget before Hover.
+    pub overrun_frames: u32,
+    /// Fewer valid LiDAR points than this is Hover.
+    pub min_points: u32,
+    /// |ψd(CNN) − ψd(geometric)| above this is Degraded, rad.
+    pub disagree_rad: f32,
+    /// Good frames needed after the last bad one to return to Nominal.
+    pub recovery_frames: u32,
+    /// The UAV's half span, m: a free radius rc below it is Hover.
+    pub half_span_m: f32,
+}
+
+impl Default for HealthConfig {
+    fn default() -> Self {
+        Self {
+            stale_scan_frames: 2,
+            stale_imu_frames: 3,
+            overrun_frames: 3,
+            min_points: 100,
+            disagree_rad: 0.35,
+            recovery_frames: 10,
+            half_span_m: 0.4,
+        }
+    }
+}
+
+/// Why a [`HealthConfig`] is unusable; names the offending key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("health.{key}: {why}")]
+pub struct HealthConfigError {
+    /// Key under `[health]`.
+    pub key: &'static str,
+    /// What is wrong with its value.
+    pub why: &'static str,
+}
+
+impl HealthConfig {
+    /// Checks every threshold is in range.
+    pub fn validate(&self) -> Result<(), HealthConfigError> {
+        let err = |key, why| Err(HealthConfigError { key, why });
+        if self.stale_scan_frames < 2 {
+            return err(
+                "stale_scan_frames",
+                "must be at least 2 (a 40 Hz LiDAR skips one 60 Hz frame)",
+            );
+        }
+        if self.stale_imu_frames < 1 {
+            return err("stale_imu_frames", "must be at least 1");
+        }
+        if self.overrun_frames < 1 {
+            return err("overrun_frames", "must be at least 1");
+        }
+        if self.min_points < 3 {
+            return err("min_points", "must be at least 3 (a polygon)");
+        }
+        if !(self.disagree_rad.is_finite() && self.disagree_rad > 0.0) {
+            return err("disagree_rad", "must be a positive angle in radians");
+        }
+        if !(self.half_span_m.is_finite() && self.half_span_m > 0.0) {
+            return err("half_span_m", "must be a positive length in metres");
+        }
+        Ok(())
+    }
+}
+
+/// What one frame saw, as far as health is concerned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameObservation {
+    /// A scan newer than the previous frame's arrived.
+    pub scan_fresh: bool,
+    /// An IMU sample newer than the previous frame's arrived.
+    pub imu_fresh: bool,
+    /// Some task exceeded its budget this frame.
+    pub overrun: bool,
+    /// Every estimate (attitude, ψd, circle C) is finite and valid.
+    pub estimates_valid: bool,
+    /// Valid LiDAR points after fusion.
+    pub valid_points: u32,
+    /// |ψd(CNN) − ψd(geometric)|, rad; NaN when one of them did not run.
+    pub disagreement_rad: f32,
+    /// Radius rc of circle C, m (NaN when the section failed).
+    pub radius_m: f32,
+}
+
+impl FrameObservation {
+    /// A frame with nothing wrong (fresh data, 720 points, a 2 m free radius).
+    pub fn good() -> Self {
+        Self {
+            scan_fresh: true,
+            imu_fresh: true,
+            overrun: false,
+            estimates_valid: true,
+            valid_points: 720,
+            disagreement_rad: 0.0,
+            radius_m: 2.0,
+        }
+    }
+}
+
+/// The watchdog's decision for one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Decision {
+    /// Mode to command.
+    pub mode: Mode,
+    /// Why (empty when Nominal).
+    pub reason: Reason,
+    /// True when mode or reason changed this frame (log it).
+    pub changed: bool,
+}
+
+/// The watchdog state machine. Fixed-size state, no allocation.
+#[derive(Debug, Clone)]
+pub struct Watchdog {
+    config: HealthConfig,
+    frames_without_scan: u32,
+    frames_without_imu: u32,
+    consecutive_overruns: u32,
+    good_frames: u32,
+    seen_scan: bool,
+    seen_imu: bool,
+    last: Decision,
+}
+
+impl Watchdog {
+    /// A watchdog that starts in Hover for reason STARTUP.
+    pub fn new(config: HealthConfig) -> Self {
+        Self {
+            config,
+            frames_without_scan: 0,
+            frames_without_imu: 0,
+            consecutive_overruns: 0,
+            good_frames: 0,
+            seen_scan: false,
+            seen_imu: false,
+            last: Decision {
+                mode: Mode::Hover,
+                reason: Reason::STARTUP,
+                changed: false,
+            },
+        }
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &HealthConfig {
+        &self.config
+    }
+
+    /// The previous frame's decision.
+    pub fn last(&self) -> Decision {
+        self.last
+    }
+
+    /// Decides this frame's mode.
+    pub fn update(&mut self, o: &FrameObservation) -> Decision {
+        let c = &self.config;
+        self.seen_scan |= o.scan_fresh;
+        self.seen_imu |= o.imu_fresh;
+        self.frames_without_scan = if o.scan_fresh {
+            0
+        } else {
+            self.frames_without_scan.saturating_add(1)
+        };
+        self.frames_without_imu = if o.imu_fresh {
+            0
+        } else {
+            self.frames_without_imu.saturating_add(1)
+        };
+        self.consecutive_overruns = if o.overrun {
+            self.consecutive_overruns.saturating_add(1)
+        } else {
+            0
+        };
+
+        let mut hover = Reason::NONE;
+        if !self.seen_scan || !self.seen_imu {
+            hover |= Reason::STARTUP;
+        }
+        if self.seen_scan && self.frames_without_scan >= c.stale_scan_frames {
+            hover |= Reason::STALE_SCAN;
+        }
+        if self.seen_imu && self.frames_without_imu >= c.stale_imu_frames {
+            hover |= Reason::STALE_IMU;
+        }
+        if self.consecutive_overruns >= c.overrun_frames {
+            hover |= Reason::OVERRUN;
+        }
+        // Estimates of a frame without fresh data are last frame's: only judge
+        // them when there is something new to judge.
+        if self.seen_scan {
+            if !o.estimates_valid || !o.radius_m.is_finite() {
+                hover |= Reason::INVALID_ESTIMATE;
+            }
+            if o.valid_points < c.min_points {
+                hover |= Reason::TOO_FEW_POINTS;
+            }
+            if o.radius_m.is_finite() && o.radius_m < c.half_span_m {
+                hover |= Reason::NARROW;
+            }
+        }
+        let mut degrade = Reason::NONE;
+        // NaN (one estimator absent) compares false: no disagreement claimed.
+        if o.disagreement_rad > c.disagree_rad {
+            degrade |= Reason::ESTIMATOR_DISAGREE;
+        }
+
+        let decision = if !hover.is_empty() {
+            self.good_frames = 0;
+            (Mode::Hover, hover | degrade)
+        } else if !degrade.is_empty() {
+            self.good_frames = 0;
+            (Mode::Degraded, degrade)
+        } else if self.good_frames < c.recovery_frames {
+            self.good_frames += 1;
+            (Mode::Degraded, Reason::RECOVERING)
+        } else {
+            (Mode::Nominal, Reason::NONE)
+        };
+        let changed = decision.0 != self.last.mode || decision.1 != self.last.reason;
+        self.last = Decision {
+            mode: decision.0,
+            reason: decision.1,
+            changed,
+        };
+        self.last
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> HealthConfig {
+        HealthConfig {
+            recovery_frames: 3,
+            ..HealthConfig::default()
+        }
+    }
+
+    fn run(w: &mut Watchdog, o: FrameObservation, n: usize) -> Decision {
+        let mut d = w.last();
+        for _ in 0..n {
+            d = w.update(&o);
+        }
+        d
+    }
+
+    #[test]
+    fn starts_in_hover_then_recovers_to_nominal() {
+        let mut w = Watchdog::new(cfg());
+        assert_eq!(w.last().mode, Mode::Hover);
+        let d = w.update(&FrameObservation::good());
+        assert_eq!((d.mode, d.reason), (Mode::Degraded, Reason::RECOVERING));
+        assert!(d.changed);
+        let d = run(&mut w, FrameObservation::good(), 2);
+        assert_eq!(d.mode, Mode::Degraded);
+        let d = w.update(&FrameObservation::good());
+        assert_eq!((d.mode, d.reason), (Mode::Nominal, Reason::NONE));
+        assert!(d.changed);
+        assert!(!w.update(&FrameObservation::good()).changed);
+    }
+
+    #[test]
+    fn no_data_yet_is_startup_hover() {
+        let mut w = Watchdog::new(cfg());
+        let nothing = FrameObservation {
+            scan_fresh: false,
+            imu_fresh: false,
+            ..FrameObservation::good()
+        };
+        let d = run(&mut w, nothing, 20);
+        assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::STARTUP));
+    }
+
+    #[test]
+    fn a_slower_lidar_does_not_trip_the_stale_scan_watchdog() {
+        // 40 Hz scans under a 60 Hz frame: fresh, fresh, missing, repeating.
+        let mut w = Watchdog::new(cfg());
+        for k in 0..600 {
+            let o = FrameObservation {
+                scan_fresh: k % 3 != 2,
+                ..FrameObservation::good()
+            };
+            let d = w.update(&o);
+            assert!(!d.reason.contains(Reason::STALE_SCAN), "frame {k}");
+        }
+        assert_eq!(w.last().mode, Mode::Nominal);
+    }
+
+    #[test]
+    fn stale_scan_hovers_after_n_frames_and_recovers_after_m() {
+        let c = cfg();
+        let mut w = Watchdog::new(c);
+        run(&mut w, FrameObservation::good(), 10);
+        let stale = FrameObservation {
+            scan_fresh: false,
+            ..FrameObservation::good()
+        };
+        for k in 1..c.stale_scan_frames {
+            assert_eq!(w.update(&stale).mode, Mode::Nominal, "frame {k}");
+        }
+        let d = w.update(&stale);
+        assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::STALE_SCAN));
+        let d = w.update(&FrameObservation::good());
+        assert_eq!((d.mode, d.reason), (Mode::Degraded, Reason::RECOVERING));
+        let d = run(&mut w, FrameObservation::good(), c.recovery_frames as usize);
+        assert_eq!(d.mode, Mode::Nominal);
+    }
+
+    #[test]
+    fn stale_imu_hovers() {
+        let mut w = Watchdog::new(cfg());
+        run(&mut w, FrameObservation::good(), 10);
+        let o = FrameObservation {
+            imu_fresh: false,
+            ..FrameObservation::good()
+        };
+        let d = run(&mut w, o, 3);
+        assert!(d.reason.contains(Reason::STALE_IMU) && d.mode == Mode::Hover);
+    }
+
+    #[test]
+    fn overrun_needs_k_consecutive_frames() {
+        let mut w = Watchdog::new(cfg());
+        run(&mut w, FrameObservation::good(), 10);
+        let over = FrameObservation {
+            overrun: true,
+            ..FrameObservation::good()
+        };
+        // Alternating overruns never reach K consecutive.
+        for _ in 0..20 {
+            assert_eq!(w.update(&over).mode, Mode::Nominal);
+            assert_eq!(w.update(&FrameObservation::good()).mode, Mode::Nominal);
+        }
+        let d = run(&mut w, over, 3);
+        assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::OVERRUN));
+    }
+
+    #[test]
+    fn each_bad_estimate_has_its_reason() {
+        let cases = [
+            (
+                FrameObservation {
+                    estimates_valid: false,
+                    ..FrameObservation::good()
+                },
+                Reason::INVALID_ESTIMATE,
+                Mode::Hover,
+            ),
+            (
+                FrameObservation {
+                    radius_m: f32::NAN,
+                    ..FrameObservation::good()
+                },
+                Reason::INVALID_ESTIMATE,
+                Mode::Hover,
+            ),
+            (
+                FrameObservation {
+                    valid_points: 10,
+                    ..FrameObservation::good()
+                },
+                Reason::TOO_FEW_POINTS,
+                Mode::Hover,
+            ),
+            (
+                FrameObservation {
+                    radius_m: 0.3,
+                    ..FrameObservation::good()
+                },
+                Reason::NARROW,
+                Mode::Hover,
+            ),
+            (
+                FrameObservation {
+                    disagreement_rad: 0.5,
+                    ..FrameObservation::good()
+                },
+                Reason::ESTIMATOR_DISAGREE,
+                Mode::Degraded,
+            ),
+        ];
+        for (o, reason, mode) in cases {
+            let mut w = Watchdog::new(cfg());
+            run(&mut w, FrameObservation::good(), 10);
+            let d = w.update(&o);
+            assert_eq!((d.mode, d.reason), (mode, reason), "{o:?}");
+        }
+    }
+
+    #[test]
+    fn config_errors_name_the_key() {
+        let bad = HealthConfig {
+            stale_scan_frames: 1,
+            ..HealthConfig::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .starts_with("health.stale_scan_frames")
+        );
+        let bad = HealthConfig {
+            half_span_m: f32::NAN,
+            ..HealthConfig::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().key, "half_span_m");
+        assert!(HealthConfig::default().validate().is_ok());
+    }
+}

@@ -1,0 +1,244 @@
+//! `Bus`: one iceoryx2 node plus typed publishers, subscribers, notifiers and
+//! listeners for the topics of [`crate::topic`], all under one per-run prefix.
+//!
+//! The service variant is a type parameter: `ipc::Service` (shared memory
+//! between processes) in flight and on the bench, `local::Service`
+//! (process-local) for in-process tests.
+//!
+//! ```
+//! use iceoryx2::prelude::*;
+//! use tunnel_ipc::{Bus, COMMAND_TOPIC, CommandSample};
+//! let prefix = format!("doc-{}", std::process::id());
+//! let bus = Bus::<local::Service>::open("doc", &prefix).unwrap();
+//! let publisher = bus.publisher(&COMMAND_TOPIC).unwrap();
+//! let subscriber = bus.subscriber(&COMMAND_TOPIC).unwrap();
+//! publisher.send_copy(CommandSample::hover(1, 2, 3, 4)).unwrap();
+//! assert_eq!(subscriber.receive().unwrap().unwrap().seq, 1);
+//! ```
+
+use crate::names::{ServiceNameError, service_name};
+use crate::topic::Topic;
+use core::fmt::Debug;
+use core::time::Duration;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+/// Why a bus operation failed; each names the service and iceoryx2's reason.
+#[derive(Debug, thiserror::Error)]
+pub enum BusError {
+    /// The prefix or node name is not acceptable to iceoryx2.
+    #[error(transparent)]
+    Name(#[from] ServiceNameError),
+    /// iceoryx2 rejected a node, service or port name.
+    #[error("invalid name {name:?}: {detail}")]
+    InvalidName {
+        /// The rejected name.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// The node could not be created.
+    #[error("cannot create iceoryx2 node {node:?}: {detail}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// The service could not be opened or created (for example another
+    /// process opened it with an incompatible sample type or version).
+    #[error("cannot open or create service {service:?}: {detail}")]
+    Service {
+        /// Full service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A port (publisher, subscriber, notifier, listener) could not be created.
+    #[error("cannot create {port} on service {service:?}: {detail}")]
+    Port {
+        /// Which kind of port.
+        port: &'static str,
+        /// Full service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+}
+
+/// An iceoryx2 node and the per-run service-name prefix.
+pub struct Bus<S: Service> {
+    node: Node<S>,
+    prefix: String,
+}
+
+/// Largest number of processes publishing one topic (the plant, a replayer).
+const MAX_PUBLISHERS: usize = 2;
+/// Largest number of subscribers of one topic (executive, logger, monitors).
+const MAX_SUBSCRIBERS: usize = 8;
+
+impl<S: Service> Bus<S> {
+    /// Creates the node `node_name`; every service opened through this bus is
+    /// named `"{prefix}/{leaf}"`. Uses iceoryx2's built-in default
+    /// configuration (no config-file lookup), and leaves SIGINT/SIGTERM to the
+    /// process: see [`Bus::termination_requested`].
+    pub fn open(node_name: &str, prefix: &str) -> Result<Self, BusError> {
+        // Validate the prefix before touching iceoryx2.
+        service_name(prefix, "x")?;
+        let name = NodeName::new(node_name).map_err(|e| BusError::InvalidName {
+            name: node_name.to_string(),
+            detail: format!("{e:?}"),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&Config::default())
+            .create::<S>()
+            .map_err(|e| BusError::Node {
+                node: node_name.to_string(),
+                detail: format!("{e:?}"),
+            })?;
+        Ok(Self {
+            node,
+            prefix: prefix.to_string(),
+        })
+    }
+
+    /// The per-run prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// The underlying iceoryx2 node.
+    pub fn node(&self) -> &Node<S> {
+        &self.node
+    }
+
+    /// True once SIGINT or SIGTERM was received by this process (iceoryx2's
+    /// handler records it); returns immediately.
+    pub fn termination_requested(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+
+    fn name(&self, leaf: &str) -> Result<(String, ServiceName), BusError> {
+        let full = service_name(&self.prefix, leaf)?;
+        let sn = ServiceName::new(&full).map_err(|e| BusError::InvalidName {
+            name: full.clone(),
+            detail: format!("{e:?}"),
+        })?;
+        Ok((full, sn))
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<
+        (
+            String,
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>,
+        ),
+        BusError,
+    > {
+        let (full, sn) = self.name(topic.leaf)?;
+        let factory = self
+            .node
+            .service_builder(&sn)
+            .publish_subscribe::<T>()
+            .history_size(topic.history)
+            .subscriber_max_buffer_size(topic.buffer.max(topic.history))
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(|e| BusError::Service {
+                service: full.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        Ok((full, factory))
+    }
+
+    /// A publisher for `topic`.
+    pub fn publisher<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<Publisher<S, T, ()>, BusError> {
+        let (full, factory) = self.pubsub(topic)?;
+        factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| BusError::Port {
+                port: "publisher",
+                service: full,
+                detail: format!("{e:?}"),
+            })
+    }
+
+    /// A subscriber for `topic`, with the topic's queue size and history.
+    pub fn subscriber<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<Subscriber<S, T, ()>, BusError> {
+        let (full, factory) = self.pubsub(topic)?;
+        factory
+            .subscriber_builder()
+            .buffer_size(topic.buffer.max(topic.history))
+            .history_request(topic.history)
+            .create()
+            .map_err(|e| BusError::Port {
+                port: "subscriber",
+                service: full,
+                detail: format!("{e:?}"),
+            })
+    }
+
+    fn event(
+        &self,
+        leaf: &str,
+    ) -> Result<
+        (
+            String,
+            iceoryx2::service::port_factory::event::PortFactory<S>,
+        ),
+        BusError,
+    > {
+        let (full, sn) = self.name(leaf)?;
+        let factory = self
+            .node
+            .service_builder(&sn)
+            .event()
+            .open_or_create()
+            .map_err(|e| BusError::Service {
+                service: full.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        Ok((full, factory))
+    }
+
+    /// A notifier on the event service paired with `topic` (same name): the
+    /// publisher calls `notify()` after `send()` so waiting peers wake up.
+    pub fn notifier<T>(&self, topic: &Topic<T>) -> Result<Notifier<S>, BusError> {
+        let (full, factory) = self.event(topic.leaf)?;
+        factory
+            .notifier_builder()
+            .create()
+            .map_err(|e| BusError::Port {
+                port: "notifier",
+                service: full,
+                detail: format!("{e:?}"),
+            })
+    }
+
+    /// A listener on the event service paired with `topic`.
+    pub fn listener<T>(&self, topic: &Topic<T>) -> Result<Listener<S>, BusError> {
+        let (full, factory) = self.event(topic.leaf)?;
+        factory
+            .listener_builder()
+            .create()
+            .map_err(|e| BusError::Port {
+                port: "listener",
+                service: full,
+                detail: format!("{e:?}"),
+            })
+    }
+}

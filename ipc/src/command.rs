@@ -1,0 +1,63 @@
+//! `CommandSample`: the velocity command the executive sends to the flight
+//! controller (or the simulated one), traceable to the scan it answers.
+
+use crate::mode::{Mode, Reason};
+use iceoryx2::prelude::*;
+
+/// Body-frame velocity and yaw-rate command, with mode and health reason.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("tunnel::CommandSample/v1")]
+pub struct CommandSample {
+    /// Sequence number, +1 per command.
+    pub seq: u64,
+    /// Time the command was written, CLOCK_MONOTONIC nanoseconds.
+    pub stamp_ns: u64,
+    /// `seq` of the scan this command answers.
+    pub scan_seq: u64,
+    /// `stamp_ns` of the scan this command answers.
+    pub scan_stamp_ns: u64,
+    /// Forward velocity (body x), m/s.
+    pub vx_mps: f32,
+    /// Lateral velocity (body y, left), m/s.
+    pub vy_mps: f32,
+    /// Vertical velocity (body z, up), m/s.
+    pub vz_mps: f32,
+    /// Yaw rate (about body z), rad/s.
+    pub yaw_rate_radps: f32,
+    /// Health reasons behind `mode` (a [`Reason`] bit set).
+    pub reason: u32,
+    /// [`Mode`] code.
+    pub mode: u8,
+    /// Reserved, zero.
+    pub _pad: [u8; 3],
+}
+
+impl CommandSample {
+    /// A hover command: zero velocity and yaw rate, mode Hover.
+    pub fn hover(seq: u64, stamp_ns: u64, scan_seq: u64, scan_stamp_ns: u64) -> Self {
+        Self {
+            seq,
+            stamp_ns,
+            scan_seq,
+            scan_stamp_ns,
+            vx_mps: 0.0,
+            vy_mps: 0.0,
+            vz_mps: 0.0,
+            yaw_rate_radps: 0.0,
+            reason: Reason::NONE.0,
+            mode: Mode::Hover as u8,
+            _pad: [0; 3],
+        }
+    }
+
+    /// The decoded mode; `None` for an unknown code (treat as Hover).
+    pub fn mode(&self) -> Option<Mode> {
+        Mode::from_code(self.mode)
+    }
+
+    /// The health reasons as a bit set.
+    pub fn reason(&self) -> Reason {
+        Reason(self.reason)
+    }
+}

@@ -1,0 +1,38 @@
+//! Zero-copy sample types shared between the executive, the simulator plant,
+//! sensor drivers and the flight-controller bridge, and the names of the
+//! iceoryx2 services that carry them.
+//!
+//! Every sample is `#[repr(C)]`, fixed size, pointer free and derives
+//! iceoryx2's [`ZeroCopySend`](iceoryx2::prelude::ZeroCopySend), so a
+//! publisher can loan a chunk of shared memory, write it in place and send it
+//! without a copy. Each type carries a versioned type name: a process built
+//! against an older layout fails to open the service instead of misreading it.
+//!
+//! ```
+//! use tunnel_ipc::{CommandSample, Mode};
+//! let hover = CommandSample::hover(7, 1_000, 6, 900);
+//! assert_eq!(hover.mode(), Some(Mode::Hover));
+//! assert_eq!(hover.vx_mps, 0.0);
+//! ```
+
+mod bus;
+mod command;
+mod imu;
+mod mode;
+mod names;
+mod scan;
+mod telemetry;
+pub mod topic;
+mod truth;
+mod zeroed;
+
+pub use bus::{Bus, BusError};
+pub use command::CommandSample;
+pub use imu::ImuSample;
+pub use mode::{Mode, PsiSource, Reason};
+pub use names::{COMMAND, IMU, SCAN, ServiceNameError, TELEMETRY, TRUTH, service_name};
+pub use scan::{LidarScan, MAX_BEAMS, ScanSample};
+pub use telemetry::{MAX_TASKS, TelemetrySample};
+pub use topic::{COMMAND_TOPIC, IMU_TOPIC, SCAN_TOPIC, TELEMETRY_TOPIC, TRUTH_TOPIC, Topic};
+pub use truth::TruthSample;
+pub use zeroed::Zeroed;

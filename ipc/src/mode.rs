@@ -1,0 +1,203 @@
+//! Flight modes, health reasons and yaw-estimate sources as they travel in samples.
+//!
+//! Samples store these as plain integers (`u8`, `u32`) so their layout is fixed
+//! and any byte pattern is a valid sample; the helpers here convert back.
+
+/// What the executive asks the vehicle to do this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Mode {
+    /// Full speed law of the paper (Eq. 1).
+    Nominal = 0,
+    /// Fly on, but at vmin.
+    Degraded = 1,
+    /// Zero velocity, hold position.
+    Hover = 2,
+}
+
+impl Mode {
+    /// Decodes the `mode` byte of a sample; `None` for an unknown code.
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            0 => Some(Self::Nominal),
+            1 => Some(Self::Degraded),
+            2 => Some(Self::Hover),
+            _ => None,
+        }
+    }
+
+    /// Short lower-case name for logs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Nominal => "nominal",
+            Self::Degraded => "degraded",
+            Self::Hover => "hover",
+        }
+    }
+}
+
+/// Where the ψd used this frame came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum PsiSource {
+    /// The yaw CNN.
+    Cnn = 0,
+    /// The geometric (plane-cut) estimator.
+    Geometric = 1,
+    /// Ground truth from the simulator (bench only).
+    Truth = 2,
+    /// No estimate was usable this frame.
+    None = 255,
+}
+
+impl PsiSource {
+    /// Decodes the `psi_source` byte of a sample; `None` for an unknown code.
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            0 => Some(Self::Cnn),
+            1 => Some(Self::Geometric),
+            2 => Some(Self::Truth),
+            255 => Some(Self::None),
+            _ => None,
+        }
+    }
+
+    /// Short lower-case name for logs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cnn => "cnn",
+            Self::Geometric => "geometric",
+            Self::Truth => "truth",
+            Self::None => "none",
+        }
+    }
+}
+
+/// Health reasons as a bit set (`u32` in samples): several can hold at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct Reason(pub u32);
+
+impl Reason {
+    /// Everything is fine.
+    pub const NONE: Reason = Reason(0);
+    /// No fresh scan for more than the allowed number of frames.
+    pub const STALE_SCAN: Reason = Reason(1 << 0);
+    /// No fresh IMU sample.
+    pub const STALE_IMU: Reason = Reason(1 << 1);
+    /// A task exceeded its budget on several consecutive frames.
+    pub const OVERRUN: Reason = Reason(1 << 2);
+    /// A non-finite or out-of-range estimate (ψd, circle C, attitude).
+    pub const INVALID_ESTIMATE: Reason = Reason(1 << 3);
+    /// Too few valid LiDAR returns to trust the section.
+    pub const TOO_FEW_POINTS: Reason = Reason(1 << 4);
+    /// CNN and geometric ψd disagree beyond the threshold.
+    pub const ESTIMATOR_DISAGREE: Reason = Reason(1 << 5);
+    /// Free radius rc below the UAV half span.
+    pub const NARROW: Reason = Reason(1 << 6);
+    /// Recovering: waiting for enough good frames before returning to Nominal.
+    pub const RECOVERING: Reason = Reason(1 << 7);
+    /// The command stream went stale at the consumer (plant or bridge watchdog).
+    pub const STALE_COMMAND: Reason = Reason(1 << 8);
+    /// The executive is starting and has not yet seen its first sensor samples.
+    pub const STARTUP: Reason = Reason(1 << 9);
+
+    /// Every defined reason with its name, in bit order.
+    pub const ALL: [(Reason, &'static str); 10] = [
+        (Self::STALE_SCAN, "stale_scan"),
+        (Self::STALE_IMU, "stale_imu"),
+        (Self::OVERRUN, "overrun"),
+        (Self::INVALID_ESTIMATE, "invalid_estimate"),
+        (Self::TOO_FEW_POINTS, "too_few_points"),
+        (Self::ESTIMATOR_DISAGREE, "estimator_disagree"),
+        (Self::NARROW, "narrow"),
+        (Self::RECOVERING, "recovering"),
+        (Self::STALE_COMMAND, "stale_command"),
+        (Self::STARTUP, "startup"),
+    ];
+
+    /// True when every bit of `other` is set in `self`.
+    pub fn contains(self, other: Reason) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    /// True when no reason is set.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// Iterates the names of the set reasons (no allocation).
+    pub fn names(self) -> impl Iterator<Item = &'static str> {
+        Self::ALL
+            .into_iter()
+            .filter(move |(r, _)| self.contains(*r))
+            .map(|(_, n)| n)
+    }
+}
+
+impl core::ops::BitOr for Reason {
+    type Output = Reason;
+    fn bitor(self, rhs: Reason) -> Reason {
+        Reason(self.0 | rhs.0)
+    }
+}
+
+impl core::ops::BitOrAssign for Reason {
+    fn bitor_assign(&mut self, rhs: Reason) {
+        self.0 |= rhs.0;
+    }
+}
+
+impl core::fmt::Display for Reason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.is_empty() {
+            return f.write_str("none");
+        }
+        for (i, n) in self.names().enumerate() {
+            if i > 0 {
+                f.write_str("+")?;
+            }
+            f.write_str(n)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mode_codes_round_trip() {
+        for m in [Mode::Nominal, Mode::Degraded, Mode::Hover] {
+            assert_eq!(Mode::from_code(m as u8), Some(m));
+        }
+        assert_eq!(Mode::from_code(3), None);
+    }
+
+    #[test]
+    fn psi_source_codes_round_trip() {
+        for s in [
+            PsiSource::Cnn,
+            PsiSource::Geometric,
+            PsiSource::Truth,
+            PsiSource::None,
+        ] {
+            assert_eq!(PsiSource::from_code(s as u8), Some(s));
+        }
+        assert_eq!(PsiSource::from_code(9), None);
+    }
+
+    #[test]
+    fn reasons_combine_and_print() {
+        let r = Reason::STALE_SCAN | Reason::NARROW;
+        assert!(r.contains(Reason::NARROW));
+        assert!(!r.contains(Reason::STALE_IMU));
+        assert_eq!(r.to_string(), "stale_scan+narrow");
+        assert_eq!(Reason::NONE.to_string(), "none");
+        let bits: u32 = Reason::ALL.iter().map(|(r, _)| r.0).fold(0, |a, b| {
+            assert_eq!(a & b, 0, "reason bits overlap");
+            a | b
+        });
+        assert_eq!(bits.count_ones() as usize, Reason::ALL.len());
+    }
+}

@@ -1,0 +1,47 @@
+//! Service names: one leaf per sample type, under a per-run prefix so runs and
+//! parallel tests never meet.
+
+/// Leaf name of the scan service.
+pub const SCAN: &str = "scan";
+/// Leaf name of the IMU service.
+pub const IMU: &str = "imu";
+/// Leaf name of the command service.
+pub const COMMAND: &str = "command";
+/// Leaf name of the telemetry service.
+pub const TELEMETRY: &str = "telemetry";
+/// Leaf name of the simulator's ground-truth service.
+pub const TRUTH: &str = "truth";
+
+/// Why a service name could not be built.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum ServiceNameError {
+    /// The prefix is empty, non-ASCII, or contains characters other than
+    /// letters, digits, `_`, `-`, `.` and `/`.
+    #[error("service prefix {0:?} must be non-empty ASCII letters, digits, '_', '-', '.' or '/'")]
+    BadPrefix(String),
+    /// The full name would exceed iceoryx2's 255-byte limit.
+    #[error("service name {0:?} is longer than 255 bytes")]
+    TooLong(String),
+}
+
+/// The full service name `"{prefix}/{leaf}"`, checked against iceoryx2's rules.
+///
+/// ```
+/// assert_eq!(tunnel_ipc::service_name("uav1", tunnel_ipc::SCAN).unwrap(), "uav1/scan");
+/// assert!(tunnel_ipc::service_name("", tunnel_ipc::SCAN).is_err());
+/// ```
+pub fn service_name(prefix: &str, leaf: &str) -> Result<String, ServiceNameError> {
+    let ok = !prefix.is_empty()
+        && !prefix.starts_with("iox2://")
+        && prefix
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.' | b'/'));
+    if !ok {
+        return Err(ServiceNameError::BadPrefix(prefix.to_string()));
+    }
+    let name = format!("{prefix}/{leaf}");
+    if name.len() > 255 {
+        return Err(ServiceNameError::TooLong(name));
+    }
+    Ok(name)
+}

@@ -1,0 +1,76 @@
+//! `TelemetrySample`: what the executive estimated and decided in one frame,
+//! and how long each task took.
+
+use iceoryx2::prelude::*;
+
+/// Capacity of the per-task timing table (the frame's task count is smaller).
+pub const MAX_TASKS: usize = 12;
+
+/// One frame of the executive, for logging, plots and certification.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("tunnel::TelemetrySample/v1")]
+pub struct TelemetrySample {
+    /// Frame number, +1 per frame.
+    pub seq: u64,
+    /// Frame start, CLOCK_MONOTONIC nanoseconds.
+    pub stamp_ns: u64,
+    /// Scheduled release of this frame, ns (equals `stamp_ns` in lock-step).
+    pub release_ns: u64,
+    /// `seq` of the scan used.
+    pub scan_seq: u64,
+    /// `stamp_ns` of the scan used.
+    pub scan_stamp_ns: u64,
+    /// When the executive took the scan from its subscriber, ns.
+    pub scan_received_ns: u64,
+    /// Frames whose work did not finish before the next release, so far.
+    pub cycle_slips: u64,
+    /// ψd used for control, rad (yaw of the body relative to the tunnel axis).
+    pub psi_d_rad: f32,
+    /// ψd from the CNN, rad (NaN when not run).
+    pub psi_cnn_rad: f32,
+    /// ψd from the geometric estimator, rad (NaN when not available).
+    pub psi_geometric_rad: f32,
+    /// Fit residual of the geometric estimator, m (smaller is better).
+    pub geometric_residual_m: f32,
+    /// Roll φ from the attitude filter, rad.
+    pub roll_rad: f32,
+    /// Pitch θ from the attitude filter, rad.
+    pub pitch_rad: f32,
+    /// Centre of circle C, lateral coordinate yc, m.
+    pub centre_y_m: f32,
+    /// Centre of circle C, vertical coordinate zc, m.
+    pub centre_z_m: f32,
+    /// Radius rc of circle C, m.
+    pub radius_m: f32,
+    /// Commanded forward velocity, m/s.
+    pub vx_mps: f32,
+    /// Commanded lateral velocity, m/s.
+    pub vy_mps: f32,
+    /// Commanded vertical velocity, m/s.
+    pub vz_mps: f32,
+    /// Commanded yaw rate, rad/s.
+    pub yaw_rate_radps: f32,
+    /// Whole-frame execution time, µs.
+    pub frame_time_us: f32,
+    /// Execution time of each task of the frame's table, µs (first `task_count`).
+    pub task_time_us: [f32; MAX_TASKS],
+    /// Number of tasks in `task_time_us`.
+    pub task_count: u32,
+    /// Valid 3D points after fusion.
+    pub valid_points: u32,
+    /// Vertices of the section polygon before simplification.
+    pub vertices_before: u32,
+    /// Vertices after Ramer–Douglas–Peucker.
+    pub vertices_after: u32,
+    /// Health reasons (a `Reason` bit set).
+    pub reason: u32,
+    /// `Mode` code.
+    pub mode: u8,
+    /// `PsiSource` code of `psi_d_rad`.
+    pub psi_source: u8,
+    /// 1 when polylabel reached its precision before its cell cap.
+    pub polylabel_converged: u8,
+    /// Reserved, zero.
+    pub _pad: [u8; 5],
+}

@@ -1,0 +1,40 @@
+//! `Topic`: a sample type bound to its service leaf name and the queue sizes
+//! its subscribers need. The one table of every topic in the system.
+
+use crate::{CommandSample, ImuSample, ScanSample, TelemetrySample, TruthSample};
+use core::marker::PhantomData;
+
+/// A publish–subscribe topic: payload type, leaf name and QoS.
+#[derive(Debug)]
+pub struct Topic<T> {
+    /// Leaf of the service name (the full name is `"{prefix}/{leaf}"`).
+    pub leaf: &'static str,
+    /// Samples kept for subscribers that connect late.
+    pub history: usize,
+    /// Samples a subscriber can queue before the oldest is overwritten.
+    pub buffer: usize,
+    _payload: PhantomData<fn() -> T>,
+}
+
+impl<T> Topic<T> {
+    const fn new(leaf: &'static str, history: usize, buffer: usize) -> Self {
+        Self {
+            leaf,
+            history,
+            buffer,
+            _payload: PhantomData,
+        }
+    }
+}
+
+/// LiDAR scans: the executive uses only the newest, so a short queue.
+pub const SCAN_TOPIC: Topic<ScanSample> = Topic::new(crate::SCAN, 1, 2);
+/// IMU samples: up to 1 kHz against a 60 Hz frame, and the attitude filter
+/// wants every one, so the queue holds several frames' worth.
+pub const IMU_TOPIC: Topic<ImuSample> = Topic::new(crate::IMU, 1, 64);
+/// Velocity commands: the consumer acts on the newest.
+pub const COMMAND_TOPIC: Topic<CommandSample> = Topic::new(crate::COMMAND, 1, 2);
+/// Telemetry: loggers want every frame; 1 s of frames at 60 Hz.
+pub const TELEMETRY_TOPIC: Topic<TelemetrySample> = Topic::new(crate::TELEMETRY, 0, 64);
+/// Simulator ground truth, one per scan.
+pub const TRUTH_TOPIC: Topic<TruthSample> = Topic::new(crate::TRUTH, 1, 4);

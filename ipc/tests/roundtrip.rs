@@ -1,0 +1,144 @@
+//! Every sample type goes through a real inter-process iceoryx2
+//! publish/subscribe (shared memory) and comes back bit for bit.
+
+use core::fmt::Debug;
+use iceoryx2::prelude::*;
+use tunnel_ipc::*;
+
+/// A service prefix no other test (or parallel test binary) uses.
+fn unique_prefix(test: &str) -> String {
+    format!("test/{}/{test}", std::process::id())
+}
+
+fn round_trip<T>(test: &str, topic: &Topic<T>, fill: impl Fn(&mut T)) -> (T, T)
+where
+    T: Debug + ZeroCopySend + Zeroed + Copy + 'static,
+{
+    let bus = Bus::<ipc::Service>::open("roundtrip", &unique_prefix(test)).unwrap();
+    let publisher = bus.publisher(topic).unwrap();
+    let subscriber = bus.subscriber(topic).unwrap();
+    // Zero-copy path: loan, fill in place, send.
+    let mut sample = publisher.loan_uninit().unwrap();
+    let payload = T::zeroed_in_place(sample.payload_mut());
+    fill(payload);
+    let sent = *payload;
+    // SAFETY: `zeroed_in_place` initialised the payload.
+    let sample = unsafe { sample.assume_init() };
+    assert_eq!(sample.send().unwrap(), 1, "one subscriber connected");
+    let received = subscriber.receive().unwrap().expect("sample delivered");
+    (sent, *received)
+}
+
+fn bytes<T>(v: &T) -> &[u8] {
+    // SAFETY: reading the initialised bytes of a repr(C) POD value; the
+    // samples have explicit padding fields, zeroed before filling.
+    unsafe { core::slice::from_raw_parts((v as *const T).cast::<u8>(), size_of::<T>()) }
+}
+
+#[test]
+fn scan_sample_round_trips() {
+    let (sent, got) = round_trip("scan", &SCAN_TOPIC, |s| {
+        s.seq = 42;
+        s.stamp_ns = 1_234_567;
+        for (k, l) in [&mut s.top, &mut s.bottom].into_iter().enumerate() {
+            l.beam_count = 1081;
+            l.tilt_rad = if k == 0 { 0.785 } else { -0.785 };
+            l.angle_min_rad = -2.356;
+            l.angle_increment_rad = 0.004363;
+            l.mount_offset_m = [0.0, 0.0, if k == 0 { 0.1 } else { -0.1 }];
+            l.range_min_m = 0.06;
+            l.range_max_m = 30.0;
+            for (i, r) in l.ranges_m.iter_mut().enumerate() {
+                *r = i as f32 * 0.01 + k as f32;
+            }
+            l.ranges_m[7] = f32::NAN;
+        }
+    });
+    assert_eq!(bytes(&sent), bytes(&got));
+    assert_eq!(got.top.ranges().len(), 1081);
+    assert!(got.bottom.ranges_m[7].is_nan());
+}
+
+#[test]
+fn imu_sample_round_trips() {
+    let (sent, got) = round_trip("imu", &IMU_TOPIC, |s| {
+        s.seq = 9;
+        s.stamp_ns = 77;
+        s.gyro_radps = [0.1, -0.2, 0.3];
+        s.accel_mps2 = [0.5, 0.0, 9.81];
+        s.inclinometer_rad = [0.01, -0.02];
+        s.inclinometer_valid = 1;
+    });
+    assert_eq!(bytes(&sent), bytes(&got));
+}
+
+#[test]
+fn command_sample_round_trips() {
+    let (sent, got) = round_trip("command", &COMMAND_TOPIC, |s| {
+        *s = CommandSample::hover(3, 4, 5, 6);
+        s.vx_mps = 2.5;
+        s.yaw_rate_radps = -0.3;
+        s.mode = Mode::Degraded as u8;
+        s.reason = (Reason::NARROW | Reason::RECOVERING).0;
+    });
+    assert_eq!(sent, got);
+    assert_eq!(got.mode(), Some(Mode::Degraded));
+    assert!(got.reason().contains(Reason::NARROW));
+}
+
+#[test]
+fn telemetry_sample_round_trips() {
+    let (sent, got) = round_trip("telemetry", &TELEMETRY_TOPIC, |s| {
+        s.seq = 100;
+        s.psi_d_rad = 0.1;
+        s.psi_source = PsiSource::Cnn as u8;
+        s.radius_m = 1.9;
+        s.task_count = 7;
+        s.task_time_us = [1.0; MAX_TASKS];
+        s.vertices_before = 360;
+        s.vertices_after = 24;
+    });
+    assert_eq!(bytes(&sent), bytes(&got));
+}
+
+#[test]
+fn truth_sample_round_trips() {
+    let (sent, got) = round_trip("truth", &TRUTH_TOPIC, |s| {
+        s.scan_seq = 5;
+        s.position_m = [1.0, 2.0, 3.0];
+        s.psi_d_rad = -0.2;
+        s.lateral_m = f32::NAN;
+    });
+    assert_eq!(bytes(&sent), bytes(&got));
+}
+
+#[test]
+fn prefixes_isolate_runs() {
+    let a = Bus::<ipc::Service>::open("iso", &unique_prefix("iso-a")).unwrap();
+    let b = Bus::<ipc::Service>::open("iso", &unique_prefix("iso-b")).unwrap();
+    let pa = a.publisher(&COMMAND_TOPIC).unwrap();
+    let sb = b.subscriber(&COMMAND_TOPIC).unwrap();
+    pa.send_copy(CommandSample::hover(1, 0, 0, 0)).unwrap();
+    assert!(sb.receive().unwrap().is_none(), "sample crossed prefixes");
+}
+
+#[test]
+fn events_wake_a_listener() {
+    let bus = Bus::<ipc::Service>::open("ev", &unique_prefix("events")).unwrap();
+    let notifier = bus.notifier(&SCAN_TOPIC).unwrap();
+    let listener = bus.listener(&SCAN_TOPIC).unwrap();
+    assert_eq!(notifier.notify().unwrap(), 1);
+    let mut woke = 0;
+    listener
+        .timed_wait(|_| woke += 1, core::time::Duration::from_secs(1))
+        .unwrap();
+    assert_eq!(woke, 1);
+}
+
+#[test]
+fn bad_prefix_is_a_clear_error() {
+    let err = Bus::<local::Service>::open("bad", "has space")
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("has space"), "{err}");
+}
