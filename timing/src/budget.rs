@@ -1,0 +1,415 @@
+//! The per-task budget table: each task's worst-case budget, its execution-time histogram and
+//! its overrun counters (total and consecutive, as the executive's watchdog needs "over budget
+//! on K consecutive frames").
+//!
+//! The table is filled before the first frame ([`BudgetTable::add`] allocates the task's
+//! histogram); timing a task each frame ([`BudgetTable::start`] / [`BudgetTable::stop`] or
+//! [`BudgetTable::record`]) never allocates.
+//!
+//! ```
+//! use tunnel_timing::{BudgetTable, HistogramBounds};
+//! let mut table = BudgetTable::new(HistogramBounds::default());
+//! let fusion = table.add("fusion", 500).unwrap();
+//! let timer = table.start(fusion);
+//! // ... run fusion ...
+//! let rec = table.stop(timer).unwrap();
+//! assert_eq!(rec.overrun, rec.elapsed_ns > 500_000);
+//! assert_eq!(table.stats(fusion).unwrap().histogram.count(), 1);
+//! ```
+
+use crate::clock::NS_PER_US;
+use crate::histogram::{HistogramBounds, HistogramCreateError, LatencyHistogram, PercentilesUs};
+use crate::stopwatch::Stopwatch;
+
+/// Most tasks one table holds.
+pub const MAX_TASKS: usize = 16;
+
+/// Index of a task in the [`BudgetTable`] that returned it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub struct TaskId(u8);
+
+impl TaskId {
+    /// Position of the task in its table (order of `add`).
+    #[inline]
+    pub fn index(self) -> usize {
+        usize::from(self.0)
+    }
+}
+
+/// What is kept for one task.
+#[derive(Debug, Clone)]
+pub struct TaskStats {
+    /// Task name (paper order: fusion, raster, inference, ...).
+    pub name: &'static str,
+    /// Worst-case execution-time budget, µs.
+    pub budget_us: u32,
+    /// Execution times, ns.
+    pub histogram: LatencyHistogram,
+    /// Executions that took longer than the budget.
+    pub overruns: u64,
+    /// Overruns in a row up to the latest execution (0 after an execution within budget).
+    pub consecutive_overruns: u32,
+    /// Longest run of consecutive overruns seen.
+    pub max_consecutive_overruns: u32,
+    /// Latest execution time, ns.
+    pub last_ns: u64,
+}
+
+impl TaskStats {
+    /// The budget in ns.
+    #[inline]
+    pub fn budget_ns(&self) -> u64 {
+        u64::from(self.budget_us).saturating_mul(NS_PER_US)
+    }
+}
+
+/// The outcome of timing one task execution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TaskRecord {
+    /// Which task.
+    pub task: TaskId,
+    /// Its execution time, ns.
+    pub elapsed_ns: u64,
+    /// It took longer than its budget.
+    pub overrun: bool,
+    /// Overruns in a row including this one (0 if this one was within budget).
+    pub consecutive_overruns: u32,
+}
+
+/// A running measurement of one task, from [`BudgetTable::start`].
+#[derive(Debug, Clone, Copy)]
+#[must_use = "pass the timer to BudgetTable::stop to record the task"]
+pub struct TaskTimer {
+    task: TaskId,
+    stopwatch: Stopwatch,
+}
+
+impl TaskTimer {
+    /// The task being timed.
+    #[inline]
+    pub fn task(&self) -> TaskId {
+        self.task
+    }
+}
+
+/// Why a task cannot be added to the table.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BudgetAddError {
+    /// The table already holds [`MAX_TASKS`] tasks.
+    #[error("budget table is full ({MAX_TASKS} tasks); cannot add {0:?}")]
+    Full(&'static str),
+    /// A task of that name is already in the table.
+    #[error("task {0:?} is already in the budget table")]
+    Duplicate(&'static str),
+    /// The budget is 0 µs.
+    #[error("task {0:?}: budget must be > 0 us")]
+    ZeroBudget(&'static str),
+    /// The histogram bounds of the table are invalid.
+    #[error(transparent)]
+    Histogram(#[from] HistogramCreateError),
+}
+
+/// Why a task execution could not be recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum BudgetRecordError {
+    /// The id does not belong to this table.
+    #[error("task id {0:?} is not in this budget table")]
+    UnknownTask(TaskId),
+}
+
+/// Per-task summary for reports (percentiles in µs). In JSON the percentiles are flattened
+/// beside `budget_us` and `pass`: `{"name", "budget_us", "count", "p50", ..., "max", "pass"}`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TaskSummary {
+    /// Task name.
+    pub name: &'static str,
+    /// Budget, µs.
+    pub budget_us: u32,
+    /// Execution-time percentiles, µs.
+    #[serde(flatten)]
+    pub time_us: PercentilesUs,
+    /// Executions over budget.
+    pub overruns: u64,
+    /// Longest run of consecutive overruns.
+    pub max_consecutive_overruns: u32,
+    /// No execution exceeded the budget.
+    pub pass: bool,
+}
+
+/// Fixed-capacity table of tasks with budgets, histograms and overrun counters.
+#[derive(Debug, Clone)]
+pub struct BudgetTable {
+    bounds: HistogramBounds,
+    tasks: heapless::Vec<TaskStats, MAX_TASKS>,
+}
+
+impl BudgetTable {
+    /// An empty table whose task histograms will use `bounds` (ns).
+    pub fn new(bounds: HistogramBounds) -> Self {
+        Self {
+            bounds,
+            tasks: heapless::Vec::new(),
+        }
+    }
+
+    /// Adds a task with its budget in µs and allocates its histogram. Not for the frame path.
+    pub fn add(&mut self, name: &'static str, budget_us: u32) -> Result<TaskId, BudgetAddError> {
+        if budget_us == 0 {
+            return Err(BudgetAddError::ZeroBudget(name));
+        }
+        if self.tasks.iter().any(|t| t.name == name) {
+            return Err(BudgetAddError::Duplicate(name));
+        }
+        if self.tasks.is_full() {
+            return Err(BudgetAddError::Full(name));
+        }
+        let id = TaskId(u8::try_from(self.tasks.len()).map_err(|_| BudgetAddError::Full(name))?);
+        let stats = TaskStats {
+            name,
+            budget_us,
+            histogram: LatencyHistogram::new(self.bounds)?,
+            overruns: 0,
+            consecutive_overruns: 0,
+            max_consecutive_overruns: 0,
+            last_ns: 0,
+        };
+        self.tasks
+            .push(stats)
+            .map_err(|_| BudgetAddError::Full(name))?;
+        Ok(id)
+    }
+
+    /// Number of tasks.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.tasks.len()
+    }
+
+    /// The table holds no task.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.tasks.is_empty()
+    }
+
+    /// The id of the task called `name`.
+    pub fn id(&self, name: &str) -> Option<TaskId> {
+        self.tasks
+            .iter()
+            .position(|t| t.name == name)
+            .and_then(|i| u8::try_from(i).ok())
+            .map(TaskId)
+    }
+
+    /// Starts timing `task` now.
+    #[inline]
+    pub fn start(&self, task: TaskId) -> TaskTimer {
+        TaskTimer {
+            task,
+            stopwatch: Stopwatch::start(),
+        }
+    }
+
+    /// Stops `timer` and records the elapsed time. Frame path: no allocation.
+    #[inline]
+    pub fn stop(&mut self, timer: TaskTimer) -> Result<TaskRecord, BudgetRecordError> {
+        self.record(timer.task, timer.stopwatch.elapsed_ns())
+    }
+
+    /// Times `f` as an execution of `task`.
+    #[inline]
+    pub fn time<R>(
+        &mut self,
+        task: TaskId,
+        f: impl FnOnce() -> R,
+    ) -> Result<(R, TaskRecord), BudgetRecordError> {
+        let t = self.start(task);
+        let r = f();
+        self.stop(t).map(|rec| (r, rec))
+    }
+
+    /// Records one execution of `task` that took `elapsed_ns`, updating its histogram and
+    /// overrun counters. Frame path: no allocation.
+    pub fn record(
+        &mut self,
+        task: TaskId,
+        elapsed_ns: u64,
+    ) -> Result<TaskRecord, BudgetRecordError> {
+        let t = self
+            .tasks
+            .get_mut(task.index())
+            .ok_or(BudgetRecordError::UnknownTask(task))?;
+        t.histogram.record(elapsed_ns);
+        t.last_ns = elapsed_ns;
+        let overrun = elapsed_ns > t.budget_ns();
+        if overrun {
+            t.overruns = t.overruns.saturating_add(1);
+            t.consecutive_overruns = t.consecutive_overruns.saturating_add(1);
+            t.max_consecutive_overruns = t.max_consecutive_overruns.max(t.consecutive_overruns);
+        } else {
+            t.consecutive_overruns = 0;
+        }
+        Ok(TaskRecord {
+            task,
+            elapsed_ns,
+            overrun,
+            consecutive_overruns: t.consecutive_overruns,
+        })
+    }
+
+    /// The stats of `task`.
+    #[inline]
+    pub fn stats(&self, task: TaskId) -> Option<&TaskStats> {
+        self.tasks.get(task.index())
+    }
+
+    /// All tasks in table order.
+    pub fn iter(&self) -> impl Iterator<Item = (TaskId, &TaskStats)> {
+        self.tasks
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (TaskId(i as u8), t))
+    }
+
+    /// The first task (in table order) that is over budget on at least `k` consecutive
+    /// executions, with its current count — the watchdog's "overrun on K frames" check.
+    /// `k == 0` is treated as 1.
+    pub fn over_budget_for(&self, k: u32) -> Option<(TaskId, u32)> {
+        let k = k.max(1);
+        self.iter()
+            .find(|(_, t)| t.consecutive_overruns >= k)
+            .map(|(id, t)| (id, t.consecutive_overruns))
+    }
+
+    /// Total overruns over all tasks.
+    pub fn total_overruns(&self) -> u64 {
+        self.tasks
+            .iter()
+            .fold(0u64, |a, t| a.saturating_add(t.overruns))
+    }
+
+    /// Clears histograms and counters of every task, keeping tasks and budgets (no allocation).
+    pub fn reset(&mut self) {
+        for t in self.tasks.iter_mut() {
+            t.histogram.reset();
+            t.overruns = 0;
+            t.consecutive_overruns = 0;
+            t.max_consecutive_overruns = 0;
+            t.last_ns = 0;
+        }
+    }
+
+    /// Summary of `task` for reports.
+    pub fn summary(&self, task: TaskId) -> Option<TaskSummary> {
+        self.stats(task).map(|t| TaskSummary {
+            name: t.name,
+            budget_us: t.budget_us,
+            time_us: t.histogram.summary(),
+            overruns: t.overruns,
+            max_consecutive_overruns: t.max_consecutive_overruns,
+            pass: t.overruns == 0,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table() -> (BudgetTable, TaskId, TaskId) {
+        let mut t = BudgetTable::new(HistogramBounds::default());
+        let a = t.add("fusion", 100).unwrap();
+        let b = t.add("raster", 50).unwrap();
+        (t, a, b)
+    }
+
+    #[test]
+    fn add_rejects_duplicates_zero_budget_and_overflow() {
+        let (mut t, _, _) = table();
+        assert_eq!(t.add("fusion", 1), Err(BudgetAddError::Duplicate("fusion")));
+        assert_eq!(t.add("x", 0), Err(BudgetAddError::ZeroBudget("x")));
+        const NAMES: [&str; MAX_TASKS] = [
+            "t0", "t1", "t2", "t3", "t4", "t5", "t6", "t7", "t8", "t9", "t10", "t11", "t12", "t13",
+            "t14", "t15",
+        ];
+        for name in NAMES.iter().take(MAX_TASKS - 2) {
+            t.add(name, 1).unwrap();
+        }
+        assert_eq!(t.len(), MAX_TASKS);
+        assert_eq!(t.add("one_more", 1), Err(BudgetAddError::Full("one_more")));
+        assert_eq!(t.id("raster").map(TaskId::index), Some(1));
+        assert_eq!(t.id("nope"), None);
+    }
+
+    #[test]
+    fn overruns_and_consecutive_counts() {
+        let (mut t, a, b) = table();
+        // fusion: budget 100 µs. Pattern: ok, over, over, over, ok, over.
+        let pattern = [50_000, 150_000, 100_001, 200_000, 100_000, 300_000];
+        let expect_consec = [0, 1, 2, 3, 0, 1];
+        for (ns, want) in pattern.into_iter().zip(expect_consec) {
+            let r = t.record(a, ns).unwrap();
+            assert_eq!(r.consecutive_overruns, want, "at {ns} ns");
+            assert_eq!(r.overrun, want > 0);
+        }
+        let s = t.stats(a).unwrap();
+        assert_eq!(s.overruns, 4);
+        assert_eq!(s.max_consecutive_overruns, 3);
+        assert_eq!(s.consecutive_overruns, 1);
+        assert_eq!(s.histogram.count(), 6);
+        // raster untouched.
+        assert_eq!(t.stats(b).unwrap().overruns, 0);
+        assert_eq!(t.total_overruns(), 4);
+        let sum = t.summary(a).unwrap();
+        assert!(!sum.pass);
+        assert!(t.summary(b).unwrap().pass);
+        let json = serde_json::to_value(&sum).unwrap();
+        assert_eq!(json["name"], "fusion");
+        assert_eq!(json["budget_us"], 100);
+        assert_eq!(json["pass"], false);
+        assert!((json["max"].as_f64().unwrap() - 300.0).abs() < 0.5);
+    }
+
+    #[test]
+    fn watchdog_query_finds_k_consecutive() {
+        let (mut t, a, b) = table();
+        for _ in 0..2 {
+            t.record(a, 1_000_000).unwrap();
+        }
+        for _ in 0..3 {
+            t.record(b, 1_000_000).unwrap();
+        }
+        assert_eq!(t.over_budget_for(3), Some((b, 3)));
+        assert_eq!(t.over_budget_for(2), Some((a, 2)));
+        assert_eq!(t.over_budget_for(4), None);
+        t.record(b, 1).unwrap();
+        assert_eq!(t.over_budget_for(3), None);
+        t.reset();
+        assert_eq!(t.total_overruns(), 0);
+        assert_eq!(t.over_budget_for(1), None);
+    }
+
+    #[test]
+    fn unknown_task_is_an_error_not_a_panic() {
+        let (mut t, _, _) = table();
+        let other = TaskId(9);
+        assert_eq!(
+            t.record(other, 1),
+            Err(BudgetRecordError::UnknownTask(other))
+        );
+        assert!(t.stats(other).is_none());
+    }
+
+    #[test]
+    fn timer_measures_real_time() {
+        let (mut t, a, _) = table();
+        let (v, rec) = t
+            .time(a, || {
+                std::thread::sleep(std::time::Duration::from_micros(300));
+                7
+            })
+            .unwrap();
+        assert_eq!(v, 7);
+        assert!(rec.elapsed_ns >= 300_000);
+        assert!(rec.overrun); // 300 µs > 100 µs budget
+    }
+}

@@ -1,0 +1,109 @@
+//! Proves that the frame-path operations of tunnel-timing never allocate: a counting global
+//! allocator wraps the system one, and every frame-path call runs between two readings.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use tunnel_timing::{
+    BudgetTable, HistogramBounds, IntervalSeries, LatencyHistogram, NS_PER_MS, NS_PER_S,
+    PeriodicRelease, Stopwatch, now_ns,
+};
+
+struct Counting;
+
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator, only counting calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// One test only, so no other test thread allocates while we count.
+#[test]
+fn frame_path_never_allocates() {
+    // Setup (allocates).
+    let bounds = HistogramBounds::default();
+    let mut hist = LatencyHistogram::new(bounds).unwrap();
+    let small = HistogramBounds {
+        lowest_ns: 1,
+        highest_ns: 1_000,
+        sigfig: 3,
+    };
+    let mut saturating = LatencyHistogram::new(small).unwrap();
+    let mut other = LatencyHistogram::new(bounds).unwrap();
+    other.record(123);
+    let mut table = BudgetTable::new(bounds);
+    let a = table.add("fusion", 200).unwrap();
+    let b = table.add("control", 1).unwrap();
+    let start = now_ns();
+    let mut series = IntervalSeries::new(bounds, start, NS_PER_MS, 4).unwrap();
+    let mut release = PeriodicRelease::new(NS_PER_MS / 4, now_ns()).unwrap();
+
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let mut x: u64 = 1;
+    let mut slips = 0;
+    for i in 0..20_000u64 {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let v = x >> 20; // up to ~1.7e13 ns: exercises saturation above 10 s
+        hist.record(v);
+        saturating.record(v);
+        series.record(start + i * 1_000, v);
+        let sw = Stopwatch::start();
+        let t = table.start(a);
+        let _ = table.stop(t).unwrap();
+        let _ = table.record(b, v % 5_000).unwrap();
+        let _ = table.over_budget_for(3);
+        let _ = sw.elapsed_ns();
+        if i % 2_000 == 0 {
+            // A few real sleeps on the absolute-deadline clock (kept short).
+            slips += release.wait_next().missed;
+        }
+    }
+    let s = hist.summary();
+    let _ = table.summary(a);
+    hist.add(&other);
+    hist.reset();
+    let after = ALLOCS.load(Ordering::SeqCst);
+
+    assert_eq!(
+        after - before,
+        0,
+        "frame path allocated {} times",
+        after - before
+    );
+    // The work really happened.
+    assert_eq!(s.count, 20_000);
+    assert!(
+        s.saturated > 0,
+        "no value exceeded 10 s; saturation untested"
+    );
+    assert_eq!(saturating.count(), 20_000);
+    assert_eq!(series.total().count(), 20_000);
+    assert_eq!(table.stats(a).unwrap().histogram.count(), 20_000);
+    assert!(table.stats(b).unwrap().overruns > 0);
+    let _ = slips;
+    let _ = NS_PER_S;
+}
