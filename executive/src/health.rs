@@ -39,6 +39,8 @@ pub struct HealthConfig {
     pub recovery_frames: u32,
     /// The UAV's half span, m: a free radius rc below it is Hover.
     pub half_span_m: f32,
+    /// Forward speed while Degraded, m/s (paper's vmin).
+    pub degraded_speed_mps: f32,
 }
 
 impl Default for HealthConfig {
@@ -51,6 +53,7 @@ impl Default for HealthConfig {
             disagree_rad: 0.35,
             recovery_frames: 10,
             half_span_m: 0.4,
+            degraded_speed_mps: 1.0,
         }
     }
 }

@@ -7,19 +7,27 @@
 //!
 //! ```
 //! use iceoryx2::prelude::*;
-//! use tunnel_ipc::{Bus, COMMAND_TOPIC, CommandSample};
+//! use tunnel_ipc::{Bus, CommandSample, IMU_TOPIC, ImuSample, Zeroed};
 //! let prefix = format!("doc-{}", std::process::id());
 //! let bus = Bus::<local::Service>::open("doc", &prefix).unwrap();
-//! let publisher = bus.publisher(&COMMAND_TOPIC).unwrap();
-//! let subscriber = bus.subscriber(&COMMAND_TOPIC).unwrap();
-//! publisher.send_copy(CommandSample::hover(1, 2, 3, 4)).unwrap();
+//! let publisher = bus.publisher(&IMU_TOPIC).unwrap();
+//! let subscriber = bus.subscriber(&IMU_TOPIC).unwrap();
+//! let mut imu = ImuSample::zeroed();
+//! imu.seq = 1;
+//! publisher.send_copy(imu).unwrap();
 //! assert_eq!(subscriber.receive().unwrap().unwrap().seq, 1);
+//! // Outputs go on the output board: newest value wins, no allocation.
+//! let mut board = bus.create_output_board().unwrap();
+//! let reader = bus.open_output_board().unwrap();
+//! let mut loan = board.loan().unwrap();
+//! *loan.payloads().0 = CommandSample::hover(7, 0, 0, 0);
+//! board.publish(loan);
+//! assert_eq!(reader.command().seq, 7);
 //! ```
 
 use crate::names::{ServiceNameError, service_name};
 use crate::topic::Topic;
 use core::fmt::Debug;
-use core::time::Duration;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -84,7 +92,7 @@ impl<S: Service> Bus<S> {
     /// Creates the node `node_name`; every service opened through this bus is
     /// named `"{prefix}/{leaf}"`. Uses iceoryx2's built-in default
     /// configuration (no config-file lookup), and leaves SIGINT/SIGTERM to the
-    /// process: see [`Bus::termination_requested`].
+    /// process (iceoryx2 installs no signal handler).
     pub fn open(node_name: &str, prefix: &str) -> Result<Self, BusError> {
         // Validate the prefix before touching iceoryx2.
         service_name(prefix, "x")?;
@@ -95,6 +103,7 @@ impl<S: Service> Bus<S> {
         let node = NodeBuilder::new()
             .name(&name)
             .config(&Config::default())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<S>()
             .map_err(|e| BusError::Node {
                 node: node_name.to_string(),
@@ -116,13 +125,8 @@ impl<S: Service> Bus<S> {
         &self.node
     }
 
-    /// True once SIGINT or SIGTERM was received by this process (iceoryx2's
-    /// handler records it); returns immediately.
-    pub fn termination_requested(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
-    }
-
-    fn name(&self, leaf: &str) -> Result<(String, ServiceName), BusError> {
+    /// The full name and iceoryx2 service name of `leaf` under the prefix.
+    pub(crate) fn service(&self, leaf: &str) -> Result<(String, ServiceName), BusError> {
         let full = service_name(&self.prefix, leaf)?;
         let sn = ServiceName::new(&full).map_err(|e| BusError::InvalidName {
             name: full.clone(),
@@ -141,7 +145,7 @@ impl<S: Service> Bus<S> {
         ),
         BusError,
     > {
-        let (full, sn) = self.name(topic.leaf)?;
+        let (full, sn) = self.service(topic.leaf)?;
         let factory = self
             .node
             .service_builder(&sn)
@@ -202,7 +206,7 @@ impl<S: Service> Bus<S> {
         ),
         BusError,
     > {
-        let (full, sn) = self.name(leaf)?;
+        let (full, sn) = self.service(leaf)?;
         let factory = self
             .node
             .service_builder(&sn)
@@ -215,10 +219,11 @@ impl<S: Service> Bus<S> {
         Ok((full, factory))
     }
 
-    /// A notifier on the event service paired with `topic` (same name): the
-    /// publisher calls `notify()` after `send()` so waiting peers wake up.
-    pub fn notifier<T>(&self, topic: &Topic<T>) -> Result<Notifier<S>, BusError> {
-        let (full, factory) = self.event(topic.leaf)?;
+    /// A notifier on the event service `leaf` (named like the data it
+    /// announces, e.g. [`crate::SCAN`]): the writer calls `notify()` after
+    /// sending so waiting peers wake up.
+    pub fn notifier(&self, leaf: &str) -> Result<Notifier<S>, BusError> {
+        let (full, factory) = self.event(leaf)?;
         factory
             .notifier_builder()
             .create()
@@ -229,9 +234,9 @@ impl<S: Service> Bus<S> {
             })
     }
 
-    /// A listener on the event service paired with `topic`.
-    pub fn listener<T>(&self, topic: &Topic<T>) -> Result<Listener<S>, BusError> {
-        let (full, factory) = self.event(topic.leaf)?;
+    /// A listener on the event service `leaf`.
+    pub fn listener(&self, leaf: &str) -> Result<Listener<S>, BusError> {
+        let (full, factory) = self.event(leaf)?;
         factory
             .listener_builder()
             .create()

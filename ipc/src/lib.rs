@@ -15,6 +15,7 @@
 //! assert_eq!(hover.vx_mps, 0.0);
 //! ```
 
+pub mod board;
 mod bus;
 mod command;
 mod imu;
@@ -26,6 +27,7 @@ pub mod topic;
 mod truth;
 mod zeroed;
 
+pub use board::{COMMAND_KEY, OUTPUT_BOARD, OutputLoan, OutputReader, OutputWriter, TELEMETRY_KEY};
 pub use bus::{Bus, BusError};
 pub use command::CommandSample;
 pub use imu::ImuSample;
@@ -33,6 +35,6 @@ pub use mode::{Mode, PsiSource, Reason};
 pub use names::{COMMAND, IMU, SCAN, ServiceNameError, TELEMETRY, TRUTH, service_name};
 pub use scan::{LidarScan, MAX_BEAMS, ScanSample};
 pub use telemetry::{MAX_TASKS, TelemetrySample};
-pub use topic::{COMMAND_TOPIC, IMU_TOPIC, SCAN_TOPIC, TELEMETRY_TOPIC, TRUTH_TOPIC, Topic};
+pub use topic::{IMU_TOPIC, SCAN_TOPIC, TRUTH_TOPIC, Topic};
 pub use truth::TruthSample;
 pub use zeroed::Zeroed;

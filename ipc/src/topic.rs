@@ -1,7 +1,8 @@
 //! `Topic`: a sample type bound to its service leaf name and the queue sizes
-//! its subscribers need. The one table of every topic in the system.
+//! its subscribers need. The inputs of the executive travel on these; its
+//! outputs (command, telemetry) on the output board ([`crate::board`]).
 
-use crate::{CommandSample, ImuSample, ScanSample, TelemetrySample, TruthSample};
+use crate::{ImuSample, ScanSample, TruthSample};
 use core::marker::PhantomData;
 
 /// A publish–subscribe topic: payload type, leaf name and QoS.
@@ -17,7 +18,8 @@ pub struct Topic<T> {
 }
 
 impl<T> Topic<T> {
-    const fn new(leaf: &'static str, history: usize, buffer: usize) -> Self {
+    /// A topic on service leaf `leaf` with the given queue sizes.
+    pub const fn new(leaf: &'static str, history: usize, buffer: usize) -> Self {
         Self {
             leaf,
             history,
@@ -32,9 +34,5 @@ pub const SCAN_TOPIC: Topic<ScanSample> = Topic::new(crate::SCAN, 1, 2);
 /// IMU samples: up to 1 kHz against a 60 Hz frame, and the attitude filter
 /// wants every one, so the queue holds several frames' worth.
 pub const IMU_TOPIC: Topic<ImuSample> = Topic::new(crate::IMU, 1, 64);
-/// Velocity commands: the consumer acts on the newest.
-pub const COMMAND_TOPIC: Topic<CommandSample> = Topic::new(crate::COMMAND, 1, 2);
-/// Telemetry: loggers want every frame; 1 s of frames at 60 Hz.
-pub const TELEMETRY_TOPIC: Topic<TelemetrySample> = Topic::new(crate::TELEMETRY, 0, 64);
 /// Simulator ground truth, one per scan.
 pub const TRUTH_TOPIC: Topic<TruthSample> = Topic::new(crate::TRUTH, 1, 4);

@@ -74,7 +74,7 @@ fn imu_sample_round_trips() {
 
 #[test]
 fn command_sample_round_trips() {
-    let (sent, got) = round_trip("command", &COMMAND_TOPIC, |s| {
+    let (sent, got) = round_trip("command", &Topic::new(COMMAND, 1, 2), |s: &mut CommandSample| {
         *s = CommandSample::hover(3, 4, 5, 6);
         s.vx_mps = 2.5;
         s.yaw_rate_radps = -0.3;
@@ -88,7 +88,7 @@ fn command_sample_round_trips() {
 
 #[test]
 fn telemetry_sample_round_trips() {
-    let (sent, got) = round_trip("telemetry", &TELEMETRY_TOPIC, |s| {
+    let (sent, got) = round_trip("telemetry", &Topic::new(TELEMETRY, 0, 4), |s: &mut TelemetrySample| {
         s.seq = 100;
         s.psi_d_rad = 0.1;
         s.psi_source = PsiSource::Cnn as u8;
@@ -116,17 +116,17 @@ fn truth_sample_round_trips() {
 fn prefixes_isolate_runs() {
     let a = Bus::<ipc::Service>::open("iso", &unique_prefix("iso-a")).unwrap();
     let b = Bus::<ipc::Service>::open("iso", &unique_prefix("iso-b")).unwrap();
-    let pa = a.publisher(&COMMAND_TOPIC).unwrap();
-    let sb = b.subscriber(&COMMAND_TOPIC).unwrap();
-    pa.send_copy(CommandSample::hover(1, 0, 0, 0)).unwrap();
+    let pa = a.publisher(&TRUTH_TOPIC).unwrap();
+    let sb = b.subscriber(&TRUTH_TOPIC).unwrap();
+    pa.send_copy(TruthSample::zeroed()).unwrap();
     assert!(sb.receive().unwrap().is_none(), "sample crossed prefixes");
 }
 
 #[test]
 fn events_wake_a_listener() {
     let bus = Bus::<ipc::Service>::open("ev", &unique_prefix("events")).unwrap();
-    let notifier = bus.notifier(&SCAN_TOPIC).unwrap();
-    let listener = bus.listener(&SCAN_TOPIC).unwrap();
+    let notifier = bus.notifier(SCAN).unwrap();
+    let listener = bus.listener(SCAN).unwrap();
     assert_eq!(notifier.notify().unwrap(), 1);
     let mut woke = 0;
     listener
@@ -141,4 +141,28 @@ fn bad_prefix_is_a_clear_error() {
         .err()
         .unwrap();
     assert!(err.to_string().contains("has space"), "{err}");
+}
+
+#[test]
+fn the_output_board_carries_the_newest_command_and_telemetry() {
+    let bus = Bus::<ipc::Service>::open("board", &unique_prefix("board")).unwrap();
+    assert!(bus.open_output_board().is_err(), "no board before the executive made it");
+    let mut writer = bus.create_output_board().unwrap();
+    let reader = bus.open_output_board().unwrap();
+    assert_eq!(reader.command().mode(), Some(Mode::Hover), "hover before the first frame");
+    for seq in 1..=3u64 {
+        let mut loan = writer.loan().unwrap();
+        assert!(writer.loan().is_none(), "one loan at a time");
+        let (c, t) = loan.payloads();
+        c.seq = seq;
+        c.vx_mps = seq as f32;
+        c.mode = Mode::Nominal as u8;
+        t.seq = seq;
+        t.radius_m = 1.5;
+        writer.publish(loan);
+    }
+    let c = reader.command();
+    assert_eq!((c.seq, c.vx_mps, c.mode()), (3, 3.0, Some(Mode::Nominal)));
+    let t = reader.telemetry();
+    assert_eq!((t.seq, t.radius_m), (3, 1.5));
 }

@@ -1,0 +1,529 @@
+//! The executive's configuration, read from TOML: rate and release mode,
+//! budgets, estimator, gains, watchdog thresholds, service prefix, LiDAR
+//! geometry and real-time settings. Every section has defaults (the paper's
+//! values where it gives them), unknown keys are errors, and [`Config::validate`]
+//! names the key of any out-of-range value.
+//!
+//! ```
+//! use tunnel_executive::config::{Config, Release};
+//! let cfg = Config::from_toml_str("[frame]\nrelease = \"data\"\n[control]\nvmax_mps = 4.0\n").unwrap();
+//! assert_eq!(cfg.frame.release, Release::Data);
+//! assert_eq!(cfg.control.vmax_mps, 4.0);
+//! let err = Config::from_toml_str("[control]\nvmax = 4.0\n").unwrap_err();
+//! assert!(err.to_string().contains("vmax"));
+//! ```
+
+use crate::health::HealthConfig;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use tunnel_tasks::attitude::AttitudeConfig;
+use tunnel_tasks::control::{ControlConfig, ControlConfigError};
+use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, MAX_PROBED_CELLS};
+use tunnel_tasks::rdp::DEFAULT_EPSILON_M;
+use tunnel_tasks::section::SectionConfig;
+use tunnel_timing::RtConfig;
+
+/// How frames are released.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Release {
+    /// Time-triggered at `rate_hz` on absolute deadlines (deployment, HIL).
+    Time,
+    /// Data-triggered lock-step: a frame starts when a scan arrives (bench).
+    Data,
+}
+
+/// Which ψd drives the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Estimator {
+    /// The yaw CNN (the paper's method).
+    Cnn,
+    /// The geometric estimator.
+    Geometric,
+    /// The simulator's ground truth (bench only).
+    Truth,
+}
+
+impl Estimator {
+    /// Lower-case name, as in the configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cnn => "cnn",
+            Self::Geometric => "geometric",
+            Self::Truth => "truth",
+        }
+    }
+}
+
+/// `[frame]`: rate and release.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrameConfig {
+    /// Frame rate, Hz (paper: 60).
+    pub rate_hz: f64,
+    /// Release mode.
+    pub release: Release,
+    /// Data mode: run a frame anyway after this many periods without a scan
+    /// (so a dead sensor still leads to Hover), periods.
+    pub data_timeout_periods: f64,
+    /// Time mode: shift the frame clock to the scan phase (release
+    /// `scan_phase_offset_us` after each scan stamp) once the first scan arrives.
+    pub align_to_scan: bool,
+    /// Time mode with `align_to_scan`: delay from scan stamp to release, µs.
+    pub scan_phase_offset_us: u32,
+}
+
+impl Default for FrameConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 60.0,
+            release: Release::Time,
+            data_timeout_periods: 1.0,
+            align_to_scan: false,
+            scan_phase_offset_us: 500,
+        }
+    }
+}
+
+impl FrameConfig {
+    /// The frame period, ns.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.rate_hz).round() as u64
+    }
+}
+
+/// `[estimator]`: which ψd to fly with, and the CNN's weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// Estimator whose ψd drives the controller.
+    pub primary: Estimator,
+    /// Run the geometric estimator beside the CNN and compare (watchdog).
+    pub cross_check: bool,
+    /// The CNN's safetensors file (its manifest lies beside it).
+    pub weights: PathBuf,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        Self {
+            primary: Estimator::Cnn,
+            cross_check: true,
+            weights: PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../models/weights/yaw_cnn.safetensors"
+            )),
+        }
+    }
+}
+
+/// `[geometry]`: tuning of simplification and polylabel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GeometryConfig {
+    /// Ramer–Douglas–Peucker tolerance ε, m.
+    pub epsilon_m: f32,
+    /// Polylabel precision, m.
+    pub precision_m: f32,
+    /// Polylabel's cap on probed cells (bounds its worst-case time).
+    pub max_cells: usize,
+}
+
+impl Default for GeometryConfig {
+    fn default() -> Self {
+        Self {
+            epsilon_m: DEFAULT_EPSILON_M,
+            precision_m: DEFAULT_PRECISION_M,
+            max_cells: MAX_PROBED_CELLS,
+        }
+    }
+}
+
+/// `[budgets]`: worst-case execution time allowed per task, µs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Budgets {
+    /// Draining the IMU queue into the attitude filter.
+    pub attitude_us: u32,
+    /// Fusion: ranges → stabilized points.
+    pub fusion_us: u32,
+    /// Raster: points → network image.
+    pub raster_us: u32,
+    /// CNN inference.
+    pub cnn_us: u32,
+    /// Geometric yaw estimator.
+    pub geometric_us: u32,
+    /// Section polygon.
+    pub section_us: u32,
+    /// Ramer–Douglas–Peucker.
+    pub simplify_us: u32,
+    /// Polylabel.
+    pub polylabel_us: u32,
+    /// Control law.
+    pub control_us: u32,
+    /// The whole frame, including publishing.
+    pub frame_us: u32,
+}
+
+impl Default for Budgets {
+    fn default() -> Self {
+        // Generous against the medians measured on a 2-core VM (README),
+        // far below the 16.7 ms period.
+        Self {
+            attitude_us: 200,
+            fusion_us: 300,
+            raster_us: 200,
+            cnn_us: 1500,
+            geometric_us: 1500,
+            section_us: 300,
+            simplify_us: 300,
+            polylabel_us: 500,
+            control_us: 100,
+            frame_us: 5000,
+        }
+    }
+}
+
+/// `[lidar.top]` / `[lidar.bottom]`: the geometry a LiDAR must declare.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LidarMount {
+    /// Beams per sweep.
+    pub beams: u32,
+    /// Angle of the first beam, degrees.
+    pub angle_min_deg: f32,
+    /// Angle between beams, degrees.
+    pub angle_increment_deg: f32,
+    /// Tilt τ of the scan plane, degrees (+ up ahead).
+    pub tilt_deg: f32,
+    /// Optical centre in the body frame, m.
+    pub mount_offset_m: [f32; 3],
+    /// Shortest valid range, m.
+    pub range_min_m: f32,
+    /// Longest valid range, m.
+    pub range_max_m: f32,
+}
+
+/// `[lidar]`: both LiDARs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LidarConfig {
+    /// The LiDAR above the body.
+    pub top: LidarMount,
+    /// The LiDAR below the body.
+    pub bottom: LidarMount,
+    /// A scan declaring other geometry is refused (Hover, invalid estimate)
+    /// instead of being fused with rebuilt tables.
+    pub strict: bool,
+}
+
+impl Default for LidarConfig {
+    fn default() -> Self {
+        let mount = |tilt_deg: f32, z: f32| LidarMount {
+            beams: 360,
+            angle_min_deg: -180.0,
+            angle_increment_deg: 1.0,
+            tilt_deg,
+            mount_offset_m: [0.0, 0.0, z],
+            range_min_m: 0.1,
+            range_max_m: 30.0,
+        };
+        Self {
+            top: mount(45.0, 0.1),
+            bottom: mount(-45.0, -0.1),
+            strict: false,
+        }
+    }
+}
+
+/// `[ipc]`: where the samples travel.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IpcConfig {
+    /// Service-name prefix: every service is `"{prefix}/{leaf}"`.
+    pub prefix: String,
+}
+
+impl Default for IpcConfig {
+    fn default() -> Self {
+        Self {
+            prefix: "tunnel".to_string(),
+        }
+    }
+}
+
+/// The whole configuration file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// `[frame]`.
+    pub frame: FrameConfig,
+    /// `[estimator]`.
+    pub estimator: EstimatorConfig,
+    /// `[attitude]`: the complementary filter.
+    pub attitude: AttitudeConfig,
+    /// `[section]`: the section polygon.
+    pub section: SectionConfig,
+    /// `[geometry]`: RDP and polylabel.
+    pub geometry: GeometryConfig,
+    /// `[control]`: gains and limits (paper defaults).
+    pub control: ControlConfig,
+    /// `[health]`: watchdog thresholds.
+    pub health: HealthConfig,
+    /// `[budgets]`: per-task worst-case times.
+    pub budgets: Budgets,
+    /// `[lidar]`: expected LiDAR geometry.
+    pub lidar: LidarConfig,
+    /// `[ipc]`: service names.
+    pub ipc: IpcConfig,
+    /// `[rt]`: real-time setup.
+    pub rt: RtConfig,
+}
+
+/// Why a configuration could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read configuration {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed, has an unknown key or a value of the wrong type.
+    #[error("{origin}: {detail}")]
+    Parse {
+        /// File name, or "configuration" for a string.
+        origin: String,
+        /// toml's message, which names the key and the line.
+        detail: String,
+    },
+    /// A value is out of range.
+    #[error("{key}: {why}")]
+    Invalid {
+        /// Dotted key, e.g. `frame.rate_hz`.
+        key: String,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+fn invalid(key: &str, why: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.to_string(),
+        why: why.into(),
+    }
+}
+
+impl Config {
+    /// Reads and validates a TOML file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        Self::parse(text, "configuration")
+    }
+
+    fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            detail: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The configuration as TOML (every key, with its value).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Checks every value is in range; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let f = &self.frame;
+        if !(f.rate_hz.is_finite() && f.rate_hz >= 1.0 && f.rate_hz <= 1000.0) {
+            return Err(invalid("frame.rate_hz", "must be within 1..=1000 Hz"));
+        }
+        if !(f.data_timeout_periods.is_finite() && f.data_timeout_periods >= 0.5) {
+            return Err(invalid(
+                "frame.data_timeout_periods",
+                "must be at least 0.5 periods",
+            ));
+        }
+        if u64::from(f.scan_phase_offset_us) * 1000 >= f.period_ns() {
+            return Err(invalid(
+                "frame.scan_phase_offset_us",
+                "must be shorter than one frame period",
+            ));
+        }
+        let g = &self.geometry;
+        if !(g.epsilon_m.is_finite() && g.epsilon_m > 0.0) {
+            return Err(invalid("geometry.epsilon_m", "must be a positive length in metres"));
+        }
+        if !(g.precision_m.is_finite() && g.precision_m > 0.0) {
+            return Err(invalid("geometry.precision_m", "must be a positive length in metres"));
+        }
+        if g.max_cells < 16 || g.max_cells > MAX_PROBED_CELLS {
+            return Err(invalid(
+                "geometry.max_cells",
+                format!("must be within 16..={MAX_PROBED_CELLS}"),
+            ));
+        }
+        self.control.validate().map_err(control_key)?;
+        self.health
+            .validate()
+            .map_err(|e| invalid(&format!("health.{}", e.key), e.why))?;
+        if !(self.health.degraded_speed_mps.is_finite()
+            && self.health.degraded_speed_mps >= 0.0
+            && self.health.degraded_speed_mps <= self.control.vmax_mps)
+        {
+            return Err(invalid(
+                "health.degraded_speed_mps",
+                "must be within 0..=control.vmax_mps",
+            ));
+        }
+        let b = &self.budgets;
+        for (key, v) in [
+            ("budgets.attitude_us", b.attitude_us),
+            ("budgets.fusion_us", b.fusion_us),
+            ("budgets.raster_us", b.raster_us),
+            ("budgets.cnn_us", b.cnn_us),
+            ("budgets.geometric_us", b.geometric_us),
+            ("budgets.section_us", b.section_us),
+            ("budgets.simplify_us", b.simplify_us),
+            ("budgets.polylabel_us", b.polylabel_us),
+            ("budgets.control_us", b.control_us),
+            ("budgets.frame_us", b.frame_us),
+        ] {
+            if v == 0 {
+                return Err(invalid(key, "must be at least 1 µs"));
+            }
+        }
+        if u64::from(b.frame_us) * 1000 > f.period_ns() {
+            return Err(invalid(
+                "budgets.frame_us",
+                "must not exceed the frame period",
+            ));
+        }
+        for (name, m) in [("top", &self.lidar.top), ("bottom", &self.lidar.bottom)] {
+            if m.beams < 3 || m.beams as usize > tunnel_ipc::MAX_BEAMS {
+                return Err(invalid(
+                    &format!("lidar.{name}.beams"),
+                    format!("must be within 3..={}", tunnel_ipc::MAX_BEAMS),
+                ));
+            }
+            if !(m.angle_increment_deg.is_finite() && m.angle_increment_deg > 0.0) {
+                return Err(invalid(
+                    &format!("lidar.{name}.angle_increment_deg"),
+                    "must be a positive angle",
+                ));
+            }
+            if !(m.tilt_deg.is_finite() && m.tilt_deg.abs() < 90.0) {
+                return Err(invalid(
+                    &format!("lidar.{name}.tilt_deg"),
+                    "must be within (-90, 90) degrees",
+                ));
+            }
+            if !(m.range_min_m >= 0.0 && m.range_max_m > m.range_min_m && m.range_max_m.is_finite())
+            {
+                return Err(invalid(
+                    &format!("lidar.{name}.range_max_m"),
+                    "need 0 <= range_min_m < range_max_m < inf",
+                ));
+            }
+            if !m.angle_min_deg.is_finite() || m.mount_offset_m.iter().any(|v| !v.is_finite()) {
+                return Err(invalid(
+                    &format!("lidar.{name}"),
+                    "angle_min_deg and mount_offset_m must be finite",
+                ));
+            }
+        }
+        tunnel_ipc::service_name(&self.ipc.prefix, "x")
+            .map_err(|e| invalid("ipc.prefix", e.to_string()))?;
+        self.rt
+            .validate()
+            .map_err(|e| invalid("rt", e.to_string()))?;
+        Ok(())
+    }
+}
+
+fn control_key(e: ControlConfigError) -> ConfigError {
+    let key = match e {
+        ControlConfigError::NotFiniteNonNegative(k) | ControlConfigError::ZeroLimit(k) => k,
+        ControlConfigError::ZeroSafetyRadius => "rsc_m",
+        ControlConfigError::SpeedOrder => "vmin_mps",
+        ControlConfigError::Threshold => "th",
+    };
+    invalid(&format!("control.{key}"), e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip_through_toml() {
+        let cfg = Config::default();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.control.vmax_mps, 3.0);
+        assert_eq!(cfg.control.vmin_mps, 1.0);
+        let back = Config::from_toml_str(&cfg.to_toml()).unwrap();
+        assert_eq!(back, cfg);
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_naming_the_key() {
+        for (text, key) in [
+            ("[frame]\nrate = 60.0\n", "rate"),
+            ("[health]\nstale_scans = 2\n", "stale_scans"),
+            ("[nonsense]\n", "nonsense"),
+            ("[lidar.top]\nbeams = 360\ntilt = 45.0\n", "tilt"),
+        ] {
+            let e = Config::from_toml_str(text).unwrap_err().to_string();
+            assert!(e.contains(key), "{text:?} -> {e}");
+        }
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_key() {
+        for (text, key) in [
+            ("[frame]\nrate_hz = 0.0\n", "frame.rate_hz"),
+            ("[control]\nvmin_mps = 5.0\n", "control.vmin_mps"),
+            ("[control]\nth = 1.5\n", "control.th"),
+            ("[control]\nk_psi = -1.0\n", "control.k_psi"),
+            ("[health]\nstale_scan_frames = 1\n", "health.stale_scan_frames"),
+            ("[budgets]\npolylabel_us = 0\n", "budgets.polylabel_us"),
+            ("[budgets]\nframe_us = 20000\n", "budgets.frame_us"),
+            ("[geometry]\nmax_cells = 4\n", "geometry.max_cells"),
+            ("[ipc]\nprefix = \"a b\"\n", "ipc.prefix"),
+            ("[rt]\npriority = 120\n", "rt"),
+        ] {
+            let e = Config::from_toml_str(text).unwrap_err();
+            assert!(matches!(e, ConfigError::Invalid { .. }), "{text:?} -> {e}");
+            assert!(e.to_string().starts_with(key), "{text:?} -> {e}");
+        }
+    }
+
+    #[test]
+    fn missing_file_names_the_file() {
+        let e = Config::from_file(Path::new("/nonexistent/exec.toml")).unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/exec.toml"), "{e}");
+    }
+
+    #[test]
+    fn a_hokuyo_configuration_is_accepted() {
+        let text = "[lidar.top]\nbeams = 1081\nangle_min_deg = -135.0\nangle_increment_deg = 0.25\n\
+                    tilt_deg = 45.0\nmount_offset_m = [0.0, 0.0, 0.1]\nrange_min_m = 0.06\nrange_max_m = 30.0\n";
+        let cfg = Config::from_toml_str(text).unwrap();
+        assert_eq!(cfg.lidar.top.beams, 1081);
+        assert_eq!(cfg.lidar.bottom.beams, 360);
+    }
+}

@@ -1,0 +1,15 @@
+//! The cyclic executive: one fixed task table run every frame (fusion → raster
+//! → inference → section → simplify → polylabel → control), the watchdog that
+//! falls back to hover, and the configuration that fixes both.
+
+pub mod config;
+pub mod frame;
+pub mod health;
+pub mod runner;
+pub mod signals;
+pub mod table;
+mod transition_log;
+
+pub use config::Config;
+pub use frame::{Frame, FrameInput};
+pub use runner::{Executive, RunSummary};

@@ -1,0 +1,365 @@
+//! The executive's loop over iceoryx2: takes the newest scan and IMU samples
+//! zero-copy, runs one [`Frame`], loans the command and telemetry entries of
+//! the output board, writes them in place and publishes them (then wakes the
+//! consumers on the command event).
+//!
+//! Two release modes share everything but the trigger: time-triggered at the
+//! configured rate on absolute deadlines ([`tunnel_timing::PeriodicRelease`]),
+//! or data-triggered lock-step, where a frame starts when a scan arrives (and
+//! after `data_timeout_periods` without one, so a dead sensor still ends in
+//! Hover).
+
+use crate::config::{Config, Estimator, Release as ReleaseMode};
+use crate::frame::{Frame, FrameError, FrameInput};
+use crate::health::Decision;
+use crate::signals::termination_requested;
+use core::time::Duration;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use tunnel_ipc::{
+    Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputWriter, SCAN, SCAN_TOPIC,
+    ScanSample, TRUTH_TOPIC, TruthSample,
+};
+use tunnel_timing::{
+    HistogramBounds, LatencyHistogram, PercentilesUs, PeriodicRelease, TaskSummary, now_ns,
+};
+
+/// Why the executive stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A service or port could not be opened.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// The frame could not be built.
+    #[error(transparent)]
+    Frame(#[from] FrameError),
+    /// The frame clock could not be set up.
+    #[error("frame clock: {0}")]
+    Release(#[from] tunnel_timing::ReleaseCreateError),
+    /// A histogram could not be created.
+    #[error("histogram: {0}")]
+    Histogram(#[from] tunnel_timing::HistogramCreateError),
+}
+
+/// The ports of one executive.
+pub struct Ports<S: Service> {
+    scan: Subscriber<S, ScanSample, ()>,
+    imu: Subscriber<S, ImuSample, ()>,
+    truth: Option<Subscriber<S, TruthSample, ()>>,
+    outputs: OutputWriter<S>,
+    scan_listener: Listener<S>,
+    command_notifier: Notifier<S>,
+}
+
+impl<S: Service> Ports<S> {
+    /// Opens every port the executive needs on `bus`; the truth subscriber
+    /// only when the truth estimator is configured.
+    pub fn open(bus: &Bus<S>, with_truth: bool) -> Result<Self, BusError> {
+        Ok(Self {
+            scan: bus.subscriber(&SCAN_TOPIC)?,
+            imu: bus.subscriber(&IMU_TOPIC)?,
+            truth: if with_truth {
+                Some(bus.subscriber(&TRUTH_TOPIC)?)
+            } else {
+                None
+            },
+            outputs: bus.create_output_board()?,
+            scan_listener: bus.listener(SCAN)?,
+            command_notifier: bus.notifier(COMMAND)?,
+        })
+    }
+}
+
+/// Timing and health counters of a run, for logs and reports.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    /// Frames run.
+    pub frames: u64,
+    /// Frames commanded Hover.
+    pub hover_frames: u64,
+    /// Frames commanded Degraded.
+    pub degraded_frames: u64,
+    /// Releases skipped because a frame ran past them (time mode).
+    pub cycle_slips: u64,
+    /// Frames that started after their release had passed (time mode).
+    pub deadline_misses: u64,
+    /// Task executions over budget.
+    pub overruns: u64,
+    /// Mode or reason changes.
+    pub transitions: u64,
+    /// Receives, waits or notifications that failed.
+    pub ipc_errors: u64,
+    /// Actual start − scheduled release, µs.
+    pub release_jitter_us: PercentilesUs,
+    /// Whole frame including publishing, µs.
+    pub frame_time_us: PercentilesUs,
+    /// Scan stamp → frame start, µs (time mode, same clock as the sensor).
+    pub scan_age_us: PercentilesUs,
+    /// Scan taken from the subscriber → command sent, µs.
+    pub processing_latency_us: PercentilesUs,
+    /// Per-task execution times and budgets.
+    pub tasks: Vec<TaskSummary>,
+}
+
+/// Histograms and counters filled every frame (preallocated).
+struct Stats {
+    release_jitter: LatencyHistogram,
+    frame_time: LatencyHistogram,
+    scan_age: LatencyHistogram,
+    processing_latency: LatencyHistogram,
+    hover_frames: u64,
+    degraded_frames: u64,
+    cycle_slips: u64,
+    deadline_misses: u64,
+    transitions: u64,
+    ipc_errors: u64,
+}
+
+/// The cyclic executive: configuration, frame, ports and statistics.
+pub struct Executive<S: Service> {
+    config: Config,
+    frame: Box<Frame>,
+    ports: Ports<S>,
+    stats: Stats,
+    clock_ns: u64,
+    last_scan_seq: Option<u64>,
+}
+
+/// An iterator over the IMU queue, bounded by the queue's capacity.
+struct ImuQueue<'a, S: Service> {
+    subscriber: &'a Subscriber<S, ImuSample, ()>,
+    left: usize,
+}
+
+impl<S: Service> Iterator for ImuQueue<'_, S> {
+    type Item = ImuSample;
+    fn next(&mut self) -> Option<ImuSample> {
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Some(*sample),
+            _ => None,
+        }
+    }
+}
+
+impl<S: Service> Executive<S> {
+    /// Builds the frame and opens the ports; allocates every buffer.
+    pub fn new(config: Config, bus: &Bus<S>) -> Result<Self, RunError> {
+        let frame = Box::new(Frame::new(&config)?);
+        Self::with_frame(config, frame, bus)
+    }
+
+    /// As [`Executive::new`], with a frame built by the caller.
+    pub fn with_frame(config: Config, frame: Box<Frame>, bus: &Bus<S>) -> Result<Self, RunError> {
+        let ports = Ports::open(bus, config.estimator.primary == Estimator::Truth)?;
+        let bounds = HistogramBounds::default();
+        let stats = Stats {
+            release_jitter: LatencyHistogram::new(bounds)?,
+            frame_time: LatencyHistogram::new(bounds)?,
+            scan_age: LatencyHistogram::new(bounds)?,
+            processing_latency: LatencyHistogram::new(bounds)?,
+            hover_frames: 0,
+            degraded_frames: 0,
+            cycle_slips: 0,
+            deadline_misses: 0,
+            transitions: 0,
+            ipc_errors: 0,
+        };
+        Ok(Self {
+            config,
+            frame,
+            ports,
+            stats,
+            clock_ns: 0,
+            last_scan_seq: None,
+        })
+    }
+
+    /// The frame (its budgets and last decision).
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// Runs until SIGINT/SIGTERM or `max_frames` frames, in the configured
+    /// release mode.
+    pub fn run(&mut self, max_frames: Option<u64>) -> Result<RunSummary, RunError> {
+        match self.config.frame.release {
+            ReleaseMode::Time => self.run_time_triggered(max_frames),
+            ReleaseMode::Data => {
+                while !termination_requested() && max_frames.is_none_or(|m| self.frame.frames() < m)
+                {
+                    self.step_data_triggered();
+                }
+                Ok(self.summary())
+            }
+        }
+    }
+
+    fn run_time_triggered(&mut self, max_frames: Option<u64>) -> Result<RunSummary, RunError> {
+        let period = self.config.frame.period_ns();
+        let mut release = PeriodicRelease::starting_now(period)?;
+        let mut aligned = false;
+        while !termination_requested() && max_frames.is_none_or(|m| self.frame.frames() < m) {
+            let r = release.wait_next();
+            self.stats.release_jitter.record(r.jitter_ns());
+            self.stats.cycle_slips += r.missed;
+            if r.called_late {
+                self.stats.deadline_misses += 1;
+            }
+            let stamp = self.step(r.scheduled_ns, r.actual_ns, false);
+            if self.config.frame.align_to_scan
+                && !aligned
+                && let Some(stamp) = stamp
+            {
+                release.align_to(
+                    stamp + u64::from(self.config.frame.scan_phase_offset_us) * 1000,
+                );
+                aligned = true;
+            }
+        }
+        Ok(self.summary())
+    }
+
+    /// Lock-step: waits for a scan (at most `data_timeout_periods`), then runs
+    /// one frame. Returns the decision of that frame.
+    pub fn step_data_triggered(&mut self) -> Decision {
+        let period = self.config.frame.period_ns();
+        let timeout = Duration::from_nanos(
+            (period as f64 * self.config.frame.data_timeout_periods) as u64,
+        );
+        if !self.ports.scan.has_samples().unwrap_or(false)
+            && self
+                .ports
+                .scan_listener
+                .timed_wait(|_| {}, timeout)
+                .is_err()
+        {
+            self.stats.ipc_errors += 1;
+        }
+        // Consume any further wake-ups so the next wait really waits.
+        let _ = self.ports.scan_listener.try_wait(|_| {});
+        let start = now_ns();
+        self.step(start, start, true);
+        self.frame.last_decision()
+    }
+
+    /// One frame; returns the stamp of the scan it used, if a new one.
+    fn step(&mut self, release_ns: u64, start_ns: u64, lock_step: bool) -> Option<u64> {
+        let period = self.config.frame.period_ns();
+        // The newest scan, read in place; older queued ones are dropped.
+        let mut newest: Option<Sample<S, ScanSample, ()>> = None;
+        for _ in 0..=SCAN_TOPIC.buffer {
+            match self.ports.scan.receive() {
+                Ok(Some(s)) => newest = Some(s),
+                Ok(None) => break,
+                Err(_) => {
+                    self.stats.ipc_errors += 1;
+                    break;
+                }
+            }
+        }
+        let received_ns = now_ns();
+        let scan: Option<&ScanSample> = newest.as_deref();
+        let fresh = scan.is_some_and(|s| Some(s.seq) != self.last_scan_seq);
+        if let Some(s) = scan {
+            self.last_scan_seq = Some(s.seq);
+        }
+        let mut truth_psi = None;
+        if let Some(truth) = &self.ports.truth {
+            for _ in 0..=TRUTH_TOPIC.buffer {
+                match truth.receive() {
+                    Ok(Some(t)) => {
+                        if scan.is_some_and(|s| s.seq == t.scan_seq) {
+                            truth_psi = Some(t.psi_d_rad);
+                        }
+                    }
+                    _ => break,
+                }
+            }
+        }
+        // Frame clock: the scan's clock in lock-step (simulated time), else
+        // CLOCK_MONOTONIC.
+        self.clock_ns = if lock_step {
+            match scan {
+                Some(s) if fresh => s.stamp_ns,
+                _ => self.clock_ns + period,
+            }
+        } else {
+            start_ns
+        };
+        if fresh && !lock_step && let Some(s) = scan {
+            self.stats
+                .scan_age
+                .record(start_ns.saturating_sub(s.stamp_ns));
+        }
+        let input = FrameInput {
+            now_ns: self.clock_ns,
+            release_ns: if lock_step { self.clock_ns } else { release_ns },
+            scan: if fresh { scan } else { None },
+            scan_received_ns: received_ns,
+            truth_psi_rad: truth_psi,
+        };
+        let mut imu = ImuQueue {
+            subscriber: &self.ports.imu,
+            left: IMU_TOPIC.buffer + 1,
+        };
+
+        let Some(mut loan) = self.ports.outputs.loan() else {
+            // Unreachable (the loan is always returned below); counted, not fatal.
+            self.stats.ipc_errors += 1;
+            return None;
+        };
+        let (command, telemetry) = loan.payloads();
+        let decision = self.frame.run(&input, &mut imu, command, telemetry);
+        self.ports.outputs.publish(loan);
+        if self.ports.command_notifier.notify().is_err() {
+            self.stats.ipc_errors += 1;
+        }
+        if fresh {
+            self.stats
+                .processing_latency
+                .record(now_ns().saturating_sub(received_ns));
+        }
+        self.stats.frame_time.record(now_ns().saturating_sub(start_ns));
+        match decision.mode {
+            Mode::Hover => self.stats.hover_frames += 1,
+            Mode::Degraded => self.stats.degraded_frames += 1,
+            Mode::Nominal => {}
+        }
+        if decision.changed {
+            self.stats.transitions += 1;
+            crate::transition_log::log(self.frame.frames(), &decision);
+        }
+        fresh.then_some(self.clock_ns)
+    }
+
+    /// Counters and percentiles so far (allocates: call outside the loop).
+    pub fn summary(&self) -> RunSummary {
+        let s = &self.stats;
+        let budgets = self.frame.budgets();
+        RunSummary {
+            frames: self.frame.frames(),
+            hover_frames: s.hover_frames,
+            degraded_frames: s.degraded_frames,
+            cycle_slips: s.cycle_slips,
+            deadline_misses: s.deadline_misses,
+            overruns: budgets.total_overruns(),
+            transitions: s.transitions,
+            ipc_errors: s.ipc_errors,
+            release_jitter_us: s.release_jitter.summary(),
+            frame_time_us: s.frame_time.summary(),
+            scan_age_us: s.scan_age.summary(),
+            processing_latency_us: s.processing_latency.summary(),
+            tasks: budgets
+                .iter()
+                .filter_map(|(id, _)| budgets.summary(id))
+                .collect(),
+        }
+    }
+}

@@ -1,0 +1,124 @@
+//! Zero heap allocations per frame: 10 000 lock-step frames of the whole
+//! executive (IPC receive, every task, board loan, write in place, publish) over
+//! inter-process iceoryx2 shared memory, counted by a global allocator.
+
+mod common;
+
+use common::*;
+use iceoryx2::prelude::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use tunnel_executive::Executive;
+use tunnel_ipc::*;
+
+struct Counting;
+
+static ARMED: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if ARMED.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_frames_allocate_nothing() {
+    let p = prefix("alloc");
+    let bus = Bus::<ipc::Service>::open("exec", &p).unwrap();
+    let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
+    let mut plant = IpcPlant::new(&bus);
+    let good = offset_scan();
+    let mut nan = good;
+    nan.top.ranges_m = [f32::NAN; MAX_BEAMS];
+    nan.bottom.ranges_m = [f32::NAN; MAX_BEAMS];
+    // Warm up: first frames, a hover and a recovery (every path once).
+    for k in 0..200 {
+        plant.publish(if (100..110).contains(&k) { nan } else { good }, 0.05);
+        exec.step_data_triggered();
+        plant.drain();
+    }
+    let mut frames = 0;
+    let mut modes = [0u32; 3];
+    for k in 0..10_000u32 {
+        // Every 1000 frames: a burst of bad scans, so Hover, Degraded and
+        // Nominal frames are all counted.
+        let scan = if k % 1000 < 5 { nan } else { good };
+        plant.publish(scan, 0.05);
+        ARMED.store(true, Ordering::SeqCst);
+        let d = exec.step_data_triggered();
+        ARMED.store(false, Ordering::SeqCst);
+        modes[d.mode as usize] += 1;
+        plant.drain();
+        frames += 1;
+    }
+    assert_eq!(frames, 10_000);
+    assert!(modes.iter().all(|m| *m > 0), "every mode was exercised: {modes:?}");
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0, "heap allocations in 10 000 frames");
+}
+
+/// The plant side over `ipc::Service` (same shape as `FakePlant`).
+struct IpcPlant {
+    scan: iceoryx2::port::publisher::Publisher<ipc::Service, ScanSample, ()>,
+    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
+    imu: iceoryx2::port::publisher::Publisher<ipc::Service, ImuSample, ()>,
+    truth: iceoryx2::port::publisher::Publisher<ipc::Service, TruthSample, ()>,
+    outputs: OutputReader<ipc::Service>,
+    seq: u64,
+    stamp_ns: u64,
+}
+
+impl IpcPlant {
+    fn new(bus: &Bus<ipc::Service>) -> Self {
+        Self {
+            scan: bus.publisher(&SCAN_TOPIC).unwrap(),
+            notifier: bus.notifier(SCAN).unwrap(),
+            imu: bus.publisher(&IMU_TOPIC).unwrap(),
+            truth: bus.publisher(&TRUTH_TOPIC).unwrap(),
+            outputs: bus.open_output_board().unwrap(),
+            seq: 0,
+            stamp_ns: 1_000_000_000,
+        }
+    }
+
+    fn publish(&mut self, mut scan: ScanSample, psi: f32) {
+        for k in 1..=4u64 {
+            let mut s = ImuSample::zeroed();
+            s.seq = self.seq * 4 + k;
+            s.stamp_ns = self.stamp_ns + k * 4_166_666;
+            s.accel_mps2 = [0.0, 0.0, 9.806_65];
+            self.imu.send_copy(s).unwrap();
+        }
+        self.seq += 1;
+        self.stamp_ns += 16_666_667;
+        scan.seq = self.seq;
+        scan.stamp_ns = self.stamp_ns;
+        let mut t = TruthSample::zeroed();
+        t.scan_seq = self.seq;
+        t.psi_d_rad = psi;
+        self.truth.send_copy(t).unwrap();
+        self.scan.send_copy(scan).unwrap();
+        self.notifier.notify().unwrap();
+    }
+
+    fn drain(&self) {
+        assert_eq!(self.outputs.command().scan_seq, self.seq, "the command answers the scan");
+        assert_eq!(self.outputs.telemetry().scan_seq, self.seq);
+    }
+}

@@ -1,0 +1,92 @@
+//! A process-local bench for executive tests: publishes synthetic scans, IMU
+//! samples and truth on a `local::Service` bus and reads the commands back.
+
+#![allow(dead_code)]
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_ipc::*;
+use tunnel_tasks::synthetic::SyntheticTunnel;
+
+/// A unique prefix per test (tests of one binary run in parallel threads and
+/// local services are shared by the whole process).
+pub fn prefix(test: &str) -> String {
+    format!("exec-test/{}/{test}", std::process::id())
+}
+
+/// Lock-step configuration flying on ground truth (no CNN weights needed).
+pub fn truth_config(prefix: &str) -> Config {
+    let mut c = Config::default();
+    c.frame.release = Release::Data;
+    c.estimator.primary = Estimator::Truth;
+    c.estimator.cross_check = false;
+    c.ipc.prefix = prefix.to_string();
+    c
+}
+
+/// The plant side of the test bench.
+pub struct FakePlant {
+    pub scan: Publisher<local::Service, ScanSample, ()>,
+    pub scan_notifier: Notifier<local::Service>,
+    pub imu: Publisher<local::Service, ImuSample, ()>,
+    pub truth: Publisher<local::Service, TruthSample, ()>,
+    pub outputs: OutputReader<local::Service>,
+    pub seq: u64,
+    pub imu_seq: u64,
+    pub stamp_ns: u64,
+}
+
+impl FakePlant {
+    /// Opens the plant's ports; the executive must exist (it makes the output board).
+    pub fn new(bus: &Bus<local::Service>) -> Self {
+        Self {
+            scan: bus.publisher(&SCAN_TOPIC).unwrap(),
+            scan_notifier: bus.notifier(SCAN).unwrap(),
+            imu: bus.publisher(&IMU_TOPIC).unwrap(),
+            truth: bus.publisher(&TRUTH_TOPIC).unwrap(),
+            outputs: bus.open_output_board().unwrap(),
+            seq: 0,
+            imu_seq: 0,
+            stamp_ns: 1_000_000_000,
+        }
+    }
+
+    /// Advances 1/60 s, publishes 4 level IMU samples, then `scan` (with its
+    /// seq and stamp set) and its truth ψd.
+    pub fn publish(&mut self, mut scan: ScanSample, psi_d: f32) {
+        let frame_ns = 16_666_667;
+        for k in 1..=4u64 {
+            self.imu_seq += 1;
+            let mut s = ImuSample::zeroed();
+            s.seq = self.imu_seq;
+            s.stamp_ns = self.stamp_ns + k * frame_ns / 4;
+            s.accel_mps2 = [0.0, 0.0, 9.806_65];
+            self.imu.send_copy(s).unwrap();
+        }
+        self.stamp_ns += frame_ns;
+        self.seq += 1;
+        scan.seq = self.seq;
+        scan.stamp_ns = self.stamp_ns;
+        let mut t = TruthSample::zeroed();
+        t.scan_seq = self.seq;
+        t.stamp_ns = self.stamp_ns;
+        t.psi_d_rad = psi_d;
+        self.truth.send_copy(t).unwrap();
+        self.scan.send_copy(scan).unwrap();
+        self.scan_notifier.notify().unwrap();
+    }
+
+    /// The newest command, if the executive has sent one.
+    pub fn newest_command(&self) -> Option<CommandSample> {
+        let c = self.outputs.command();
+        (c.seq > 0).then_some(c)
+    }
+}
+
+/// A scan from 1.4 m left of the axis of a 2 m circular tunnel (outside the
+/// deadband: |c| + rsc = 2.2 m > rc ≈ 1.9 m).
+pub fn offset_scan() -> ScanSample {
+    SyntheticTunnel::circle(2.0).with_offset(1.4, 0.0).scan()
+}

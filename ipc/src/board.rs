@@ -1,0 +1,173 @@
+//! The output board: the executive's command and telemetry as iceoryx2
+//! blackboard entries (shared memory, newest value wins).
+//!
+//! Why not publish–subscribe for outputs: in iceoryx2 0.10 every publisher
+//! loan allocates a small reference-counted handle on the heap (measured by
+//! `executive/tests/alloc.rs`), which the real-time rules forbid on the frame
+//! path. A blackboard entry is loaned, written in place and updated without
+//! any allocation, and "newest command wins" is exactly what a flight
+//! controller wants. Consumers read the newest value and tell new from old by
+//! `seq`; the paired event service (`"{prefix}/command"`) wakes them.
+
+use crate::bus::{Bus, BusError};
+use crate::{CommandSample, TelemetrySample, Zeroed};
+use iceoryx2::port::reader::{EntryHandle, Reader};
+use iceoryx2::port::writer::{EntryHandleMut, EntryValueUninit, Writer};
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::blackboard::PortFactory;
+
+/// Leaf name of the output board.
+pub const OUTPUT_BOARD: &str = "out";
+/// Board key of the newest [`CommandSample`].
+pub const COMMAND_KEY: u64 = 0;
+/// Board key of the newest [`TelemetrySample`].
+pub const TELEMETRY_KEY: u64 = 1;
+/// Most readers of the board (plant or bridge, loggers, monitors).
+const MAX_READERS: usize = 8;
+
+/// The executive's side of the board: the only writer.
+pub struct OutputWriter<S: Service> {
+    command: Option<EntryHandleMut<S, u64, CommandSample>>,
+    telemetry: Option<EntryHandleMut<S, u64, TelemetrySample>>,
+    _writer: Writer<S, u64>,
+    _board: PortFactory<S, u64>,
+}
+
+/// One frame's loan of both entries, written in place.
+pub struct OutputLoan<S: Service> {
+    command: EntryValueUninit<S, u64, CommandSample>,
+    telemetry: EntryValueUninit<S, u64, TelemetrySample>,
+}
+
+impl<S: Service> OutputLoan<S> {
+    /// Both entries (zeroed when loaned), to be filled in place.
+    pub fn payloads(&mut self) -> (&mut CommandSample, &mut TelemetrySample) {
+        // SAFETY: `OutputWriter::loan` zeroed both values, and all-zero bytes
+        // are valid samples (`Zeroed`).
+        unsafe {
+            (
+                self.command.value_mut().assume_init_mut(),
+                self.telemetry.value_mut().assume_init_mut(),
+            )
+        }
+    }
+}
+
+impl<S: Service> OutputWriter<S> {
+    /// Loans both entries for this frame; `None` if a loan is already out.
+    pub fn loan(&mut self) -> Option<OutputLoan<S>> {
+        let (c, t) = (self.command.take()?, self.telemetry.take()?);
+        let mut loan = OutputLoan {
+            command: c.loan_uninit(),
+            telemetry: t.loan_uninit(),
+        };
+        CommandSample::zeroed_in_place(loan.command.value_mut());
+        TelemetrySample::zeroed_in_place(loan.telemetry.value_mut());
+        Some(loan)
+    }
+
+    /// Makes the loaned values visible: telemetry first, then the command,
+    /// so a reader woken by the command finds that frame's telemetry.
+    pub fn publish(&mut self, loan: OutputLoan<S>) {
+        // SAFETY: `loan` zeroed both values, so they are initialised whether
+        // or not the caller wrote them.
+        unsafe {
+            self.telemetry = Some(loan.telemetry.assume_init_and_update());
+            self.command = Some(loan.command.assume_init_and_update());
+        }
+    }
+}
+
+/// A consumer's side of the board.
+pub struct OutputReader<S: Service> {
+    command: EntryHandle<S, u64, CommandSample>,
+    telemetry: EntryHandle<S, u64, TelemetrySample>,
+    _reader: Reader<S, u64>,
+    _board: PortFactory<S, u64>,
+}
+
+impl<S: Service> OutputReader<S> {
+    /// The newest command (seq 0 and Hover before the first frame).
+    pub fn command(&self) -> CommandSample {
+        *self.command.get()
+    }
+
+    /// The newest telemetry (seq 0 before the first frame).
+    pub fn telemetry(&self) -> TelemetrySample {
+        *self.telemetry.get()
+    }
+}
+
+fn port_err(port: &'static str, service: &str, e: impl core::fmt::Debug) -> BusError {
+    BusError::Port {
+        port,
+        service: service.to_string(),
+        detail: format!("{e:?}"),
+    }
+}
+
+impl<S: Service> Bus<S> {
+    /// Creates the output board and its only writer (the executive).
+    pub fn create_output_board(&self) -> Result<OutputWriter<S>, BusError> {
+        let (full, sn) = self.service(OUTPUT_BOARD)?;
+        let board = self
+            .node()
+            .service_builder(&sn)
+            .blackboard_creator::<u64>()
+            .max_readers(MAX_READERS)
+            .add::<CommandSample>(COMMAND_KEY, CommandSample::hover(0, 0, 0, 0))
+            .add::<TelemetrySample>(TELEMETRY_KEY, TelemetrySample::zeroed())
+            .create()
+            .map_err(|e| BusError::Service {
+                service: full.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        let writer = board
+            .writer_builder()
+            .create()
+            .map_err(|e| port_err("writer", &full, e))?;
+        let command = writer
+            .entry::<CommandSample>(&COMMAND_KEY)
+            .map_err(|e| port_err("command entry", &full, e))?;
+        let telemetry = writer
+            .entry::<TelemetrySample>(&TELEMETRY_KEY)
+            .map_err(|e| port_err("telemetry entry", &full, e))?;
+        Ok(OutputWriter {
+            command: Some(command),
+            telemetry: Some(telemetry),
+            _writer: writer,
+            _board: board,
+        })
+    }
+
+    /// Opens the output board of a running executive (an error until it has
+    /// created it).
+    pub fn open_output_board(&self) -> Result<OutputReader<S>, BusError> {
+        let (full, sn) = self.service(OUTPUT_BOARD)?;
+        let board = self
+            .node()
+            .service_builder(&sn)
+            .blackboard_opener::<u64>()
+            .open()
+            .map_err(|e| BusError::Service {
+                service: full.clone(),
+                detail: format!("{e:?}"),
+            })?;
+        let reader = board
+            .reader_builder()
+            .create()
+            .map_err(|e| port_err("reader", &full, e))?;
+        let command = reader
+            .entry::<CommandSample>(&COMMAND_KEY)
+            .map_err(|e| port_err("command entry", &full, e))?;
+        let telemetry = reader
+            .entry::<TelemetrySample>(&TELEMETRY_KEY)
+            .map_err(|e| port_err("telemetry entry", &full, e))?;
+        Ok(OutputReader {
+            command,
+            telemetry,
+            _reader: reader,
+            _board: board,
+        })
+    }
+}

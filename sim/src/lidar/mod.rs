@@ -1,0 +1,185 @@
+//! The two tilted 2D LiDARs: beam geometry from [`LidarConfig`], ray casting against the
+//! [`World`] (parry3d BVH), Gaussian range noise and random dropouts,
+//! written straight into a [`tunnel_ipc::ScanSample`].
+//!
+//! A beam with no return (nothing hit within `range_max_m`, a hit closer than
+//! `range_min_m`, a dropout, or a noisy range leaving the limits) is `f32::NAN`.
+//!
+//! ```
+//! use rand::SeedableRng;
+//! use tunnel_sim::lidar::LidarPair;
+//! use tunnel_sim::tunnel::{generate, Shape, TunnelSpec};
+//! use tunnel_sim::world::World;
+//! let mut spec = TunnelSpec::new(Shape::Straight);
+//! spec.length_m = 20.0;
+//! let world = World::from_tunnel(&generate(&spec).unwrap()).unwrap();
+//! let lidars = LidarPair::paper_default();
+//! let mut scan = tunnel_sim::lidar::empty_scan_sample();
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+//! let pose = world.axis().unwrap().pose_at(10.0);
+//! lidars.cast(&world, &pose, 1_000, 0, &mut rng, &mut scan);
+//! assert_eq!(scan.top.ranges().len(), 360);
+//! assert!(scan.top.ranges().iter().all(|r| r.is_finite()));
+//! ```
+
+mod config;
+
+pub use config::{LidarConfig, LidarConfigError};
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use tunnel_ipc::{LidarScan, ScanSample};
+
+use crate::world::{World, to_parry};
+
+/// One LiDAR with its beam directions precomputed (body frame).
+#[derive(Debug, Clone)]
+pub struct Lidar {
+    config: LidarConfig,
+    directions: Vec<Vector3<f64>>,
+}
+
+impl Lidar {
+    /// Validates `config` and precomputes the beam directions.
+    pub fn new(config: LidarConfig) -> Result<Lidar, LidarConfigError> {
+        config.validate()?;
+        let directions = (0..config.beams)
+            .map(|i| Vector3::from(config.beam_direction(i)))
+            .collect();
+        Ok(Lidar { config, directions })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LidarConfig {
+        &self.config
+    }
+
+    /// Casts every beam from `pose` (world←body) and writes ranges and geometry into `scan`.
+    /// Allocation free; each loop is bounded by the beam count (≤ `MAX_BEAMS`).
+    pub fn cast_into<R: Rng + ?Sized>(
+        &self,
+        world: &World,
+        pose: &Isometry3<f64>,
+        stamp_ns: u64,
+        rng: &mut R,
+        scan: &mut LidarScan,
+    ) {
+        let c = &self.config;
+        scan.stamp_ns = stamp_ns;
+        scan.beam_count = self.directions.len() as u32;
+        scan.angle_min_rad = c.angle_min_rad as f32;
+        scan.angle_increment_rad = c.angle_increment_rad as f32;
+        scan.tilt_rad = c.tilt_rad as f32;
+        scan.mount_offset_m = c.mount_offset_m.map(|v| v as f32);
+        scan.range_min_m = c.range_min_m as f32;
+        scan.range_max_m = c.range_max_m as f32;
+        let origin = pose * Point3::from(c.mount_offset_m);
+        let o = to_parry(&origin.coords);
+        let rot = pose.rotation.to_rotation_matrix();
+        let (min, max) = (c.range_min_m as f32, c.range_max_m as f32);
+        let sigma = c.range_noise_sigma_m as f32;
+        let dropout = c.dropout_probability;
+        for (d, out) in self.directions.iter().zip(scan.ranges_m.iter_mut()) {
+            let dir = to_parry(&(rot * d));
+            let mut r = world.cast_ray_f32(o, dir, max).unwrap_or(f32::NAN);
+            if sigma > 0.0 {
+                r += sigma * rng.sample::<f32, _>(StandardNormal);
+            }
+            if dropout > 0.0 && rng.random::<f64>() < dropout {
+                r = f32::NAN;
+            }
+            *out = if r >= min && r <= max { r } else { f32::NAN };
+        }
+    }
+}
+
+/// The top and bottom LiDARs of the UAV.
+#[derive(Debug, Clone)]
+pub struct LidarPair {
+    /// Above the body, tilted up.
+    pub top: Lidar,
+    /// Below the body, tilted down.
+    pub bottom: Lidar,
+}
+
+impl LidarPair {
+    /// Two LiDARs from their configurations.
+    pub fn new(top: LidarConfig, bottom: LidarConfig) -> Result<LidarPair, LidarConfigError> {
+        Ok(LidarPair {
+            top: Lidar::new(top)?,
+            bottom: Lidar::new(bottom)?,
+        })
+    }
+
+    /// The paper's pair: 360 beams at 1°, ±45°, 60 Hz ([`LidarConfig::default_top`] and
+    /// [`LidarConfig::default_bottom`]).
+    pub fn paper_default() -> LidarPair {
+        LidarPair {
+            top: Lidar::from_valid(LidarConfig::default_top()),
+            bottom: Lidar::from_valid(LidarConfig::default_bottom()),
+        }
+    }
+
+    /// Two Hokuyo UST-10LX (1081 beams over 270° at 0.25°, 40 Hz), tilted ±45°.
+    pub fn hokuyo_ust10lx() -> LidarPair {
+        LidarPair {
+            top: Lidar::from_valid(LidarConfig::hokuyo_ust10lx_top()),
+            bottom: Lidar::from_valid(LidarConfig::hokuyo_ust10lx_bottom()),
+        }
+    }
+
+    /// Casts both LiDARs from `pose` (world←body) into `sample`, in place, with one stamp
+    /// and sequence number. Allocation free.
+    pub fn cast<R: Rng + ?Sized>(
+        &self,
+        world: &World,
+        pose: &Isometry3<f64>,
+        stamp_ns: u64,
+        seq: u64,
+        rng: &mut R,
+        sample: &mut ScanSample,
+    ) {
+        sample.seq = seq;
+        sample.stamp_ns = stamp_ns;
+        self.top
+            .cast_into(world, pose, stamp_ns, rng, &mut sample.top);
+        self.bottom
+            .cast_into(world, pose, stamp_ns, rng, &mut sample.bottom);
+    }
+}
+
+impl Lidar {
+    /// For the built-in configurations, which are valid by construction.
+    fn from_valid(config: LidarConfig) -> Lidar {
+        let directions = (0..config.beams)
+            .map(|i| Vector3::from(config.beam_direction(i)))
+            .collect();
+        Lidar { config, directions }
+    }
+}
+
+/// An all-zero [`LidarScan`] (no beams), to allocate once and fill with [`Lidar::cast_into`].
+pub fn empty_lidar_scan() -> LidarScan {
+    LidarScan {
+        stamp_ns: 0,
+        beam_count: 0,
+        angle_min_rad: 0.0,
+        angle_increment_rad: 0.0,
+        tilt_rad: 0.0,
+        mount_offset_m: [0.0; 3],
+        range_min_m: 0.0,
+        range_max_m: 0.0,
+        ranges_m: [0.0; tunnel_ipc::MAX_BEAMS],
+    }
+}
+
+/// An all-zero [`ScanSample`], to allocate once and fill with [`LidarPair::cast`].
+pub fn empty_scan_sample() -> ScanSample {
+    ScanSample {
+        seq: 0,
+        stamp_ns: 0,
+        top: empty_lidar_scan(),
+        bottom: empty_lidar_scan(),
+    }
+}

@@ -1,0 +1,160 @@
+//! Import of tunnel meshes from OBJ (via `tobj`) and STL (via `stl_io`), ASCII or binary.
+//! Every error names the file.
+
+use std::fs::File;
+use std::io::{BufReader, Cursor};
+use std::path::{Path, PathBuf};
+
+use super::{Mesh, MeshError};
+
+/// Why a mesh file could not be imported.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshImportError {
+    /// The file does not exist or cannot be opened.
+    #[error("cannot open mesh file {path}: {source}")]
+    Missing {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not a well-formed OBJ or STL.
+    #[error("malformed mesh file {path}: {reason}")]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// What the parser reported.
+        reason: String,
+    },
+    /// The file parsed but holds no triangles.
+    #[error("mesh file {path} has no triangles")]
+    NoTriangles {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file holds a NaN or infinite vertex coordinate.
+    #[error("mesh file {path}: vertex {index} is not finite: {value:?}")]
+    NonFiniteVertex {
+        /// The file.
+        path: PathBuf,
+        /// Index of the vertex.
+        index: usize,
+        /// Its coordinates.
+        value: [f64; 3],
+    },
+    /// A face refers to a vertex that does not exist.
+    #[error("mesh file {path}: triangle {index} refers to missing vertex {vertex}")]
+    BadIndex {
+        /// The file.
+        path: PathBuf,
+        /// Index of the triangle.
+        index: usize,
+        /// The missing vertex index.
+        vertex: u32,
+    },
+    /// The file extension is neither `.obj` nor `.stl`.
+    #[error("mesh file {path}: unknown extension (expected .obj or .stl)")]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// Imports an OBJ or STL file, chosen by extension (case-insensitive).
+pub fn read_mesh(path: &Path) -> Result<Mesh, MeshImportError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("obj") => read_obj(path),
+        Some("stl") => read_stl(path),
+        _ => Err(MeshImportError::UnknownFormat {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// Imports every object of an OBJ file as one mesh; polygons are triangulated, points,
+/// lines and materials are ignored.
+pub fn read_obj(path: &Path) -> Result<Mesh, MeshImportError> {
+    let bytes = std::fs::read(path).map_err(|source| MeshImportError::Missing {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let options = tobj::LoadOptions {
+        single_index: false,
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let (models, _materials) =
+        tobj::load_obj_buf(
+            &mut Cursor::new(bytes),
+            &options,
+            |_| Ok(Default::default()),
+        )
+        .map_err(|e| MeshImportError::Malformed {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    let mut mesh = Mesh::default();
+    for model in &models {
+        let m = &model.mesh;
+        let base = mesh.vertices.len() as u32;
+        mesh.vertices
+            .extend(m.positions.chunks_exact(3).map(|p| [p[0], p[1], p[2]]));
+        mesh.triangles.extend(
+            m.indices
+                .chunks_exact(3)
+                .map(|t| [base + t[0], base + t[1], base + t[2]]),
+        );
+    }
+    checked(mesh, path)
+}
+
+/// Imports an STL file (ASCII or binary); vertices shared by position are merged.
+pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
+    let file = File::open(path).map_err(|source| MeshImportError::Missing {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let indexed =
+        stl_io::read_stl(&mut BufReader::new(file)).map_err(|e| MeshImportError::Malformed {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    let vertices = indexed
+        .vertices
+        .iter()
+        .map(|v| [f64::from(v[0]), f64::from(v[1]), f64::from(v[2])])
+        .collect();
+    let mut triangles = Vec::with_capacity(indexed.faces.len());
+    for face in &indexed.faces {
+        let [a, b, c] = face.vertices;
+        triangles.push([a as u32, b as u32, c as u32]);
+    }
+    checked(
+        Mesh {
+            vertices,
+            triangles,
+        },
+        path,
+    )
+}
+
+fn checked(mesh: Mesh, path: &Path) -> Result<Mesh, MeshImportError> {
+    let path = path.to_path_buf();
+    match mesh.validate() {
+        Ok(()) => Ok(mesh),
+        Err(MeshError::NoTriangles) => Err(MeshImportError::NoTriangles { path }),
+        Err(MeshError::NonFiniteVertex { index, value }) => {
+            Err(MeshImportError::NonFiniteVertex { path, index, value })
+        }
+        Err(MeshError::IndexOutOfRange { index, vertex, .. }) => Err(MeshImportError::BadIndex {
+            path,
+            index,
+            vertex,
+        }),
+    }
+}

@@ -1,0 +1,237 @@
+//! Mesh and axis files: OBJ round trip (same mesh, same ray-cast ranges), STL import, and
+//! clear errors for bad files.
+
+use std::path::PathBuf;
+
+use rand::SeedableRng;
+use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
+use tunnel_sim::mesh::{
+    MeshImportError, export_axis_csv, export_obj, read_axis_csv, read_mesh, read_obj, read_stl,
+};
+use tunnel_sim::tunnel::{Shape, Tunnel, TunnelSpec, generate};
+use tunnel_sim::world::World;
+
+struct TempDir(PathBuf);
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("tunnel-sim-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+    fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn rough_tunnel() -> Tunnel {
+    let mut spec = TunnelSpec::new(Shape::S);
+    spec.length_m = 50.0;
+    spec.roughness = 0.25;
+    spec.seed = 21;
+    spec.ring_step_m = 0.4;
+    spec.segments = 32;
+    generate(&spec).unwrap()
+}
+
+/// Noise-free ranges of both LiDARs at poses along the axis.
+fn ranges(world: &World, tunnel: &Tunnel) -> Vec<f32> {
+    let mut top = LidarConfig::default_top();
+    top.range_noise_sigma_m = 0.0;
+    let mut bottom = LidarConfig::default_bottom();
+    bottom.range_noise_sigma_m = 0.0;
+    let lidars = LidarPair::new(top, bottom).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut scan = empty_scan_sample();
+    let mut out = Vec::new();
+    for s in [5.0, 17.0, 25.0, 33.3, 45.0] {
+        lidars.cast(world, &tunnel.axis.pose_at(s), 0, 0, &mut rng, &mut scan);
+        out.extend_from_slice(scan.top.ranges());
+        out.extend_from_slice(scan.bottom.ranges());
+    }
+    out
+}
+
+#[test]
+fn obj_round_trip_is_exact_and_casts_the_same_ranges() {
+    let dir = TempDir::new("obj");
+    let tunnel = rough_tunnel();
+    let obj = dir.file("t.obj");
+    let csv = dir.file("t.csv");
+    export_obj(&tunnel.mesh, &obj).unwrap();
+    export_axis_csv(&tunnel.axis, &csv).unwrap();
+    let mesh = read_obj(&obj).unwrap();
+    assert_eq!(mesh.vertices.len(), tunnel.mesh.vertices.len());
+    assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
+    // tobj renumbers vertices in order of first use; triangles keep their order, and every
+    // triangle's corners come back bit-exact.
+    let corners = |m: &tunnel_sim::mesh::Mesh| -> Vec<u64> {
+        m.triangles
+            .iter()
+            .flat_map(|t| {
+                t.iter()
+                    .flat_map(|&i| m.vertices[i as usize].map(f64::to_bits))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    assert!(
+        corners(&mesh) == corners(&tunnel.mesh),
+        "triangle corners differ"
+    );
+    let axis = read_axis_csv(&csv, false).unwrap();
+    assert_eq!(axis.samples().len(), tunnel.axis.samples().len());
+    assert!((axis.length_m() - tunnel.axis.length_m()).abs() < 1e-6);
+    let a = ranges(&World::from_tunnel(&tunnel).unwrap(), &tunnel);
+    let imported = World::new(&mesh, Some(axis)).unwrap();
+    let b = ranges(&imported, &tunnel);
+    assert_eq!(a.len(), 5 * 720);
+    assert!(a.iter().all(|r| r.is_finite()));
+    assert_eq!(
+        a.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|r| r.to_bits()).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn stl_import_casts_the_same_ranges() {
+    let dir = TempDir::new("stl");
+    let tunnel = rough_tunnel();
+    let path = dir.file("t.stl");
+    let triangles: Vec<stl_io::Triangle> = tunnel
+        .mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let v = t.map(|i| {
+                let p = tunnel.mesh.vertices[i as usize];
+                stl_io::Vertex::new([p[0] as f32, p[1] as f32, p[2] as f32])
+            });
+            stl_io::Triangle {
+                normal: stl_io::Normal::new([0.0, 0.0, 0.0]),
+                vertices: v,
+            }
+        })
+        .collect();
+    let mut file = std::fs::File::create(&path).unwrap();
+    stl_io::write_stl(&mut file, triangles.iter()).unwrap();
+    drop(file);
+    let mesh = read_mesh(&path).unwrap();
+    assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
+    // STL stores f32: ranges agree to f32 rounding. Without an axis file the world has no axis.
+    let world = World::new(&mesh, None).unwrap();
+    assert!(world.axis().is_none());
+    assert!(
+        world
+            .require_axis()
+            .unwrap_err()
+            .to_string()
+            .contains("unavailable")
+    );
+    let a = ranges(&World::from_tunnel(&tunnel).unwrap(), &tunnel);
+    let b = ranges(&world, &tunnel);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    assert!(worst < 1e-4, "worst range difference {worst}");
+}
+
+#[test]
+fn bad_files_are_clear_errors() {
+    let dir = TempDir::new("bad");
+    let missing = dir.file("missing.obj");
+    let err = read_obj(&missing).unwrap_err();
+    assert!(matches!(err, MeshImportError::Missing { .. }));
+    assert!(err.to_string().contains("missing.obj"), "{err}");
+    assert!(
+        read_stl(&dir.file("missing.stl"))
+            .unwrap_err()
+            .to_string()
+            .contains("missing.stl")
+    );
+
+    let malformed = dir.file("malformed.obj");
+    std::fs::write(&malformed, "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let err = read_obj(&malformed).unwrap_err();
+    assert!(matches!(err, MeshImportError::Malformed { .. }), "{err}");
+    assert!(err.to_string().contains("malformed.obj"));
+
+    let bad_index = dir.file("bad_index.obj");
+    std::fs::write(&bad_index, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    let err = read_obj(&bad_index).unwrap_err();
+    assert!(err.to_string().contains("bad_index.obj"), "{err}");
+
+    let empty = dir.file("empty.obj");
+    std::fs::write(&empty, "# nothing\nv 0 0 0\nv 1 0 0\n").unwrap();
+    let err = read_obj(&empty).unwrap_err();
+    assert!(matches!(err, MeshImportError::NoTriangles { .. }), "{err}");
+    assert!(err.to_string().contains("empty.obj"));
+
+    let nan = dir.file("nan.obj");
+    std::fs::write(&nan, "v 0 0 0\nv NaN 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let err = read_obj(&nan).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            MeshImportError::NonFiniteVertex { index: 1, .. } | MeshImportError::Malformed { .. }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("nan.obj"));
+
+    let garbage = dir.file("garbage.stl");
+    std::fs::write(
+        &garbage,
+        b"solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0\n",
+    )
+    .unwrap();
+    let err = read_stl(&garbage).unwrap_err();
+    assert!(matches!(err, MeshImportError::Malformed { .. }), "{err}");
+    assert!(err.to_string().contains("garbage.stl"));
+
+    let other = dir.file("mesh.ply");
+    std::fs::write(&other, "ply\n").unwrap();
+    assert!(matches!(
+        read_mesh(&other),
+        Err(MeshImportError::UnknownFormat { .. })
+    ));
+
+    let axis = dir.file("axis.csv");
+    std::fs::write(&axis, "x,y,z\n0,0,0\n1,0\n").unwrap();
+    let err = read_axis_csv(&axis, false).unwrap_err().to_string();
+    assert!(err.contains("axis.csv") && err.contains("line 3"), "{err}");
+    std::fs::write(&axis, "0,0,0\n").unwrap();
+    assert!(
+        read_axis_csv(&axis, false)
+            .unwrap_err()
+            .to_string()
+            .contains("at least two")
+    );
+    std::fs::write(&axis, "0,0,0\ninf,0,0\n").unwrap();
+    assert!(
+        read_axis_csv(&axis, false)
+            .unwrap_err()
+            .to_string()
+            .contains("not finite")
+    );
+}
+
+#[test]
+fn imported_axis_without_radius_and_with_coarse_points() {
+    let dir = TempDir::new("axis");
+    let path = dir.file("axis.csv");
+    std::fs::write(&path, "# straight\n0,0,1\n10,0,1\n20,0,1\n").unwrap();
+    let axis = read_axis_csv(&path, false).unwrap();
+    assert_eq!(axis.samples()[1].radius_m, None);
+    let q = axis.nearest(&nalgebra::Point3::new(13.0, -0.5, 1.25));
+    assert!(
+        (q.s_m - 13.0).abs() < 1e-9
+            && (q.lateral_m + 0.5).abs() < 1e-9
+            && (q.vertical_m - 0.25).abs() < 1e-9
+    );
+}

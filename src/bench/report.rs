@@ -1,0 +1,290 @@
+//! The flight report: what `tunnel fly` prints and writes as JSON.
+
+use super::plant_loop::{FlightRecord, Row};
+use serde::Serialize;
+
+/// Max and RMS of a quantity.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
+pub struct MaxRms {
+    /// Largest absolute value.
+    pub max: f64,
+    /// Root mean square.
+    pub rms: f64,
+}
+
+/// Latency percentiles, µs.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
+pub struct LatencyUs {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+/// The JSON report of one flight.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct FlightReport {
+    /// Scenario name (or mesh file).
+    pub scenario: String,
+    /// Constant speed of a speed trial, m/s; null when the speed law applies.
+    pub speed_mps: Option<f64>,
+    /// The end condition was reached.
+    pub completed: bool,
+    /// Contacts of the airframe with the walls (0 or 1: a contact ends the flight).
+    pub collisions: u32,
+    /// Distance flown along the axis (or flown, without an axis), m.
+    pub distance_m: f64,
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// distance_m / duration_s, m/s.
+    pub avg_speed_mps: f64,
+    /// |true ψd| after take-off (the first second), rad.
+    pub heading_error_rad: MaxRms,
+    /// Distance from the axis (lateral), after take-off, m.
+    pub lateral_error_m: MaxRms,
+    /// Smallest distance from the airframe's centre to a wall, m.
+    pub min_clearance_m: f64,
+    /// Laps completed (closed circuits).
+    pub laps: u32,
+    /// RMS distance of each lap's crossing point to the mean crossing point,
+    /// at stations every 0.5 m of axis (closed circuits, ≥ 2 laps), m.
+    pub lap_spread_m: Option<f64>,
+    /// Frames (scans) flown.
+    pub frames: u64,
+    /// Executive frames in Hover.
+    pub hover_frames: u64,
+    /// Executive frames in Degraded.
+    pub degraded_frames: u64,
+    /// Task executions over budget in the executive (from its summary).
+    pub overruns: Option<u64>,
+    /// Scan published → its command received by the plant (wall clock), µs.
+    pub latency_us: LatencyUs,
+    /// The ψd source the executive flew with.
+    pub yaw_estimator: String,
+    /// Simulated seconds per wall second.
+    pub speedup: f64,
+    /// Why the flight ended.
+    pub ended_by: String,
+    /// Crash position (m) and time (s), if any.
+    pub crash: Option<([f64; 3], f64)>,
+    /// Seconds the plant's own command watchdog held position.
+    pub plant_held_s: f64,
+    /// Scans the executive did not answer in time (lock-step).
+    pub unanswered_scans: u64,
+}
+
+fn max_rms(values: impl Iterator<Item = f64>) -> MaxRms {
+    let (mut max, mut sum2, mut n) = (0.0f64, 0.0f64, 0usize);
+    for v in values.filter(|v| v.is_finite()) {
+        max = max.max(v.abs());
+        sum2 += v * v;
+        n += 1;
+    }
+    MaxRms {
+        max: if n > 0 { max } else { f64::NAN },
+        rms: if n > 0 { (sum2 / n as f64).sqrt() } else { f64::NAN },
+    }
+}
+
+/// Lap-to-lap spread (see [`FlightReport::lap_spread_m`]).
+pub fn lap_spread(rows: &[Row], lap_length_m: f64) -> Option<f64> {
+    const STATION_M: f64 = 0.5;
+    if !(lap_length_m.is_finite() && lap_length_m > 0.0) {
+        return None;
+    }
+    let stations = (lap_length_m / STATION_M).ceil() as usize;
+    // First crossing of each station in each lap: (lap, lateral, vertical).
+    let mut crossings: Vec<Vec<(usize, f64, f64)>> = vec![Vec::new(); stations];
+    for r in rows.iter().filter(|r| r.progress_m >= 0.0 && r.s_m.is_finite()) {
+        let lap = (r.progress_m / lap_length_m).floor() as usize;
+        let st = ((r.s_m / STATION_M) as usize).min(stations - 1);
+        if !crossings[st].iter().any(|c| c.0 == lap) {
+            crossings[st].push((lap, r.lateral_m, r.vertical_m));
+        }
+    }
+    let (mut sum2, mut n) = (0.0, 0usize);
+    for c in crossings.iter().filter(|c| c.len() >= 2) {
+        let k = c.len() as f64;
+        let my = c.iter().map(|x| x.1).sum::<f64>() / k;
+        let mz = c.iter().map(|x| x.2).sum::<f64>() / k;
+        for x in c {
+            sum2 += (x.1 - my).powi(2) + (x.2 - mz).powi(2);
+            n += 1;
+        }
+    }
+    (n > 0).then(|| (sum2 / n as f64).sqrt())
+}
+
+impl FlightReport {
+    /// Builds the report from the plant's record.
+    pub fn new(
+        scenario: &str,
+        speed_mps: Option<f64>,
+        yaw_estimator: &str,
+        lap_length_m: Option<f64>,
+        rec: &FlightRecord,
+        overruns: Option<u64>,
+    ) -> FlightReport {
+        let rows = &rec.rows;
+        let duration_s = rows.last().map_or(0.0, |r| r.t_s);
+        let distance_m = rows.last().map_or(0.0, |r| r.progress_m);
+        let flying = || rows.iter().filter(|r| r.t_s > 1.0);
+        let lat = |us: f64| us / 1000.0;
+        FlightReport {
+            scenario: scenario.to_string(),
+            speed_mps,
+            completed: rec.completed,
+            collisions: u32::from(rec.crash.is_some()),
+            distance_m,
+            duration_s,
+            avg_speed_mps: if duration_s > 0.0 {
+                distance_m / duration_s
+            } else {
+                0.0
+            },
+            heading_error_rad: max_rms(flying().map(|r| r.psi_d_rad)),
+            lateral_error_m: max_rms(flying().map(|r| r.lateral_m)),
+            min_clearance_m: rows
+                .iter()
+                .map(|r| r.clearance_m)
+                .fold(f64::INFINITY, f64::min),
+            laps: rec.laps,
+            lap_spread_m: if rec.laps >= 2 {
+                lap_length_m.and_then(|l| lap_spread(rows, l))
+            } else {
+                None
+            },
+            frames: rows.len() as u64,
+            hover_frames: rec.hover_frames,
+            degraded_frames: rec.degraded_frames,
+            overruns,
+            latency_us: LatencyUs {
+                p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
+                p99: lat(rec.latency.value_at_quantile_ns(0.99) as f64),
+                max: lat(rec.latency.max_ns() as f64),
+            },
+            yaw_estimator: yaw_estimator.to_string(),
+            speedup: rec.speedup,
+            ended_by: rec.ended_by.to_string(),
+            crash: rec.crash,
+            plant_held_s: rec.plant_held_s,
+            unanswered_scans: rec.unanswered,
+        }
+    }
+
+    /// A short human-readable table.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let mut row = |k: &str, v: String| s.push_str(&format!("  {k:<22} {v}\n"));
+        row("scenario", self.scenario.clone());
+        row("yaw estimator", self.yaw_estimator.clone());
+        row(
+            "speed",
+            self.speed_mps
+                .map_or("speed law".into(), |v| format!("{v:.1} m/s constant")),
+        );
+        row("completed", format!("{} ({})", self.completed, self.ended_by));
+        row("collisions", self.collisions.to_string());
+        row("distance", format!("{:.1} m in {:.1} s", self.distance_m, self.duration_s));
+        row("average speed", format!("{:.2} m/s", self.avg_speed_mps));
+        row(
+            "heading error",
+            format!(
+                "max {:.3} rad, rms {:.3} rad",
+                self.heading_error_rad.max, self.heading_error_rad.rms
+            ),
+        );
+        row(
+            "lateral error",
+            format!(
+                "max {:.2} m, rms {:.2} m",
+                self.lateral_error_m.max, self.lateral_error_m.rms
+            ),
+        );
+        row("min clearance", format!("{:.2} m", self.min_clearance_m));
+        if self.laps > 0 {
+            row(
+                "laps",
+                format!(
+                    "{} (spread {})",
+                    self.laps,
+                    self.lap_spread_m
+                        .map_or("n/a".into(), |v| format!("{v:.3} m"))
+                ),
+            );
+        }
+        row(
+            "frames",
+            format!(
+                "{} ({} hover, {} degraded)",
+                self.frames, self.hover_frames, self.degraded_frames
+            ),
+        );
+        row(
+            "overruns",
+            self.overruns.map_or("n/a".into(), |v| v.to_string()),
+        );
+        row(
+            "latency",
+            format!(
+                "p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+                self.latency_us.p50, self.latency_us.p99, self.latency_us.max
+            ),
+        );
+        row("speed-up", format!("{:.1}× real time", self.speedup));
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64, s: f64, progress: f64, lat: f64) -> Row {
+        Row {
+            t_s: t,
+            position_m: [0.0; 3],
+            speed_mps: 1.0,
+            psi_d_rad: 0.1,
+            lateral_m: lat,
+            vertical_m: 0.0,
+            clearance_m: 1.0,
+            progress_m: progress,
+            s_m: s,
+            mode: 0,
+            plant_hold: false,
+            rc_m: 1.0,
+            psi_est_rad: 0.1,
+        }
+    }
+
+    #[test]
+    fn identical_laps_have_no_spread_and_offset_laps_do() {
+        let len = 10.0;
+        let mut same = Vec::new();
+        let mut shifted = Vec::new();
+        for lap in 0..3 {
+            for k in 0..40 {
+                let s = k as f64 * 0.25;
+                let p = lap as f64 * len + s;
+                same.push(row(p, s, p, 0.2));
+                shifted.push(row(p, s, p, if lap == 1 { 0.3 } else { 0.0 }));
+            }
+        }
+        assert!(lap_spread(&same, len).unwrap() < 1e-12);
+        let spread = lap_spread(&shifted, len).unwrap();
+        // Crossings 0, 0.3, 0 → mean 0.1 → deviations 0.1, 0.2, 0.1.
+        let expected = ((0.01 + 0.04 + 0.01) / 3.0f64).sqrt();
+        assert!((spread - expected).abs() < 1e-9, "{spread}");
+    }
+
+    #[test]
+    fn max_rms_ignores_nan() {
+        let m = max_rms([3.0, -4.0, f64::NAN].into_iter());
+        assert_eq!(m.max, 4.0);
+        assert!((m.rms - 12.5f64.sqrt()).abs() < 1e-12);
+        assert!(max_rms([f64::NAN].into_iter()).max.is_nan());
+    }
+}

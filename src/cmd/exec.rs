@@ -1,0 +1,117 @@
+//! `tunnel exec`: the executive alone, for deployment on the companion board
+//! or against an external hardware-in-the-loop plant.
+
+use anyhow::{Context, Result};
+use iceoryx2::prelude::*;
+use std::path::PathBuf;
+use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_executive::{Executive, signals};
+use tunnel_ipc::Bus;
+
+/// Arguments of `tunnel exec`.
+#[derive(Debug, clap::Args)]
+pub struct ExecArgs {
+    /// Configuration file (TOML); defaults apply without it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override `ipc.prefix`.
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Override `frame.release`.
+    #[arg(long, value_enum)]
+    pub release: Option<ReleaseArg>,
+    /// Override `estimator.primary`.
+    #[arg(long, value_enum)]
+    pub estimator: Option<EstimatorArg>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Write the run summary (counters, percentiles, budgets) as JSON here on exit.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+}
+
+/// `--release`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ReleaseArg {
+    /// Time-triggered at the configured rate.
+    Time,
+    /// Lock-step: a frame per scan.
+    Data,
+}
+
+/// `--estimator`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimatorArg {
+    /// The yaw CNN.
+    Cnn,
+    /// The geometric estimator.
+    Geometric,
+    /// Simulator ground truth (bench only).
+    Truth,
+}
+
+impl EstimatorArg {
+    /// The configuration value.
+    pub fn estimator(self) -> Estimator {
+        match self {
+            Self::Cnn => Estimator::Cnn,
+            Self::Geometric => Estimator::Geometric,
+            Self::Truth => Estimator::Truth,
+        }
+    }
+}
+
+/// Loads the configuration and applies the command-line overrides.
+pub fn load_config(args: &ExecArgs) -> Result<Config> {
+    let mut cfg = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    if let Some(p) = &args.prefix {
+        cfg.ipc.prefix = p.clone();
+    }
+    if let Some(r) = args.release {
+        cfg.frame.release = match r {
+            ReleaseArg::Time => Release::Time,
+            ReleaseArg::Data => Release::Data,
+        };
+    }
+    if let Some(e) = args.estimator {
+        cfg.estimator.primary = e.estimator();
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// Runs the executive until SIGINT/SIGTERM (or `--frames`).
+pub fn run(args: &ExecArgs) -> Result<()> {
+    signals::install_termination_handler();
+    let cfg = load_config(args)?;
+    let bus = Bus::<ipc::Service>::open("tunnel-exec", &cfg.ipc.prefix)?;
+    let mut exec = Executive::new(cfg.clone(), &bus)
+        .with_context(|| "building the executive".to_string())?;
+    let rt = tunnel_timing::rt::apply(&cfg.rt)?;
+    for w in &rt.warnings {
+        tracing::warn!("real-time setup: {w}");
+    }
+    tracing::info!(
+        prefix = %cfg.ipc.prefix,
+        release = ?cfg.frame.release,
+        estimator = cfg.estimator.primary.name(),
+        "executive running"
+    );
+    let summary = exec.run(args.frames)?;
+    tracing::info!(
+        frames = summary.frames,
+        hover = summary.hover_frames,
+        overruns = summary.overruns,
+        "executive stopped"
+    );
+    if let Some(path) = &args.summary {
+        let json = serde_json::json!({ "summary": summary, "rt": rt });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

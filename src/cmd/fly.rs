@@ -1,0 +1,242 @@
+//! `tunnel fly`: the closed-loop bench. Starts the simulator plant and the
+//! executive as two separate processes that talk only through iceoryx2
+//! shared memory, flies the course, stops both and reports.
+
+use crate::bench::plant_loop::Row;
+use crate::bench::report::FlightReport;
+use crate::cmd::exec::EstimatorArg;
+use crate::cmd::sim::CourseArgs;
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tunnel_executive::config::{Config, Release};
+
+/// Arguments of `tunnel fly`.
+#[derive(Debug, clap::Args)]
+pub struct FlyArgs {
+    /// The course.
+    #[command(flatten)]
+    pub course: CourseArgs,
+    /// Fly at this constant speed, m/s (vmin = vmax = V; the watchdog may
+    /// still slow it). Without it the preset's speed law applies.
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Where ψd comes from.
+    #[arg(long, value_enum, default_value = "cnn")]
+    pub estimator: EstimatorArg,
+    /// Run at 60 Hz wall clock (time-triggered executive) instead of lock-step.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Executive configuration to start from (TOML).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed of sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Turn sensor noise off.
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Stop after this much simulated time, s (default: long enough for the course).
+    #[arg(long)]
+    pub max_time: Option<f64>,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Draw the flight (top view coloured by speed, circle C, heading error) as SVG here.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// A child process killed when dropped (so a failed bench leaves nothing running).
+struct Reaped(Option<Child>);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn terminate(child: &mut Reaped, grace: Duration) -> Result<()> {
+    let Some(c) = child.0.as_mut() else {
+        return Ok(());
+    };
+    // SAFETY: plain kill(2) on our own child's pid.
+    unsafe {
+        libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let start = Instant::now();
+    while start.elapsed() < grace {
+        if let Some(status) = c.try_wait()? {
+            child.0 = None;
+            if !status.success() {
+                bail!("the executive exited with {status}");
+            }
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    bail!("the executive did not stop within {grace:?} of SIGTERM")
+}
+
+/// The executive's configuration for this flight.
+fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Config> {
+    let mut cfg = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    cfg.ipc.prefix = prefix.to_string();
+    cfg.frame.release = if args.realtime {
+        Release::Time
+    } else {
+        Release::Data
+    };
+    cfg.estimator.primary = args.estimator.estimator();
+    // The CNN is cross-checked by the geometric estimator; the other two fly alone.
+    cfg.estimator.cross_check = args.estimator == EstimatorArg::Cnn;
+    let (vmax, vmin) = match args.speed {
+        Some(v) => {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("--speed must be a positive speed in m/s");
+            }
+            (v, v)
+        }
+        None => speed_law,
+    };
+    cfg.control.vmax_mps = vmax as f32;
+    cfg.control.vmin_mps = vmin as f32;
+    cfg.health.degraded_speed_mps = cfg.health.degraded_speed_mps.min(vmin as f32);
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// Runs the bench.
+pub fn run(args: &FlyArgs) -> Result<()> {
+    let course = args.course.course()?;
+    let flight = crate::bench::flight::Flight::new(&course, args.course.laps)?;
+    let lap_len = flight.world.axis().filter(|a| a.is_closed()).map(|a| a.length_m());
+    let prefix = format!(
+        "fly/{}/{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    );
+    let dir = std::env::temp_dir().join(prefix.replace('/', "-"));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let cfg = exec_config(args, &prefix, flight.speed_law)?;
+    let cfg_path = dir.join("exec.toml");
+    std::fs::write(&cfg_path, cfg.to_toml())?;
+    let summary_path = dir.join("exec-summary.json");
+    let record_path = dir.join("flight.json");
+    let exe = std::env::current_exe().context("locating the tunnel executable")?;
+
+    let mut exec = Reaped(Some(
+        Command::new(&exe)
+            .arg("exec")
+            .arg("--config")
+            .arg(&cfg_path)
+            .arg("--summary")
+            .arg(&summary_path)
+            .stdout(Stdio::null())
+            .spawn()
+            .context("starting the executive process")?,
+    ));
+    let min_speed = args.speed.unwrap_or(flight.speed_law.1).max(0.5);
+    let distance = match flight.end {
+        crate::bench::flight::End::Distance(d) | crate::bench::flight::End::Flown(d) => d,
+        crate::bench::flight::End::Laps(l) => {
+            f64::from(l) * lap_len.unwrap_or(100.0)
+        }
+    };
+    let max_time = args.max_time.unwrap_or(30.0 + 2.0 * distance / min_speed);
+    let mut sim_cmd = Command::new(&exe);
+    sim_cmd
+        .arg("sim")
+        .args(course_args(&args.course))
+        .arg("--prefix")
+        .arg(&prefix)
+        .arg("--seed")
+        .arg(args.seed.to_string())
+        .arg("--max-time")
+        .arg(max_time.to_string())
+        .arg("--record")
+        .arg(&record_path)
+        .stdout(Stdio::null());
+    if args.realtime {
+        sim_cmd.arg("--realtime");
+    }
+    if args.no_noise {
+        sim_cmd.arg("--no-noise");
+    }
+    let mut sim = Reaped(Some(sim_cmd.spawn().context("starting the plant process")?));
+    let status = sim.0.as_mut().map(|c| c.wait()).transpose()?;
+    sim.0 = None;
+    terminate(&mut exec, Duration::from_secs(10))?;
+    match status {
+        Some(s) if s.success() => {}
+        Some(s) => bail!("the plant process exited with {s}"),
+        None => bail!("the plant process was not started"),
+    }
+
+    let (mut report, rows) = read_record(&record_path)?;
+    report.scenario = flight.name.clone();
+    report.speed_mps = args.speed;
+    report.yaw_estimator = cfg.estimator.primary.name().to_string();
+    report.overruns = read_overruns(&summary_path);
+    let _ = lap_len;
+    println!("{}", report.table());
+    if let Some(path) = &args.report {
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.plot {
+        crate::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}
+
+fn course_args(c: &CourseArgs) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(s) = &c.scenario {
+        v.extend(["--scenario".to_string(), s.clone()]);
+    }
+    if let Some(m) = &c.mesh {
+        v.extend(["--mesh".to_string(), m.display().to_string()]);
+    }
+    if let Some(a) = &c.axis {
+        v.extend(["--axis".to_string(), a.display().to_string()]);
+    }
+    if let Some(s) = &c.start {
+        v.push("--start".to_string());
+        v.push(s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
+    }
+    v.extend(["--distance".to_string(), c.distance.to_string()]);
+    if let Some(l) = c.laps {
+        v.extend(["--laps".to_string(), l.to_string()]);
+    }
+    v
+}
+
+fn read_record(path: &Path) -> Result<(FlightReport, Vec<Row>)> {
+    #[derive(serde::Deserialize)]
+    struct Record {
+        report: FlightReport,
+        rows: Vec<Row>,
+    }
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the flight record {}", path.display()))?;
+    let r: Record = serde_json::from_str(&text)
+        .with_context(|| format!("parsing the flight record {}", path.display()))?;
+    Ok((r.report, r.rows))
+}
+
+fn read_overruns(path: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["summary"]["overruns"].as_u64()
+}

@@ -1,0 +1,207 @@
+//! `tunnel gen`: generate a tunnel and write its mesh (OBJ), its axis (CSV) and a top-view
+//! plot (SVG).
+//!
+//! ```text
+//! tunnel gen --shape double-s --radius 2 --section horseshoe --out ds.obj --axis ds.csv --plot ds.svg
+//! tunnel gen --shape nodes --nodes mine.toml --roughness 0.2 --seed 3 --out mine.obj
+//! tunnel gen --scenario rough-triple-s --out rough.obj --plot rough.svg
+//! ```
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use tunnel_sim::mesh::{export_axis_csv, export_obj};
+use tunnel_sim::scenario::Scenario;
+use tunnel_sim::tunnel::{NodeList, Section, Shape, TunnelSpec, generate};
+use tunnel_sim::world::World;
+
+use crate::plot::{TopView, write_top_view_svg};
+
+/// Axis shapes of `--shape`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShapeArg {
+    /// Straight along +x.
+    Straight,
+    /// One bend.
+    Curve,
+    /// Two opposite bends.
+    S,
+    /// Four alternating bends.
+    DoubleS,
+    /// Six alternating bends.
+    TripleS,
+    /// Figure-eight circuit (passes cross one above the other).
+    Eight,
+    /// Grown from the seed with bounded curvature.
+    Random,
+    /// Through the nodes of `--nodes FILE` (TOML or CSV).
+    Nodes,
+}
+
+/// Cross-sections of `--section`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SectionArg {
+    /// Circle of the radius.
+    Circular,
+    /// Circle cut by a flat floor (`--floor-depth`, default 0.7 × radius, below the axis).
+    Horseshoe,
+}
+
+/// Arguments of `tunnel gen`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GenArgs {
+    /// Shape of the axis.
+    #[arg(long, value_enum, required_unless_present = "scenario")]
+    pub shape: Option<ShapeArg>,
+    /// Use a named scenario's tunnel instead (straight, double-s, eight, rough-triple-s, bent).
+    #[arg(long, conflicts_with_all = ["shape", "nodes"])]
+    pub scenario: Option<String>,
+    /// Node file (TOML or CSV) for `--shape nodes`.
+    #[arg(long, required_if_eq("shape", "nodes"))]
+    pub nodes: Option<PathBuf>,
+    /// Wall radius, m.
+    #[arg(long)]
+    pub radius: Option<f64>,
+    /// Cross-section.
+    #[arg(long, value_enum)]
+    pub section: Option<SectionArg>,
+    /// Floor depth below the axis for the horseshoe section, m.
+    #[arg(long)]
+    pub floor_depth: Option<f64>,
+    /// Roughness: peak wall displacement as a fraction of the radius (0–0.5).
+    #[arg(long)]
+    pub roughness: Option<f64>,
+    /// Seed of the roughness noise and of the random shape.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Axis length, m (one lap for eight; default per shape).
+    #[arg(long)]
+    pub length: Option<f64>,
+    /// Heading change of each bend, degrees (curve, s, double-s, triple-s).
+    #[arg(long)]
+    pub turn_deg: Option<f64>,
+    /// Spacing of the mesh's vertex rings, m.
+    #[arg(long)]
+    pub ring_step: Option<f64>,
+    /// Vertices per ring.
+    #[arg(long)]
+    pub segments: Option<usize>,
+    /// Leave the ends of an open tunnel open instead of capping them.
+    #[arg(long)]
+    pub open_ends: bool,
+    /// Mesh output (Wavefront OBJ).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Axis output (CSV, one `x,y,z` per line).
+    #[arg(long)]
+    pub axis: Option<PathBuf>,
+    /// Top-view plot output (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+impl GenArgs {
+    /// The tunnel spec these arguments describe.
+    pub fn spec(&self) -> Result<TunnelSpec> {
+        let mut spec = if let Some(name) = &self.scenario {
+            Scenario::by_name(name)?.spec
+        } else {
+            let shape = match self.shape {
+                Some(ShapeArg::Straight) => Shape::Straight,
+                Some(ShapeArg::Curve) => Shape::Curve,
+                Some(ShapeArg::S) => Shape::S,
+                Some(ShapeArg::DoubleS) => Shape::DoubleS,
+                Some(ShapeArg::TripleS) => Shape::TripleS,
+                Some(ShapeArg::Eight) => Shape::Eight,
+                Some(ShapeArg::Random) => Shape::Random,
+                Some(ShapeArg::Nodes) => {
+                    let Some(path) = &self.nodes else {
+                        bail!("--shape nodes needs --nodes FILE")
+                    };
+                    Shape::Nodes(NodeList::read(path)?)
+                }
+                None => bail!("give --shape or --scenario"),
+            };
+            TunnelSpec::new(shape)
+        };
+        if let Some(r) = self.radius {
+            spec.radius_m = r;
+        }
+        match self.section {
+            Some(SectionArg::Circular) => spec.section = Section::Circular,
+            Some(SectionArg::Horseshoe) => {
+                let floor_depth_m = self.floor_depth.unwrap_or(0.7 * spec.radius_m);
+                spec.section = Section::Horseshoe { floor_depth_m };
+            }
+            None => {
+                if let (Some(d), Section::Horseshoe { .. }) = (self.floor_depth, spec.section) {
+                    spec.section = Section::Horseshoe { floor_depth_m: d };
+                }
+            }
+        }
+        if let Some(x) = self.roughness {
+            spec.roughness = x;
+        }
+        if let Some(s) = self.seed {
+            spec.seed = s;
+        }
+        if let Some(l) = self.length {
+            spec.length_m = l;
+        }
+        if let Some(t) = self.turn_deg {
+            spec.turn_deg = t;
+        }
+        if let Some(r) = self.ring_step {
+            spec.ring_step_m = r;
+        }
+        if let Some(n) = self.segments {
+            spec.segments = n;
+        }
+        if self.open_ends {
+            spec.cap_ends = false;
+        }
+        Ok(spec)
+    }
+}
+
+/// Generates the tunnel and writes the requested files.
+pub fn run(args: &GenArgs) -> Result<()> {
+    let spec = args.spec()?;
+    let tunnel = generate(&spec).context("cannot generate the tunnel")?;
+    export_obj(&tunnel.mesh, &args.out)?;
+    println!(
+        "mesh: {} ({} vertices, {} triangles, hash {:016x})",
+        args.out.display(),
+        tunnel.mesh.vertices.len(),
+        tunnel.mesh.triangles.len(),
+        tunnel.mesh.content_hash()
+    );
+    println!(
+        "axis: {:.1} m{}, {} samples",
+        tunnel.axis.length_m(),
+        if tunnel.axis.is_closed() {
+            " (closed circuit)"
+        } else {
+            ""
+        },
+        tunnel.axis.samples().len()
+    );
+    if let Some(path) = &args.axis {
+        export_axis_csv(&tunnel.axis, path)?;
+        println!("axis file: {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        let world = World::from_tunnel(&tunnel)?;
+        let view = TopView::from_world(&world, 0.5).context("generated tunnel has no axis")?;
+        let title = format!(
+            "{} tunnel, r = {} m, roughness {}, seed {}",
+            spec.shape.name(),
+            spec.radius_m,
+            spec.roughness,
+            spec.seed
+        );
+        write_top_view_svg(path, &view, &[], &title)?;
+        println!("plot: {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,112 @@
+//! `tunnel sim`: the simulator plant alone (the bench's second process), or
+//! against an executive started elsewhere on the same prefix.
+
+use crate::bench::flight::{Course, Flight};
+use crate::bench::plant_loop::{PlantOptions, run_plant};
+use crate::bench::report::FlightReport;
+use anyhow::{Context, Result, bail};
+use std::path::PathBuf;
+use tunnel_executive::signals;
+
+/// Where to fly: a preset or an imported mesh.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CourseArgs {
+    /// Scenario preset (straight, double-s, eight, rough-triple-s, bent).
+    #[arg(long, conflicts_with = "mesh")]
+    pub scenario: Option<String>,
+    /// Imported tunnel mesh (OBJ or STL).
+    #[arg(long, requires = "start")]
+    pub mesh: Option<PathBuf>,
+    /// Axis of the imported mesh (CSV `x,y,z` per line).
+    #[arg(long, requires = "mesh")]
+    pub axis: Option<PathBuf>,
+    /// Start pose in the mesh frame: x,y,z,yaw (m, m, m, rad).
+    #[arg(long, value_delimiter = ',', num_args = 4)]
+    pub start: Option<Vec<f64>>,
+    /// Distance to fly in an imported mesh, m.
+    #[arg(long, default_value_t = 50.0)]
+    pub distance: f64,
+    /// Laps of a closed circuit (overrides the preset).
+    #[arg(long)]
+    pub laps: Option<u32>,
+}
+
+impl CourseArgs {
+    /// The course these arguments describe.
+    pub fn course(&self) -> Result<Course> {
+        match (&self.scenario, &self.mesh) {
+            (Some(s), None) => Ok(Course::Scenario(s.clone())),
+            (None, Some(m)) => {
+                let start = self.start.clone().unwrap_or_default();
+                let [x, y, z, yaw] = start[..] else {
+                    bail!("--start needs four numbers: x,y,z,yaw");
+                };
+                Ok(Course::Mesh {
+                    mesh: m.clone(),
+                    axis: self.axis.clone(),
+                    start: [x, y, z, yaw],
+                    distance_m: self.distance,
+                })
+            }
+            _ => bail!("give --scenario NAME or --mesh FILE --start x,y,z,yaw"),
+        }
+    }
+}
+
+/// Arguments of `tunnel sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// The course.
+    #[command(flatten)]
+    pub course: CourseArgs,
+    /// Service-name prefix shared with the executive.
+    #[arg(long, default_value = "tunnel")]
+    pub prefix: String,
+    /// Release scans on the wall clock (60 Hz) instead of lock-step.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Seed of sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Turn sensor noise off.
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Stop after this much simulated time, s.
+    #[arg(long, default_value_t = 600.0)]
+    pub max_time: f64,
+    /// Lock-step: seconds to wait for an unanswered scan before flying on.
+    #[arg(long, default_value_t = 1.0)]
+    pub command_timeout: f64,
+    /// Write the flight record (report and one row per frame) as JSON here.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+/// The plant's options from the arguments.
+pub fn plant_options(args: &SimArgs) -> PlantOptions {
+    PlantOptions {
+        prefix: args.prefix.clone(),
+        realtime: args.realtime,
+        seed: args.seed,
+        noise: !args.no_noise,
+        max_time_s: args.max_time,
+        command_timeout_s: args.command_timeout,
+        ..PlantOptions::default()
+    }
+}
+
+/// Runs the plant until the flight ends.
+pub fn run(args: &SimArgs) -> Result<()> {
+    signals::install_termination_handler();
+    let flight = Flight::new(&args.course.course()?, args.course.laps)?;
+    let lap_len = flight.world.axis().filter(|a| a.is_closed()).map(|a| a.length_m());
+    let rec = run_plant(&flight, &plant_options(args))?;
+    let report = FlightReport::new(&flight.name, None, "unknown", lap_len, &rec, None);
+    print!("{}", report.table());
+    if let Some(path) = &args.record {
+        let json = serde_json::json!({ "report": report, "rows": rec.rows });
+        std::fs::write(path, serde_json::to_string(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,41 @@
+//! `tunnel`: fly the paper's tunnels in closed loop, run the executive or the
+//! plant alone, and generate tunnels.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use tunnel::cmd;
+
+#[derive(Debug, Parser)]
+#[command(name = "tunnel", version, about = "Localization-free tunnel traversal with tilted LiDARs")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fly a scenario in closed loop: plant and executive as two processes over iceoryx2.
+    Fly(cmd::fly::FlyArgs),
+    /// Run the executive alone (deployment, hardware in the loop).
+    Exec(cmd::exec::ExecArgs),
+    /// Run the simulator plant alone.
+    Sim(cmd::sim::SimArgs),
+    /// Generate a tunnel: mesh (OBJ), axis (CSV) and a top-view plot (SVG).
+    Gen(cmd::r#gen::GenArgs),
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .init();
+    match Cli::parse().command {
+        Command::Fly(a) => cmd::fly::run(&a),
+        Command::Exec(a) => cmd::exec::run(&a),
+        Command::Sim(a) => cmd::sim::run(&a),
+        Command::Gen(a) => cmd::r#gen::run(&a),
+    }
+}
