@@ -22,6 +22,10 @@ enum Command {
     Sim(cmd::sim::SimArgs),
     /// Generate a tunnel: mesh (OBJ), axis (CSV) and a top-view plot (SVG).
     Gen(cmd::r#gen::GenArgs),
+    /// Make the yaw CNN's training set in the simulator.
+    Dataset(cmd::dataset::DatasetArgs),
+    /// Evaluate the CNN and geometric yaw estimators on a held-out tunnel.
+    EvalYaw(cmd::eval_yaw::EvalYawArgs),
 }
 
 fn main() -> Result<()> {
@@ -37,5 +41,7 @@ fn main() -> Result<()> {
         Command::Exec(a) => cmd::exec::run(&a),
         Command::Sim(a) => cmd::sim::run(&a),
         Command::Gen(a) => cmd::r#gen::run(&a),
+        Command::Dataset(a) => cmd::dataset::run(&a),
+        Command::EvalYaw(a) => cmd::eval_yaw::run(&a),
     }
 }

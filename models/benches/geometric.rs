@@ -19,7 +19,9 @@ fn bench(c: &mut Criterion) {
         .with_noise(0.01, 7);
     let scan = t.scan();
     let mut cloud = PointCloud::new();
-    Fusion::new(&scan).step(&scan, roll, pitch, &mut cloud).expect("fusion");
+    Fusion::new(&scan)
+        .step(&scan, roll, pitch, &mut cloud)
+        .expect("fusion");
     let mut est = GeometricYaw::new(GeometricConfig::default());
     c.bench_function("geometric_yaw/horseshoe_720_points", |b| {
         b.iter(|| est.estimate(black_box(cloud.top()), black_box(cloud.bottom())))

@@ -17,16 +17,19 @@ use tunnel_models::rmsprop::{RmsProp, RmsPropConfig};
 use tunnel_models::testutil::random_sparse_image;
 use tunnel_models::train::train_step;
 
-
 const BATCH: usize = 64;
 
 fn bench(c: &mut Criterion) {
     // As `train` does (both models benefit).
     tunnel_models::train::tune_allocator_for_training();
     let norm = Normalisation::default();
-    let imgs: Vec<Vec<f32>> = (0..BATCH as u64).map(|s| random_sparse_image(s, 720)).collect();
+    let imgs: Vec<Vec<f32>> = (0..BATCH as u64)
+        .map(|s| random_sparse_image(s, 720))
+        .collect();
     let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
-    let labels: Vec<f32> = (0..BATCH).map(|i| (i as f32 / BATCH as f32) - 0.5).collect();
+    let labels: Vec<f32> = (0..BATCH)
+        .map(|i| (i as f32 / BATCH as f32) - 0.5)
+        .collect();
     let labels = Tensor::from_vec(labels, BATCH, &Device::Cpu).expect("labels");
 
     let mut g = c.benchmark_group("train_step_batch64");
@@ -38,7 +41,12 @@ fn bench(c: &mut Criterion) {
     let mut opt = RmsProp::new(vm.all_vars(), RmsPropConfig::default()).expect("opt");
     g.bench_function("gather_im2col", |b| {
         b.iter(|| {
-            train_step(|| gather.forward(&batch_chwn(&refs, &norm)?), &labels, &mut opt).expect("step")
+            train_step(
+                || gather.forward(&batch_chwn(&refs, &norm)?),
+                &labels,
+                &mut opt,
+            )
+            .expect("step")
         })
     });
 
@@ -47,7 +55,12 @@ fn bench(c: &mut Criterion) {
     let mut opt = RmsProp::new(vm.all_vars(), RmsPropConfig::default()).expect("opt");
     g.bench_function("builtin_conv2d", |b| {
         b.iter(|| {
-            train_step(|| reference.forward(&batch_nchw(&refs, &norm)?), &labels, &mut opt).expect("step")
+            train_step(
+                || reference.forward(&batch_nchw(&refs, &norm)?),
+                &labels,
+                &mut opt,
+            )
+            .expect("step")
         })
     });
     g.finish();

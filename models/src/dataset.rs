@@ -117,7 +117,11 @@ pub enum DatasetError {
 /// Appends one encoded record for `image` (CHW, [`IMAGE_LEN`] values) to
 /// `out`; lets the simulator encode in parallel and write in order with
 /// [`DatasetWriter::write_record`].
-pub fn encode_record(meta: &SampleMeta, image: &[f32], out: &mut Vec<u8>) -> Result<(), DatasetError> {
+pub fn encode_record(
+    meta: &SampleMeta,
+    image: &[f32],
+    out: &mut Vec<u8>,
+) -> Result<(), DatasetError> {
     if image.len() != IMAGE_LEN {
         return Err(DatasetError::ImageLength(image.len()));
     }
@@ -127,7 +131,9 @@ pub fn encode_record(meta: &SampleMeta, image: &[f32], out: &mut Vec<u8>) -> Res
         .collect();
     let mut shared = 0u8;
     for c in 0..IMAGE_CHANNELS {
-        let first = lit.first().map(|&p| f16::from_f32(image[c * PLANE + p as usize]));
+        let first = lit
+            .first()
+            .map(|&p| f16::from_f32(image[c * PLANE + p as usize]));
         if let Some(first) = first
             && lit
                 .iter()
@@ -165,12 +171,20 @@ impl DatasetWriter {
     /// Creates (truncates) `path` and writes the header.
     pub fn create(path: impl AsRef<Path>) -> Result<Self, DatasetError> {
         let path = path.as_ref().to_path_buf();
-        let io = |source| DatasetError::Io { path: path.clone(), source };
+        let io = |source| DatasetError::Io {
+            path: path.clone(),
+            source,
+        };
         let mut out = BufWriter::new(File::create(&path).map_err(io)?);
         out.write_all(&MAGIC).map_err(io)?;
         out.write_all(&FORMAT_VERSION.to_le_bytes()).map_err(io)?;
         out.write_all(&[0, 0]).map_err(io)?;
-        Ok(Self { path, out, count: 0, scratch: Vec::with_capacity(8192) })
+        Ok(Self {
+            path,
+            out,
+            count: 0,
+            scratch: Vec::with_capacity(8192),
+        })
     }
 
     /// Encodes and appends one sample.
@@ -186,16 +200,20 @@ impl DatasetWriter {
     pub fn write_record(&mut self, record: &[u8]) -> Result<(), DatasetError> {
         self.out
             .write_all(record)
-            .map_err(|source| DatasetError::Io { path: self.path.clone(), source })?;
+            .map_err(|source| DatasetError::Io {
+                path: self.path.clone(),
+                source,
+            })?;
         self.count += 1;
         Ok(())
     }
 
     /// Flushes the file; returns the number of `write`/`write_record` calls.
     pub fn finish(mut self) -> Result<u64, DatasetError> {
-        self.out
-            .flush()
-            .map_err(|source| DatasetError::Io { path: self.path.clone(), source })?;
+        self.out.flush().map_err(|source| DatasetError::Io {
+            path: self.path.clone(),
+            source,
+        })?;
         Ok(self.count)
     }
 }
@@ -219,7 +237,10 @@ impl YawSamples for [(Vec<f32>, f32)] {
         <[_]>::len(self)
     }
     fn sample_into(&self, i: usize, out: &mut [f32]) -> Result<f32, DatasetError> {
-        let (img, label) = self.get(i).ok_or(DatasetError::OutOfRange { index: i, len: <[_]>::len(self) })?;
+        let (img, label) = self.get(i).ok_or(DatasetError::OutOfRange {
+            index: i,
+            len: <[_]>::len(self),
+        })?;
         if img.len() != out.len() {
             return Err(DatasetError::ImageLength(img.len()));
         }
@@ -247,7 +268,9 @@ fn rd_f32(b: &[u8], o: usize) -> Option<f32> {
 fn record_len(b: &[u8], o: usize) -> Option<usize> {
     let n = rd_u16(b, o + 12)? as usize;
     let shared = *b.get(o + 14)?;
-    let values: usize = (0..IMAGE_CHANNELS).map(|c| if shared & (1 << c) != 0 { 1 } else { n }).sum();
+    let values: usize = (0..IMAGE_CHANNELS)
+        .map(|c| if shared & (1 << c) != 0 { 1 } else { n })
+        .sum();
     let len = FIXED_LEN + 2 * n + 2 * if n == 0 { 0 } else { values };
     (o + len <= b.len()).then_some(len)
 }
@@ -255,7 +278,10 @@ fn record_len(b: &[u8], o: usize) -> Option<usize> {
 impl SparseDataset {
     /// Loads one dataset file.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, DatasetError> {
-        let mut ds = Self { files: Vec::new(), records: Vec::new() };
+        let mut ds = Self {
+            files: Vec::new(),
+            records: Vec::new(),
+        };
         ds.add_file(path.as_ref())?;
         Ok(ds)
     }
@@ -263,7 +289,10 @@ impl SparseDataset {
     /// Loads every `*.tyaw` file of `dir`, in file-name order.
     pub fn open_dir(dir: impl AsRef<Path>) -> Result<Self, DatasetError> {
         let dir = dir.as_ref();
-        let io = |source| DatasetError::Io { path: dir.to_path_buf(), source };
+        let io = |source| DatasetError::Io {
+            path: dir.to_path_buf(),
+            source,
+        };
         let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
             .map_err(io)?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -273,7 +302,10 @@ impl SparseDataset {
             return Err(DatasetError::Empty(dir.to_path_buf()));
         }
         paths.sort();
-        let mut ds = Self { files: Vec::new(), records: Vec::new() };
+        let mut ds = Self {
+            files: Vec::new(),
+            records: Vec::new(),
+        };
         for p in paths {
             ds.add_file(&p)?;
         }
@@ -281,18 +313,29 @@ impl SparseDataset {
     }
 
     fn add_file(&mut self, path: &Path) -> Result<(), DatasetError> {
-        let bytes = std::fs::read(path).map_err(|source| DatasetError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         if bytes.len() < HEADER_LEN || bytes[..4] != MAGIC {
-            return Err(DatasetError::BadMagic { path: path.to_path_buf() });
+            return Err(DatasetError::BadMagic {
+                path: path.to_path_buf(),
+            });
         }
         let version = rd_u16(&bytes, 4).unwrap_or(0);
         if version != FORMAT_VERSION {
-            return Err(DatasetError::Version { path: path.to_path_buf(), found: version });
+            return Err(DatasetError::Version {
+                path: path.to_path_buf(),
+                found: version,
+            });
         }
         let file = self.files.len() as u32;
         let mut o = HEADER_LEN;
         while o < bytes.len() {
-            let len = record_len(&bytes, o).ok_or(DatasetError::Corrupt { path: path.to_path_buf(), offset: o })?;
+            let len = record_len(&bytes, o).ok_or(DatasetError::Corrupt {
+                path: path.to_path_buf(),
+                offset: o,
+            })?;
             self.records.push((file, o as u32));
             o += len;
         }
@@ -311,10 +354,10 @@ impl SparseDataset {
     }
 
     fn record(&self, i: usize) -> Result<(&[u8], usize, &Path), DatasetError> {
-        let &(f, o) = self
-            .records
-            .get(i)
-            .ok_or(DatasetError::OutOfRange { index: i, len: self.records.len() })?;
+        let &(f, o) = self.records.get(i).ok_or(DatasetError::OutOfRange {
+            index: i,
+            len: self.records.len(),
+        })?;
         let (path, bytes) = &self.files[f as usize];
         Ok((bytes, o as usize, path))
     }
@@ -327,7 +370,10 @@ impl SparseDataset {
         }
         let meta = self.meta(i)?;
         let (b, o, path) = self.record(i)?;
-        let corrupt = || DatasetError::Corrupt { path: path.to_path_buf(), offset: o };
+        let corrupt = || DatasetError::Corrupt {
+            path: path.to_path_buf(),
+            offset: o,
+        };
         out.fill(0.0);
         let n = rd_u16(b, o + 12).ok_or_else(corrupt)? as usize;
         let shared = b[o + 14];

@@ -8,9 +8,12 @@
 //! direction — u = x·sin ψ + y·cos ψ, v = z — gives one thin circle only at
 //! the true ψ: otherwise the ceiling seen ahead and the one seen behind slide
 //! apart sideways, by their axial distance times sin(ψ − ψd). The cost of ψ
-//! is the RMS geometric residual (m) of an algebraic (Kåsa) circle fit to the
-//! projected points; it is searched on a coarse grid over
+//! is the residual of an algebraic (Kåsa) circle fit to the projected points,
+//! scaled to metres (√(Σ algebraic² / 4r²n)); it is evaluated from moments of
+//! the points up to degree 4 collected once per frame, so each candidate costs
+//! O(1), searched on a coarse grid over
 //! ±[`GeometricConfig::search_half_range_rad`] and refined by golden section.
+//! The reported residual is the exact RMS distance to the circle at the optimum.
 //!
 //! A flat floor (horseshoe section) is invariant under the projection and
 //! is not on the circle, so the points in a band just above the lowest point
@@ -115,12 +118,19 @@ pub struct GeometricYaw {
     cfg: GeometricConfig,
     pts: Box<[[f32; 3]]>,
     n: usize,
+    /// Σ x^a y^b z^c over the selected points, centred on their mean, a+b+c ≤ 4.
+    moments: [[[f64; 5]; 5]; 5],
+    mean: [f64; 3],
 }
 
 impl GeometricYaw {
     /// An estimator with buffers for [`MAX_POINTS`] points.
     pub fn new(cfg: GeometricConfig) -> Self {
-        Self { cfg, pts: vec![[0.0; 3]; MAX_POINTS].into_boxed_slice(), n: 0 }
+        Self {
+            cfg,
+            pts: vec![[0.0; 3]; MAX_POINTS].into_boxed_slice(),
+            n: 0,
+        }
     }
 
     /// The settings.
@@ -130,25 +140,33 @@ impl GeometricYaw {
 
     /// Estimates ψd from the stabilized points of the top and bottom rings
     /// (metres). Points beyond the buffer capacity are ignored.
-    pub fn estimate(&mut self, top: &[[f32; 3]], bottom: &[[f32; 3]]) -> Result<YawEstimate, GeometricError> {
+    pub fn estimate(
+        &mut self,
+        top: &[[f32; 3]],
+        bottom: &[[f32; 3]],
+    ) -> Result<YawEstimate, GeometricError> {
         self.select(top, bottom);
         if self.n < self.cfg.min_points {
-            return Err(GeometricError::TooFewPoints { found: self.n, needed: self.cfg.min_points });
+            return Err(GeometricError::TooFewPoints {
+                found: self.n,
+                needed: self.cfg.min_points,
+            });
         }
+        self.accumulate_moments();
         let half = f64::from(self.cfg.search_half_range_rad);
         let steps = self.cfg.coarse_steps.max(3);
         let step = 2.0 * half / (steps - 1) as f64;
         let mut best: Option<(f64, f64)> = None;
         for i in 0..steps {
             let psi = -half + step * i as f64;
-            if let Some(f) = self.fit(psi)
-                && best.is_none_or(|(_, c)| f.rms_m < c)
+            if let Some(cost) = self.moment_cost(psi)
+                && best.is_none_or(|(_, c)| cost < c)
             {
-                best = Some((psi, f.rms_m));
+                best = Some((psi, cost));
             }
         }
         let (psi0, _) = best.ok_or(GeometricError::Degenerate)?;
-        let cost = |s: &Self, psi: f64| s.fit(psi).map_or(f64::INFINITY, |f| f.rms_m);
+        let cost = |s: &Self, psi: f64| s.moment_cost(psi).unwrap_or(f64::INFINITY);
         // Golden section on [psi0 − step, psi0 + step].
         let g = (5f64.sqrt() - 1.0) / 2.0;
         let (mut a, mut b) = (psi0 - step, psi0 + step);
@@ -194,14 +212,88 @@ impl GeometricYaw {
         }
         let z_cut = zmin + self.cfg.floor_band_fraction * (zmax - zmin);
         self.n = 0;
-        for (dst, p) in self
-            .pts
-            .iter_mut()
-            .zip(top.iter().chain(bottom).filter(usable).filter(|p| p[2] >= z_cut))
-        {
+        for (dst, p) in self.pts.iter_mut().zip(
+            top.iter()
+                .chain(bottom)
+                .filter(usable)
+                .filter(|p| p[2] >= z_cut),
+        ) {
             *dst = *p;
             self.n += 1;
         }
+    }
+
+    /// Fills `moments` and `mean` from the selected points.
+    fn accumulate_moments(&mut self) {
+        let pts = &self.pts[..self.n];
+        let n = pts.len().max(1) as f64;
+        let mut mean = [0.0f64; 3];
+        for p in pts {
+            for (m, v) in mean.iter_mut().zip(p) {
+                *m += f64::from(*v);
+            }
+        }
+        mean.iter_mut().for_each(|m| *m /= n);
+        let mut mo = [[[0.0f64; 5]; 5]; 5];
+        for p in pts {
+            let pw = |v: f64| [1.0, v, v * v, v * v * v, v * v * v * v];
+            let (px, py, pz) = (
+                pw(f64::from(p[0]) - mean[0]),
+                pw(f64::from(p[1]) - mean[1]),
+                pw(f64::from(p[2]) - mean[2]),
+            );
+            for a in 0..5 {
+                for b in 0..5 - a {
+                    let xy = px[a] * py[b];
+                    for c in 0..5 - a - b {
+                        mo[a][b][c] += xy * pz[c];
+                    }
+                }
+            }
+        }
+        self.moments = mo;
+        self.mean = mean;
+    }
+
+    /// The Kåsa fit's cost at candidate yaw `psi` from the moments alone
+    /// (O(1) in the number of points): √(algebraic residual / (4 r² n)),
+    /// which approximates the RMS geometric residual in metres.
+    fn moment_cost(&self, psi: f64) -> Option<f64> {
+        let (s, c) = psi.sin_cos();
+        const BINOM: [[f64; 5]; 5] = [
+            [1.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0, 0.0, 0.0],
+            [1.0, 2.0, 1.0, 0.0, 0.0],
+            [1.0, 3.0, 3.0, 1.0, 0.0],
+            [1.0, 4.0, 6.0, 4.0, 1.0],
+        ];
+        let (sp, cp) = (
+            [1.0, s, s * s, s * s * s, s * s * s * s],
+            [1.0, c, c * c, c * c * c, c * c * c * c],
+        );
+        // Σ u^i v^j with u = x·s + y·c, v = z (centred).
+        let uv = |i: usize, j: usize| -> f64 {
+            (0..=i)
+                .map(|k| BINOM[i][k] * sp[k] * cp[i - k] * self.moments[k][i - k][j])
+                .sum()
+        };
+        let n = uv(0, 0);
+        let (su, sv) = (uv(1, 0), uv(0, 1));
+        let (suu, suv, svv) = (uv(2, 0), uv(1, 1), uv(0, 2));
+        let suw = uv(3, 0) + uv(1, 2);
+        let svw = uv(2, 1) + uv(0, 3);
+        let sw = suu + svv;
+        let sww = uv(4, 0) + 2.0 * uv(2, 2) + uv(0, 4);
+        let m = Matrix3::new(suu, suv, su, suv, svv, sv, su, sv, n);
+        let rhs = Vector3::new(-suw, -svw, -sw);
+        let p = m.cholesky()?.solve(&rhs);
+        let residual = (sww - p.dot(&rhs)).max(0.0);
+        let (cu, cv) = (-p[0] / 2.0, -p[1] / 2.0);
+        let r2 = cu * cu + cv * cv - p[2];
+        if r2.is_nan() || r2 <= 0.0 {
+            return None;
+        }
+        Some((residual / (4.0 * r2 * n)).sqrt())
     }
 
     /// Kåsa circle fit of the points projected across candidate yaw `psi`.
@@ -232,7 +324,7 @@ impl GeometricYaw {
         let sol = m.cholesky()?.solve(&r);
         let (cu, cv) = (-sol[0] / 2.0, -sol[1] / 2.0);
         let r2 = cu * cu + cv * cv - sol[2];
-        if !(r2 > 0.0) {
+        if r2.is_nan() || r2 <= 0.0 {
             return None;
         }
         let radius = r2.sqrt();
@@ -242,6 +334,10 @@ impl GeometricYaw {
             let e = ((u - mu - cu).hypot(v - mv - cv)) - radius;
             sse += e * e;
         }
-        Some(Fit { rms_m: (sse / n).sqrt(), centre: [cu + mu, cv + mv], radius })
+        Some(Fit {
+            rms_m: (sse / n).sqrt(),
+            centre: [cu + mu, cv + mv],
+            radius,
+        })
     }
 }

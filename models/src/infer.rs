@@ -18,7 +18,9 @@ use std::path::Path;
 use faer::{Accum, MatMut, MatRef, Par};
 use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_WIDTH, Image};
 
-use crate::arch::{CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation};
+use crate::arch::{
+    CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation,
+};
 use crate::weights::{LoadedWeights, WeightsError, load_weights};
 
 const PLANE: usize = IMAGE_HEIGHT * IMAGE_WIDTH;
@@ -30,9 +32,16 @@ const H1P: usize = IMAGE_HEIGHT + 2;
 
 // The const shapes of conv2–conv4 below must follow the architecture.
 const _: () = assert!(
-    CONV_INPUT_HW[1].0 == 30 && CONV_INPUT_HW[1].1 == 40 && CONV_INPUT_HW[2].0 == 15 && CONV_INPUT_HW[2].1 == 20
-        && CONV_INPUT_HW[3].0 == 7 && CONV_INPUT_HW[3].1 == 10
-        && CONV_CHANNELS[2] == 16 && CONV_CHANNELS[3] == 32 && CONV_CHANNELS[4] == 64 && C1 == 8
+    CONV_INPUT_HW[1].0 == 30
+        && CONV_INPUT_HW[1].1 == 40
+        && CONV_INPUT_HW[2].0 == 15
+        && CONV_INPUT_HW[2].1 == 20
+        && CONV_INPUT_HW[3].0 == 7
+        && CONV_INPUT_HW[3].1 == 10
+        && CONV_CHANNELS[2] == 16
+        && CONV_CHANNELS[3] == 32
+        && CONV_CHANNELS[4] == 64
+        && C1 == 8
 );
 
 /// One im2col convolution (conv2–conv4) over an `H`×`W`×`CIN` map, with its
@@ -50,7 +59,9 @@ struct ConvLayer<const CIN: usize, const COUT: usize, const H: usize, const W: u
     out: Vec<f32>,
 }
 
-impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize> ConvLayer<CIN, COUT, H, W> {
+impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
+    ConvLayer<CIN, COUT, H, W>
+{
     /// From candle-layout weights `(COUT, CIN, 3, 3)` and bias `(COUT,)`.
     fn new(weights: &[f32], bias: &[f32]) -> Option<Self> {
         if weights.len() != COUT * CIN * 9 {
@@ -119,7 +130,10 @@ fn relu_pool_conv1(src: &[[f32; C1]], dst: &mut [f32]) {
     let dp = (ho + 2) * (wo + 2);
     for y in 0..ho {
         let r0 = (2 * y + 1) * W1P + 1;
-        let (Some(a), Some(b)) = (src.get(r0..r0 + 2 * wo), src.get(r0 + W1P..r0 + W1P + 2 * wo)) else {
+        let (Some(a), Some(b)) = (
+            src.get(r0..r0 + 2 * wo),
+            src.get(r0 + W1P..r0 + W1P + 2 * wo),
+        ) else {
             return;
         };
         for (x, (a, b)) in a.chunks_exact(2).zip(b.chunks_exact(2)).enumerate() {
@@ -159,7 +173,11 @@ struct Dense {
 impl Dense {
     #[inline(always)]
     fn run(&self, input: &[f32], out: &mut [f32], relu: bool) {
-        for (o, (dst, row)) in out.iter_mut().zip(self.w.chunks_exact(self.fin)).enumerate() {
+        for (o, (dst, row)) in out
+            .iter_mut()
+            .zip(self.w.chunks_exact(self.fin))
+            .enumerate()
+        {
             let s: f32 = row.iter().zip(input).map(|(a, b)| a * b).sum::<f32>() + self.b[o];
             *dst = if relu { s.max(0.0) } else { s };
         }
@@ -195,9 +213,15 @@ impl YawNet {
     /// runs one warm-up inference, so later [`YawNet::infer`] calls never allocate.
     pub fn new(weights: &LoadedWeights) -> Result<Self, WeightsError> {
         let norm = weights.manifest.normalisation;
-        let bad = |name: &str| WeightsError::MissingTensor { path: weights.path.clone(), name: name.into() };
+        let bad = |name: &str| WeightsError::MissingTensor {
+            path: weights.path.clone(),
+            name: name.into(),
+        };
         let w = weights.values("c1.weight")?;
-        let b1: [f32; C1] = weights.values("c1.bias")?.try_into().map_err(|_| bad("c1.bias"))?;
+        let b1: [f32; C1] = weights
+            .values("c1.bias")?
+            .try_into()
+            .map_err(|_| bad("c1.bias"))?;
         if w.len() != C1 * 27 {
             return Err(bad("c1.weight"));
         }

@@ -47,7 +47,12 @@ mod tests {
         let c = init_varmap(8).unwrap();
         let get = |vm: &VarMap| -> Vec<f32> {
             let d = vm.data().lock().unwrap();
-            d["c2.weight"].as_tensor().flatten_all().unwrap().to_vec1().unwrap()
+            d["c2.weight"]
+                .as_tensor()
+                .flatten_all()
+                .unwrap()
+                .to_vec1()
+                .unwrap()
         };
         assert_eq!(get(&a), get(&b));
         assert_ne!(get(&a), get(&c));

@@ -19,7 +19,9 @@ use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
 use tunnel_tasks::raster::{IMAGE_CHANNELS, IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH};
 
-use crate::arch::{CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation};
+use crate::arch::{
+    CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation,
+};
 
 /// Rows of the gathered im2col matrix of one 3×3, padding-1 convolution over
 /// an `h`×`w` input with `cin` channels laid out as rows `c·h·w + y·w + x`
@@ -102,7 +104,11 @@ impl candle_core::CustomOp1 for PoolRelu {
             _ => candle_core::bail!("pool-relu-rows needs a contiguous f32 tensor"),
         };
         let n = self.src.len();
-        if self.src.iter().any(|s| s.iter().any(|&r| r as usize >= rows)) {
+        if self
+            .src
+            .iter()
+            .any(|s| s.iter().any(|&r| r as usize >= rows))
+        {
             candle_core::bail!("pool-relu-rows: source row out of range");
         }
         let mut out = vec![0f32; (n + 2) * b];
@@ -214,7 +220,13 @@ impl candle_core::CustomOp2 for Conv1Rows {
         Ok((candle_core::CpuStorage::F32(out), (self.cout * p, b).into()))
     }
 
-    fn bwd(&self, x: &Tensor, w: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let b = x.dim(1)?;
         let p = self.h * self.w;
         let k9 = 9 * self.cin + 1;
@@ -241,7 +253,10 @@ impl candle_core::CustomOp2 for Conv1Rows {
             }
         }
         let gw: Vec<f32> = lanes.chunks_exact(b).map(|l| l.iter().sum()).collect();
-        Ok((None, Some(Tensor::from_vec(gw, (self.cout, k9), w.device())?)))
+        Ok((
+            None,
+            Some(Tensor::from_vec(gw, (self.cout, k9), w.device())?),
+        ))
     }
 }
 
@@ -282,7 +297,9 @@ impl YawCnn {
             let n = idx.len();
             s.conv_idx.push(Tensor::from_vec(idx, n, &dev)?);
             if i < 3 {
-                s.pools.push(PoolRelu { src: std::sync::Arc::new(pool_source_rows(cout, h, w)) });
+                s.pools.push(PoolRelu {
+                    src: std::sync::Arc::new(pool_source_rows(cout, h, w)),
+                });
             }
         }
         for (i, name) in LINEAR_NAMES.iter().enumerate() {
@@ -306,13 +323,18 @@ impl YawCnn {
             // Built per call: the variables change under the optimizer.
             let w_ext = Tensor::cat(&[&self.conv_w[i], &self.conv_b[i]], 1)?;
             let y = if i == 0 {
-                x.apply_op2(&w_ext, Conv1Rows { cin, cout, h, w })?.reshape((cout, p * b))?
+                x.apply_op2(&w_ext, Conv1Rows { cin, cout, h, w })?
+                    .reshape((cout, p * b))?
             } else {
-                let col = x.index_select(&self.conv_idx[i], 0)?.reshape((cin * 9 + 1, p * b))?;
+                let col = x
+                    .index_select(&self.conv_idx[i], 0)?
+                    .reshape((cin * 9 + 1, p * b))?;
                 w_ext.matmul(&col)?
             };
             x = if i < 3 {
-                y.reshape((cout * p, b))?.apply_op1(PoolRelu { src: self.pools[i].src.clone() })?
+                y.reshape((cout * p, b))?.apply_op1(PoolRelu {
+                    src: self.pools[i].src.clone(),
+                })?
             } else {
                 y.relu()?.reshape((cout, p, b))?.mean(1)?
             };
@@ -362,9 +384,17 @@ pub fn batch_nchw(images: &[&[f32]], norm: &Normalisation) -> Result<Tensor> {
                 img.len()
             )));
         }
-        data.extend(img.iter().enumerate().map(|(r, &v)| v * norm.input_scale[r / plane]));
+        data.extend(
+            img.iter()
+                .enumerate()
+                .map(|(r, &v)| v * norm.input_scale[r / plane]),
+        );
     }
-    Tensor::from_vec(data, (b, IMAGE_CHANNELS, IMAGE_HEIGHT, IMAGE_WIDTH), &Device::Cpu)
+    Tensor::from_vec(
+        data,
+        (b, IMAGE_CHANNELS, IMAGE_HEIGHT, IMAGE_WIDTH),
+        &Device::Cpu,
+    )
 }
 
 /// The reference model: candle's built-in `conv2d` / `max_pool2d` on NCHW.
@@ -398,7 +428,11 @@ impl ReferenceCnn {
         }
         let mut linears = Vec::with_capacity(4);
         for (i, name) in LINEAR_NAMES.iter().enumerate() {
-            linears.push(candle_nn::linear(MLP_WIDTHS[i], MLP_WIDTHS[i + 1], vb.pp(*name))?);
+            linears.push(candle_nn::linear(
+                MLP_WIDTHS[i],
+                MLP_WIDTHS[i + 1],
+                vb.pp(*name),
+            )?);
         }
         Ok(Self { convs, linears })
     }
@@ -441,8 +475,16 @@ mod tests {
             input_scale: [1.0, 2.0, 0.5],
             output_scale_rad: 1.0,
         };
-        let a: Vec<f32> = fast.forward(&batch_chwn(&refs, &norm).unwrap()).unwrap().to_vec1().unwrap();
-        let b: Vec<f32> = reference.forward(&batch_nchw(&refs, &norm).unwrap()).unwrap().to_vec1().unwrap();
+        let a: Vec<f32> = fast
+            .forward(&batch_chwn(&refs, &norm).unwrap())
+            .unwrap()
+            .to_vec1()
+            .unwrap();
+        let b: Vec<f32> = reference
+            .forward(&batch_nchw(&refs, &norm).unwrap())
+            .unwrap()
+            .to_vec1()
+            .unwrap();
         assert_eq!(a.len(), 5);
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() < 1e-4, "{x} vs {y}");
@@ -462,29 +504,66 @@ mod tests {
         let imgs: Vec<Vec<f32>> = (10..13).map(|s| random_sparse_image(s, 900)).collect();
         let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
         let x = batch_chwn(&refs, &Normalisation::default()).unwrap();
-        let f = || -> f64 { fast.forward(&x).unwrap().to_dtype(DType::F64).unwrap().sum_all().unwrap().to_scalar().unwrap() };
-        let grads = fast.forward(&x).unwrap().sum_all().unwrap().backward().unwrap();
+        let f = || -> f64 {
+            fast.forward(&x)
+                .unwrap()
+                .to_dtype(DType::F64)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .to_scalar()
+                .unwrap()
+        };
+        let grads = fast
+            .forward(&x)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
         let data = vm.data().lock().unwrap();
         let mut checked = 0;
-        for name in ["c1.weight", "c2.weight", "c3.bias", "c4.weight", "l1.weight", "l3.bias"] {
+        for name in [
+            "c1.weight",
+            "c2.weight",
+            "c3.bias",
+            "c4.weight",
+            "l1.weight",
+            "l3.bias",
+        ] {
             let var = &data[name];
-            let g: Vec<f32> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+            let g: Vec<f32> = grads
+                .get(var.as_tensor())
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1()
+                .unwrap();
             // The entry with the largest gradient.
-            let (k, &gk) = g.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs())).unwrap();
+            let (k, &gk) = g
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                .unwrap();
             let orig = var.as_tensor().copy().unwrap();
             let shape = orig.dims().to_vec();
             let mut vals: Vec<f32> = orig.flatten_all().unwrap().to_vec1().unwrap();
             let eps = 1e-2f32;
             vals[k] += eps;
-            var.set(&Tensor::from_vec(vals.clone(), shape.as_slice(), &Device::Cpu).unwrap()).unwrap();
+            var.set(&Tensor::from_vec(vals.clone(), shape.as_slice(), &Device::Cpu).unwrap())
+                .unwrap();
             let fp = f();
             vals[k] -= 2.0 * eps;
-            var.set(&Tensor::from_vec(vals, shape.as_slice(), &Device::Cpu).unwrap()).unwrap();
+            var.set(&Tensor::from_vec(vals, shape.as_slice(), &Device::Cpu).unwrap())
+                .unwrap();
             let fm = f();
             var.set(&orig).unwrap();
             let num = (fp - fm) / (2.0 * eps as f64);
             assert!(gk.abs() > 1e-5, "{name}: vanishing gradient");
-            assert!((num - gk as f64).abs() < 0.05 * (gk.abs() as f64) + 1e-5, "{name}[{k}]: analytic {gk} vs numeric {num}");
+            assert!(
+                (num - gk as f64).abs() < 0.05 * (gk.abs() as f64) + 1e-5,
+                "{name}[{k}]: analytic {gk} vs numeric {num}"
+            );
             checked += 1;
         }
         assert_eq!(checked, 6);

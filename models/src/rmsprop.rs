@@ -95,7 +95,10 @@ mod tests {
     #[test]
     fn minimises_a_quadratic() {
         let v = Var::from_slice(&[3.0f32, -1.5, 0.7], 3, &Device::Cpu).unwrap();
-        let cfg = RmsPropConfig { lr: 0.01, ..Default::default() };
+        let cfg = RmsPropConfig {
+            lr: 0.01,
+            ..Default::default()
+        };
         let mut opt = RmsProp::new(vec![v.clone()], cfg).unwrap();
         for _ in 0..1000 {
             let loss = v.as_tensor().sqr().unwrap().sum_all().unwrap();

@@ -32,10 +32,19 @@ pub fn temp_dir(tag: &str) -> std::path::PathBuf {
 
 /// Saves seeded (untrained) weights with a default manifest to
 /// `dir/yaw_cnn.safetensors` and returns that path.
-pub fn save_seeded_weights(dir: &std::path::Path, seed: u64, norm: crate::arch::Normalisation) -> std::path::PathBuf {
+pub fn save_seeded_weights(
+    dir: &std::path::Path,
+    seed: u64,
+    norm: crate::arch::Normalisation,
+) -> std::path::PathBuf {
     let vm = crate::init::init_varmap(seed).expect("init");
     let path = dir.join("yaw_cnn.safetensors");
-    let info = crate::weights::TrainingInfo { init_seed: seed, method: "seeded init, untrained (test)".into(), ..Default::default() };
-    crate::weights::save_weights(&vm, &path, &crate::weights::Manifest::new(norm, info)).expect("save");
+    let info = crate::weights::TrainingInfo {
+        init_seed: seed,
+        method: "seeded init, untrained (test)".into(),
+        ..Default::default()
+    };
+    crate::weights::save_weights(&vm, &path, &crate::weights::Manifest::new(norm, info))
+        .expect("save");
     path
 }

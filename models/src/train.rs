@@ -237,7 +237,11 @@ fn evaluate(
         let labels = load_batch(data, chunk, buf, norm)?;
         let imgs: Vec<&[f32]> = buf[..chunk.len()].iter().map(|v| v.as_slice()).collect();
         let out: Vec<f32> = model.forward(&imgs, norm)?.to_vec1()?;
-        sse += out.iter().zip(&labels).map(|(o, l)| ((o - l) as f64).powi(2)).sum::<f64>();
+        sse += out
+            .iter()
+            .zip(&labels)
+            .map(|(o, l)| ((o - l) as f64).powi(2))
+            .sum::<f64>();
     }
     Ok(sse / idx.len().max(1) as f64)
 }
@@ -301,7 +305,12 @@ pub fn train(
             let imgs: Vec<&[f32]> = buf[..chunk.len()].iter().map(|v| v.as_slice()).collect();
             let loss = train_step(|| model.forward(&imgs, &norm), &labels, &mut opt)?;
             loss_sum += loss * chunk.len() as f64;
-            progress(TrainEvent::Batch { epoch, done: done + 1, total, loss });
+            progress(TrainEvent::Batch {
+                epoch,
+                done: done + 1,
+                total,
+                loss,
+            });
         }
         let secs = t0.elapsed().as_secs_f64();
         let val_loss = evaluate(&model, data, &val_idx, cfg.batch_size, &mut buf, &norm)?;
@@ -315,7 +324,10 @@ pub fn train(
         progress(TrainEvent::Epoch(&row));
         rows.push(row);
         if best.as_ref().is_none_or(|(b, _, _)| val_loss < *b) {
-            let snapshot = vars.iter().map(|v| v.as_tensor().copy()).collect::<candle_core::Result<_>>()?;
+            let snapshot = vars
+                .iter()
+                .map(|v| v.as_tensor().copy())
+                .collect::<candle_core::Result<_>>()?;
             best = Some((val_loss, epoch, snapshot));
             since_best = 0;
         } else {

@@ -54,7 +54,12 @@ pub struct Manifest {
 impl Manifest {
     /// A manifest for the current architecture.
     pub fn new(normalisation: Normalisation, training: TrainingInfo) -> Self {
-        Self { arch_version: ARCH_VERSION, param_count: PARAM_COUNT, normalisation, training }
+        Self {
+            arch_version: ARCH_VERSION,
+            param_count: PARAM_COUNT,
+            normalisation,
+            training,
+        }
     }
 }
 
@@ -141,10 +146,16 @@ impl LoadedWeights {
         let t = self
             .tensors
             .get(name)
-            .ok_or_else(|| WeightsError::MissingTensor { path: self.path.clone(), name: name.to_string() })?;
+            .ok_or_else(|| WeightsError::MissingTensor {
+                path: self.path.clone(),
+                name: name.to_string(),
+            })?;
         t.flatten_all()
             .and_then(|t| t.to_vec1())
-            .map_err(|source| WeightsError::Safetensors { path: self.path.clone(), source })
+            .map_err(|source| WeightsError::Safetensors {
+                path: self.path.clone(),
+                source,
+            })
     }
 
     /// A fresh `VarMap` holding copies of the weights (for the candle models).
@@ -153,8 +164,10 @@ impl LoadedWeights {
         {
             let mut data = vm.data().lock().unwrap_or_else(|e| e.into_inner());
             for (name, t) in &self.tensors {
-                let var = Var::from_tensor(t)
-                    .map_err(|source| WeightsError::Safetensors { path: self.path.clone(), source })?;
+                let var = Var::from_tensor(t).map_err(|source| WeightsError::Safetensors {
+                    path: self.path.clone(),
+                    source,
+                })?;
                 data.insert(name.clone(), var);
             }
         }
@@ -164,25 +177,38 @@ impl LoadedWeights {
 
 /// Saves the network variables of `vm` to `path` (safetensors) and the
 /// manifest beside it.
-pub fn save_weights(vm: &VarMap, path: impl AsRef<Path>, manifest: &Manifest) -> Result<(), WeightsError> {
+pub fn save_weights(
+    vm: &VarMap,
+    path: impl AsRef<Path>,
+    manifest: &Manifest,
+) -> Result<(), WeightsError> {
     let path = path.as_ref();
-    let st_err = |source| WeightsError::Safetensors { path: path.to_path_buf(), source };
+    let st_err = |source| WeightsError::Safetensors {
+        path: path.to_path_buf(),
+        source,
+    };
     let tensors: HashMap<String, Tensor> = {
         let data = vm.data().lock().unwrap_or_else(|e| e.into_inner());
         let mut m = HashMap::new();
         for (name, _) in var_shapes() {
-            let v = data
-                .get(&name)
-                .ok_or_else(|| WeightsError::MissingTensor { path: path.to_path_buf(), name: name.clone() })?;
+            let v = data.get(&name).ok_or_else(|| WeightsError::MissingTensor {
+                path: path.to_path_buf(),
+                name: name.clone(),
+            })?;
             m.insert(name, v.as_tensor().to_dtype(DType::F32).map_err(st_err)?);
         }
         m
     };
     candle_core::safetensors::save(&tensors, path).map_err(st_err)?;
     let mpath = manifest_path(path);
-    let json = serde_json::to_string_pretty(manifest)
-        .map_err(|source| WeightsError::Manifest { path: mpath.clone(), source })?;
-    std::fs::write(&mpath, json).map_err(|source| WeightsError::Io { path: mpath.clone(), source })
+    let json = serde_json::to_string_pretty(manifest).map_err(|source| WeightsError::Manifest {
+        path: mpath.clone(),
+        source,
+    })?;
+    std::fs::write(&mpath, json).map_err(|source| WeightsError::Io {
+        path: mpath.clone(),
+        source,
+    })
 }
 
 /// Reads `path` and its manifest and checks version and shapes.
@@ -194,19 +220,35 @@ pub fn load_weights(path: impl AsRef<Path>) -> Result<LoadedWeights, WeightsErro
             return Err(WeightsError::Missing(p.clone()));
         }
     }
-    let text = std::fs::read_to_string(&mpath).map_err(|source| WeightsError::Io { path: mpath.clone(), source })?;
+    let text = std::fs::read_to_string(&mpath).map_err(|source| WeightsError::Io {
+        path: mpath.clone(),
+        source,
+    })?;
     let manifest: Manifest =
-        serde_json::from_str(&text).map_err(|source| WeightsError::Manifest { path: mpath.clone(), source })?;
+        serde_json::from_str(&text).map_err(|source| WeightsError::Manifest {
+            path: mpath.clone(),
+            source,
+        })?;
     if manifest.arch_version != ARCH_VERSION {
-        return Err(WeightsError::Version { path: mpath, found: manifest.arch_version });
+        return Err(WeightsError::Version {
+            path: mpath,
+            found: manifest.arch_version,
+        });
     }
-    let mut raw = candle_core::safetensors::load(&path, &Device::Cpu)
-        .map_err(|source| WeightsError::Safetensors { path: path.clone(), source })?;
+    let mut raw = candle_core::safetensors::load(&path, &Device::Cpu).map_err(|source| {
+        WeightsError::Safetensors {
+            path: path.clone(),
+            source,
+        }
+    })?;
     let mut tensors = HashMap::new();
     for (name, expected) in var_shapes() {
         let t = raw
             .remove(&name)
-            .ok_or_else(|| WeightsError::MissingTensor { path: path.clone(), name: name.clone() })?;
+            .ok_or_else(|| WeightsError::MissingTensor {
+                path: path.clone(),
+                name: name.clone(),
+            })?;
         if t.dims() != expected.as_slice() || t.dtype() != DType::F32 {
             return Err(WeightsError::Shape {
                 path: path.clone(),
@@ -218,5 +260,9 @@ pub fn load_weights(path: impl AsRef<Path>) -> Result<LoadedWeights, WeightsErro
         }
         tensors.insert(name, t);
     }
-    Ok(LoadedWeights { tensors, manifest, path })
+    Ok(LoadedWeights {
+        tensors,
+        manifest,
+        path,
+    })
 }

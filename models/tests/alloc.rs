@@ -41,10 +41,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-
+use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::testutil::{random_sparse_image, save_seeded_weights, temp_dir};
-use tunnel_models::YawNet;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
 #[test]
@@ -66,7 +65,12 @@ fn inference_makes_no_allocation() {
     }
     let after = allocs();
     assert!(sum.is_finite());
-    assert_eq!(after - before, 0, "{} allocations in 20 inferences", after - before);
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 20 inferences",
+        after - before
+    );
     // The counter works: an allocation is seen.
     let v = std::hint::black_box(vec![1u8; 10]);
     assert!(allocs() > after && ALLOCS_ALL.load(Ordering::Relaxed) > 0);
@@ -79,15 +83,22 @@ fn geometric_estimate_makes_no_allocation() {
     use tunnel_tasks::PointCloud;
     use tunnel_tasks::fusion::Fusion;
     use tunnel_tasks::synthetic::SyntheticTunnel;
-    let t = SyntheticTunnel::horseshoe(2.0, 1.2).with_offset(0.4, 0.1).with_attitude(0.3, -0.1, 0.2);
+    let t = SyntheticTunnel::horseshoe(2.0, 1.2)
+        .with_offset(0.4, 0.1)
+        .with_attitude(0.3, -0.1, 0.2);
     let scan = t.scan();
     let mut cloud = PointCloud::new();
-    Fusion::new(&scan).step(&scan, -0.1, 0.2, &mut cloud).unwrap();
+    Fusion::new(&scan)
+        .step(&scan, -0.1, 0.2, &mut cloud)
+        .unwrap();
     let mut est = GeometricYaw::new(GeometricConfig::default());
     let before = allocs();
     let mut psi = 0.0;
     for _ in 0..5 {
-        psi += est.estimate(cloud.top(), cloud.bottom()).map(|e| e.psi_d_rad).unwrap_or(f32::NAN);
+        psi += est
+            .estimate(cloud.top(), cloud.bottom())
+            .map(|e| e.psi_d_rad)
+            .unwrap_or(f32::NAN);
         let _ = est.estimate(&[], &[]);
     }
     let after = allocs();
@@ -115,5 +126,8 @@ fn inference_on_another_thread_makes_no_allocation() {
     });
     let (y, allocs) = handle.join().unwrap();
     assert!(y.is_finite());
-    assert_eq!(allocs, 0, "inference on a warmed-up thread allocated {allocs} times");
+    assert_eq!(
+        allocs, 0,
+        "inference on a warmed-up thread allocated {allocs} times"
+    );
 }

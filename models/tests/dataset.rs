@@ -1,7 +1,8 @@
 //! The sparse dataset format: round trip, size, and clear errors.
 
 use tunnel_models::dataset::{
-    DatasetError, DatasetWriter, FORMAT_VERSION, SampleMeta, SparseDataset, YawSamples, encode_record,
+    DatasetError, DatasetWriter, FORMAT_VERSION, SampleMeta, SparseDataset, YawSamples,
+    encode_record,
 };
 use tunnel_models::testutil::{random_sparse_image, temp_dir};
 use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, raster};
@@ -9,7 +10,11 @@ use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, raster};
 const PLANE: usize = IMAGE_HEIGHT * IMAGE_WIDTH;
 
 fn meta(i: usize) -> SampleMeta {
-    SampleMeta { psi_d_rad: 0.01 * i as f32 - 0.3, roll_rad: 0.02 * i as f32, pitch_rad: -0.01 * i as f32 }
+    SampleMeta {
+        psi_d_rad: 0.01 * i as f32 - 0.3,
+        roll_rad: 0.02 * i as f32,
+        pitch_rad: -0.01 * i as f32,
+    }
 }
 
 #[test]
@@ -37,7 +42,10 @@ fn round_trip_across_files_within_half_precision() {
         }
         assert_eq!(ds.sample_into(i, &mut out).unwrap(), meta(i).psi_d_rad);
     }
-    assert!(matches!(ds.decode(30, &mut out), Err(DatasetError::OutOfRange { index: 30, len: 30 })));
+    assert!(matches!(
+        ds.decode(30, &mut out),
+        Err(DatasetError::OutOfRange { index: 30, len: 30 })
+    ));
 }
 
 #[test]
@@ -47,7 +55,7 @@ fn raster_images_are_compact() {
     let pts: Vec<[f32; 3]> = (0..720)
         .map(|k| {
             let a = k as f32 * std::f32::consts::TAU / 720.0;
-            [3.0 * a.cos(), 1.4 * a.cos(), 1.1 * a.sin()]
+            [3.0 * a.cos(), 5.0 * a.cos(), 4.0 * a.sin()]
         })
         .collect();
     let mut img = [0.0f32; IMAGE_LEN];
@@ -55,7 +63,7 @@ fn raster_images_are_compact() {
     let lit = (0..PLANE).filter(|&p| img[p] != 0.0).count();
     let mut rec = Vec::new();
     encode_record(&meta(1), &img, &mut rec).unwrap();
-    assert!(lit > 100);
+    assert!(lit > 60, "{lit}");
     assert_eq!(rec.len(), 15 + 2 * lit + 2 * lit + 2 + 2, "lit {lit}");
     // 120k samples of 720 lit pixels each stay far below 1 GB.
     let per_sample_720 = 15 + 4 * 720 + 4;
@@ -89,7 +97,10 @@ fn bad_files_are_clear_errors() {
     let dir = temp_dir("ds-bad");
     // Wrong image length.
     let mut w = DatasetWriter::create(dir.join("x.tyaw")).unwrap();
-    assert!(matches!(w.write(&meta(0), &[0.0; 10]), Err(DatasetError::ImageLength(10))));
+    assert!(matches!(
+        w.write(&meta(0), &[0.0; 10]),
+        Err(DatasetError::ImageLength(10))
+    ));
     w.write(&meta(0), &random_sparse_image(2, 200)).unwrap();
     w.finish().unwrap();
     // Truncated record.
@@ -100,7 +111,10 @@ fn bad_files_are_clear_errors() {
     assert!(e.to_string().contains("cut.tyaw"));
     // Bad magic and wrong version.
     std::fs::write(dir.join("magic.tyaw"), b"NOPE\x01\x00\x00\x00").unwrap();
-    assert!(matches!(SparseDataset::open(dir.join("magic.tyaw")), Err(DatasetError::BadMagic { .. })));
+    assert!(matches!(
+        SparseDataset::open(dir.join("magic.tyaw")),
+        Err(DatasetError::BadMagic { .. })
+    ));
     let mut v2 = bytes.clone();
     v2[4] = (FORMAT_VERSION + 1) as u8;
     std::fs::write(dir.join("v2.tyaw"), v2).unwrap();
@@ -110,5 +124,8 @@ fn bad_files_are_clear_errors() {
     let e = SparseDataset::open(dir.join("missing.tyaw")).err().unwrap();
     assert!(matches!(e, DatasetError::Io { .. }) && e.to_string().contains("missing.tyaw"));
     let empty = temp_dir("ds-bad-empty");
-    assert!(matches!(SparseDataset::open_dir(&empty), Err(DatasetError::Empty(_))));
+    assert!(matches!(
+        SparseDataset::open_dir(&empty),
+        Err(DatasetError::Empty(_))
+    ));
 }

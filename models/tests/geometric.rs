@@ -34,9 +34,11 @@ fn recovers_yaw_over_the_training_envelope() {
         for &yaw in &yaws {
             for &(roll, pitch) in &attitudes {
                 for &(oy, oz) in &offsets {
-                    let t = shape
-                        .with_offset(oy, oz)
-                        .with_attitude(f64::to_radians(yaw), f64::to_radians(roll), f64::to_radians(pitch));
+                    let t = shape.with_offset(oy, oz).with_attitude(
+                        f64::to_radians(yaw),
+                        f64::to_radians(roll),
+                        f64::to_radians(pitch),
+                    );
                     let cloud = cloud_of(&t);
                     let e = est.estimate(cloud.top(), cloud.bottom()).expect("estimate");
                     let err = (f64::from(e.psi_d_rad).to_degrees() - yaw).abs();
@@ -46,7 +48,11 @@ fn recovers_yaw_over_the_training_envelope() {
                         f64::from(e.psi_d_rad).to_degrees()
                     );
                     let limit = if t.noise_m > 0.0 { 0.02 } else { 0.002 };
-                    assert!(e.residual_m < limit, "{shape:?} yaw {yaw}: residual {} m", e.residual_m);
+                    assert!(
+                        e.residual_m < limit,
+                        "{shape:?} yaw {yaw}: residual {} m",
+                        e.residual_m
+                    );
                     worst = worst.max(err);
                     count += 1;
                 }
@@ -60,11 +66,19 @@ fn recovers_yaw_over_the_training_envelope() {
 #[test]
 fn circle_centre_and_radius_are_the_section() {
     // Noise-free: the fitted circle is the tunnel wall, centred at minus the offset.
-    let t = SyntheticTunnel::horseshoe(2.5, 1.3).with_offset(0.6, -0.4).with_attitude(0.3, 0.1, -0.2);
+    let t = SyntheticTunnel::horseshoe(2.5, 1.3)
+        .with_offset(0.6, -0.4)
+        .with_attitude(0.3, 0.1, -0.2);
     let cloud = cloud_of(&t);
-    let e = GeometricYaw::new(GeometricConfig::default()).estimate(cloud.top(), cloud.bottom()).unwrap();
+    let e = GeometricYaw::new(GeometricConfig::default())
+        .estimate(cloud.top(), cloud.bottom())
+        .unwrap();
     assert!((e.radius_m - 2.5).abs() < 0.01, "radius {}", e.radius_m);
-    assert!((e.centre_m[0] + 0.6).abs() < 0.02 && (e.centre_m[1] - 0.4).abs() < 0.02, "{:?}", e.centre_m);
+    assert!(
+        (e.centre_m[0] + 0.6).abs() < 0.02 && (e.centre_m[1] - 0.4).abs() < 0.02,
+        "{:?}",
+        e.centre_m
+    );
 }
 
 #[test]
@@ -73,10 +87,20 @@ fn wrong_yaw_has_a_larger_residual() {
     // from the truth gives a much worse fit than the free search.
     let t = SyntheticTunnel::circle(2.0).with_attitude(25f64.to_radians(), 0.0, 0.0);
     let cloud = cloud_of(&t);
-    let free = GeometricYaw::new(GeometricConfig::default()).estimate(cloud.top(), cloud.bottom()).unwrap();
-    let cfg = GeometricConfig { search_half_range_rad: 10f32.to_radians(), ..Default::default() };
-    let forced = GeometricYaw::new(cfg).estimate(cloud.top(), cloud.bottom()).unwrap();
-    assert!(forced.residual_m > 20.0 * free.residual_m.max(1e-4), "{forced:?} vs {free:?}");
+    let free = GeometricYaw::new(GeometricConfig::default())
+        .estimate(cloud.top(), cloud.bottom())
+        .unwrap();
+    let cfg = GeometricConfig {
+        search_half_range_rad: 10f32.to_radians(),
+        ..Default::default()
+    };
+    let forced = GeometricYaw::new(cfg)
+        .estimate(cloud.top(), cloud.bottom())
+        .unwrap();
+    assert!(
+        forced.residual_m > 20.0 * free.residual_m.max(1e-4),
+        "{forced:?} vs {free:?}"
+    );
     assert!((forced.psi_d_rad - 10f32.to_radians()).abs() < 0.01);
 }
 
@@ -85,10 +109,16 @@ fn too_few_or_invalid_points_are_an_error() {
     let mut est = GeometricYaw::new(GeometricConfig::default());
     assert_eq!(
         est.estimate(&[], &[]),
-        Err(GeometricError::TooFewPoints { found: 0, needed: 30 })
+        Err(GeometricError::TooFewPoints {
+            found: 0,
+            needed: 30
+        })
     );
     let junk = [[f32::NAN, 0.0, 1.0]; 100];
-    assert!(matches!(est.estimate(&junk, &junk), Err(GeometricError::TooFewPoints { found: 0, .. })));
+    assert!(matches!(
+        est.estimate(&junk, &junk),
+        Err(GeometricError::TooFewPoints { found: 0, .. })
+    ));
     // Non-finite points mixed into a good scan are ignored.
     let t = SyntheticTunnel::circle(2.0).with_attitude(0.2, 0.0, 0.0);
     let cloud = cloud_of(&t);

@@ -1,11 +1,11 @@
 //! `YawNet` (allocation-free forward) against the candle reference model on
 //! the same saved weights.
 
+use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
 use tunnel_models::testutil::{random_sparse_image, save_seeded_weights, temp_dir};
 use tunnel_models::weights::load_weights;
-use tunnel_models::YawNet;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
 fn to_image(v: &[f32]) -> Box<Image> {
@@ -17,7 +17,10 @@ fn to_image(v: &[f32]) -> Box<Image> {
 #[test]
 fn yawnet_matches_candle_on_many_images() {
     let dir = temp_dir("infer-match");
-    let norm = Normalisation { input_scale: [0.8, 1.5, 0.6], output_scale_rad: 0.7 };
+    let norm = Normalisation {
+        input_scale: [0.8, 1.5, 0.6],
+        output_scale_rad: 0.7,
+    };
     let path = save_seeded_weights(&dir, 11, norm);
     let loaded = load_weights(&path).unwrap();
     let vm = loaded.to_varmap().unwrap();
@@ -26,18 +29,36 @@ fn yawnet_matches_candle_on_many_images() {
     let mut net = YawNet::load(&path).unwrap();
 
     // Sparse like a raster image, plus an empty and a dense image.
-    let mut imgs: Vec<Vec<f32>> = (0..60u64).map(|s| random_sparse_image(s, 300 + 20 * s as usize)).collect();
+    let mut imgs: Vec<Vec<f32>> = (0..60u64)
+        .map(|s| random_sparse_image(s, 300 + 20 * s as usize))
+        .collect();
     imgs.push(vec![0.0; IMAGE_LEN]);
     imgs.push(random_sparse_image(999, 100_000));
     let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
-    let want: Vec<f32> = reference.forward(&batch_nchw(&refs, &norm).unwrap()).unwrap().to_vec1().unwrap();
-    let gather: Vec<f32> = fast.forward(&batch_chwn(&refs, &norm).unwrap()).unwrap().to_vec1().unwrap();
+    let want: Vec<f32> = reference
+        .forward(&batch_nchw(&refs, &norm).unwrap())
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    let gather: Vec<f32> = fast
+        .forward(&batch_chwn(&refs, &norm).unwrap())
+        .unwrap()
+        .to_vec1()
+        .unwrap();
     let mut spread = (f32::MAX, f32::MIN);
     for (i, img) in imgs.iter().enumerate() {
         let got = net.infer(&to_image(img));
         let want_rad = want[i] * norm.output_scale_rad;
-        assert!((got - want_rad).abs() < 1e-4, "image {i}: ours {got} vs candle {want_rad}");
-        assert!((gather[i] - want[i]).abs() < 1e-4, "image {i}: gather model {} vs {}", gather[i], want[i]);
+        assert!(
+            (got - want_rad).abs() < 1e-4,
+            "image {i}: ours {got} vs candle {want_rad}"
+        );
+        assert!(
+            (gather[i] - want[i]).abs() < 1e-4,
+            "image {i}: gather model {} vs {}",
+            gather[i],
+            want[i]
+        );
         spread = (spread.0.min(got), spread.1.max(got));
     }
     // The outputs really depend on the image.

@@ -3,15 +3,18 @@
 use std::collections::HashMap;
 
 use candle_core::{Device, Tensor};
+use tunnel_models::YawNet;
 use tunnel_models::arch::{ARCH_VERSION, Normalisation, var_shapes};
 use tunnel_models::testutil::{save_seeded_weights, temp_dir};
 use tunnel_models::weights::{WeightsError, load_weights, manifest_path};
-use tunnel_models::YawNet;
 
 #[test]
 fn round_trip_keeps_values_and_manifest() {
     let dir = temp_dir("w-roundtrip");
-    let norm = Normalisation { input_scale: [1.0, 0.5, 2.0], output_scale_rad: 0.5 };
+    let norm = Normalisation {
+        input_scale: [1.0, 0.5, 2.0],
+        output_scale_rad: 0.5,
+    };
     let path = save_seeded_weights(&dir, 21, norm);
     let size = std::fs::metadata(&path).unwrap().len();
     assert!((100_000..130_000).contains(&size), "{size} bytes");
@@ -22,7 +25,12 @@ fn round_trip_keeps_values_and_manifest() {
     let vm = tunnel_models::init::init_varmap(21).unwrap();
     let data = vm.data().lock().unwrap();
     for (name, _) in var_shapes() {
-        let want: Vec<f32> = data[&name].as_tensor().flatten_all().unwrap().to_vec1().unwrap();
+        let want: Vec<f32> = data[&name]
+            .as_tensor()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
         assert_eq!(w.values(&name).unwrap(), want, "{name}");
     }
 }
@@ -37,11 +45,17 @@ fn rewrite_tensors(path: &std::path::Path, edit: impl FnOnce(&mut HashMap<String
 fn missing_files_are_named() {
     let dir = temp_dir("w-missing");
     let e = load_weights(dir.join("none.safetensors")).err().unwrap();
-    assert!(matches!(&e, WeightsError::Missing(p) if p.ends_with("none.safetensors")), "{e}");
+    assert!(
+        matches!(&e, WeightsError::Missing(p) if p.ends_with("none.safetensors")),
+        "{e}"
+    );
     let path = save_seeded_weights(&dir, 1, Normalisation::default());
     std::fs::remove_file(manifest_path(&path)).unwrap();
     let e = YawNet::load(&path).err().unwrap();
-    assert!(matches!(&e, WeightsError::Missing(p) if p.ends_with("yaw_cnn.json")), "{e}");
+    assert!(
+        matches!(&e, WeightsError::Missing(p) if p.ends_with("yaw_cnn.json")),
+        "{e}"
+    );
     assert!(e.to_string().contains("yaw_cnn.json"));
 }
 
@@ -58,7 +72,10 @@ fn wrong_version_is_refused() {
     assert!(matches!(e, WeightsError::Version { found: 99, .. }), "{e}");
     assert!(e.to_string().contains("yaw_cnn.json"));
     std::fs::write(&m, "{ not json").unwrap();
-    assert!(matches!(load_weights(&path), Err(WeightsError::Manifest { .. })));
+    assert!(matches!(
+        load_weights(&path),
+        Err(WeightsError::Manifest { .. })
+    ));
 }
 
 #[test]
@@ -66,11 +83,19 @@ fn wrong_or_missing_tensors_are_named() {
     let dir = temp_dir("w-shapes");
     let path = save_seeded_weights(&dir, 1, Normalisation::default());
     rewrite_tensors(&path, |t| {
-        t.insert("c2.weight".into(), Tensor::zeros((16, 8, 5, 5), candle_core::DType::F32, &Device::Cpu).unwrap());
+        t.insert(
+            "c2.weight".into(),
+            Tensor::zeros((16, 8, 5, 5), candle_core::DType::F32, &Device::Cpu).unwrap(),
+        );
     });
     let e = load_weights(&path).err().unwrap();
     match &e {
-        WeightsError::Shape { name, found, expected, .. } => {
+        WeightsError::Shape {
+            name,
+            found,
+            expected,
+            ..
+        } => {
             assert_eq!(name, "c2.weight");
             assert_eq!(found, &vec![16, 8, 5, 5]);
             assert_eq!(expected, &vec![16, 8, 3, 3]);
@@ -79,10 +104,20 @@ fn wrong_or_missing_tensors_are_named() {
     }
     assert!(e.to_string().contains("yaw_cnn.safetensors"));
     rewrite_tensors(&path, |t| {
+        t.insert(
+            "c2.weight".into(),
+            Tensor::zeros((16, 8, 3, 3), candle_core::DType::F32, &Device::Cpu).unwrap(),
+        );
         t.remove("l3.bias");
     });
     let e = load_weights(&path).err().unwrap();
-    assert!(matches!(&e, WeightsError::MissingTensor { name, .. } if name == "l3.bias" || name == "c2.weight"), "{e}");
+    assert!(
+        matches!(&e, WeightsError::MissingTensor { name, .. } if name == "l3.bias"),
+        "{e}"
+    );
     std::fs::write(&path, b"garbage").unwrap();
-    assert!(matches!(load_weights(&path), Err(WeightsError::Safetensors { .. })));
+    assert!(matches!(
+        load_weights(&path),
+        Err(WeightsError::Safetensors { .. })
+    ));
 }

@@ -5,3 +5,4 @@
 pub mod flight;
 pub mod plant_loop;
 pub mod report;
+pub mod yaw_samples;

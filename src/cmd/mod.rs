@@ -1,5 +1,7 @@
 //! One module per `tunnel` subcommand.
 
+pub mod dataset;
+pub mod eval_yaw;
 pub mod exec;
 pub mod fly;
 pub mod r#gen;

@@ -1,0 +1,180 @@
+//! Labelled network inputs made in the simulator, as the paper made its
+//! training set: the UAV placed at random in random tunnels, both LiDARs cast
+//! with noise, the points fused and rastered by the very functions the
+//! executive calls (`tunnel_tasks::fusion`, `tunnel_tasks::raster`), ψd as the
+//! label.
+
+use anyhow::Result;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tunnel_ipc::ScanSample;
+use tunnel_models::dataset::SampleMeta;
+use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
+use tunnel_sim::tunnel::{Section, Shape, TunnelSpec, generate, left_unit};
+use tunnel_sim::world::World;
+use tunnel_tasks::PointCloud;
+use tunnel_tasks::fusion::Fusion;
+use tunnel_tasks::raster::{IMAGE_LEN, Image, raster};
+
+/// Largest |ψd| of a sample, rad (paper: 40°).
+pub const MAX_PSI_RAD: f64 = 40.0 * core::f64::consts::PI / 180.0;
+/// Largest |roll| and |pitch| of a sample, rad (paper: 20°).
+pub const MAX_TILT_RAD: f64 = 20.0 * core::f64::consts::PI / 180.0;
+/// Largest distance of a sample from the axis, m (paper: 2 m).
+pub const MAX_OFFSET_M: f64 = 2.0;
+/// Smallest distance from the UAV to a wall, m (the airframe's half span).
+pub const MIN_CLEARANCE_M: f64 = 0.45;
+
+/// A random training tunnel (paper: radius 1–5 m, roughness 0–0.4, circular
+/// and horseshoe sections, straight, curved, S and random shapes).
+pub fn random_tunnel_spec(rng: &mut impl Rng, seed: u64) -> TunnelSpec {
+    let shape = match rng.random_range(0..4) {
+        0 => Shape::Straight,
+        1 => Shape::Curve,
+        2 => Shape::S,
+        _ => Shape::Random,
+    };
+    let mut spec = TunnelSpec::new(shape);
+    spec.radius_m = rng.random_range(1.0..5.0);
+    spec.roughness = rng.random_range(0.0..0.4);
+    spec.seed = seed;
+    spec.length_m = 60.0;
+    spec.turn_deg = rng.random_range(30.0..120.0);
+    spec.axis_step_m = 0.2;
+    spec.ring_step_m = (spec.radius_m / 8.0).clamp(0.15, 0.4);
+    spec.segments = 48;
+    if rng.random_bool(0.5) {
+        spec.section = Section::Horseshoe {
+            floor_depth_m: spec.radius_m * rng.random_range(0.5..0.85),
+        };
+    }
+    spec
+}
+
+/// One labelled sample.
+pub struct YawSample {
+    /// Ground truth.
+    pub meta: SampleMeta,
+    /// The network input (CHW).
+    pub image: Box<Image>,
+}
+
+/// Takes the executive's view from a pose: casts both LiDARs, fuses with the
+/// given roll and pitch, and rasters the image. Buffers are reused.
+pub struct Imager {
+    lidars: LidarPair,
+    scan: Box<ScanSample>,
+    fusion: Option<Fusion>,
+    cloud: Box<PointCloud>,
+}
+
+impl Imager {
+    /// The paper's LiDAR pair with its default noise and 1 % dropouts.
+    pub fn new() -> Result<Self> {
+        let mut top = LidarConfig::default_top();
+        let mut bottom = LidarConfig::default_bottom();
+        for c in [&mut top, &mut bottom] {
+            c.dropout_probability = 0.01;
+        }
+        Ok(Self {
+            lidars: LidarPair::new(top, bottom)?,
+            scan: Box::new(empty_scan_sample()),
+            fusion: None,
+            cloud: Box::new(PointCloud::new()),
+        })
+    }
+
+    /// Casts from `pose` and fuses with (`roll_rad`, `pitch_rad`) into the
+    /// cloud; rasters into `image`.
+    pub fn view(
+        &mut self,
+        world: &World,
+        pose: &Isometry3<f64>,
+        roll_rad: f32,
+        pitch_rad: f32,
+        rng: &mut impl Rng,
+        image: &mut Image,
+    ) -> Result<&PointCloud> {
+        self.lidars.cast(world, pose, 0, 0, rng, &mut self.scan);
+        let f = self.fusion.get_or_insert_with(|| Fusion::new(&self.scan));
+        f.step(&self.scan, roll_rad, pitch_rad, &mut self.cloud)?;
+        raster(self.cloud.points(), roll_rad, pitch_rad, image);
+        Ok(&self.cloud)
+    }
+}
+
+/// The pose with ψd, roll and pitch relative to the axis sample `a`, at
+/// `lateral_m` left and `vertical_m` above it.
+pub fn pose_in_tunnel(
+    a: &tunnel_sim::tunnel::AxisSample,
+    lateral_m: f64,
+    vertical_m: f64,
+    psi_d_rad: f64,
+    roll_rad: f64,
+    pitch_rad: f64,
+) -> Isometry3<f64> {
+    let left = left_unit(&a.tangent);
+    let up = a.tangent.cross(&left).normalize();
+    let p = a.position + left * lateral_m + up * vertical_m;
+    let heading = a.tangent.y.atan2(a.tangent.x);
+    Isometry3::from_parts(
+        Translation3::from(p.coords),
+        UnitQuaternion::from_euler_angles(roll_rad, pitch_rad, heading + psi_d_rad),
+    )
+}
+
+/// Places the UAV `count` times in the tunnel of `spec` and makes the images.
+/// Deterministic for a given `seed`.
+pub fn tunnel_samples(spec: &TunnelSpec, count: usize, seed: u64) -> Result<Vec<YawSample>> {
+    let tunnel = generate(spec)?;
+    let world = World::from_tunnel(&tunnel)?;
+    let axis = &tunnel.axis;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut imager = Imager::new()?;
+    let mut out = Vec::with_capacity(count);
+    let margin = 6.0_f64.min(axis.length_m() / 4.0);
+    let mut attempts = 0usize;
+    while out.len() < count && attempts < 20 * count + 100 {
+        attempts += 1;
+        let a = axis.at(rng.random_range(margin..axis.length_m() - margin));
+        let radius = a.radius_m.unwrap_or(spec.radius_m);
+        let max_off = MAX_OFFSET_M.min(0.6 * radius);
+        let (rho, phi) = (
+            max_off * rng.random::<f64>().sqrt(),
+            rng.random_range(0.0..core::f64::consts::TAU),
+        );
+        let psi = rng.random_range(-MAX_PSI_RAD..MAX_PSI_RAD);
+        let roll = rng.random_range(-MAX_TILT_RAD..MAX_TILT_RAD);
+        let pitch = rng.random_range(-MAX_TILT_RAD..MAX_TILT_RAD);
+        let pose = pose_in_tunnel(&a, rho * phi.cos(), rho * phi.sin(), psi, roll, pitch);
+        if world.clearance(&Point3::from(pose.translation.vector)) < MIN_CLEARANCE_M {
+            continue;
+        }
+        // The executive stabilizes with its attitude estimate, not the truth:
+        // train on slightly wrong roll and pitch (σ = 0.5°).
+        let err = 0.5f64.to_radians();
+        let (r_est, p_est) = (
+            (roll + err * gauss(&mut rng)) as f32,
+            (pitch + err * gauss(&mut rng)) as f32,
+        );
+        let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
+        imager.view(&world, &pose, r_est, p_est, &mut rng, &mut image)?;
+        out.push(YawSample {
+            meta: SampleMeta {
+                psi_d_rad: psi as f32,
+                roll_rad: r_est,
+                pitch_rad: p_est,
+            },
+            image,
+        });
+    }
+    Ok(out)
+}
+
+fn gauss(rng: &mut impl Rng) -> f64 {
+    // Box–Muller: enough for a training perturbation.
+    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
+}

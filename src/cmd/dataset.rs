@@ -1,0 +1,85 @@
+//! `tunnel dataset`: the CNN's training set, made in the simulator
+//! (random tunnels, random poses, both LiDARs with noise, the executive's own
+//! fusion and raster), written compactly as `*.tyaw` files.
+
+use crate::bench::yaw_samples::{random_tunnel_spec, tunnel_samples};
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::path::PathBuf;
+use tunnel_models::dataset::{DatasetWriter, encode_record};
+
+/// Arguments of `tunnel dataset`.
+#[derive(Debug, clap::Args)]
+pub struct DatasetArgs {
+    /// Number of samples.
+    #[arg(long)]
+    pub samples: usize,
+    /// Seed of tunnels, poses and noise (the same seed gives the same files).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Poses per tunnel (paper: several hundred).
+    #[arg(long, default_value_t = 200)]
+    pub per_tunnel: usize,
+    /// Output folder (created; existing `*.tyaw` files in it are replaced).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Generates the dataset.
+pub fn run(args: &DatasetArgs) -> Result<()> {
+    if args.samples == 0 || args.per_tunnel == 0 {
+        bail!("--samples and --per-tunnel must be positive");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let tunnels = args.samples.div_ceil(args.per_tunnel);
+    let bar = ProgressBar::new(args.samples as u64).with_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} samples ({eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    // One file per batch of tunnels, written in order, so the result does
+    // not depend on thread scheduling.
+    const TUNNELS_PER_FILE: usize = 50;
+    let mut written = 0usize;
+    let mut bytes = 0u64;
+    for (file_index, first) in (0..tunnels).step_by(TUNNELS_PER_FILE).enumerate() {
+        let last = (first + TUNNELS_PER_FILE).min(tunnels);
+        let records: Vec<Result<(usize, Vec<u8>)>> = (first..last)
+            .into_par_iter()
+            .map(|t| {
+                let seed = args.seed.wrapping_mul(1_000_003).wrapping_add(t as u64);
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let spec = random_tunnel_spec(&mut rng, seed);
+                let want = args.per_tunnel.min(args.samples - t * args.per_tunnel);
+                let samples = tunnel_samples(&spec, want, seed ^ 0x5eed)?;
+                let mut buf = Vec::with_capacity(samples.len() * 3000);
+                for s in &samples {
+                    encode_record(&s.meta, &s.image[..], &mut buf)?;
+                }
+                bar.inc(samples.len() as u64);
+                Ok((samples.len(), buf))
+            })
+            .collect();
+        let path = args.out.join(format!("part-{file_index:04}.tyaw"));
+        let mut w = DatasetWriter::create(&path)?;
+        for r in records {
+            let (n, buf) = r?;
+            // Records are self-delimiting: one write per tunnel, counted as n.
+            w.write_record(&buf)?;
+            written += n;
+            bytes += buf.len() as u64;
+        }
+        w.finish()?;
+    }
+    bar.finish_and_clear();
+    println!(
+        "wrote {written} samples from {tunnels} tunnels to {} ({:.1} MB, {:.0} B per sample)",
+        args.out.display(),
+        bytes as f64 / 1e6,
+        bytes as f64 / written.max(1) as f64
+    );
+    Ok(())
+}

@@ -1,0 +1,208 @@
+//! `tunnel train`: train the yaw CNN on a dataset folder written by
+//! `tunnel dataset` and save the weights (safetensors + JSON manifest), the
+//! per-epoch curves (CSV) and a plot of them (SVG).
+//!
+//! ```text
+//! tunnel train --data ds/ --epochs 30 --out models/weights/yaw_cnn.safetensors
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use plotters::prelude::*;
+use tunnel_models::dataset::{SparseDataset, YawSamples};
+use tunnel_models::train::{Backend, EpochRow, TrainConfig, TrainEvent, train, write_csv};
+use tunnel_models::weights::{Manifest, save_weights};
+
+/// Model implementation of `--backend`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendArg {
+    /// im2col gather + matmul (fast).
+    Gather,
+    /// candle's built-in conv2d (the slow reference).
+    Conv2d,
+}
+
+/// Arguments of `tunnel train`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrainArgs {
+    /// Dataset folder (`*.tyaw` files).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Maximum number of epochs.
+    #[arg(long, default_value_t = 30)]
+    pub epochs: usize,
+    /// Output weights file (`.safetensors`; the manifest goes beside it as `.json`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Samples per optimizer step.
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+    /// RMSProp learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Epochs without a better validation loss before stopping.
+    #[arg(long, default_value_t = 5)]
+    pub patience: usize,
+    /// Seed of the weight init, the 90/10 split and the shuffling.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Seed the dataset was generated with (recorded in the manifest).
+    #[arg(long)]
+    pub dataset_seed: Option<u64>,
+    /// Training curves CSV (default: beside `--out`, `.csv`).
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Training curves plot SVG (default: beside `--out`, `.svg`).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Model implementation.
+    #[arg(long, value_enum, default_value_t = BackendArg::Gather)]
+    pub backend: BackendArg,
+}
+
+/// Runs `tunnel train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    let ds = SparseDataset::open_dir(&args.data)
+        .with_context(|| format!("reading dataset {}", args.data.display()))?;
+    let mut cfg = TrainConfig {
+        epochs: args.epochs,
+        batch_size: args.batch,
+        patience: args.patience,
+        seed: args.seed,
+        backend: match args.backend {
+            BackendArg::Gather => Backend::Gather,
+            BackendArg::Conv2d => Backend::Conv2d,
+        },
+        ..Default::default()
+    };
+    cfg.optimizer.lr = args.lr;
+    eprintln!(
+        "{} samples ({:.0} MB) from {}",
+        ds.len(),
+        ds.byte_len() as f64 / 1e6,
+        args.data.display()
+    );
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("epoch {prefix} [{bar:40}] {pos}/{len} {msg} ({eta})")
+            .context("progress template")?
+            .progress_chars("=> "),
+    );
+    let report = train(&cfg, &ds, &mut |ev| match ev {
+        TrainEvent::Batch {
+            epoch,
+            done,
+            total,
+            loss,
+        } => {
+            if done == 1 {
+                bar.reset();
+                bar.set_length(total as u64);
+                bar.set_prefix(format!("{epoch}/{}", cfg.epochs));
+            }
+            bar.set_position(done as u64);
+            if done % 20 == 0 {
+                bar.set_message(format!("loss {loss:.4}"));
+            }
+        }
+        TrainEvent::Epoch(row) => bar.println(format!(
+            "epoch {:>3}: train {:.5}  val {:.5}  val RMSE {:.2}°  {:.0} samples/s",
+            row.epoch, row.train_loss, row.val_loss, row.val_rmse_deg, row.samples_per_s
+        )),
+    })?;
+    bar.finish_and_clear();
+
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let info = report.training_info(&cfg, args.dataset_seed);
+    save_weights(
+        &report.varmap,
+        &args.out,
+        &Manifest::new(cfg.normalisation, info),
+    )
+    .with_context(|| format!("saving {}", args.out.display()))?;
+    let csv = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| args.out.with_extension("csv"));
+    write_csv(&csv, &report.rows).with_context(|| format!("writing {}", csv.display()))?;
+    let svg = args
+        .plot
+        .clone()
+        .unwrap_or_else(|| args.out.with_extension("svg"));
+    plot_curves(&svg, &report.rows).with_context(|| format!("writing {}", svg.display()))?;
+    eprintln!(
+        "kept epoch {} of {} (val RMSE {:.2}°{}); wrote {}, {}, {}",
+        report.best_epoch,
+        report.rows.len(),
+        report.best_val_rmse_deg,
+        if report.stopped_early {
+            ", stopped early"
+        } else {
+            ""
+        },
+        args.out.display(),
+        csv.display(),
+        svg.display()
+    );
+    Ok(())
+}
+
+/// Training and validation loss (log scale) against epoch.
+fn plot_curves(path: &Path, rows: &[EpochRow]) -> Result<()> {
+    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (lo, hi) = rows
+        .iter()
+        .flat_map(|r| [r.train_loss, r.val_loss])
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let (lo, hi) = if lo.is_finite() {
+        (lo * 0.8, hi * 1.25)
+    } else {
+        (1e-4, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption("yaw CNN training (MSE, normalised ψd)", ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(1usize..rows.len().max(2), (lo..hi).log_scale())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("epoch")
+        .y_desc("loss")
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    for (name, color, pick) in [
+        (
+            "train",
+            BLUE,
+            (|r: &EpochRow| r.train_loss) as fn(&EpochRow) -> f64,
+        ),
+        ("validation", RED, |r: &EpochRow| r.val_loss),
+    ] {
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().map(|r| (r.epoch, pick(r))),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| anyhow::anyhow!("{e}"))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(())
+}
