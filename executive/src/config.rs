@@ -341,6 +341,13 @@ impl Config {
         Ok(cfg)
     }
 
+    /// Flies on `estimator`: the CNN is cross-checked by the geometric
+    /// estimator, the geometric and truth estimators fly alone.
+    pub fn set_estimator(&mut self, estimator: Estimator) {
+        self.estimator.primary = estimator;
+        self.estimator.cross_check = estimator == Estimator::Cnn;
+    }
+
     /// The configuration as TOML (every key, with its value).
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_default()

@@ -120,7 +120,6 @@ pub struct GeometricYaw {
     n: usize,
     /// Σ x^a y^b z^c over the selected points, centred on their mean, a+b+c ≤ 4.
     moments: [[[f64; 5]; 5]; 5],
-    mean: [f64; 3],
 }
 
 impl GeometricYaw {
@@ -130,6 +129,7 @@ impl GeometricYaw {
             cfg,
             pts: vec![[0.0; 3]; MAX_POINTS].into_boxed_slice(),
             n: 0,
+            moments: [[[0.0; 5]; 5]; 5],
         }
     }
 
@@ -223,7 +223,7 @@ impl GeometricYaw {
         }
     }
 
-    /// Fills `moments` and `mean` from the selected points.
+    /// Fills `moments` from the selected points.
     fn accumulate_moments(&mut self) {
         let pts = &self.pts[..self.n];
         let n = pts.len().max(1) as f64;
@@ -252,7 +252,6 @@ impl GeometricYaw {
             }
         }
         self.moments = mo;
-        self.mean = mean;
     }
 
     /// The Kåsa fit's cost at candidate yaw `psi` from the moments alone

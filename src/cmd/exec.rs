@@ -20,7 +20,7 @@ pub struct ExecArgs {
     /// Override `frame.release`.
     #[arg(long, value_enum)]
     pub release: Option<ReleaseArg>,
-    /// Override `estimator.primary`.
+    /// Fly on this estimator (overrides `[estimator]`; only the CNN is cross-checked).
     #[arg(long, value_enum)]
     pub estimator: Option<EstimatorArg>,
     /// Stop after this many frames.
@@ -78,7 +78,7 @@ pub fn load_config(args: &ExecArgs) -> Result<Config> {
         };
     }
     if let Some(e) = args.estimator {
-        cfg.estimator.primary = e.estimator();
+        cfg.set_estimator(e.estimator());
     }
     cfg.validate()?;
     Ok(cfg)

@@ -94,9 +94,7 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
     } else {
         Release::Data
     };
-    cfg.estimator.primary = args.estimator.estimator();
-    // The CNN is cross-checked by the geometric estimator; the other two fly alone.
-    cfg.estimator.cross_check = args.estimator == EstimatorArg::Cnn;
+    cfg.set_estimator(args.estimator.estimator());
     let (vmax, vmin) = match args.speed {
         Some(v) => {
             if !(v.is_finite() && v > 0.0) {
