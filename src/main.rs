@@ -24,6 +24,8 @@ enum Command {
     Gen(cmd::r#gen::GenArgs),
     /// Make the yaw CNN's training set in the simulator.
     Dataset(cmd::dataset::DatasetArgs),
+    /// Train the yaw CNN on a dataset and save its weights.
+    Train(cmd::train::TrainArgs),
     /// Evaluate the CNN and geometric yaw estimators on a held-out tunnel.
     EvalYaw(cmd::eval_yaw::EvalYawArgs),
 }
@@ -42,6 +44,7 @@ fn main() -> Result<()> {
         Command::Sim(a) => cmd::sim::run(&a),
         Command::Gen(a) => cmd::r#gen::run(&a),
         Command::Dataset(a) => cmd::dataset::run(&a),
+        Command::Train(a) => cmd::train::run(&a),
         Command::EvalYaw(a) => cmd::eval_yaw::run(&a),
     }
 }

@@ -12,4 +12,4 @@ mod transition_log;
 
 pub use config::Config;
 pub use frame::{Frame, FrameInput};
-pub use runner::{Executive, RunSummary};
+pub use runner::{Executive, FrameRecord, RunSummary};

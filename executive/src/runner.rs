@@ -8,6 +8,12 @@
 //! or data-triggered lock-step, where a frame starts when a scan arrives (and
 //! after `data_timeout_periods` without one, so a dead sensor still ends in
 //! Hover).
+//!
+//! In time-triggered mode the command is stamped (`CommandSample::stamp_ns`)
+//! just before it is published, so a consumer's `now − stamp_ns` is the IPC
+//! latency (in lock-step the stamp stays the frame's simulated time). For
+//! certification runs, [`Executive::record_frames`] keeps one [`FrameRecord`]
+//! per frame in a buffer allocated before the first frame.
 
 use crate::config::{Config, Estimator, Release as ReleaseMode};
 use crate::frame::{Frame, FrameError, FrameInput};
@@ -24,7 +30,8 @@ use tunnel_ipc::{
     ScanSample, TRUTH_TOPIC, TruthSample,
 };
 use tunnel_timing::{
-    HistogramBounds, LatencyHistogram, PercentilesUs, PeriodicRelease, TaskSummary, now_ns,
+    HistogramBounds, LatencyHistogram, MAX_TASKS, PercentilesUs, PeriodicRelease, TaskSummary,
+    now_ns,
 };
 
 /// Why the executive stopped with an error.
@@ -104,6 +111,50 @@ pub struct RunSummary {
     pub tasks: Vec<TaskSummary>,
 }
 
+/// One frame's timing, kept by [`Executive::record_frames`] for certification
+/// (all times CLOCK_MONOTONIC ns; durations ns).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct FrameRecord {
+    /// Frame number (1 for the first frame).
+    pub seq: u64,
+    /// Scheduled release (time mode; the frame start in lock-step), ns.
+    pub scheduled_ns: u64,
+    /// Actual frame start, ns.
+    pub actual_ns: u64,
+    /// Releases skipped at this release because the previous frame ran past
+    /// them (cycle slips).
+    pub missed: u64,
+    /// The release had already passed when the loop asked for it: the
+    /// previous frame missed its deadline.
+    pub called_late: bool,
+    /// Whole frame (receive, tasks, publish), ns.
+    pub frame_time_ns: u64,
+    /// Stamp of the fresh scan this frame used, ns (`None`: no fresh scan).
+    pub scan_stamp_ns: Option<u64>,
+    /// Frame start − scan stamp, ns (time mode, fresh scan only).
+    pub scan_age_ns: Option<u64>,
+    /// Scan taken from the subscriber → command sent, ns (fresh scan only).
+    pub processing_ns: Option<u64>,
+    /// When the command was published (its stamp in time mode), ns.
+    pub publish_ns: u64,
+    /// Execution time of each task of the budget table, ns, in table order
+    /// (`None`: the task did not run this frame).
+    pub task_ns: [Option<u64>; MAX_TASKS],
+    /// A task or the whole frame was over budget.
+    pub overrun: bool,
+    /// Mode commanded (`Mode` code).
+    pub mode: u8,
+}
+
+/// What the loop knows of a frame's release before running it.
+#[derive(Debug, Clone, Copy)]
+struct ReleaseInfo {
+    scheduled_ns: u64,
+    actual_ns: u64,
+    missed: u64,
+    called_late: bool,
+}
+
 /// Histograms and counters filled every frame (preallocated).
 struct Stats {
     release_jitter: LatencyHistogram,
@@ -126,6 +177,10 @@ pub struct Executive<S: Service> {
     stats: Stats,
     clock_ns: u64,
     last_scan_seq: Option<u64>,
+    records: Vec<FrameRecord>,
+    recording: bool,
+    dropped_records: u64,
+    task_counts: [u64; MAX_TASKS],
 }
 
 /// An iterator over the IMU queue, bounded by the queue's capacity.
@@ -178,7 +233,29 @@ impl<S: Service> Executive<S> {
             stats,
             clock_ns: 0,
             last_scan_seq: None,
+            records: Vec::new(),
+            recording: false,
+            dropped_records: 0,
+            task_counts: [0; MAX_TASKS],
         })
+    }
+
+    /// Keeps a [`FrameRecord`] of each of the next `capacity` frames (the
+    /// buffer is allocated here, before the first frame; later frames are
+    /// counted in [`Executive::dropped_records`] but not kept).
+    pub fn record_frames(&mut self, capacity: usize) {
+        self.records = Vec::with_capacity(capacity);
+        self.recording = true;
+    }
+
+    /// The frames recorded so far (see [`Executive::record_frames`]).
+    pub fn frame_records(&self) -> &[FrameRecord] {
+        &self.records
+    }
+
+    /// Frames not recorded because the record buffer was full.
+    pub fn dropped_records(&self) -> u64 {
+        self.dropped_records
     }
 
     /// The frame (its budgets and last decision).
@@ -212,7 +289,13 @@ impl<S: Service> Executive<S> {
             if r.called_late {
                 self.stats.deadline_misses += 1;
             }
-            let stamp = self.step(r.scheduled_ns, r.actual_ns, false);
+            let info = ReleaseInfo {
+                scheduled_ns: r.scheduled_ns,
+                actual_ns: r.actual_ns,
+                missed: r.missed,
+                called_late: r.called_late,
+            };
+            let stamp = self.step(info, false);
             if self.config.frame.align_to_scan
                 && !aligned
                 && let Some(stamp) = stamp
@@ -245,12 +328,19 @@ impl<S: Service> Executive<S> {
         // Consume any further wake-ups so the next wait really waits.
         let _ = self.ports.scan_listener.try_wait(|_| {});
         let start = now_ns();
-        self.step(start, start, true);
+        let info = ReleaseInfo {
+            scheduled_ns: start,
+            actual_ns: start,
+            missed: 0,
+            called_late: false,
+        };
+        self.step(info, true);
         self.frame.last_decision()
     }
 
     /// One frame; returns the stamp of the scan it used, if a new one.
-    fn step(&mut self, release_ns: u64, start_ns: u64, lock_step: bool) -> Option<u64> {
+    fn step(&mut self, release: ReleaseInfo, lock_step: bool) -> Option<u64> {
+        let (release_ns, start_ns) = (release.scheduled_ns, release.actual_ns);
         let period = self.config.frame.period_ns();
         // The newest scan, read in place; older queued ones are dropped.
         let mut newest: Option<Sample<S, ScanSample, ()>> = None;
@@ -293,10 +383,14 @@ impl<S: Service> Executive<S> {
         } else {
             start_ns
         };
-        if fresh && !lock_step && let Some(s) = scan {
-            self.stats
-                .scan_age
-                .record(start_ns.saturating_sub(s.stamp_ns));
+        let fresh_stamp = if fresh { scan.map(|s| s.stamp_ns) } else { None };
+        let scan_age = if lock_step {
+            None
+        } else {
+            fresh_stamp.map(|stamp| start_ns.saturating_sub(stamp))
+        };
+        if let Some(age) = scan_age {
+            self.stats.scan_age.record(age);
         }
         let input = FrameInput {
             now_ns: self.clock_ns,
@@ -317,16 +411,39 @@ impl<S: Service> Executive<S> {
         };
         let (command, telemetry) = loan.payloads();
         let decision = self.frame.run(&input, &mut imu, command, telemetry);
+        // Time mode: stamp the command as it is published (IPC latency at the
+        // consumer is then `now − stamp_ns`); lock-step keeps simulated time.
+        let publish_ns = now_ns();
+        if !lock_step {
+            command.stamp_ns = publish_ns;
+        }
         self.ports.outputs.publish(loan);
         if self.ports.command_notifier.notify().is_err() {
             self.stats.ipc_errors += 1;
         }
-        if fresh {
-            self.stats
-                .processing_latency
-                .record(now_ns().saturating_sub(received_ns));
+        let processing = fresh.then(|| now_ns().saturating_sub(received_ns));
+        if let Some(p) = processing {
+            self.stats.processing_latency.record(p);
         }
-        self.stats.frame_time.record(now_ns().saturating_sub(start_ns));
+        let frame_time_ns = now_ns().saturating_sub(start_ns);
+        self.stats.frame_time.record(frame_time_ns);
+        if self.recording {
+            self.record_frame(FrameRecord {
+                seq: self.frame.frames(),
+                scheduled_ns: release_ns,
+                actual_ns: start_ns,
+                missed: release.missed,
+                called_late: release.called_late,
+                frame_time_ns,
+                scan_stamp_ns: fresh_stamp,
+                scan_age_ns: scan_age,
+                processing_ns: processing,
+                publish_ns,
+                task_ns: [None; MAX_TASKS],
+                overrun: frame_time_ns > u64::from(self.config.budgets.frame_us) * 1000,
+                mode: decision.mode as u8,
+            });
+        }
         match decision.mode {
             Mode::Hover => self.stats.hover_frames += 1,
             Mode::Degraded => self.stats.degraded_frames += 1,
@@ -336,7 +453,28 @@ impl<S: Service> Executive<S> {
             self.stats.transitions += 1;
             crate::transition_log::log(self.frame.frames(), &decision);
         }
-        fresh.then_some(self.clock_ns)
+        fresh_stamp
+    }
+
+    /// Fills the task times of `rec` from the budget table (a task ran if its
+    /// histogram grew) and keeps it. Frame path: no allocation (the buffer was
+    /// reserved by `record_frames`), bounded by `MAX_TASKS`.
+    fn record_frame(&mut self, mut rec: FrameRecord) {
+        for (i, (_, task)) in self.frame.budgets().iter().enumerate().take(MAX_TASKS) {
+            let count = task.histogram.count();
+            if let (Some(seen), Some(slot)) = (self.task_counts.get_mut(i), rec.task_ns.get_mut(i))
+                && count != *seen
+            {
+                *seen = count;
+                *slot = Some(task.last_ns);
+                rec.overrun |= task.last_ns > task.budget_ns();
+            }
+        }
+        if self.records.len() < self.records.capacity() {
+            self.records.push(rec);
+        } else {
+            self.dropped_records += 1;
+        }
     }
 
     /// Counters and percentiles so far (allocates: call outside the loop).

@@ -43,6 +43,8 @@ fn ten_thousand_frames_allocate_nothing() {
     let p = prefix("alloc");
     let bus = Bus::<ipc::Service>::open("exec", &p).unwrap();
     let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
+    // Certification's per-frame records are on the frame path too.
+    exec.record_frames(20_000);
     let mut plant = IpcPlant::new(&bus);
     let good = offset_scan();
     let mut nan = good;
@@ -71,6 +73,8 @@ fn ten_thousand_frames_allocate_nothing() {
     assert_eq!(frames, 10_000);
     assert!(modes.iter().all(|m| *m > 0), "every mode was exercised: {modes:?}");
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0, "heap allocations in 10 000 frames");
+    assert_eq!(exec.frame_records().len(), 10_200, "every frame was recorded");
+    assert!(exec.frame_records().iter().all(|r| r.task_ns[0].is_some()), "attitude runs every frame");
 }
 
 /// The plant side over `ipc::Service` (same shape as `FakePlant`).

@@ -55,7 +55,7 @@ struct ConvLayer<const CIN: usize, const COUT: usize, const H: usize, const W: u
     /// Weights, column-major `(9·CIN, COUT)`: candle's `(COUT, CIN, 3, 3)` as is.
     wmat: Vec<f32>,
     bias: [f32; COUT],
-    /// Output planes (pre-ReLU), column-major `(H·W, COUT)`.
+    /// Output planes without bias (pre-ReLU), column-major `(H·W, COUT)`.
     out: Vec<f32>,
 }
 
@@ -76,7 +76,7 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
         })
     }
 
-    /// `out = bias + im2col(pad) · wmat`.
+    /// `out = im2col(pad) · wmat` (the bias is added by the consumer).
     #[inline(always)]
     fn run(&mut self) {
         let (hw, k9, pp) = (H * W, 9 * CIN, (H + 2) * (W + 2));
@@ -90,23 +90,25 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
                 }
             }
         }
-        for (plane, &b) in self.out.chunks_exact_mut(hw).zip(&self.bias) {
-            plane.fill(b);
-        }
         let lhs = MatRef::from_column_major_slice(&self.col, hw, k9);
         let rhs = MatRef::from_column_major_slice(&self.wmat, k9, COUT);
         let dst = MatMut::from_column_major_slice_mut(&mut self.out, hw, COUT);
-        faer::linalg::matmul::matmul(dst, Accum::Add, lhs, rhs, 1.0f32, Par::Seq);
+        faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
     }
 }
 
-/// ReLU + 2×2 max-pool (floor) of channel planes `h`×`w` into the interior of
-/// zero-bordered planes `(h/2+2)`×`(w/2+2)`.
+/// Bias + ReLU + 2×2 max-pool (floor) of channel planes `h`×`w` into the
+/// interior of zero-bordered planes `(h/2+2)`×`(w/2+2)`
+/// (max(x) + b = max(x + b), so the bias is added once per pooled value).
 #[inline(always)]
-fn relu_pool_planes(src: &[f32], h: usize, w: usize, dst: &mut [f32]) {
+fn relu_pool_planes(src: &[f32], bias: &[f32], h: usize, w: usize, dst: &mut [f32]) {
     let (ho, wo) = (h / 2, w / 2);
     let dp = (ho + 2) * (wo + 2);
-    for (s, d) in src.chunks_exact(h * w).zip(dst.chunks_exact_mut(dp)) {
+    for ((s, d), &bc) in src
+        .chunks_exact(h * w)
+        .zip(dst.chunks_exact_mut(dp))
+        .zip(bias)
+    {
         for y in 0..ho {
             let (Some(a), Some(b), Some(o)) = (
                 s.get(2 * y * w..2 * y * w + 2 * wo),
@@ -116,7 +118,7 @@ fn relu_pool_planes(src: &[f32], h: usize, w: usize, dst: &mut [f32]) {
                 return;
             };
             for ((o, a), b) in o.iter_mut().zip(a.chunks_exact(2)).zip(b.chunks_exact(2)) {
-                *o = a[0].max(a[1]).max(b[0].max(b[1])).max(0.0);
+                *o = (a[0].max(a[1]).max(b[0].max(b[1])) + bc).max(0.0);
             }
         }
     }
@@ -307,15 +309,31 @@ impl YawNet {
         self.conv1_sparse(image);
         relu_pool_conv1(&self.out1, &mut self.conv2.pad);
         self.conv2.run();
-        relu_pool_planes(&self.conv2.out, 30, 40, &mut self.conv3.pad);
+        relu_pool_planes(
+            &self.conv2.out,
+            &self.conv2.bias,
+            30,
+            40,
+            &mut self.conv3.pad,
+        );
         self.conv3.run();
-        relu_pool_planes(&self.conv3.out, 15, 20, &mut self.conv4.pad);
+        relu_pool_planes(
+            &self.conv3.out,
+            &self.conv3.bias,
+            15,
+            20,
+            &mut self.conv4.pad,
+        );
         self.conv4.run();
         // ReLU + global average pool of conv4.
         let mut feat = [0f32; 64];
         const P4: usize = CONV_INPUT_HW[3].0 * CONV_INPUT_HW[3].1;
-        for (f, plane) in feat.iter_mut().zip(self.conv4.out.chunks_exact(P4)) {
-            *f = plane.iter().map(|v| v.max(0.0)).sum::<f32>();
+        for ((f, plane), &bc) in feat
+            .iter_mut()
+            .zip(self.conv4.out.chunks_exact(P4))
+            .zip(&self.conv4.bias)
+        {
+            *f = plane.iter().map(|v| (v + bc).max(0.0)).sum::<f32>();
         }
         let inv = 1.0 / P4 as f32;
         let [a, b] = &mut self.act;

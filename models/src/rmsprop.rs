@@ -52,9 +52,13 @@ impl Optimizer for RmsProp {
         let RmsPropConfig { lr, alpha, eps } = self.cfg;
         for (var, sq) in self.vars.iter_mut() {
             if let Some(g) = grads.get(var.as_tensor()) {
-                let new_sq = ((&*sq * alpha)? + (g.sqr()? * (1.0 - alpha))?)?;
+                // Gradients carry their op graph (they are computed from the
+                // variables): detach, or each step's running average would
+                // keep every earlier step's whole graph alive.
+                let g = g.detach();
+                let new_sq = ((&*sq * alpha)? + (g.sqr()? * (1.0 - alpha))?)?.detach();
                 let denom = (new_sq.sqrt()? + eps)?;
-                let update = ((g / denom)? * lr)?;
+                let update = ((&g / denom)? * lr)?;
                 var.set(&var.as_tensor().sub(&update)?)?;
                 *sq = new_sq;
             }
@@ -90,6 +94,18 @@ mod tests {
         };
         assert!((got[0] as f64 - expect(1.0)).abs() < 1e-6);
         assert!((got[1] as f64 - expect(-2.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn state_does_not_keep_the_graph() {
+        let v = Var::from_slice(&[1.0f32, 2.0], 2, &Device::Cpu).unwrap();
+        let mut opt = RmsProp::new(vec![v.clone()], RmsPropConfig::default()).unwrap();
+        for _ in 0..3 {
+            let loss = v.as_tensor().sqr().unwrap().sum_all().unwrap();
+            opt.backward_step(&loss).unwrap();
+        }
+        // A running average with a graph would be tracked (have an op).
+        assert!(opt.vars.iter().all(|(_, sq)| !sq.track_op()));
     }
 
     #[test]

@@ -6,3 +6,4 @@ pub mod exec;
 pub mod fly;
 pub mod r#gen;
 pub mod sim;
+pub mod train;

@@ -29,12 +29,14 @@ use thiserror::Error;
 
 /// Gains and limits of the [`Controller`].
 ///
-/// Defaults: the paper's rough-tunnel speeds (vmax 3 m/s, vmin 1 m/s); the
-/// paper gives no gains, so these are chosen for a 60 Hz loop on a
-/// hector-like quadrotor (≈ 0.5 m span, ≈ 1.5 kg): time constants of 0.5 s
-/// (yaw) and 1 s (position) are 30–60 frames long, slow against the frame
-/// rate (so the discrete loop behaves like the continuous one) and fast
-/// against the tunnel's curvature at 3 m/s.
+/// Defaults: the paper's rough-tunnel speeds (vmax 3 m/s, vmin 1 m/s). The
+/// paper gives no gains; these were tuned in closed loop on the bench
+/// (`tunnel fly`, README) for a hector-like quadrotor of 80 cm span at 60 Hz:
+/// kψ = 4 /s keeps the steady heading lag in a bend at ω/kψ (0.15 rad at
+/// 0.6 rad/s, the tightest bend of the `eight` circuit at 3 m/s), and
+/// ky = kz = 2 /s with |vy| ≤ 1.5 m/s corrects the drift that lag causes
+/// before the airframe reaches the wall of a 1 m tunnel. Both are 15–30
+/// frames long, slow against the frame rate.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlConfig {
@@ -43,14 +45,14 @@ pub struct ControlConfig {
     /// Minimum forward speed vmin, m/s (paper: 1).
     pub vmin_mps: f32,
     /// Radius rsc of the safety circle around the UAV, m: the quadrotor's
-    /// half span (≈ 0.3 m) plus 0.5 m margin.
+    /// half span (0.4 m) plus 0.4 m margin.
     pub rsc_m: f32,
     /// Threshold th of R = rc/rsc at and below which vx = vmin; the default
     /// 0.76 makes Eq. (1) continuous there (3·0.76⁴ ≈ 1.0 = vmin).
     pub th: f32,
-    /// Yaw gain kψ, 1/s (yaw_rate = −kψ·ψd; 0.5 s time constant).
+    /// Yaw gain kψ, 1/s (yaw_rate = −kψ·ψd; 0.25 s time constant).
     pub k_psi: f32,
-    /// Lateral gain ky, 1/s (vy = ky·yc; 1 s time constant).
+    /// Lateral gain ky, 1/s (vy = ky·yc; 0.5 s time constant).
     pub ky: f32,
     /// Vertical gain kz, 1/s (vz = kz·zc).
     pub kz: f32,
@@ -77,15 +79,15 @@ impl Default for ControlConfig {
             vmin_mps: 1.0,
             rsc_m: 0.8,
             th: 0.76,
-            k_psi: 2.0,
-            ky: 1.0,
-            kz: 1.0,
-            max_vy_mps: 1.0,
+            k_psi: 4.0,
+            ky: 2.0,
+            kz: 2.0,
+            max_vy_mps: 1.5,
             max_vz_mps: 1.0,
-            max_yaw_rate_radps: 1.5,
+            max_yaw_rate_radps: 2.5,
             max_accel_x_mps2: 2.0,
-            max_accel_yz_mps2: 2.0,
-            max_yaw_accel_radps2: 4.0,
+            max_accel_yz_mps2: 3.0,
+            max_yaw_accel_radps2: 8.0,
             max_dt_s: 0.1,
         }
     }
@@ -377,7 +379,7 @@ mod tests {
         // Outside: vy = ky·yc, vz = kz·zc.
         let cmd = settle(&mut ctl, 0.0, &circle(0.5, -0.3, 1.2));
         assert!(!cmd.in_deadband);
-        assert!((cmd.vy_mps - 0.5).abs() < 1e-5 && (cmd.vz_mps + 0.3).abs() < 1e-5);
+        assert!((cmd.vy_mps - cfg.ky * 0.5).abs() < 1e-5 && (cmd.vz_mps + cfg.kz * 0.3).abs() < 1e-5);
         // Clamped to the lateral limit.
         let cmd = settle(&mut ctl, 0.0, &circle(3.0, 0.0, 1.2));
         assert_eq!(cmd.vy_mps, cfg.max_vy_mps);

@@ -1,0 +1,116 @@
+//! The executive's process during a certification run: builds the executive
+//! from the prepared configuration, reserves one frame record per expected
+//! frame, applies the real-time setup (warning, not failing, on what cannot
+//! be applied unless `rt.required`), runs `frames` time-triggered frames and
+//! writes [`ExecOutput`] as JSON.
+
+use anyhow::{Context, Result, bail};
+use iceoryx2::prelude::*;
+use std::path::Path;
+use tunnel_executive::config::Config;
+use tunnel_executive::{Executive, FrameRecord, signals};
+use tunnel_ipc::Bus;
+
+/// What the executive's process hands back to the certification run.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ExecOutput {
+    /// The executive's own run summary (`RunSummary` as JSON).
+    pub summary: serde_json::Value,
+    /// The real-time setup obtained (`RtReport` as JSON).
+    pub rt: serde_json::Value,
+    /// Task names of the budget table, in table order (index of `task_ns`).
+    pub task_names: Vec<String>,
+    /// Budget of each task, µs, in table order.
+    pub task_budgets_us: Vec<u32>,
+    /// One record per frame.
+    pub records: Vec<FrameRecord>,
+    /// Frames that did not fit in the record buffer.
+    pub dropped_records: u64,
+    /// Frame period, ns.
+    pub period_ns: u64,
+}
+
+/// Linux capability numbers (linux/capability.h).
+const CAP_IPC_LOCK: u32 = 14;
+const CAP_SYS_NICE: u32 = 23;
+/// `_LINUX_CAPABILITY_VERSION_3`.
+const CAPABILITY_VERSION_3: u32 = 0x2008_0522;
+
+#[repr(C)]
+struct CapHeader {
+    version: u32,
+    pid: libc::c_int,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Default)]
+struct CapData {
+    effective: u32,
+    permitted: u32,
+    inheritable: u32,
+}
+
+/// Drops CAP_SYS_NICE and CAP_IPC_LOCK from this process, so SCHED_FIFO and
+/// `mlockall` are subject to RLIMIT_RTPRIO / RLIMIT_MEMLOCK as for an
+/// unprivileged deployment (even when started as root).
+pub fn drop_rt_capabilities() -> Result<()> {
+    let mut header = CapHeader {
+        version: CAPABILITY_VERSION_3,
+        pid: 0,
+    };
+    let mut data = [CapData::default(); 2];
+    // SAFETY: header and a two-element data array, as capget(2) requires for
+    // version 3.
+    let rc = unsafe { libc::syscall(libc::SYS_capget, &mut header, data.as_mut_ptr()) };
+    if rc != 0 {
+        bail!("capget failed: {}", std::io::Error::last_os_error());
+    }
+    for cap in [CAP_IPC_LOCK, CAP_SYS_NICE] {
+        let (word, bit) = ((cap / 32) as usize, 1u32 << (cap % 32));
+        for d in data.get_mut(word).into_iter() {
+            d.effective &= !bit;
+            d.permitted &= !bit;
+            d.inheritable &= !bit;
+        }
+    }
+    // SAFETY: as above; capset only lowers capabilities here.
+    let rc = unsafe { libc::syscall(libc::SYS_capset, &mut header, data.as_ptr()) };
+    if rc != 0 {
+        bail!("capset failed: {}", std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// Runs the executive's side of a certification run and writes `out`.
+pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: bool) -> Result<()> {
+    signals::install_termination_handler();
+    let cfg = Config::from_file(config)?;
+    let bus = Bus::<ipc::Service>::open("tunnel-certify-exec", &cfg.ipc.prefix)?;
+    let mut exec =
+        Executive::new(cfg.clone(), &bus).context("building the executive for certification")?;
+    exec.record_frames(usize::try_from(frames).unwrap_or(usize::MAX).saturating_add(16));
+    // The report and its names are allocated before the frames too.
+    let budgets = exec.frame().budgets();
+    let task_names: Vec<String> = budgets.iter().map(|(_, t)| t.name.to_string()).collect();
+    let task_budgets_us: Vec<u32> = budgets.iter().map(|(_, t)| t.budget_us).collect();
+    if drop_privileges {
+        drop_rt_capabilities()?;
+    }
+    let rt = tunnel_timing::rt::apply(&cfg.rt)?;
+    for w in &rt.warnings {
+        tracing::warn!("real-time setup: {w}");
+    }
+    let summary = exec.run(Some(frames))?;
+    let output = ExecOutput {
+        summary: serde_json::to_value(&summary)?,
+        rt: serde_json::to_value(&rt)?,
+        task_names,
+        task_budgets_us,
+        records: exec.frame_records().to_vec(),
+        dropped_records: exec.dropped_records(),
+        period_ns: cfg.frame.period_ns(),
+    };
+    std::fs::write(out, serde_json::to_vec(&output)?)
+        .with_context(|| format!("writing {}", out.display()))?;
+    Ok(())
+}
