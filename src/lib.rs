@@ -2,5 +2,6 @@
 //! the root package, so end-to-end tests can call what the commands call.
 
 pub mod bench;
+pub mod certify;
 pub mod cmd;
 pub mod plot;

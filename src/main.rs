@@ -28,6 +28,8 @@ enum Command {
     Train(cmd::train::TrainArgs),
     /// Evaluate the CNN and geometric yaw estimators on a held-out tunnel.
     EvalYaw(cmd::eval_yaw::EvalYawArgs),
+    /// Jitter and latency certification run: executive against the real-time plant, evidence files.
+    Certify(cmd::certify::CertifyArgs),
 }
 
 fn main() -> Result<()> {
@@ -46,5 +48,6 @@ fn main() -> Result<()> {
         Command::Dataset(a) => cmd::dataset::run(&a),
         Command::Train(a) => cmd::train::run(&a),
         Command::EvalYaw(a) => cmd::eval_yaw::run(&a),
+        Command::Certify(a) => cmd::certify::run(&a),
     }
 }

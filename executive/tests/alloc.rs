@@ -45,7 +45,7 @@ fn ten_thousand_frames_allocate_nothing() {
     let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
     // Certification's per-frame records are on the frame path too.
     exec.record_frames(20_000);
-    let mut plant = IpcPlant::new(&bus);
+    let mut plant = FakePlant::new(&bus);
     let good = offset_scan();
     let mut nan = good;
     nan.top.ranges_m = [f32::NAN; MAX_BEAMS];
@@ -54,7 +54,7 @@ fn ten_thousand_frames_allocate_nothing() {
     for k in 0..200 {
         plant.publish(if (100..110).contains(&k) { nan } else { good }, 0.05);
         exec.step_data_triggered();
-        plant.drain();
+        plant.assert_answered();
     }
     let mut frames = 0;
     let mut modes = [0u32; 3];
@@ -67,7 +67,7 @@ fn ten_thousand_frames_allocate_nothing() {
         let d = exec.step_data_triggered();
         ARMED.store(false, Ordering::SeqCst);
         modes[d.mode as usize] += 1;
-        plant.drain();
+        plant.assert_answered();
         frames += 1;
     }
     assert_eq!(frames, 10_000);
@@ -75,54 +75,4 @@ fn ten_thousand_frames_allocate_nothing() {
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0, "heap allocations in 10 000 frames");
     assert_eq!(exec.frame_records().len(), 10_200, "every frame was recorded");
     assert!(exec.frame_records().iter().all(|r| r.task_ns[0].is_some()), "attitude runs every frame");
-}
-
-/// The plant side over `ipc::Service` (same shape as `FakePlant`).
-struct IpcPlant {
-    scan: iceoryx2::port::publisher::Publisher<ipc::Service, ScanSample, ()>,
-    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
-    imu: iceoryx2::port::publisher::Publisher<ipc::Service, ImuSample, ()>,
-    truth: iceoryx2::port::publisher::Publisher<ipc::Service, TruthSample, ()>,
-    outputs: OutputReader<ipc::Service>,
-    seq: u64,
-    stamp_ns: u64,
-}
-
-impl IpcPlant {
-    fn new(bus: &Bus<ipc::Service>) -> Self {
-        Self {
-            scan: bus.publisher(&SCAN_TOPIC).unwrap(),
-            notifier: bus.notifier(SCAN).unwrap(),
-            imu: bus.publisher(&IMU_TOPIC).unwrap(),
-            truth: bus.publisher(&TRUTH_TOPIC).unwrap(),
-            outputs: bus.open_output_board().unwrap(),
-            seq: 0,
-            stamp_ns: 1_000_000_000,
-        }
-    }
-
-    fn publish(&mut self, mut scan: ScanSample, psi: f32) {
-        for k in 1..=4u64 {
-            let mut s = ImuSample::zeroed();
-            s.seq = self.seq * 4 + k;
-            s.stamp_ns = self.stamp_ns + k * 4_166_666;
-            s.accel_mps2 = [0.0, 0.0, 9.806_65];
-            self.imu.send_copy(s).unwrap();
-        }
-        self.seq += 1;
-        self.stamp_ns += 16_666_667;
-        scan.seq = self.seq;
-        scan.stamp_ns = self.stamp_ns;
-        let mut t = TruthSample::zeroed();
-        t.scan_seq = self.seq;
-        t.psi_d_rad = psi;
-        self.truth.send_copy(t).unwrap();
-        self.scan.send_copy(scan).unwrap();
-        self.notifier.notify().unwrap();
-    }
-
-    fn drain(&self) {
-        assert_eq!(self.outputs.command().scan_seq, self.seq, "the command answers the scan");
-        assert_eq!(self.outputs.telemetry().scan_seq, self.seq);
-    }
 }

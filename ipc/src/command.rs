@@ -4,7 +4,10 @@
 use crate::mode::{Mode, Reason};
 use iceoryx2::prelude::*;
 
-/// Body-frame velocity and yaw-rate command, with mode and health reason.
+/// Velocity and yaw-rate command, with mode and health reason.
+///
+/// Velocities are in the heading frame: the body frame turned back to level
+/// (yaw only, z up), the frame in which the executive computes them.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("tunnel::CommandSample/v1")]
@@ -17,13 +20,13 @@ pub struct CommandSample {
     pub scan_seq: u64,
     /// `stamp_ns` of the scan this command answers.
     pub scan_stamp_ns: u64,
-    /// Forward velocity (body x), m/s.
+    /// Forward velocity (heading x), m/s.
     pub vx_mps: f32,
-    /// Lateral velocity (body y, left), m/s.
+    /// Lateral velocity (heading y, left), m/s.
     pub vy_mps: f32,
-    /// Vertical velocity (body z, up), m/s.
+    /// Vertical velocity (z, up against gravity), m/s.
     pub vz_mps: f32,
-    /// Yaw rate (about body z), rad/s.
+    /// Yaw rate (about the vertical), rad/s.
     pub yaw_rate_radps: f32,
     /// Health reasons behind `mode` (a [`Reason`] bit set).
     pub reason: u32,

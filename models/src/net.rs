@@ -76,6 +76,7 @@ struct PoolRelu {
 }
 
 impl PoolRelu {
+    #[inline(always)]
     fn first_max(x: &[f32], b: usize, j: usize, src: &[u32; 4]) -> (usize, f32) {
         let mut best = (src[0] as usize, x[src[0] as usize * b + j]);
         for &r in &src[1..] {
@@ -112,11 +113,17 @@ impl candle_core::CustomOp1 for PoolRelu {
             candle_core::bail!("pool-relu-rows: source row out of range");
         }
         let mut out = vec![0f32; (n + 2) * b];
-        for (dst, src) in out.chunks_exact_mut(b).zip(self.src.iter()) {
-            for (j, d) in dst.iter_mut().enumerate() {
-                *d = Self::first_max(x, b, j, src).1.max(0.0);
+        simd(|| {
+            for (dst, src) in out.chunks_exact_mut(b).zip(self.src.iter()) {
+                let rows = src.map(|r| &x[r as usize * b..(r as usize + 1) * b]);
+                for (j, d) in dst.iter_mut().enumerate() {
+                    *d = rows[0][j]
+                        .max(rows[1][j])
+                        .max(rows[2][j].max(rows[3][j]))
+                        .max(0.0);
+                }
             }
-        }
+        });
         out[(n + 1) * b..].fill(1.0);
         Ok((candle_core::CpuStorage::F32(out), (n + 2, b).into()))
     }
@@ -126,14 +133,16 @@ impl candle_core::CustomOp1 for PoolRelu {
         let x: Vec<f32> = arg.flatten_all()?.to_vec1()?;
         let g: Vec<f32> = grad_res.flatten_all()?.to_vec1()?;
         let mut ga = vec![0f32; rows * b];
-        for (gr, src) in g.chunks_exact(b).zip(self.src.iter()) {
-            for (j, &gv) in gr.iter().enumerate() {
-                let (r, v) = Self::first_max(&x, b, j, src);
-                if v > 0.0 {
-                    ga[r * b + j] += gv;
+        simd(|| {
+            for (gr, src) in g.chunks_exact(b).zip(self.src.iter()) {
+                for (j, &gv) in gr.iter().enumerate() {
+                    let (r, v) = Self::first_max(&x, b, j, src);
+                    if v > 0.0 {
+                        ga[r * b + j] += gv;
+                    }
                 }
             }
-        }
+        });
         Ok(Some(Tensor::from_vec(ga, (rows, b), arg.device())?))
     }
 }
@@ -152,6 +161,7 @@ struct Conv1Rows {
 
 impl Conv1Rows {
     /// Calls `f(k, c, q, src_row)` for every tap: output pixel `q`, input row.
+    #[inline(always)]
     fn for_each_tap(&self, mut f: impl FnMut(usize, usize, usize, usize)) {
         let (h, w) = (self.h as isize, self.w as isize);
         for c in 0..self.cin {
@@ -174,6 +184,25 @@ impl Conv1Rows {
             }
         }
     }
+}
+
+/// Runs `f` compiled for AVX2 + FMA when the CPU has them (the closure is
+/// inlined into the feature-enabled frame), else as is.
+#[inline(always)]
+fn simd<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports the enabled features (checked above).
+            return unsafe { avx2(f) };
+        }
+    }
+    f()
 }
 
 fn f32_slice<'a>(s: &'a candle_core::CpuStorage, l: &candle_core::Layout) -> Result<&'a [f32]> {
@@ -207,15 +236,17 @@ impl candle_core::CustomOp2 for Conv1Rows {
             let bias = wt[o * k9 + k9 - 1];
             out[o * p * b..(o + 1) * p * b].fill(bias);
         }
-        self.for_each_tap(|k, c, q, src| {
-            let xr = &x[src * b..(src + 1) * b];
-            for o in 0..self.cout {
-                let wv = wt[o * k9 + c * 9 + k];
-                let dst = &mut out[(o * p + q) * b..(o * p + q + 1) * b];
-                for (d, v) in dst.iter_mut().zip(xr) {
-                    *d += wv * v;
+        simd(|| {
+            self.for_each_tap(|k, c, q, src| {
+                let xr = &x[src * b..(src + 1) * b];
+                for o in 0..self.cout {
+                    let wv = wt[o * k9 + c * 9 + k];
+                    let dst = &mut out[(o * p + q) * b..(o * p + q + 1) * b];
+                    for (d, v) in dst.iter_mut().zip(xr) {
+                        *d += wv * v;
+                    }
                 }
-            }
+            })
         });
         Ok((candle_core::CpuStorage::F32(out), (self.cout * p, b).into()))
     }
@@ -234,15 +265,17 @@ impl candle_core::CustomOp2 for Conv1Rows {
         let g: Vec<f32> = grad.flatten_all()?.to_vec1()?;
         // One accumulator lane per batch column (vectorises); summed at the end.
         let mut lanes = vec![0f32; self.cout * k9 * b];
-        self.for_each_tap(|k, c, q, src| {
-            let xr = &xv[src * b..(src + 1) * b];
-            for o in 0..self.cout {
-                let gr = &g[(o * p + q) * b..(o * p + q + 1) * b];
-                let acc = &mut lanes[(o * k9 + c * 9 + k) * b..(o * k9 + c * 9 + k + 1) * b];
-                for ((a, gv), xv) in acc.iter_mut().zip(gr).zip(xr) {
-                    *a += gv * xv;
+        simd(|| {
+            self.for_each_tap(|k, c, q, src| {
+                let xr = &xv[src * b..(src + 1) * b];
+                for o in 0..self.cout {
+                    let gr = &g[(o * p + q) * b..(o * p + q + 1) * b];
+                    let acc = &mut lanes[(o * k9 + c * 9 + k) * b..(o * k9 + c * 9 + k + 1) * b];
+                    for ((a, gv), xv) in acc.iter_mut().zip(gr).zip(xr) {
+                        *a += gv * xv;
+                    }
                 }
-            }
+            })
         });
         for o in 0..self.cout {
             let acc = &mut lanes[(o * k9 + k9 - 1) * b..(o * k9 + k9) * b];

@@ -29,6 +29,9 @@ pub struct ExecArgs {
     /// Write the run summary (counters, percentiles, budgets) as JSON here on exit.
     #[arg(long)]
     pub summary: Option<PathBuf>,
+    /// Print the effective configuration (every key) as TOML and exit.
+    #[arg(long)]
+    pub print_config: bool,
 }
 
 /// `--release`.
@@ -88,6 +91,10 @@ pub fn load_config(args: &ExecArgs) -> Result<Config> {
 pub fn run(args: &ExecArgs) -> Result<()> {
     signals::install_termination_handler();
     let cfg = load_config(args)?;
+    if args.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
     let bus = Bus::<ipc::Service>::open("tunnel-exec", &cfg.ipc.prefix)?;
     let mut exec = Executive::new(cfg.clone(), &bus)
         .with_context(|| "building the executive".to_string())?;

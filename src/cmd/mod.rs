@@ -1,5 +1,6 @@
 //! One module per `tunnel` subcommand.
 
+pub mod certify;
 pub mod dataset;
 pub mod eval_yaw;
 pub mod exec;

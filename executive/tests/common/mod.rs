@@ -26,21 +26,21 @@ pub fn truth_config(prefix: &str) -> Config {
     c
 }
 
-/// The plant side of the test bench.
-pub struct FakePlant {
-    pub scan: Publisher<local::Service, ScanSample, ()>,
-    pub scan_notifier: Notifier<local::Service>,
-    pub imu: Publisher<local::Service, ImuSample, ()>,
-    pub truth: Publisher<local::Service, TruthSample, ()>,
-    pub outputs: OutputReader<local::Service>,
+/// The plant side of the test bench, on either service variant.
+pub struct FakePlant<S: Service> {
+    pub scan: Publisher<S, ScanSample, ()>,
+    pub scan_notifier: Notifier<S>,
+    pub imu: Publisher<S, ImuSample, ()>,
+    pub truth: Publisher<S, TruthSample, ()>,
+    pub outputs: OutputReader<S>,
     pub seq: u64,
     pub imu_seq: u64,
     pub stamp_ns: u64,
 }
 
-impl FakePlant {
+impl<S: Service> FakePlant<S> {
     /// Opens the plant's ports; the executive must exist (it makes the output board).
-    pub fn new(bus: &Bus<local::Service>) -> Self {
+    pub fn new(bus: &Bus<S>) -> Self {
         Self {
             scan: bus.publisher(&SCAN_TOPIC).unwrap(),
             scan_notifier: bus.notifier(SCAN).unwrap(),
@@ -82,6 +82,12 @@ impl FakePlant {
     pub fn newest_command(&self) -> Option<CommandSample> {
         let c = self.outputs.command();
         (c.seq > 0).then_some(c)
+    }
+
+    /// Checks the newest command and telemetry answer the newest scan.
+    pub fn assert_answered(&self) {
+        assert_eq!(self.outputs.command().scan_seq, self.seq, "the command answers the scan");
+        assert_eq!(self.outputs.telemetry().scan_seq, self.seq);
     }
 }
 

@@ -1,0 +1,303 @@
+//! From the executive's frame records and the consumer's samples to the
+//! report: one time series per measured quantity, their percentiles, the
+//! counters (deadline misses, cycle slips, overruns) and the checks behind
+//! the overall `pass`.
+
+use super::consumer::ConsumerOutput;
+use super::cyclictest::CyclictestReport;
+use super::exec_child::ExecOutput;
+use super::load::LoadReport;
+use super::report::{
+    CertifyReport, Check, FramePhase, Files, IpcCounts, JitterRatios, PlantReport, RtSection,
+    TaskReport,
+};
+use anyhow::{Context, Result};
+use tunnel_timing::{HistogramBounds, LatencyHistogram, NS_PER_US, PercentilesUs};
+
+/// The limits a run is judged against (issue 6's goals by default).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Criteria {
+    /// Largest frame time p99.9, µs.
+    pub frame_time_p999_us: f64,
+    /// Largest processing latency p99.9, µs.
+    pub processing_p999_us: f64,
+    /// Largest ratio of our release jitter (average and max) to cyclictest's.
+    pub jitter_ratio: f64,
+    /// Largest fraction of frames without a fresh scan.
+    pub max_stale_fraction: f64,
+}
+
+impl Default for Criteria {
+    fn default() -> Self {
+        Self {
+            frame_time_p999_us: 1000.0,
+            processing_p999_us: 1500.0,
+            jitter_ratio: 1.5,
+            max_stale_fraction: 0.1,
+        }
+    }
+}
+
+/// One measured quantity: `(at_ns, value_ns)` per sample, in time order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Series {
+    /// Name, also the `.hlog` file name and tag (`release_jitter`, `task_fusion`, ...).
+    pub name: String,
+    /// What it is, for comments and legends.
+    pub label: String,
+    /// Samples: CLOCK_MONOTONIC time of the sample and its value, ns.
+    pub samples: Vec<(u64, u64)>,
+}
+
+impl Series {
+    /// The samples as a histogram (values in ns).
+    pub fn histogram(&self) -> Result<LatencyHistogram> {
+        let mut h = LatencyHistogram::new(HistogramBounds::default())?;
+        for &(_, v) in &self.samples {
+            h.record(v);
+        }
+        Ok(h)
+    }
+
+    /// Percentiles in µs.
+    pub fn percentiles(&self) -> Result<PercentilesUs> {
+        Ok(self.histogram()?.summary())
+    }
+}
+
+/// Every quantity of a run as a time series: release jitter, frame time, scan
+/// age, processing latency, IPC latency, then one per task.
+pub fn series(exec: &ExecOutput, consumer: &ConsumerOutput) -> Vec<Series> {
+    let r = &exec.records;
+    let mk = |name: &str, label: &str, samples: Vec<(u64, u64)>| Series {
+        name: name.into(),
+        label: label.into(),
+        samples,
+    };
+    let mut out = vec![
+        mk(
+            "release_jitter",
+            "release jitter (actual start - scheduled release)",
+            r.iter()
+                .map(|f| (f.scheduled_ns, f.actual_ns.saturating_sub(f.scheduled_ns)))
+                .collect(),
+        ),
+        mk(
+            "frame_time",
+            "frame time (receive, tasks, publish)",
+            r.iter().map(|f| (f.actual_ns, f.frame_time_ns)).collect(),
+        ),
+        mk(
+            "scan_age",
+            "scan age at use (scan stamp -> frame start)",
+            r.iter()
+                .filter_map(|f| f.scan_age_ns.map(|a| (f.actual_ns, a)))
+                .collect(),
+        ),
+        mk(
+            "processing_latency",
+            "processing latency (scan received -> command sent)",
+            r.iter()
+                .filter_map(|f| f.processing_ns.map(|p| (f.actual_ns, p)))
+                .collect(),
+        ),
+        mk(
+            "ipc_latency",
+            "IPC latency (command sent -> received by the consumer)",
+            consumer
+                .samples
+                .iter()
+                .map(|s| (s.published_ns, s.latency_ns))
+                .collect(),
+        ),
+    ];
+    for (i, name) in exec.task_names.iter().enumerate() {
+        out.push(mk(
+            &format!("task_{name}"),
+            &format!("task {name} execution time"),
+            r.iter()
+                .filter_map(|f| f.task_ns.get(i).copied().flatten().map(|t| (f.actual_ns, t)))
+                .collect(),
+        ));
+    }
+    out
+}
+
+/// Everything the report is made of besides the frame records.
+#[derive(Debug, Clone)]
+pub struct RunContext {
+    /// `--duration`, s.
+    pub requested_duration_s: u64,
+    /// Frame rate, Hz.
+    pub rate_hz: f64,
+    /// Frame budget, µs.
+    pub frame_budget_us: u32,
+    /// `frame.align_to_scan`.
+    pub align_to_scan: bool,
+    /// `frame.scan_phase_offset_us`.
+    pub scan_phase_offset_us: u32,
+    /// cyclictest's result, if it ran.
+    pub cyclictest: Option<CyclictestReport>,
+    /// Why it did not, if it did not.
+    pub cyclictest_note: Option<String>,
+    /// The load.
+    pub load: LoadReport,
+    /// The plant.
+    pub plant: PlantReport,
+    /// Estimator flown.
+    pub estimator: String,
+    /// Limits.
+    pub criteria: Criteria,
+}
+
+fn check(name: &str, value: f64, limit: f64) -> Check {
+    Check {
+        name: name.into(),
+        value,
+        limit,
+        pass: value <= limit,
+    }
+}
+
+/// Builds the report (without its file list) from the run's data.
+pub fn analyse(
+    exec: &ExecOutput,
+    consumer: &ConsumerOutput,
+    series: &[Series],
+    ctx: RunContext,
+) -> Result<CertifyReport> {
+    let recs = &exec.records;
+    let period = exec.period_ns.max(1);
+    let get = |name: &str| -> Result<PercentilesUs> {
+        series
+            .iter()
+            .find(|s| s.name == name)
+            .with_context(|| format!("no series {name}"))?
+            .percentiles()
+    };
+    let frames = recs.len() as u64 + exec.dropped_records;
+    let duration_s = match (recs.first(), recs.last()) {
+        (Some(a), Some(b)) => (b.scheduled_ns + period - a.scheduled_ns) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    let deadline_misses = recs
+        .iter()
+        .filter(|f| f.actual_ns + f.frame_time_ns > f.scheduled_ns + period)
+        .count() as u64;
+    let cycle_slips: u64 = recs.iter().map(|f| f.missed).sum();
+    let frame_budget_ns = u64::from(ctx.frame_budget_us) * NS_PER_US;
+    let frame_overruns = recs.iter().filter(|f| f.frame_time_ns > frame_budget_ns).count() as u64;
+    let mut tasks = Vec::new();
+    for (i, name) in exec.task_names.iter().enumerate() {
+        let budget_us = exec.task_budgets_us.get(i).copied().unwrap_or(0);
+        let s = series
+            .iter()
+            .find(|s| s.name == format!("task_{name}"))
+            .with_context(|| format!("no series for task {name}"))?;
+        let overruns = s
+            .samples
+            .iter()
+            .filter(|(_, v)| *v > u64::from(budget_us) * NS_PER_US)
+            .count() as u64;
+        tasks.push(TaskReport {
+            name: name.clone(),
+            budget_us,
+            time_us: s.percentiles()?,
+            overruns,
+            pass: overruns == 0,
+        });
+    }
+    let task_overruns: u64 = tasks.iter().map(|t| t.overruns).sum();
+    let release_jitter_us = get("release_jitter")?;
+    let frame_time_us = get("frame_time")?;
+    let processing_latency_us = get("processing_latency")?;
+    let fresh_scan_frames = recs.iter().filter(|f| f.scan_stamp_ns.is_some()).count() as u64;
+
+    // Release phase against the scans: (release − scan stamp) mod period.
+    let mut phase = LatencyHistogram::new(HistogramBounds::default())?;
+    let mut on_phase = 0u64;
+    let want = i128::from(ctx.scan_phase_offset_us) * i128::from(NS_PER_US);
+    for f in recs {
+        if let Some(stamp) = f.scan_stamp_ns {
+            let p = (i128::from(f.scheduled_ns) - i128::from(stamp)).rem_euclid(i128::from(period));
+            phase.record(p as u64);
+            let d = (p - want).rem_euclid(i128::from(period));
+            if d.min(i128::from(period) - d) <= i128::from(NS_PER_US) {
+                on_phase += 1;
+            }
+        }
+    }
+    let frame_phase = FramePhase {
+        align_to_scan: ctx.align_to_scan,
+        scan_phase_offset_us: ctx.scan_phase_offset_us,
+        release_phase_us: phase.summary(),
+        on_phase_fraction: on_phase as f64 / fresh_scan_frames.max(1) as f64,
+    };
+
+    let jitter_vs_cyclictest = ctx.cyclictest.as_ref().map(|c| JitterRatios {
+        avg_ratio: release_jitter_us.mean / c.avg_us.max(1.0),
+        max_ratio: release_jitter_us.max / c.max_us.max(1.0),
+    });
+    let cr = &ctx.criteria;
+    let mut checks = vec![
+        check("deadline misses", deadline_misses as f64, 0.0),
+        check("cycle slips", cycle_slips as f64, 0.0),
+        check("task executions over budget", task_overruns as f64, 0.0),
+        check("frames over the frame budget", frame_overruns as f64, 0.0),
+        check("frame time p99.9 [us]", frame_time_us.p999, cr.frame_time_p999_us),
+        check(
+            "processing latency p99.9 [us]",
+            processing_latency_us.p999,
+            cr.processing_p999_us,
+        ),
+        check(
+            "fraction of frames without a fresh scan",
+            1.0 - fresh_scan_frames as f64 / frames.max(1) as f64,
+            cr.max_stale_fraction,
+        ),
+        check("plant ended early", f64::from(u8::from(ctx.plant.ended_early)), 0.0),
+    ];
+    if let Some(r) = jitter_vs_cyclictest {
+        checks.push(check("release jitter avg / cyclictest avg", r.avg_ratio, cr.jitter_ratio));
+        checks.push(check("release jitter max / cyclictest max", r.max_ratio, cr.jitter_ratio));
+    }
+    let pass = checks.iter().all(|c| c.pass);
+    Ok(CertifyReport {
+        duration_s,
+        requested_duration_s: ctx.requested_duration_s,
+        rate_hz: ctx.rate_hz,
+        frames,
+        expected_frames: (ctx.requested_duration_s as f64 * ctx.rate_hz).round() as u64,
+        deadline_misses,
+        cycle_slips,
+        overruns: task_overruns + frame_overruns,
+        frame_budget_us: ctx.frame_budget_us,
+        frame_overruns,
+        release_jitter_us,
+        frame_time_us,
+        scan_age_us: get("scan_age")?,
+        processing_latency_us,
+        ipc_latency_us: get("ipc_latency")?,
+        tasks,
+        rt: RtSection::from_rt_json(&exec.rt).context("reading the executive's RT report")?,
+        cyclictest: ctx.cyclictest,
+        cyclictest_note: ctx.cyclictest_note,
+        jitter_vs_cyclictest,
+        load: ctx.load,
+        ipc: IpcCounts {
+            timed: consumer.samples.len() as u64,
+            missed: consumer.missed,
+            spurious_wakeups: consumer.spurious_wakeups,
+            wait_errors: consumer.wait_errors,
+            consumer_rt: consumer.rt.clone(),
+        },
+        frame_phase,
+        plant: ctx.plant,
+        estimator: ctx.estimator,
+        fresh_scan_frames,
+        executive_summary: exec.summary.clone(),
+        checks,
+        pass,
+        files: Files::default(),
+    })
+}

@@ -1,0 +1,173 @@
+//! `--markdown FILE.md`: the certification report for a reviewer — verdict,
+//! conditions (kernel, real-time setup obtained and what was not applied,
+//! load), the measured distributions, the tasks against their budgets, the
+//! comparison with cyclictest and every check.
+
+use super::report::{CertifyReport, Step};
+use std::fmt::Write;
+use tunnel_timing::PercentilesUs;
+
+fn step(s: &Step) -> String {
+    match s {
+        Step::NotRequested => "not requested".into(),
+        Step::Applied => "applied".into(),
+        Step::Failed { reason } => format!("**NOT APPLIED**: {reason}"),
+    }
+}
+
+fn row(out: &mut String, name: &str, p: &PercentilesUs) {
+    let _ = writeln!(
+        out,
+        "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+        p.count, p.mean, p.p50, p.p99, p.p999, p.p9999, p.max
+    );
+}
+
+/// Renders the report as Markdown.
+pub fn render(r: &CertifyReport) -> String {
+    let mut o = String::new();
+    let verdict = if r.pass { "PASS" } else { "FAIL" };
+    let _ = writeln!(o, "# Jitter and latency certification: {verdict}\n");
+    let _ = writeln!(
+        o,
+        "{} frames at {} Hz over {:.1} s (asked {} s), estimator `{}`, plant scenario `{}`.\n",
+        r.frames, r.rate_hz, r.duration_s, r.requested_duration_s, r.estimator, r.plant.scenario
+    );
+    let _ = writeln!(o, "## Verdict\n");
+    let _ = writeln!(o, "| check | value | limit | result |\n|---|---:|---:|---|");
+    for c in &r.checks {
+        let _ = writeln!(
+            o,
+            "| {} | {:.3} | {:.3} | {} |",
+            c.name,
+            c.value,
+            c.limit,
+            if c.pass { "pass" } else { "**FAIL**" }
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nDeadline misses {}, cycle slips {}, budget overruns {} (of which frames over the {} µs frame budget: {}).\n",
+        r.deadline_misses, r.cycle_slips, r.overruns, r.frame_budget_us, r.frame_overruns
+    );
+
+    let rt = &r.rt;
+    let _ = writeln!(o, "## Conditions\n");
+    let _ = writeln!(
+        o,
+        "- kernel `{}` (`{}`), PREEMPT_RT: {}",
+        rt.kernel_release,
+        rt.kernel_version,
+        if rt.preempt_rt { "yes" } else { "no" }
+    );
+    let _ = writeln!(
+        o,
+        "- scheduling obtained: {} priority {} (asked {}); {}",
+        rt.policy,
+        rt.priority,
+        rt.requested_priority.map_or("none".into(), |p| p.to_string()),
+        step(&rt.scheduling)
+    );
+    let _ = writeln!(o, "- affinity: CPUs {:?} of {} online; {}", rt.cpus, rt.cpus_online, step(&rt.affinity));
+    let _ = writeln!(o, "- mlockall: {}; {}", rt.mlockall, step(&rt.memory_lock));
+    let _ = writeln!(
+        o,
+        "- timer slack: {} ns; {}",
+        rt.timer_slack_ns.map_or("?".into(), |n| n.to_string()),
+        step(&rt.timer_slack)
+    );
+    if rt.not_applied.is_empty() {
+        let _ = writeln!(o, "- every real-time step asked for was applied");
+    } else {
+        for n in &rt.not_applied {
+            let _ = writeln!(o, "- **could not apply {}**: {}", n.step, n.reason);
+        }
+    }
+    let l = &r.load;
+    let _ = writeln!(
+        o,
+        "- background load: {:?} by {} ({} worker(s) on CPUs {:?}){}",
+        l.kind,
+        l.tool,
+        l.workers,
+        l.cpus,
+        l.command.as_ref().map_or(String::new(), |c| format!(", `{c}`"))
+    );
+    let _ = writeln!(
+        o,
+        "- frame phase: align_to_scan = {}, offset {} µs; release − scan stamp (mod period) p50 {:.1} µs, on phase in {:.1} % of frames with a fresh scan",
+        r.frame_phase.align_to_scan,
+        r.frame_phase.scan_phase_offset_us,
+        r.frame_phase.release_phase_us.p50,
+        100.0 * r.frame_phase.on_phase_fraction
+    );
+    let _ = writeln!(
+        o,
+        "- frames with a fresh scan: {} of {}; plant {}",
+        r.fresh_scan_frames,
+        r.frames,
+        if r.plant.ended_early { format!("ENDED EARLY ({})", r.plant.status) } else { "ran throughout".into() }
+    );
+
+    let _ = writeln!(o, "\n## Distributions (µs)\n");
+    let _ = writeln!(o, "| quantity | n | mean | p50 | p99 | p99.9 | p99.99 | max |\n|---|---:|---:|---:|---:|---:|---:|---:|");
+    row(&mut o, "release jitter", &r.release_jitter_us);
+    row(&mut o, "frame time", &r.frame_time_us);
+    row(&mut o, "scan age at use", &r.scan_age_us);
+    row(&mut o, "processing latency", &r.processing_latency_us);
+    row(&mut o, "IPC latency", &r.ipc_latency_us);
+    let _ = writeln!(
+        o,
+        "\nIPC: {} commands timed, {} missed (a newer one was already on the board), {} spurious wake-ups.",
+        r.ipc.timed, r.ipc.missed, r.ipc.spurious_wakeups
+    );
+
+    let _ = writeln!(o, "\n## Tasks (µs)\n");
+    let _ = writeln!(o, "| task | budget | runs | p50 | p99 | p99.9 | p99.99 | max | overruns | result |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---|");
+    for t in &r.tasks {
+        let p = &t.time_us;
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} |",
+            t.name,
+            t.budget_us,
+            p.count,
+            p.p50,
+            p.p99,
+            p.p999,
+            p.p9999,
+            p.max,
+            t.overruns,
+            if t.pass { "pass" } else { "**FAIL**" }
+        );
+    }
+
+    let _ = writeln!(o, "\n## OS floor (cyclictest)\n");
+    match (&r.cyclictest, &r.jitter_vs_cyclictest) {
+        (Some(c), Some(q)) => {
+            let _ = writeln!(
+                o,
+                "`{}` — {} at priority {}, {} loops: min {:.0} µs, avg {:.1} µs, max {:.0} µs.\n",
+                c.command, c.policy, c.priority, c.cycles, c.min_us, c.avg_us, c.max_us
+            );
+            let _ = writeln!(
+                o,
+                "Our release jitter: avg {:.1} µs = **{:.2}×** cyclictest's avg, max {:.0} µs = **{:.2}×** cyclictest's max.",
+                r.release_jitter_us.mean, q.avg_ratio, r.release_jitter_us.max, q.max_ratio
+            );
+        }
+        _ => {
+            let _ = writeln!(o, "not run: {}", r.cyclictest_note.as_deref().unwrap_or("unknown reason"));
+        }
+    }
+    if !r.files.hlog.is_empty() || r.files.plot.is_some() {
+        let _ = writeln!(o, "\n## Evidence files\n");
+        if let Some(p) = &r.files.plot {
+            let _ = writeln!(o, "- percentile plot: `{p}`");
+        }
+        for h in &r.files.hlog {
+            let _ = writeln!(o, "- interval log: `{h}`");
+        }
+    }
+    o
+}

@@ -1,0 +1,250 @@
+//! The certification report (`--report FILE.json`): what was measured, what
+//! the real-time setup obtained and what it could not apply, the OS floor,
+//! and the checks behind the overall `pass`.
+
+use super::cyclictest::CyclictestReport;
+use super::load::LoadReport;
+use serde::{Deserialize, Serialize};
+use tunnel_timing::PercentilesUs;
+
+/// One step of the real-time setup, as `tunnel_timing::rt::StepStatus` serialises it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Step {
+    /// Not asked for by the configuration.
+    NotRequested,
+    /// Applied.
+    Applied,
+    /// Could not be applied.
+    Failed {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// A real-time step that could not be applied.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NotApplied {
+    /// "scheduling", "affinity", "memory_lock" or "timer_slack".
+    pub step: String,
+    /// Why (e.g. no privilege for SCHED_FIFO).
+    pub reason: String,
+}
+
+/// The real-time setup the executive obtained (`tunnel_timing::RtReport`
+/// read back, plus the list of what could not be applied).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RtSection {
+    /// Scheduling policy obtained ("SCHED_FIFO", "SCHED_OTHER", ...).
+    pub policy: String,
+    /// Static priority obtained (0 for non-real-time policies).
+    pub priority: i32,
+    /// Priority the configuration asked for.
+    pub requested_priority: Option<u8>,
+    /// `mlockall` succeeded.
+    pub mlockall: bool,
+    /// CPUs the frame thread may run on (its affinity).
+    pub cpus: Vec<usize>,
+    /// CPUs online.
+    pub cpus_online: usize,
+    /// Timer slack, ns.
+    pub timer_slack_ns: Option<u64>,
+    /// `uname -r`.
+    pub kernel_release: String,
+    /// `uname -v`.
+    pub kernel_version: String,
+    /// The kernel is PREEMPT_RT.
+    pub preempt_rt: bool,
+    /// SCHED_FIFO step.
+    pub scheduling: Step,
+    /// Affinity step.
+    pub affinity: Step,
+    /// `mlockall` step.
+    pub memory_lock: Step,
+    /// Timer-slack step.
+    pub timer_slack: Step,
+    /// The steps' warnings, as logged.
+    pub warnings: Vec<String>,
+    /// Every step that was asked for and could not be applied.
+    #[serde(default)]
+    pub not_applied: Vec<NotApplied>,
+}
+
+impl RtSection {
+    /// Reads an `RtReport`'s JSON and lists the steps that failed.
+    pub fn from_rt_json(v: &serde_json::Value) -> Result<Self, serde_json::Error> {
+        let mut s: RtSection = serde_json::from_value(v.clone())?;
+        s.not_applied = [
+            ("scheduling", &s.scheduling),
+            ("affinity", &s.affinity),
+            ("memory_lock", &s.memory_lock),
+            ("timer_slack", &s.timer_slack),
+        ]
+        .into_iter()
+        .filter_map(|(step, st)| match st {
+            Step::Failed { reason } => Some(NotApplied {
+                step: step.into(),
+                reason: reason.clone(),
+            }),
+            _ => None,
+        })
+        .collect();
+        Ok(s)
+    }
+}
+
+/// One task of the frame's table.
+#[derive(Debug, Clone, Serialize)]
+pub struct TaskReport {
+    /// Task name.
+    pub name: String,
+    /// Budget, µs.
+    pub budget_us: u32,
+    /// Execution-time percentiles, µs (flattened: `p50`, `p99`, ...).
+    #[serde(flatten)]
+    pub time_us: PercentilesUs,
+    /// Executions over budget.
+    pub overruns: u64,
+    /// No execution exceeded the budget.
+    pub pass: bool,
+}
+
+/// Our release jitter relative to cyclictest's wake-up latency.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct JitterRatios {
+    /// Our mean release jitter / cyclictest's average.
+    pub avg_ratio: f64,
+    /// Our largest release jitter / cyclictest's max.
+    pub max_ratio: f64,
+}
+
+/// Where the frame clock lies against the sensor's scans.
+#[derive(Debug, Clone, Serialize)]
+pub struct FramePhase {
+    /// The configuration asked to align the frame clock to the scans.
+    pub align_to_scan: bool,
+    /// Wanted delay from scan stamp to release, µs.
+    pub scan_phase_offset_us: u32,
+    /// (scheduled release − scan stamp) modulo the period, µs, over frames with a fresh scan.
+    pub release_phase_us: PercentilesUs,
+    /// Fraction of those frames released within 1 µs of the wanted phase.
+    pub on_phase_fraction: f64,
+}
+
+/// Commands seen by the consumer.
+#[derive(Debug, Clone, Serialize)]
+pub struct IpcCounts {
+    /// Commands timed (woken by their event).
+    pub timed: u64,
+    /// Commands not seen because a newer one was on the board when woken.
+    pub missed: u64,
+    /// Wake-ups without a new command.
+    pub spurious_wakeups: u64,
+    /// Failed or interrupted waits.
+    pub wait_errors: u64,
+    /// Real-time setup of the consumer thread (`RtReport` as JSON).
+    pub consumer_rt: serde_json::Value,
+}
+
+/// The plant's process.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlantReport {
+    /// Scenario flown.
+    pub scenario: String,
+    /// The plant exited before the executive's frames were done.
+    pub ended_early: bool,
+    /// Its exit status.
+    pub status: String,
+}
+
+/// One pass/fail criterion.
+#[derive(Debug, Clone, Serialize)]
+pub struct Check {
+    /// What is checked.
+    pub name: String,
+    /// Measured value.
+    pub value: f64,
+    /// Limit (the check passes when `value <= limit`, or `>=` for minimums).
+    pub limit: f64,
+    /// Passed.
+    pub pass: bool,
+}
+
+/// Files written by the run.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Files {
+    /// The JSON report.
+    pub report: Option<String>,
+    /// The Markdown report.
+    pub markdown: Option<String>,
+    /// The percentile plot.
+    pub plot: Option<String>,
+    /// The `.hlog` files.
+    pub hlog: Vec<String>,
+}
+
+/// The whole certification report.
+#[derive(Debug, Clone, Serialize)]
+pub struct CertifyReport {
+    /// Measured length of the run: first release to one period after the last, s.
+    pub duration_s: f64,
+    /// `--duration`, s.
+    pub requested_duration_s: u64,
+    /// Frame rate, Hz.
+    pub rate_hz: f64,
+    /// Frames run.
+    pub frames: u64,
+    /// Frames asked for (duration × rate).
+    pub expected_frames: u64,
+    /// Frames that did not finish before their deadline (the next release):
+    /// released late by more than a period, or running past it.
+    pub deadline_misses: u64,
+    /// Releases skipped because a frame ran past them.
+    pub cycle_slips: u64,
+    /// Budget overruns: task executions over their budget plus frames over the frame budget.
+    pub overruns: u64,
+    /// Frame budget, µs.
+    pub frame_budget_us: u32,
+    /// Frames over the frame budget.
+    pub frame_overruns: u64,
+    /// Actual start − scheduled release, µs.
+    pub release_jitter_us: PercentilesUs,
+    /// Whole frame (receive, tasks, publish), µs.
+    pub frame_time_us: PercentilesUs,
+    /// Scan stamp → frame start, µs.
+    pub scan_age_us: PercentilesUs,
+    /// Scan received by the executive → command sent, µs.
+    pub processing_latency_us: PercentilesUs,
+    /// Command sent → received by the consumer, µs.
+    pub ipc_latency_us: PercentilesUs,
+    /// Per task: execution-time percentiles, budget, pass.
+    pub tasks: Vec<TaskReport>,
+    /// What the real-time setup obtained.
+    pub rt: RtSection,
+    /// cyclictest under the same conditions, or null when not installed / not run.
+    pub cyclictest: Option<CyclictestReport>,
+    /// Why cyclictest is null, when it is.
+    pub cyclictest_note: Option<String>,
+    /// Our release jitter as ratios to cyclictest's, when it ran.
+    pub jitter_vs_cyclictest: Option<JitterRatios>,
+    /// The background load.
+    pub load: LoadReport,
+    /// The consumer's counts.
+    pub ipc: IpcCounts,
+    /// Frame phase against the sensor.
+    pub frame_phase: FramePhase,
+    /// The plant.
+    pub plant: PlantReport,
+    /// ψd estimator flown.
+    pub estimator: String,
+    /// Frames with a fresh scan.
+    pub fresh_scan_frames: u64,
+    /// The executive's own summary (its histograms and counters).
+    pub executive_summary: serde_json::Value,
+    /// Every criterion behind `pass`.
+    pub checks: Vec<Check>,
+    /// All checks passed.
+    pub pass: bool,
+    /// Files written.
+    pub files: Files,
+}

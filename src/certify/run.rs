@@ -1,0 +1,312 @@
+//! One certification run, start to end: stressor, consumer, plant and
+//! executive up; the executive's frames; everything down; cyclictest under
+//! the same load; then analysis and the evidence files.
+
+use super::analysis::{self, Criteria, RunContext};
+use super::consumer::Consumer;
+use super::cyclictest::CyclictestPlan;
+use super::exec_child::ExecOutput;
+use super::hlog_out;
+use super::load::{self, LoadKind, LoadTool, RunningLoad};
+use super::markdown;
+use super::plot::{self, Curve};
+use super::report::{CertifyReport, PlantReport, Step};
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+use tunnel_executive::config::{Config, Estimator, Release};
+
+/// What to run and where to write it.
+#[derive(Debug, Clone)]
+pub struct CertifyOptions {
+    /// Length of the run, s (frames = duration × rate).
+    pub duration_s: u64,
+    /// Background load.
+    pub load: LoadKind,
+    /// Stressor to use for it.
+    pub load_tool: LoadTool,
+    /// The executive's configuration (estimator already applied; the prefix
+    /// and release mode are set by the run).
+    pub config: Config,
+    /// Scenario the plant flies (a circuit is flown for as many laps as it takes).
+    pub scenario: String,
+    /// Run cyclictest when it is installed.
+    pub cyclictest: bool,
+    /// Drop CAP_SYS_NICE and CAP_IPC_LOCK in the executive's process.
+    pub drop_privileges: bool,
+    /// Limits of the checks.
+    pub criteria: Criteria,
+    /// `--report`.
+    pub report: Option<PathBuf>,
+    /// `--markdown`.
+    pub markdown: Option<PathBuf>,
+    /// `--hlog`.
+    pub hlog_dir: Option<PathBuf>,
+    /// `--plot`.
+    pub plot: Option<PathBuf>,
+    /// The `tunnel` executable to start the children from.
+    pub exe: PathBuf,
+}
+
+/// A child process killed when dropped.
+struct Reaped(Option<Child>);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Reaped {
+    fn try_wait(&mut self) -> Result<Option<ExitStatus>> {
+        match self.0.as_mut() {
+            None => Ok(None),
+            Some(c) => {
+                let s = c.try_wait()?;
+                if s.is_some() {
+                    self.0 = None;
+                }
+                Ok(s)
+            }
+        }
+    }
+
+    /// SIGTERM, then wait up to `grace` (SIGKILL after it).
+    fn terminate(&mut self, grace: Duration) -> Result<Option<ExitStatus>> {
+        let Some(c) = self.0.as_mut() else {
+            return Ok(None);
+        };
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe {
+            libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+        }
+        let start = Instant::now();
+        while start.elapsed() < grace {
+            if let Some(s) = c.try_wait()? {
+                self.0 = None;
+                return Ok(Some(s));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = c.kill();
+        let s = c.wait()?;
+        self.0 = None;
+        Ok(Some(s))
+    }
+}
+
+fn unique_prefix() -> String {
+    format!(
+        "certify/{}/{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    )
+}
+
+/// Runs the certification and writes the files asked for.
+pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
+    if opt.duration_s == 0 {
+        bail!("--duration must be at least 1 s");
+    }
+    let mut cfg = opt.config.clone();
+    if cfg.estimator.primary == Estimator::Cnn && !cfg.estimator.weights.is_file() {
+        bail!(
+            "the CNN weights {} are missing: train them (`tunnel train`) or certify with --estimator geometric",
+            cfg.estimator.weights.display()
+        );
+    }
+    let prefix = unique_prefix();
+    cfg.ipc.prefix = prefix.clone();
+    cfg.frame.release = Release::Time;
+    cfg.validate()?;
+    let frames = (opt.duration_s as f64 * cfg.frame.rate_hz).round() as u64;
+    let dir = std::env::temp_dir().join(prefix.replace('/', "-"));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let cfg_path = dir.join("exec.toml");
+    std::fs::write(&cfg_path, cfg.to_toml())?;
+    let exec_out = dir.join("exec.json");
+
+    // Load on the other cores, for the executive's run and cyclictest's.
+    let online = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cpus = load::load_cpus(cfg.rt.cpu, online);
+    let bound = Duration::from_secs(3 * opt.duration_s + 120);
+    let load = RunningLoad::start(opt.load, opt.load_tool, &cpus, bound, &dir)?;
+
+    let consumer = Consumer::spawn(&prefix, frames as usize + 64, cfg.rt.priority)?;
+    let mut sim = Reaped(Some(
+        Command::new(&opt.exe)
+            .args(["sim", "--scenario", &opt.scenario, "--prefix", &prefix, "--realtime", "--laps", "100000"])
+            .arg("--max-time")
+            .arg((3 * opt.duration_s + 120).to_string())
+            .stdout(Stdio::null())
+            .spawn()
+            .context("starting the plant process")?,
+    ));
+    std::thread::sleep(Duration::from_millis(300));
+    let mut exec_cmd = Command::new(&opt.exe);
+    exec_cmd
+        .arg("certify")
+        .arg("--exec-child")
+        .arg(&exec_out)
+        .arg("--config")
+        .arg(&cfg_path)
+        .arg("--frames")
+        .arg(frames.to_string())
+        .stdout(Stdio::null());
+    if opt.drop_privileges {
+        exec_cmd.arg("--drop-privileges");
+    }
+    let mut exec = Reaped(Some(exec_cmd.spawn().context("starting the executive process")?));
+
+    let limit = Duration::from_secs(2 * opt.duration_s + 60);
+    let start = Instant::now();
+    let mut plant_status: Option<ExitStatus> = None;
+    let exec_status = loop {
+        if let Some(s) = exec.try_wait()? {
+            break s;
+        }
+        if plant_status.is_none() {
+            plant_status = sim.try_wait()?;
+        }
+        if start.elapsed() > limit {
+            let _ = exec.terminate(Duration::from_secs(5));
+            bail!("the executive did not finish {frames} frames within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let consumer_out = consumer.stop()?;
+    let ended_early = plant_status.is_some();
+    let plant_status = match plant_status {
+        Some(s) => s,
+        None => sim
+            .terminate(Duration::from_secs(10))?
+            .context("the plant process vanished")?,
+    };
+    if !exec_status.success() {
+        bail!("the executive process exited with {exec_status}");
+    }
+    let exec_output: ExecOutput = serde_json::from_slice(
+        &std::fs::read(&exec_out).with_context(|| format!("reading {}", exec_out.display()))?,
+    )
+    .context("parsing the executive's output")?;
+    let rt = super::report::RtSection::from_rt_json(&exec_output.rt)?;
+
+    // The OS floor under the same conditions (the load is still running).
+    let (cyclictest, cyclictest_note) = if !opt.cyclictest {
+        (None, Some("disabled (--no-cyclictest)".to_string()))
+    } else if let Some(program) = load::on_path("cyclictest") {
+        let plan = CyclictestPlan {
+            program,
+            fifo_priority: (rt.policy == "SCHED_FIFO").then_some(rt.priority),
+            cpu: match (&rt.affinity, rt.cpus.as_slice()) {
+                (Step::Applied, [c]) => Some(*c),
+                _ => None,
+            },
+            mlockall: rt.mlockall,
+            interval_us: (exec_output.period_ns + 500) / 1000,
+            duration_s: opt.duration_s,
+        };
+        match plan.run(&dir) {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some(format!("cyclictest failed: {e:#}"))),
+        }
+    } else {
+        (None, Some("cyclictest is not installed (apt-get install rt-tests)".to_string()))
+    };
+    let load_report = load.stop();
+
+    let series = analysis::series(&exec_output, &consumer_out);
+    let ctx = RunContext {
+        requested_duration_s: opt.duration_s,
+        rate_hz: cfg.frame.rate_hz,
+        frame_budget_us: cfg.budgets.frame_us,
+        align_to_scan: cfg.frame.align_to_scan,
+        scan_phase_offset_us: cfg.frame.scan_phase_offset_us,
+        cyclictest,
+        cyclictest_note,
+        load: load_report,
+        plant: PlantReport {
+            scenario: opt.scenario.clone(),
+            ended_early,
+            status: plant_status.to_string(),
+        },
+        estimator: cfg.estimator.primary.name().to_string(),
+        criteria: opt.criteria,
+    };
+    let mut report = analysis::analyse(&exec_output, &consumer_out, &series, ctx)?;
+    write_files(opt, &mut report, &series, &exec_output)?;
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(report)
+}
+
+fn write_files(
+    opt: &CertifyOptions,
+    report: &mut CertifyReport,
+    series: &[analysis::Series],
+    exec: &ExecOutput,
+) -> Result<()> {
+    let t0 = exec.records.first().map_or(0, |r| r.scheduled_ns);
+    let wall_start = hlog_out::wall_time_of(t0);
+    if let Some(dir) = &opt.hlog_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for s in series {
+            let p = hlog_out::write_series(dir, s, t0, wall_start)?;
+            report.files.hlog.push(p.display().to_string());
+        }
+        if let Some(c) = &report.cyclictest {
+            let p = hlog_out::write_cyclictest(dir, c, wall_start)?;
+            report.files.hlog.push(p.display().to_string());
+        }
+    }
+    if let Some(path) = &opt.plot {
+        let wanted = ["release_jitter", "frame_time", "scan_age", "processing_latency", "ipc_latency"];
+        let hists: Vec<(String, tunnel_timing::LatencyHistogram)> = series
+            .iter()
+            .filter(|s| wanted.contains(&s.name.as_str()))
+            .map(|s| Ok((s.label.clone(), s.histogram()?)))
+            .collect::<Result<_>>()?;
+        let ct = report.cyclictest.as_ref().map(hlog_out::cyclictest_histogram).transpose()?;
+        let mut curves: Vec<Curve<'_>> = hists
+            .iter()
+            .map(|(label, h)| Curve {
+                label: label.clone(),
+                histogram: h,
+            })
+            .collect();
+        if let Some(h) = &ct {
+            curves.push(Curve {
+                label: "cyclictest wake-up latency (same priority, interval, load)".into(),
+                histogram: h,
+            });
+        }
+        let title = format!(
+            "tunnel certify: {} frames, load {:?}, {} prio {} — {}",
+            report.frames,
+            report.load.kind,
+            report.rt.policy,
+            report.rt.priority,
+            if report.pass { "PASS" } else { "FAIL" }
+        );
+        plot::write_percentile_svg(path, &title, &curves)?;
+        report.files.plot = Some(path.display().to_string());
+    }
+    report.files.report = opt.report.as_ref().map(|p| p.display().to_string());
+    report.files.markdown = opt.markdown.as_ref().map(|p| p.display().to_string());
+    if let Some(path) = &opt.report {
+        write(path, serde_json::to_string_pretty(report)?.as_bytes())?;
+    }
+    if let Some(path) = &opt.markdown {
+        write(path, markdown::render(report).as_bytes())?;
+    }
+    Ok(())
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+}

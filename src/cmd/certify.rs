@@ -1,0 +1,108 @@
+//! `tunnel certify`: a jitter and latency certification run — the executive
+//! time-triggered at the configured rate against the real-time plant, in
+//! separate processes over iceoryx2, with the configuration's real-time
+//! setup, optionally under a background load, compared with cyclictest.
+//! Writes the JSON report, Markdown, `.hlog` interval logs and a percentile
+//! plot (see [`crate::certify`]); prints the Markdown report.
+
+use crate::certify::analysis::Criteria;
+use crate::certify::exec_child::run_exec_child;
+use crate::certify::load::{LoadKind, LoadTool};
+use crate::certify::run::{CertifyOptions, certify};
+use crate::cmd::exec::EstimatorArg;
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use tunnel_executive::config::Config;
+
+/// Arguments of `tunnel certify`.
+#[derive(Debug, clap::Args)]
+pub struct CertifyArgs {
+    /// Length of the run, s (frames = duration × rate).
+    #[arg(long, required_unless_present = "exec_child")]
+    pub duration: Option<u64>,
+    /// Background stressor on the other cores during the run.
+    #[arg(long, value_enum, default_value = "none")]
+    pub load: LoadKind,
+    /// Stressor: stress-ng when installed (auto), or the built-in one.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub load_tool: LoadTool,
+    /// Executive configuration (TOML): rate, budgets, real-time setup, frame phase.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Where ψd comes from (overrides the configuration).
+    #[arg(long, value_enum, default_value = "cnn")]
+    pub estimator: EstimatorArg,
+    /// Scenario the plant flies (a circuit is flown lap after lap).
+    #[arg(long, default_value = "eight")]
+    pub scenario: String,
+    /// Write the JSON report here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Write the Markdown report here.
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+    /// Write one HdrHistogram interval log (.hlog) per quantity in this directory.
+    #[arg(long)]
+    pub hlog: Option<PathBuf>,
+    /// Draw the latency percentile distributions (SVG) here.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Do not run cyclictest even when it is installed.
+    #[arg(long)]
+    pub no_cyclictest: bool,
+    /// Drop CAP_SYS_NICE and CAP_IPC_LOCK in the executive's process first,
+    /// to certify what an unprivileged deployment obtains.
+    #[arg(long)]
+    pub drop_privileges: bool,
+    /// Check: largest frame time p99.9, µs.
+    #[arg(long, default_value_t = Criteria::default().frame_time_p999_us)]
+    pub max_frame_time_p999_us: f64,
+    /// Check: largest processing latency p99.9, µs.
+    #[arg(long, default_value_t = Criteria::default().processing_p999_us)]
+    pub max_processing_p999_us: f64,
+    /// Check: largest ratio of our release jitter (avg and max) to cyclictest's.
+    #[arg(long, default_value_t = Criteria::default().jitter_ratio)]
+    pub max_jitter_ratio: f64,
+    /// Internal: run as the executive's process, writing its output here.
+    #[arg(long, hide = true)]
+    pub exec_child: Option<PathBuf>,
+    /// Internal: frames the executive's process runs.
+    #[arg(long, hide = true, default_value_t = 0)]
+    pub frames: u64,
+}
+
+/// Runs `tunnel certify`.
+pub fn run(args: &CertifyArgs) -> Result<()> {
+    if let Some(out) = &args.exec_child {
+        let cfg = args.config.as_ref().context("--exec-child needs --config")?;
+        return run_exec_child(cfg, args.frames, out, args.drop_privileges);
+    }
+    let mut config = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    config.set_estimator(args.estimator.estimator());
+    let opt = CertifyOptions {
+        duration_s: args.duration.context("--duration is required")?,
+        load: args.load,
+        load_tool: args.load_tool,
+        config,
+        scenario: args.scenario.clone(),
+        cyclictest: !args.no_cyclictest,
+        drop_privileges: args.drop_privileges,
+        criteria: Criteria {
+            frame_time_p999_us: args.max_frame_time_p999_us,
+            processing_p999_us: args.max_processing_p999_us,
+            jitter_ratio: args.max_jitter_ratio,
+            ..Criteria::default()
+        },
+        report: args.report.clone(),
+        markdown: args.markdown.clone(),
+        hlog_dir: args.hlog.clone(),
+        plot: args.plot.clone(),
+        exe: std::env::current_exe().context("locating the tunnel executable")?,
+    };
+    let report = certify(&opt)?;
+    print!("{}", crate::certify::markdown::render(&report));
+    Ok(())
+}
