@@ -8,10 +8,11 @@ use std::time::Instant;
 
 use candle_core::{Tensor, Var};
 use candle_nn::{Optimizer, VarMap};
+use rand::Rng;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use tunnel_tasks::raster::IMAGE_LEN;
+use tunnel_tasks::raster::{IMAGE_CHANNELS, IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH};
 
 use crate::arch::Normalisation;
 use crate::dataset::{DatasetError, YawSamples};
@@ -62,6 +63,8 @@ pub struct TrainConfig {
     pub normalisation: Normalisation,
     /// Model to train.
     pub backend: Backend,
+    /// Left–right mirror each training sample with probability ½ (see [`mirror_image`]).
+    pub mirror: bool,
 }
 
 impl Default for TrainConfig {
@@ -75,6 +78,7 @@ impl Default for TrainConfig {
             val_fraction: 0.1,
             normalisation: Normalisation::default(),
             backend: Backend::Gather,
+            mirror: true,
         }
     }
 }
@@ -166,13 +170,14 @@ impl TrainReport {
             best_epoch: self.best_epoch as u32,
             val_rmse_deg: Some(self.best_val_rmse_deg as f32),
             method: format!(
-                "candle {:?} backend, MSE, RMSProp lr={} alpha={} eps={}, batch {}, patience {}",
+                "candle {:?} backend, MSE, RMSProp lr={} alpha={} eps={}, batch {}, patience {}, mirror {}",
                 cfg.backend,
                 cfg.optimizer.lr,
                 cfg.optimizer.alpha,
                 cfg.optimizer.eps,
                 cfg.batch_size,
-                cfg.patience
+                cfg.patience,
+                cfg.mirror
             ),
         }
     }
@@ -206,6 +211,26 @@ impl Model {
             Model::Gather(m) => m.forward(&batch_chwn(images, norm)?),
             Model::Conv2d(m) => m.forward(&batch_nchw(images, norm)?),
         }
+    }
+}
+
+/// Mirrors a raster image left–right in place (y → −y, so column c → 79 − c,
+/// and roll → −roll, so a lit pixel's channel 2 value v → 1 − v, which is
+/// exact for `tunnel_tasks::raster::encode_angle`); the mirrored sample's
+/// label is −ψd. The LiDAR mounts are symmetric about the body x–z plane, so
+/// this is a valid augmentation (issue 4).
+pub fn mirror_image(image: &mut [f32]) {
+    let plane = IMAGE_HEIGHT * IMAGE_WIDTH;
+    for c in 0..IMAGE_CHANNELS {
+        for row in image[c * plane..(c + 1) * plane].chunks_exact_mut(IMAGE_WIDTH) {
+            row.reverse();
+        }
+    }
+    for v in image[2 * plane..3 * plane]
+        .iter_mut()
+        .filter(|v| **v != 0.0)
+    {
+        *v = 1.0 - *v;
     }
 }
 
@@ -300,7 +325,15 @@ pub fn train(
         let t0 = Instant::now();
         let mut loss_sum = 0.0;
         for (done, chunk) in train_idx.chunks(cfg.batch_size).enumerate() {
-            let labels = load_batch(data, chunk, &mut buf, &norm)?;
+            let mut labels = load_batch(data, chunk, &mut buf, &norm)?;
+            if cfg.mirror {
+                for (img, label) in buf.iter_mut().zip(labels.iter_mut()) {
+                    if rng.random::<bool>() {
+                        mirror_image(img);
+                        *label = -*label;
+                    }
+                }
+            }
             let labels = Tensor::from_vec(labels, chunk.len(), &candle_core::Device::Cpu)?;
             let imgs: Vec<&[f32]> = buf[..chunk.len()].iter().map(|v| v.as_slice()).collect();
             let loss = train_step(|| model.forward(&imgs, &norm), &labels, &mut opt)?;

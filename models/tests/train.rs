@@ -82,6 +82,8 @@ fn trains_reports_and_exports() {
         batch_size: 16,
         patience: 10,
         seed: 3,
+        // These labels are not mirror-symmetric: no mirroring.
+        mirror: false,
         ..Default::default()
     };
     cfg.optimizer.lr = 3e-3;
@@ -186,7 +188,6 @@ fn trains_on_raster_images_of_synthetic_tunnels() {
 #[test]
 fn early_stopping_and_bad_settings() {
     let data = samples(40);
-    // A huge learning rate makes validation worse after the first epoch.
     let mut cfg = TrainConfig {
         epochs: 20,
         batch_size: 8,
@@ -194,10 +195,12 @@ fn early_stopping_and_bad_settings() {
         seed: 1,
         ..Default::default()
     };
-    cfg.optimizer.lr = 0.5;
+    // With a zero learning rate the validation loss never improves after
+    // epoch 1: training stops after `patience` more epochs.
+    cfg.optimizer.lr = 0.0;
     let report = train(&cfg, data.as_slice(), &mut |_| {}).unwrap();
     assert!(report.stopped_early, "{:?}", report.rows);
-    assert_eq!(report.rows.len(), report.best_epoch + 2);
+    assert_eq!((report.best_epoch, report.rows.len()), (1, 3));
     let one = &data[..1];
     assert!(matches!(
         train(&cfg, one, &mut |_| {}),
@@ -211,4 +214,42 @@ fn early_stopping_and_bad_settings() {
         train(&zero_batch, data.as_slice(), &mut |_| {}),
         Err(TrainError::Config(_))
     ));
+}
+
+/// Mirroring a raster image equals the raster of the mirrored pose
+/// (−ψd, −roll, −lateral offset): the augmentation is valid.
+#[test]
+fn mirrored_image_is_the_mirrored_pose() {
+    use tunnel_models::train::mirror_image;
+    let raster_of = |yaw: f64, roll: f64, oy: f64| {
+        let pitch = 0.12;
+        let t = SyntheticTunnel::horseshoe(2.5, 1.4)
+            .with_offset(oy, 0.2)
+            .with_attitude(yaw, roll, pitch);
+        let scan = t.scan();
+        let mut cloud = PointCloud::new();
+        Fusion::new(&scan)
+            .step(&scan, roll as f32, pitch as f32, &mut cloud)
+            .unwrap();
+        let mut img = [0.0f32; IMAGE_LEN];
+        raster(cloud.points(), roll as f32, pitch as f32, &mut img);
+        img
+    };
+    let mut a = raster_of(0.35, 0.2, 0.6);
+    let b = raster_of(-0.35, -0.2, -0.6);
+    mirror_image(&mut a);
+    let lit = b[..4800].iter().filter(|&&v| v != 0.0).count();
+    let differ = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| (*x - *y).abs() > 1e-5)
+        .count();
+    assert!(lit > 100, "{lit}");
+    // Pixel-boundary ties may round differently; almost all must agree.
+    assert!(differ * 20 < lit, "{differ} of {lit} lit pixels differ");
+    // Mirroring twice is the identity.
+    let mut c = a;
+    mirror_image(&mut c);
+    mirror_image(&mut c);
+    assert_eq!(c, a);
 }

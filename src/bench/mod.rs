@@ -3,6 +3,7 @@
 //! record and report it keeps.
 
 pub mod flight;
+pub mod nan;
 pub mod plant_loop;
 pub mod report;
 pub mod yaw_samples;

@@ -66,30 +66,40 @@ impl Default for PlantOptions {
 #[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Row {
     /// Simulated time, s.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub t_s: f64,
     /// Position, world frame, m.
     pub position_m: [f64; 3],
     /// Speed, m/s.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub speed_mps: f64,
     /// True ψd, rad (NaN without an axis).
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub psi_d_rad: f64,
     /// Lateral offset from the axis, m (NaN without an axis).
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub lateral_m: f64,
     /// Vertical offset from the axis, m (NaN without an axis).
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub vertical_m: f64,
     /// Distance from the airframe's centre to the nearest wall, m.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub clearance_m: f64,
     /// Distance flown along the axis (or flown, without one), m.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub progress_m: f64,
     /// Arc length of the nearest axis point, m.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub s_m: f64,
     /// Mode of the command in force (255: none yet).
     pub mode: u8,
     /// The plant's own watchdog is holding position.
     pub plant_hold: bool,
     /// Radius rc of circle C from the executive's telemetry, m (NaN if none).
+    #[serde(deserialize_with = "super::nan::f32_or_nan")]
     pub rc_m: f32,
     /// ψd the executive used, rad.
+    #[serde(deserialize_with = "super::nan::f32_or_nan")]
     pub psi_est_rad: f32,
 }
 
@@ -219,22 +229,24 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
         if t_ns >= max_t_ns {
             break;
         }
-        if let Some(r) = release.as_mut() {
-            r.wait_next();
-        }
+        // Real time: the scan is stamped with its wall-clock release, and the
+        // plant integrates up to the next release (skipping the scans it was
+        // too late for), so its clock never falls behind the wall clock.
+        let rel = release.as_mut().map(|r| r.wait_next());
+        let stamp_ns = rel.map_or(base_ns + t_ns, |r| r.scheduled_ns);
         // Scan at the current pose, written in place in shared memory.
         seq += 1;
         let pose = plant.state().pose;
         let mut loan = scan_pub.loan_uninit()?;
         let scan = tunnel_ipc::ScanSample::zeroed_in_place(loan.payload_mut());
-        lidars.cast(&flight.world, &pose, base_ns + t_ns, seq, &mut rng, scan);
+        lidars.cast(&flight.world, &pose, stamp_ns, seq, &mut rng, scan);
         // SAFETY: zeroed and then filled by `cast`.
         let loan = unsafe { loan.assume_init() };
         let q = axis.map(|a| a.nearest(&Point3::from(pose.translation.vector)));
         let psi_true = axis.map_or(f64::NAN, |a| a.psi_d(&pose));
         let mut truth = TruthSample::zeroed();
         truth.scan_seq = seq;
-        truth.stamp_ns = base_ns + t_ns;
+        truth.stamp_ns = stamp_ns;
         truth.position_m = pose.translation.vector.map(|v| v as f32).into();
         let [r, p, y] = plant.state().roll_pitch_yaw_rad();
         truth.attitude_rad = [r as f32, p as f32, y as f32];
@@ -318,7 +330,9 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
         }
 
         // Integrate to the next scan, publishing the IMU samples due.
-        let next_ns = t_ns + scan_period_ns;
+        let next_ns = rel.map_or(t_ns + scan_period_ns, |r| {
+            (r.scheduled_ns + (r.missed + 1) * scan_period_ns).saturating_sub(base_ns)
+        });
         let mut crash = None;
         while crash.is_none() && plant.next_imu_due_ns() <= next_ns {
             let due = plant.next_imu_due_ns();

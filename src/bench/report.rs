@@ -7,8 +7,10 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
 pub struct MaxRms {
     /// Largest absolute value.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub max: f64,
     /// Root mean square.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub rms: f64,
 }
 
@@ -16,10 +18,13 @@ pub struct MaxRms {
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
 pub struct LatencyUs {
     /// Median.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub p50: f64,
     /// 99th percentile.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub p99: f64,
     /// Largest.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub max: f64,
 }
 
@@ -35,16 +40,20 @@ pub struct FlightReport {
     /// Contacts of the airframe with the walls (0 or 1: a contact ends the flight).
     pub collisions: u32,
     /// Distance flown along the axis (or flown, without an axis), m.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub distance_m: f64,
     /// Simulated duration, s.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub duration_s: f64,
     /// distance_m / duration_s, m/s.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub avg_speed_mps: f64,
     /// |true ψd| after take-off (the first second), rad.
     pub heading_error_rad: MaxRms,
     /// Distance from the axis (lateral), after take-off, m.
     pub lateral_error_m: MaxRms,
     /// Smallest distance from the airframe's centre to a wall, m.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub min_clearance_m: f64,
     /// Laps completed (closed circuits).
     pub laps: u32,
@@ -59,17 +68,20 @@ pub struct FlightReport {
     pub degraded_frames: u64,
     /// Task executions over budget in the executive (from its summary).
     pub overruns: Option<u64>,
-    /// Scan published → its command received by the plant (wall clock), µs.
+    /// Scan published → its command received by the plant (wall clock,
+    /// lock-step runs; null in real time), µs.
     pub latency_us: LatencyUs,
     /// The ψd source the executive flew with.
     pub yaw_estimator: String,
     /// Simulated seconds per wall second.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub speedup: f64,
     /// Why the flight ended.
     pub ended_by: String,
     /// Crash position (m) and time (s), if any.
     pub crash: Option<([f64; 3], f64)>,
     /// Seconds the plant's own command watchdog held position.
+    #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub plant_held_s: f64,
     /// Scans the executive did not answer in time (lock-step).
     pub unanswered_scans: u64,
@@ -131,7 +143,9 @@ impl FlightReport {
         let duration_s = rows.last().map_or(0.0, |r| r.t_s);
         let distance_m = rows.last().map_or(0.0, |r| r.progress_m);
         let flying = || rows.iter().filter(|r| r.t_s > 1.0);
-        let lat = |us: f64| us / 1000.0;
+        // Lock-step only: in real time the plant does not wait for answers.
+        let measured = rec.latency.count() > 0;
+        let lat = |ns: f64| if measured { ns / 1000.0 } else { f64::NAN };
         FlightReport {
             scenario: scenario.to_string(),
             speed_mps,

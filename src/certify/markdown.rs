@@ -103,9 +103,11 @@ pub fn render(r: &CertifyReport) -> String {
     );
     let _ = writeln!(
         o,
-        "- frames with a fresh scan: {} of {}; plant {}",
+        "- frames with a fresh scan: {} of {}; plant ({} priority {}) {}",
         r.fresh_scan_frames,
         r.frames,
+        r.plant.policy,
+        r.plant.priority,
         if r.plant.ended_early { format!("ENDED EARLY ({})", r.plant.status) } else { "ran throughout".into() }
     );
 

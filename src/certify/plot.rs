@@ -89,7 +89,7 @@ pub fn write_percentile_svg(file: &Path, title: &str, curves: &[Curve<'_>]) -> R
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()?;

@@ -155,6 +155,12 @@ pub struct PlantReport {
     pub ended_early: bool,
     /// Its exit status.
     pub status: String,
+    /// Its scheduling policy, read back after start: SCHED_FIFO below the
+    /// executive's priority when the executive has one (a sensor driver's
+    /// place), else SCHED_OTHER.
+    pub policy: String,
+    /// Its static priority (0 for SCHED_OTHER).
+    pub priority: i32,
 }
 
 /// One pass/fail criterion.

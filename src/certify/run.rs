@@ -99,6 +99,21 @@ impl Reaped {
     }
 }
 
+/// The plant runs this many SCHED_FIFO priority levels below the executive.
+pub const PLANT_PRIORITY_BELOW: u8 = 10;
+
+/// Scheduling policy name and priority of process `pid`.
+fn policy_of(pid: u32) -> (String, i32) {
+    let pid = pid as libc::pid_t;
+    // SAFETY: plain queries of our own child; `param` is a valid out pointer.
+    unsafe {
+        let policy = libc::sched_getscheduler(pid);
+        let mut param: libc::sched_param = std::mem::zeroed();
+        let prio = if libc::sched_getparam(pid, &mut param) == 0 { param.sched_priority } else { 0 };
+        (tunnel_timing::rt::policy_name(policy), prio)
+    }
+}
+
 fn unique_prefix() -> String {
     format!(
         "certify/{}/{}",
@@ -139,15 +154,27 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     let load = RunningLoad::start(opt.load, opt.load_tool, &cpus, bound, &dir)?;
 
     let consumer = Consumer::spawn(&prefix, frames as usize + 64, cfg.rt.priority)?;
-    let mut sim = Reaped(Some(
-        Command::new(&opt.exe)
-            .args(["sim", "--scenario", &opt.scenario, "--prefix", &prefix, "--realtime", "--laps", "100000"])
-            .arg("--max-time")
-            .arg((3 * opt.duration_s + 120).to_string())
-            .stdout(Stdio::null())
-            .spawn()
-            .context("starting the plant process")?,
-    ));
+    let mut sim_cmd = Command::new(&opt.exe);
+    sim_cmd
+        .args(["sim", "--scenario", &opt.scenario, "--prefix", &prefix, "--realtime", "--laps", "100000"])
+        .arg("--max-time")
+        .arg((3 * opt.duration_s + 120).to_string())
+        .stdout(Stdio::null());
+    if let Some(p) = cfg.rt.priority {
+        // The plant plays the sensors: real-time below the executive, so the
+        // background load does not starve the scans. Best effort (read back below).
+        let prio = libc::c_int::from(p.saturating_sub(PLANT_PRIORITY_BELOW).max(1));
+        // SAFETY: sched_setscheduler is async-signal-safe; `param` lives on the stack.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut sim_cmd, move || {
+                let param = libc::sched_param { sched_priority: prio };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+                Ok(())
+            });
+        }
+    }
+    let mut sim = Reaped(Some(sim_cmd.spawn().context("starting the plant process")?));
+    let (plant_policy, plant_priority) = sim.0.as_ref().map_or((String::new(), 0), |c| policy_of(c.id()));
     std::thread::sleep(Duration::from_millis(300));
     let mut exec_cmd = Command::new(&opt.exe);
     exec_cmd
@@ -235,6 +262,8 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             scenario: opt.scenario.clone(),
             ended_early,
             status: plant_status.to_string(),
+            policy: plant_policy,
+            priority: plant_priority,
         },
         estimator: cfg.estimator.primary.name().to_string(),
         criteria: opt.criteria,

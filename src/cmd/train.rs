@@ -60,6 +60,9 @@ pub struct TrainArgs {
     /// Model implementation.
     #[arg(long, value_enum, default_value_t = BackendArg::Gather)]
     pub backend: BackendArg,
+    /// Do not mirror training samples left–right (augmentation, on by default).
+    #[arg(long)]
+    pub no_mirror: bool,
 }
 
 /// Runs `tunnel train`.
@@ -75,6 +78,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             BackendArg::Gather => Backend::Gather,
             BackendArg::Conv2d => Backend::Conv2d,
         },
+        mirror: !args.no_mirror,
         ..Default::default()
     };
     cfg.optimizer.lr = args.lr;
