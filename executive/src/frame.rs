@@ -33,7 +33,7 @@ pub enum FrameError {
     Config(#[from] crate::config::ConfigError),
     /// The CNN's weights could not be loaded.
     #[error("loading the yaw CNN")]
-    Weights(#[from] tunnel_models::weights::WeightsError),
+    Weights(#[from] Box<tunnel_models::weights::WeightsError>),
     /// The budget table could not be built.
     #[error("building the budget table")]
     Budget(#[from] tunnel_timing::BudgetAddError),
@@ -151,7 +151,7 @@ impl Frame {
         let uses_cnn = config.estimator.primary == Estimator::Cnn
             || (config.estimator.primary == Estimator::Geometric && config.estimator.cross_check);
         let cnn = if uses_cnn {
-            Some(YawNet::load(&config.estimator.weights)?)
+            Some(YawNet::load(&config.estimator.weights).map_err(Box::new)?)
         } else {
             None
         };
@@ -219,6 +219,15 @@ impl Frame {
                 valid: false,
             },
         })
+    }
+
+    /// Prepares the calling thread to run frames without allocating (faer
+    /// allocates a per-thread packing buffer on its first product). Call it
+    /// on the frame thread before the first frame; `new` warms its own thread.
+    pub fn warm_up(&mut self) {
+        if let Some(net) = self.cnn.as_mut() {
+            net.warm_up();
+        }
     }
 
     /// The per-task budgets, histograms and overrun counters.

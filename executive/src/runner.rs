@@ -266,6 +266,7 @@ impl<S: Service> Executive<S> {
     /// Runs until SIGINT/SIGTERM or `max_frames` frames, in the configured
     /// release mode.
     pub fn run(&mut self, max_frames: Option<u64>) -> Result<RunSummary, RunError> {
+        self.frame.warm_up();
         match self.config.frame.release {
             ReleaseMode::Time => self.run_time_triggered(max_frames),
             ReleaseMode::Data => {

@@ -10,9 +10,9 @@ use std::io::Write as _;
 pub fn log(frame: u64, decision: &Decision) {
     let mut line: heapless::String<192> = heapless::String::new();
     // A line longer than the buffer is cut, never allocated.
-    let _ = write!(
+    let _ = writeln!(
         line,
-        "tunnel-exec: frame {frame}: mode -> {} ({})\n",
+        "tunnel-exec: frame {frame}: mode -> {} ({})",
         decision.mode.name(),
         decision.reason
     );
