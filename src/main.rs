@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use tunnel::cmd;
 
 #[derive(Debug, Parser)]
-#[command(name = "tunnel", version, about = "Localization-free tunnel traversal with tilted LiDARs")]
+#[command(
+    name = "tunnel",
+    version,
+    about = "Localization-free tunnel traversal with tilted LiDARs"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -27,7 +27,15 @@ impl Drop for Proc {
 fn exec(prefix: &str) -> Proc {
     Proc(
         tunnel()
-            .args(["exec", "--release", "data", "--estimator", "geometric", "--prefix", prefix])
+            .args([
+                "exec",
+                "--release",
+                "data",
+                "--estimator",
+                "geometric",
+                "--prefix",
+                prefix,
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -41,13 +49,20 @@ fn open_board(bus: &Bus<ipc::Service>) -> OutputReader<ipc::Service> {
         if let Ok(b) = bus.open_output_board() {
             return b;
         }
-        assert!(start.elapsed() < Duration::from_secs(20), "the executive never came up");
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "the executive never came up"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
 
 /// Every distinct command seen on the board while `until` is false.
-fn watch(board: &OutputReader<ipc::Service>, limit: Duration, mut until: impl FnMut(&CommandSample) -> bool) -> Vec<CommandSample> {
+fn watch(
+    board: &OutputReader<ipc::Service>,
+    limit: Duration,
+    mut until: impl FnMut(&CommandSample) -> bool,
+) -> Vec<CommandSample> {
     let start = Instant::now();
     let mut seen: Vec<CommandSample> = Vec::new();
     while start.elapsed() < limit {
@@ -71,20 +86,44 @@ fn killing_the_plant_makes_the_executive_hover_within_two_frames() {
     let board = open_board(&bus);
     let mut plant = Proc(
         tunnel()
-            .args(["sim", "--scenario", "straight", "--prefix", &p, "--max-time", "60"])
+            .args([
+                "sim",
+                "--scenario",
+                "straight",
+                "--prefix",
+                &p,
+                "--max-time",
+                "60",
+            ])
             .stdout(Stdio::null())
             .spawn()
             .unwrap(),
     );
     // Fly until the executive is Nominal, then kill the plant outright.
-    let seen = watch(&board, Duration::from_secs(20), |c| c.mode() == Some(Mode::Nominal) && c.scan_seq > 60);
-    assert_eq!(seen.last().unwrap().mode(), Some(Mode::Nominal), "never reached Nominal");
+    let seen = watch(&board, Duration::from_secs(20), |c| {
+        c.mode() == Some(Mode::Nominal) && c.scan_seq > 60
+    });
+    assert_eq!(
+        seen.last().unwrap().mode(),
+        Some(Mode::Nominal),
+        "never reached Nominal"
+    );
     plant.0.kill().unwrap();
     plant.0.wait().unwrap();
-    let after = watch(&board, Duration::from_secs(5), |c| c.mode() == Some(Mode::Hover));
+    let after = watch(&board, Duration::from_secs(5), |c| {
+        c.mode() == Some(Mode::Hover)
+    });
     let hover = after.last().unwrap();
-    assert_eq!(hover.mode(), Some(Mode::Hover), "no hover after the plant died");
-    assert!(hover.reason().contains(Reason::STALE_SCAN), "{}", hover.reason());
+    assert_eq!(
+        hover.mode(),
+        Some(Mode::Hover),
+        "no hover after the plant died"
+    );
+    assert!(
+        hover.reason().contains(Reason::STALE_SCAN),
+        "{}",
+        hover.reason()
+    );
     // The first command that answered the last scan, and the hover after it.
     let last_scan = hover.scan_seq;
     let answered = after
@@ -94,7 +133,11 @@ fn killing_the_plant_makes_the_executive_hover_within_two_frames() {
         .map(|c| c.seq)
         .min()
         .unwrap();
-    assert!(hover.seq - answered <= 2, "hover {} frames after the last scan", hover.seq - answered);
+    assert!(
+        hover.seq - answered <= 2,
+        "hover {} frames after the last scan",
+        hover.seq - answered
+    );
 }
 
 #[test]
@@ -135,10 +178,17 @@ fn all_nan_scans_make_the_executive_hover_and_it_keeps_running() {
         }
         if k > 121 {
             assert_eq!(last.mode(), Some(Mode::Hover), "frame {k}");
-            assert_eq!([last.vx_mps, last.vy_mps, last.vz_mps, last.yaw_rate_radps], [0.0; 4]);
+            assert_eq!(
+                [last.vx_mps, last.vy_mps, last.vz_mps, last.yaw_rate_radps],
+                [0.0; 4]
+            );
         }
     }
-    assert!(last.reason().contains(Reason::TOO_FEW_POINTS), "{}", last.reason());
+    assert!(
+        last.reason().contains(Reason::TOO_FEW_POINTS),
+        "{}",
+        last.reason()
+    );
     assert!(exec.0.try_wait().unwrap().is_none(), "the executive died");
 }
 
@@ -146,30 +196,56 @@ fn all_nan_scans_make_the_executive_hover_and_it_keeps_running() {
 fn stopping_the_executive_makes_the_plant_hover_on_its_own_watchdog() {
     let p = prefix("kill-exec");
     let mut exec = exec(&p);
-    let record = std::env::temp_dir().join(format!("tunnel-e2e-{}-kill-exec.json", std::process::id()));
+    let record =
+        std::env::temp_dir().join(format!("tunnel-e2e-{}-kill-exec.json", std::process::id()));
     let bus = Bus::<ipc::Service>::open("observer", &p).unwrap();
     let board = open_board(&bus);
     let mut plant = Proc(
         tunnel()
-            .args(["sim", "--scenario", "straight", "--prefix", &p, "--max-time", "12", "--record"])
+            .args([
+                "sim",
+                "--scenario",
+                "straight",
+                "--prefix",
+                &p,
+                "--max-time",
+                "12",
+                "--record",
+            ])
             .arg(&record)
             .stdout(Stdio::null())
             .spawn()
             .unwrap(),
     );
-    let seen = watch(&board, Duration::from_secs(20), |c| c.mode() == Some(Mode::Nominal) && c.scan_seq > 120);
+    let seen = watch(&board, Duration::from_secs(20), |c| {
+        c.mode() == Some(Mode::Nominal) && c.scan_seq > 120
+    });
     assert_eq!(seen.last().unwrap().mode(), Some(Mode::Nominal));
     exec.0.kill().unwrap();
     exec.0.wait().unwrap();
     let status = plant.0.wait().unwrap();
     assert!(status.success());
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
     std::fs::remove_file(&record).ok();
     assert_eq!(v["report"]["collisions"], 0);
-    assert!(v["report"]["plant_held_s"].as_f64().unwrap() > 5.0, "{:#}", v["report"]);
+    assert!(
+        v["report"]["plant_held_s"].as_f64().unwrap() > 5.0,
+        "{:#}",
+        v["report"]
+    );
     let rows = v["rows"].as_array().unwrap();
     let tail = &rows[rows.len() - 120..];
-    assert!(tail.iter().all(|r| r["plant_hold"] == true), "the plant is not holding");
-    let speed_max = tail.iter().map(|r| r["speed_mps"].as_f64().unwrap()).fold(0.0, f64::max);
-    assert!(speed_max < 0.05, "the plant still moves at {speed_max} m/s while holding");
+    assert!(
+        tail.iter().all(|r| r["plant_hold"] == true),
+        "the plant is not holding"
+    );
+    let speed_max = tail
+        .iter()
+        .map(|r| r["speed_mps"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(
+        speed_max < 0.05,
+        "the plant still moves at {speed_max} m/s while holding"
+    );
 }

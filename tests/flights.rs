@@ -4,7 +4,8 @@
 use std::process::Command;
 
 fn fly(name: &str, args: &[&str]) -> serde_json::Value {
-    let report = std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}.json", std::process::id()));
+    let report =
+        std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}.json", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .arg("fly")
         .args(args)
@@ -25,7 +26,10 @@ fn fly(name: &str, args: &[&str]) -> serde_json::Value {
 
 #[test]
 fn a_straight_flight_completes_without_collision() {
-    let r = fly("straight", &["--scenario", "straight", "--estimator", "geometric"]);
+    let r = fly(
+        "straight",
+        &["--scenario", "straight", "--estimator", "geometric"],
+    );
     assert_eq!(r["completed"], true, "{r:#}");
     assert_eq!(r["collisions"], 0, "{r:#}");
     assert!(r["distance_m"].as_f64().unwrap() >= 50.0);
@@ -39,11 +43,21 @@ fn a_straight_flight_completes_without_collision() {
 fn an_s_flight_completes_without_collision() {
     let r = fly(
         "double-s",
-        &["--scenario", "double-s", "--estimator", "geometric", "--speed", "3"],
+        &[
+            "--scenario",
+            "double-s",
+            "--estimator",
+            "geometric",
+            "--speed",
+            "3",
+        ],
     );
     assert_eq!(r["completed"], true, "{r:#}");
     assert_eq!(r["collisions"], 0, "{r:#}");
-    assert!(r["heading_error_rad"]["max"].as_f64().unwrap() < 0.2, "{r:#}");
+    assert!(
+        r["heading_error_rad"]["max"].as_f64().unwrap() < 0.2,
+        "{r:#}"
+    );
     assert!(r["frames"].as_u64().unwrap() > 1000);
     assert!(r["latency_us"]["p99"].as_f64().unwrap() > 0.0);
 }
@@ -56,5 +70,8 @@ fn bad_course_arguments_are_clear_errors() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("unknown scenario") && err.contains("rough-triple-s"), "{err}");
+    assert!(
+        err.contains("unknown scenario") && err.contains("rough-triple-s"),
+        "{err}"
+    );
 }

@@ -373,10 +373,16 @@ impl Config {
         }
         let g = &self.geometry;
         if !(g.epsilon_m.is_finite() && g.epsilon_m > 0.0) {
-            return Err(invalid("geometry.epsilon_m", "must be a positive length in metres"));
+            return Err(invalid(
+                "geometry.epsilon_m",
+                "must be a positive length in metres",
+            ));
         }
         if !(g.precision_m.is_finite() && g.precision_m > 0.0) {
-            return Err(invalid("geometry.precision_m", "must be a positive length in metres"));
+            return Err(invalid(
+                "geometry.precision_m",
+                "must be a positive length in metres",
+            ));
         }
         if g.max_cells < 16 || g.max_cells > MAX_PROBED_CELLS {
             return Err(invalid(
@@ -506,7 +512,10 @@ mod tests {
             ("[control]\nvmin_mps = 5.0\n", "control.vmin_mps"),
             ("[control]\nth = 1.5\n", "control.th"),
             ("[control]\nk_psi = -1.0\n", "control.k_psi"),
-            ("[health]\nstale_scan_frames = 1\n", "health.stale_scan_frames"),
+            (
+                "[health]\nstale_scan_frames = 1\n",
+                "health.stale_scan_frames",
+            ),
             ("[budgets]\npolylabel_us = 0\n", "budgets.polylabel_us"),
             ("[budgets]\nframe_us = 20000\n", "budgets.frame_us"),
             ("[geometry]\nmax_cells = 4\n", "geometry.max_cells"),

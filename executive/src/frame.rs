@@ -11,8 +11,8 @@ use crate::config::{Config, Estimator, LidarMount};
 use crate::health::{Decision, FrameObservation, Watchdog};
 use crate::table::{TABLE, Task};
 use tunnel_ipc::{
-    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, PsiSource, ScanSample,
-    TelemetrySample, Zeroed,
+    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, PsiSource, ScanSample, TelemetrySample,
+    Zeroed,
 };
 use tunnel_models::{GeometricYaw, YawNet};
 use tunnel_tasks::PointCloud;
@@ -301,7 +301,12 @@ impl Frame {
                 Task::Raster => {
                     if self.cnn.is_some() && self.cnn_wanted() {
                         let a = self.estimate.attitude;
-                        raster(self.cloud.points(), a.roll_rad, a.pitch_rad, &mut self.image);
+                        raster(
+                            self.cloud.points(),
+                            a.roll_rad,
+                            a.pitch_rad,
+                            &mut self.image,
+                        );
                     }
                 }
                 Task::Cnn => {
@@ -313,7 +318,10 @@ impl Frame {
                 }
                 Task::Geometric => {
                     if self.geometric_wanted() {
-                        match self.geometric.estimate(self.cloud.top(), self.cloud.bottom()) {
+                        match self
+                            .geometric
+                            .estimate(self.cloud.top(), self.cloud.bottom())
+                        {
                             Ok(e) => {
                                 self.estimate.psi_geometric_rad = wrap_pi(e.psi_d_rad);
                                 self.estimate.geometric_residual_m = e.residual_m;
@@ -328,7 +336,10 @@ impl Frame {
                 }
                 Task::Section => {
                     let e = &mut self.estimate;
-                    match self.section.step(self.cloud.points(), e.psi_d_rad, &mut self.polygon) {
+                    match self
+                        .section
+                        .step(self.cloud.points(), e.psi_d_rad, &mut self.polygon)
+                    {
                         Ok(_) => e.vertices_before = self.polygon.len() as u32,
                         Err(_) => e.valid = false,
                     }
@@ -336,7 +347,10 @@ impl Frame {
                 Task::Simplify => {
                     let e = &mut self.estimate;
                     if e.valid {
-                        match self.rdp.step(&self.polygon, self.epsilon_m, &mut self.simplified) {
+                        match self
+                            .rdp
+                            .step(&self.polygon, self.epsilon_m, &mut self.simplified)
+                        {
                             Ok(_) => e.vertices_after = self.simplified.len() as u32,
                             Err(_) => e.valid = false,
                         }
@@ -459,7 +473,10 @@ impl Frame {
             return;
         }
         let a = e.attitude;
-        match self.fusion.step(scan, a.roll_rad, a.pitch_rad, &mut self.cloud) {
+        match self
+            .fusion
+            .step(scan, a.roll_rad, a.pitch_rad, &mut self.cloud)
+        {
             Ok(r) => e.valid_points = r.points as u32,
             Err(_) => {
                 e.valid = false;
@@ -492,7 +509,11 @@ impl Frame {
             Estimator::Truth => (truth.unwrap_or(f32::NAN), PsiSource::Truth),
         };
         e.psi_d_rad = psi;
-        e.psi_source = if psi.is_finite() { source } else { PsiSource::None };
+        e.psi_source = if psi.is_finite() {
+            source
+        } else {
+            PsiSource::None
+        };
         if !psi.is_finite() {
             e.valid = false;
         }
@@ -516,7 +537,13 @@ mod tests {
     #[test]
     fn wrap_pi_maps_into_the_half_open_interval() {
         use core::f32::consts::PI;
-        for (a, w) in [(0.0, 0.0), (PI, PI), (-PI, PI), (3.0 * PI, PI), (0.5 - 2.0 * PI, 0.5)] {
+        for (a, w) in [
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI, PI),
+            (3.0 * PI, PI),
+            (0.5 - 2.0 * PI, 0.5),
+        ] {
             assert!((wrap_pi(a) - w).abs() < 1e-5, "{a} -> {}", wrap_pi(a));
         }
         assert!(wrap_pi(f32::NAN).is_nan());

@@ -26,8 +26,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use tunnel_ipc::{
-    Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputWriter, SCAN, SCAN_TOPIC,
-    ScanSample, TRUTH_TOPIC, TruthSample,
+    Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputWriter, SCAN, SCAN_TOPIC, ScanSample,
+    TRUTH_TOPIC, TruthSample,
 };
 use tunnel_timing::{
     HistogramBounds, LatencyHistogram, MAX_TASKS, PercentilesUs, PeriodicRelease, TaskSummary,
@@ -301,9 +301,7 @@ impl<S: Service> Executive<S> {
                 && !aligned
                 && let Some(stamp) = stamp
             {
-                release.align_to(
-                    stamp + u64::from(self.config.frame.scan_phase_offset_us) * 1000,
-                );
+                release.align_to(stamp + u64::from(self.config.frame.scan_phase_offset_us) * 1000);
                 aligned = true;
             }
         }
@@ -314,9 +312,8 @@ impl<S: Service> Executive<S> {
     /// one frame. Returns the decision of that frame.
     pub fn step_data_triggered(&mut self) -> Decision {
         let period = self.config.frame.period_ns();
-        let timeout = Duration::from_nanos(
-            (period as f64 * self.config.frame.data_timeout_periods) as u64,
-        );
+        let timeout =
+            Duration::from_nanos((period as f64 * self.config.frame.data_timeout_periods) as u64);
         if !self.ports.scan.has_samples().unwrap_or(false)
             && self
                 .ports
@@ -384,7 +381,11 @@ impl<S: Service> Executive<S> {
         } else {
             start_ns
         };
-        let fresh_stamp = if fresh { scan.map(|s| s.stamp_ns) } else { None };
+        let fresh_stamp = if fresh {
+            scan.map(|s| s.stamp_ns)
+        } else {
+            None
+        };
         let scan_age = if lock_step {
             None
         } else {

@@ -90,7 +90,17 @@ mod tests {
         let names: Vec<_> = TABLE.iter().map(|t| t.name()).collect();
         assert_eq!(
             names,
-            ["attitude", "fusion", "raster", "cnn", "geometric", "section", "simplify", "polylabel", "control"]
+            [
+                "attitude",
+                "fusion",
+                "raster",
+                "cnn",
+                "geometric",
+                "section",
+                "simplify",
+                "polylabel",
+                "control"
+            ]
         );
     }
 }

@@ -71,8 +71,22 @@ fn ten_thousand_frames_allocate_nothing() {
         frames += 1;
     }
     assert_eq!(frames, 10_000);
-    assert!(modes.iter().all(|m| *m > 0), "every mode was exercised: {modes:?}");
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), 0, "heap allocations in 10 000 frames");
-    assert_eq!(exec.frame_records().len(), 10_200, "every frame was recorded");
-    assert!(exec.frame_records().iter().all(|r| r.task_ns[0].is_some()), "attitude runs every frame");
+    assert!(
+        modes.iter().all(|m| *m > 0),
+        "every mode was exercised: {modes:?}"
+    );
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::SeqCst),
+        0,
+        "heap allocations in 10 000 frames"
+    );
+    assert_eq!(
+        exec.frame_records().len(),
+        10_200,
+        "every frame was recorded"
+    );
+    assert!(
+        exec.frame_records().iter().all(|r| r.task_ns[0].is_some()),
+        "attitude runs every frame"
+    );
 }

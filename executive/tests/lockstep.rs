@@ -56,7 +56,11 @@ fn all_nan_scans_give_hover_and_never_panic() {
         let c = plant.newest_command().unwrap();
         assert_eq!(c.mode(), Some(Mode::Hover));
         assert_eq!([c.vx_mps, c.vy_mps, c.vz_mps, c.yaw_rate_radps], [0.0; 4]);
-        assert!(c.reason().contains(Reason::TOO_FEW_POINTS), "{}", c.reason());
+        assert!(
+            c.reason().contains(Reason::TOO_FEW_POINTS),
+            "{}",
+            c.reason()
+        );
     }
 }
 

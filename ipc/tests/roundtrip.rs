@@ -74,13 +74,17 @@ fn imu_sample_round_trips() {
 
 #[test]
 fn command_sample_round_trips() {
-    let (sent, got) = round_trip("command", &Topic::new(COMMAND, 1, 2), |s: &mut CommandSample| {
-        *s = CommandSample::hover(3, 4, 5, 6);
-        s.vx_mps = 2.5;
-        s.yaw_rate_radps = -0.3;
-        s.mode = Mode::Degraded as u8;
-        s.reason = (Reason::NARROW | Reason::RECOVERING).0;
-    });
+    let (sent, got) = round_trip(
+        "command",
+        &Topic::new(COMMAND, 1, 2),
+        |s: &mut CommandSample| {
+            *s = CommandSample::hover(3, 4, 5, 6);
+            s.vx_mps = 2.5;
+            s.yaw_rate_radps = -0.3;
+            s.mode = Mode::Degraded as u8;
+            s.reason = (Reason::NARROW | Reason::RECOVERING).0;
+        },
+    );
     assert_eq!(sent, got);
     assert_eq!(got.mode(), Some(Mode::Degraded));
     assert!(got.reason().contains(Reason::NARROW));
@@ -88,16 +92,20 @@ fn command_sample_round_trips() {
 
 #[test]
 fn telemetry_sample_round_trips() {
-    let (sent, got) = round_trip("telemetry", &Topic::new(TELEMETRY, 0, 4), |s: &mut TelemetrySample| {
-        s.seq = 100;
-        s.psi_d_rad = 0.1;
-        s.psi_source = PsiSource::Cnn as u8;
-        s.radius_m = 1.9;
-        s.task_count = 7;
-        s.task_time_us = [1.0; MAX_TASKS];
-        s.vertices_before = 360;
-        s.vertices_after = 24;
-    });
+    let (sent, got) = round_trip(
+        "telemetry",
+        &Topic::new(TELEMETRY, 0, 4),
+        |s: &mut TelemetrySample| {
+            s.seq = 100;
+            s.psi_d_rad = 0.1;
+            s.psi_source = PsiSource::Cnn as u8;
+            s.radius_m = 1.9;
+            s.task_count = 7;
+            s.task_time_us = [1.0; MAX_TASKS];
+            s.vertices_before = 360;
+            s.vertices_after = 24;
+        },
+    );
     assert_eq!(bytes(&sent), bytes(&got));
 }
 
@@ -146,10 +154,17 @@ fn bad_prefix_is_a_clear_error() {
 #[test]
 fn the_output_board_carries_the_newest_command_and_telemetry() {
     let bus = Bus::<ipc::Service>::open("board", &unique_prefix("board")).unwrap();
-    assert!(bus.open_output_board().is_err(), "no board before the executive made it");
+    assert!(
+        bus.open_output_board().is_err(),
+        "no board before the executive made it"
+    );
     let mut writer = bus.create_output_board().unwrap();
     let reader = bus.open_output_board().unwrap();
-    assert_eq!(reader.command().mode(), Some(Mode::Hover), "hover before the first frame");
+    assert_eq!(
+        reader.command().mode(),
+        Some(Mode::Hover),
+        "hover before the first frame"
+    );
     for seq in 1..=3u64 {
         let mut loan = writer.loan().unwrap();
         assert!(writer.loan().is_none(), "one loan at a time");

@@ -26,7 +26,11 @@ mod tests {
 
     #[test]
     fn non_finite_values_round_trip_as_nan() {
-        let json = serde_json::to_string(&T { a: f64::NAN, b: f32::INFINITY }).unwrap();
+        let json = serde_json::to_string(&T {
+            a: f64::NAN,
+            b: f32::INFINITY,
+        })
+        .unwrap();
         assert_eq!(json, r#"{"a":null,"b":null}"#);
         let t: T = serde_json::from_str(&json).unwrap();
         assert!(t.a.is_nan() && t.b.is_nan());

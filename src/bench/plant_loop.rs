@@ -151,8 +151,7 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
     let mut last_telemetry_seq = 0u64;
 
     let mut rng = ChaCha8Rng::seed_from_u64(opt.seed);
-    let mut config = PlantConfig::default();
-    config.imu = if opt.noise {
+    let imu = if opt.noise {
         ImuConfig {
             // The paper reads roll and pitch from inclinometers; the filter
             // still integrates the noisy gyro and accelerometer between them.
@@ -161,6 +160,10 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
         }
     } else {
         ImuConfig::ideal()
+    };
+    let config = PlantConfig {
+        imu,
+        ..PlantConfig::default()
     };
     let (mut top, mut bottom) = flight.lidars;
     if !opt.noise {
@@ -186,7 +189,11 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
     };
 
     let scan_period_ns = (1e9 / opt.scan_rate_hz).round() as u64;
-    let base_ns = if opt.realtime { now_ns() } else { 1_000_000_000 };
+    let base_ns = if opt.realtime {
+        now_ns()
+    } else {
+        1_000_000_000
+    };
     let mut release = if opt.realtime {
         Some(PeriodicRelease::new(scan_period_ns, base_ns)?)
     } else {
@@ -370,11 +377,18 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
             s_m: q.map_or(f64::NAN, |q| q.s_m),
             mode,
             plant_hold: st.hold.is_some(),
-            rc_m: if rc_by_seq.0 + 1 >= seq { rc_by_seq.1 } else { f32::NAN },
+            rc_m: if rc_by_seq.0 + 1 >= seq {
+                rc_by_seq.1
+            } else {
+                f32::NAN
+            },
             psi_est_rad: rc_by_seq.2,
         });
         if let Some(c) = crash {
-            rec.crash = Some(([c.position_m.x, c.position_m.y, c.position_m.z], c.time_ns as f64 * 1e-9));
+            rec.crash = Some((
+                [c.position_m.x, c.position_m.y, c.position_m.z],
+                c.time_ns as f64 * 1e-9,
+            ));
             rec.ended_by = "crash";
             break;
         }

@@ -96,7 +96,11 @@ fn max_rms(values: impl Iterator<Item = f64>) -> MaxRms {
     }
     MaxRms {
         max: if n > 0 { max } else { f64::NAN },
-        rms: if n > 0 { (sum2 / n as f64).sqrt() } else { f64::NAN },
+        rms: if n > 0 {
+            (sum2 / n as f64).sqrt()
+        } else {
+            f64::NAN
+        },
     }
 }
 
@@ -109,7 +113,10 @@ pub fn lap_spread(rows: &[Row], lap_length_m: f64) -> Option<f64> {
     let stations = (lap_length_m / STATION_M).ceil() as usize;
     // First crossing of each station in each lap: (lap, lateral, vertical).
     let mut crossings: Vec<Vec<(usize, f64, f64)>> = vec![Vec::new(); stations];
-    for r in rows.iter().filter(|r| r.progress_m >= 0.0 && r.s_m.is_finite()) {
+    for r in rows
+        .iter()
+        .filter(|r| r.progress_m >= 0.0 && r.s_m.is_finite())
+    {
         let lap = (r.progress_m / lap_length_m).floor() as usize;
         let st = ((r.s_m / STATION_M) as usize).min(stations - 1);
         if !crossings[st].iter().any(|c| c.0 == lap) {
@@ -199,9 +206,15 @@ impl FlightReport {
             self.speed_mps
                 .map_or("speed law".into(), |v| format!("{v:.1} m/s constant")),
         );
-        row("completed", format!("{} ({})", self.completed, self.ended_by));
+        row(
+            "completed",
+            format!("{} ({})", self.completed, self.ended_by),
+        );
         row("collisions", self.collisions.to_string());
-        row("distance", format!("{:.1} m in {:.1} s", self.distance_m, self.duration_s));
+        row(
+            "distance",
+            format!("{:.1} m in {:.1} s", self.distance_m, self.duration_s),
+        );
         row("average speed", format!("{:.2} m/s", self.avg_speed_mps));
         row(
             "heading error",

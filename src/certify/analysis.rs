@@ -8,7 +8,7 @@ use super::cyclictest::CyclictestReport;
 use super::exec_child::ExecOutput;
 use super::load::LoadReport;
 use super::report::{
-    CertifyReport, Check, FramePhase, Files, IpcCounts, JitterRatios, PlantReport, RtSection,
+    CertifyReport, Check, Files, FramePhase, IpcCounts, JitterRatios, PlantReport, RtSection,
     TaskReport,
 };
 use anyhow::{Context, Result};
@@ -116,7 +116,13 @@ pub fn series(exec: &ExecOutput, consumer: &ConsumerOutput) -> Vec<Series> {
             &format!("task_{name}"),
             &format!("task {name} execution time"),
             r.iter()
-                .filter_map(|f| f.task_ns.get(i).copied().flatten().map(|t| (f.actual_ns, t)))
+                .filter_map(|f| {
+                    f.task_ns
+                        .get(i)
+                        .copied()
+                        .flatten()
+                        .map(|t| (f.actual_ns, t))
+                })
                 .collect(),
         ));
     }
@@ -186,7 +192,10 @@ pub fn analyse(
         .count() as u64;
     let cycle_slips: u64 = recs.iter().map(|f| f.missed).sum();
     let frame_budget_ns = u64::from(ctx.frame_budget_us) * NS_PER_US;
-    let frame_overruns = recs.iter().filter(|f| f.frame_time_ns > frame_budget_ns).count() as u64;
+    let frame_overruns = recs
+        .iter()
+        .filter(|f| f.frame_time_ns > frame_budget_ns)
+        .count() as u64;
     let mut tasks = Vec::new();
     for (i, name) in exec.task_names.iter().enumerate() {
         let budget_us = exec.task_budgets_us.get(i).copied().unwrap_or(0);
@@ -244,7 +253,11 @@ pub fn analyse(
         check("cycle slips", cycle_slips as f64, 0.0),
         check("task executions over budget", task_overruns as f64, 0.0),
         check("frames over the frame budget", frame_overruns as f64, 0.0),
-        check("frame time p99.9 [us]", frame_time_us.p999, cr.frame_time_p999_us),
+        check(
+            "frame time p99.9 [us]",
+            frame_time_us.p999,
+            cr.frame_time_p999_us,
+        ),
         check(
             "processing latency p99.9 [us]",
             processing_latency_us.p999,
@@ -255,11 +268,23 @@ pub fn analyse(
             1.0 - fresh_scan_frames as f64 / frames.max(1) as f64,
             cr.max_stale_fraction,
         ),
-        check("plant ended early", f64::from(u8::from(ctx.plant.ended_early)), 0.0),
+        check(
+            "plant ended early",
+            f64::from(u8::from(ctx.plant.ended_early)),
+            0.0,
+        ),
     ];
     if let Some(r) = jitter_vs_cyclictest {
-        checks.push(check("release jitter avg / cyclictest avg", r.avg_ratio, cr.jitter_ratio));
-        checks.push(check("release jitter max / cyclictest max", r.max_ratio, cr.jitter_ratio));
+        checks.push(check(
+            "release jitter avg / cyclictest avg",
+            r.avg_ratio,
+            cr.jitter_ratio,
+        ));
+        checks.push(check(
+            "release jitter max / cyclictest max",
+            r.max_ratio,
+            cr.jitter_ratio,
+        ));
     }
     let pass = checks.iter().all(|c| c.pass);
     Ok(CertifyReport {

@@ -15,8 +15,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use tunnel_ipc::{Bus, COMMAND, OutputReader};
-use tunnel_timing::rt::RtConfig;
 use tunnel_timing::now_ns;
+use tunnel_timing::rt::RtConfig;
 
 /// One received command: when it was published and how long it took to reach
 /// the consumer, ns.

@@ -101,7 +101,10 @@ impl CyclictestPlan {
         // the timer slack the executive runs with.
         unsafe {
             std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
-                libc::prctl(libc::PR_SET_TIMERSLACK, tunnel_timing::rt::TIMER_SLACK_NS as libc::c_ulong);
+                libc::prctl(
+                    libc::PR_SET_TIMERSLACK,
+                    tunnel_timing::rt::TIMER_SLACK_NS as libc::c_ulong,
+                );
                 Ok(())
             });
         }
@@ -114,9 +117,15 @@ impl CyclictestPlan {
                 String::from_utf8_lossy(&out.stderr).trim()
             );
         }
-        let text = std::fs::read_to_string(&json).with_context(|| format!("reading {}", json.display()))?;
+        let text = std::fs::read_to_string(&json)
+            .with_context(|| format!("reading {}", json.display()))?;
         let mut r = parse_json(&text)?;
-        r.policy = if self.fifo_priority.is_some() { "SCHED_FIFO" } else { "SCHED_OTHER" }.into();
+        r.policy = if self.fifo_priority.is_some() {
+            "SCHED_FIFO"
+        } else {
+            "SCHED_OTHER"
+        }
+        .into();
         r.priority = self.fifo_priority.unwrap_or(0);
         r.interval_us = self.interval_us;
         r.duration_s = self.duration_s;
@@ -129,7 +138,10 @@ impl CyclictestPlan {
 pub fn parse_json(text: &str) -> Result<CyclictestReport> {
     let v: serde_json::Value = serde_json::from_str(text).context("cyclictest JSON")?;
     let t = &v["thread"]["0"];
-    let num = |k: &str| t[k].as_f64().with_context(|| format!("cyclictest JSON has no thread.0.{k}"));
+    let num = |k: &str| {
+        t[k].as_f64()
+            .with_context(|| format!("cyclictest JSON has no thread.0.{k}"))
+    };
     let mut histogram: Vec<(u64, u64)> = t["histogram"]
         .as_object()
         .map(|m| {
@@ -162,7 +174,10 @@ mod tests {
         let text = r#"{"thread": {"0": {"histogram": {"26": 1, "30": 3}, "cycles": 4,
                       "min": 26, "max": 31, "avg": 29.5, "cpu": 0, "node": 0}}}"#;
         let r = parse_json(text).unwrap();
-        assert_eq!((r.min_us, r.avg_us, r.max_us, r.cycles), (26.0, 29.5, 31.0, 4));
+        assert_eq!(
+            (r.min_us, r.avg_us, r.max_us, r.cycles),
+            (26.0, 29.5, 31.0, 4)
+        );
         assert_eq!(r.histogram, vec![(26, 1), (30, 3)]);
         assert!(parse_json("{}").is_err());
     }
@@ -177,12 +192,31 @@ mod tests {
             interval_us: 16_667,
             duration_s: 60,
         };
-        let a = plan.args(Path::new("/t/c.json"), Path::new("/t/c.hist")).join(" ");
-        for want in ["-p 80 --policy=fifo", "-i 16667", "-D 60", "-a 1", "-m", "--json=/t/c.json"] {
+        let a = plan
+            .args(Path::new("/t/c.json"), Path::new("/t/c.hist"))
+            .join(" ");
+        for want in [
+            "-p 80 --policy=fifo",
+            "-i 16667",
+            "-D 60",
+            "-a 1",
+            "-m",
+            "--json=/t/c.json",
+        ] {
             assert!(a.contains(want), "{a} lacks {want}");
         }
-        let plan = CyclictestPlan { fifo_priority: None, cpu: None, mlockall: false, ..plan };
-        let a = plan.args(Path::new("/t/c.json"), Path::new("/t/c.hist")).join(" ");
-        assert!(a.contains("--policy=other") && !a.contains("-p ") && !a.contains("-a "), "{a}");
+        let plan = CyclictestPlan {
+            fifo_priority: None,
+            cpu: None,
+            mlockall: false,
+            ..plan
+        };
+        let a = plan
+            .args(Path::new("/t/c.json"), Path::new("/t/c.hist"))
+            .join(" ");
+        assert!(
+            a.contains("--policy=other") && !a.contains("-p ") && !a.contains("-a "),
+            "{a}"
+        );
     }
 }

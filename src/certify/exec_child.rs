@@ -88,7 +88,11 @@ pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: b
     let bus = Bus::<ipc::Service>::open("tunnel-certify-exec", &cfg.ipc.prefix)?;
     let mut exec =
         Executive::new(cfg.clone(), &bus).context("building the executive for certification")?;
-    exec.record_frames(usize::try_from(frames).unwrap_or(usize::MAX).saturating_add(16));
+    exec.record_frames(
+        usize::try_from(frames)
+            .unwrap_or(usize::MAX)
+            .saturating_add(16),
+    );
     // The report and its names are allocated before the frames too.
     let budgets = exec.frame().budgets();
     let task_names: Vec<String> = budgets.iter().map(|(_, t)| t.name.to_string()).collect();

@@ -28,15 +28,23 @@ pub fn wall_time_of(mono_ns: u64) -> SystemTime {
 
 /// Writes `series.hlog` in `dir` with intervals of [`INTERVAL_NS`] from
 /// `start_ns` (CLOCK_MONOTONIC) up to the last sample.
-pub fn write_series(dir: &Path, s: &Series, start_ns: u64, wall_start: SystemTime) -> Result<PathBuf> {
+pub fn write_series(
+    dir: &Path,
+    s: &Series,
+    start_ns: u64,
+    wall_start: SystemTime,
+) -> Result<PathBuf> {
     let path = dir.join(format!("{}.hlog", s.name));
-    let file = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let file =
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
     let comment = format!("tunnel certify: {}, ns", s.label);
     let mut w = HlogWriter::new(BufWriter::new(file), &comment, wall_start)?;
     let mut h = LatencyHistogram::new(HistogramBounds::default())?;
     let mut samples = s.samples.clone();
     samples.sort_unstable_by_key(|&(t, _)| t);
-    let last = samples.last().map_or(0, |&(t, _)| t.saturating_sub(start_ns) / INTERVAL_NS);
+    let last = samples
+        .last()
+        .map_or(0, |&(t, _)| t.saturating_sub(start_ns) / INTERVAL_NS);
     let mut next = samples.iter().peekable();
     for k in 0..=last {
         h.reset();
@@ -61,13 +69,26 @@ pub fn write_series(dir: &Path, s: &Series, start_ns: u64, wall_start: SystemTim
 
 /// Writes cyclictest's latency histogram as `cyclictest.hlog` (one interval
 /// covering its whole run; values in ns at cyclictest's 1 µs resolution).
-pub fn write_cyclictest(dir: &Path, c: &CyclictestReport, wall_start: SystemTime) -> Result<PathBuf> {
+pub fn write_cyclictest(
+    dir: &Path,
+    c: &CyclictestReport,
+    wall_start: SystemTime,
+) -> Result<PathBuf> {
     let path = dir.join("cyclictest.hlog");
-    let file = std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
-    let comment = format!("tunnel certify: cyclictest wake-up latency, ns ({})", c.command);
+    let file =
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let comment = format!(
+        "tunnel certify: cyclictest wake-up latency, ns ({})",
+        c.command
+    );
     let mut w = HlogWriter::new(BufWriter::new(file), &comment, wall_start)?;
     let h = cyclictest_histogram(c)?;
-    w.write_interval(&h, Duration::ZERO, Duration::from_secs(c.duration_s.max(1)), Some("cyclictest"))?;
+    w.write_interval(
+        &h,
+        Duration::ZERO,
+        Duration::from_secs(c.duration_s.max(1)),
+        Some("cyclictest"),
+    )?;
     w.into_inner();
     Ok(path)
 }
@@ -101,7 +122,9 @@ mod tests {
         let s = Series {
             name: "x".into(),
             label: "x".into(),
-            samples: (0..300u64).map(|i| (start + i * NS_PER_S / 100, 1_000 + i)).collect(),
+            samples: (0..300u64)
+                .map(|i| (start + i * NS_PER_S / 100, 1_000 + i))
+                .collect(),
         };
         let p = write_series(&dir, &s, start, SystemTime::now()).unwrap();
         let log = tunnel_timing::read_hlog(&std::fs::read(&p).unwrap()).unwrap();

@@ -104,7 +104,13 @@ impl Drop for RunningLoad {
 
 impl RunningLoad {
     /// Starts `kind` on `cpus` for at most `timeout`, with `tool`; io files go in `tmp`.
-    pub fn start(kind: LoadKind, tool: LoadTool, cpus: &[usize], timeout: Duration, tmp: &Path) -> Result<Self> {
+    pub fn start(
+        kind: LoadKind,
+        tool: LoadTool,
+        cpus: &[usize],
+        timeout: Duration,
+        tmp: &Path,
+    ) -> Result<Self> {
         let mut report = LoadReport {
             kind,
             tool: "none".into(),
@@ -128,11 +134,18 @@ impl RunningLoad {
             LoadTool::BuiltIn => false,
         };
         let running = if use_stress_ng {
-            let exe = stress_ng.context("--load-tool stress-ng: stress-ng is not installed (apt-get install stress-ng)")?;
+            let exe = stress_ng.context(
+                "--load-tool stress-ng: stress-ng is not installed (apt-get install stress-ng)",
+            )?;
             let n = report.workers.to_string();
             let mut args: Vec<String> = match kind {
                 LoadKind::Cpu => vec!["--cpu".into(), n],
-                LoadKind::Memory => vec!["--vm".into(), n, "--vm-bytes".into(), format!("{}M", MEMORY_BYTES >> 20)],
+                LoadKind::Memory => vec![
+                    "--vm".into(),
+                    n,
+                    "--vm-bytes".into(),
+                    format!("{}M", MEMORY_BYTES >> 20),
+                ],
                 LoadKind::Io => vec![
                     "--hdd".into(),
                     n,
@@ -170,7 +183,8 @@ impl RunningLoad {
                         .name(format!("certify-load-{i}"))
                         .spawn(move || {
                             pin_current_thread(cpu);
-                            let running = || !stop.load(Ordering::Relaxed) && Instant::now() < deadline;
+                            let running =
+                                || !stop.load(Ordering::Relaxed) && Instant::now() < deadline;
                             match kind {
                                 LoadKind::Cpu => spin(running),
                                 LoadKind::Memory => touch_memory(running),
@@ -275,7 +289,7 @@ fn write_file(path: &Path, running: impl Fn() -> bool) {
             break;
         }
         written += IO_CHUNK as u64;
-        if written % (8 * IO_CHUNK as u64) == 0 {
+        if written.is_multiple_of(8 * IO_CHUNK as u64) {
             let _ = f.sync_data();
         }
         if written >= IO_FILE_BYTES {

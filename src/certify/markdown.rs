@@ -65,10 +65,17 @@ pub fn render(r: &CertifyReport) -> String {
         "- scheduling obtained: {} priority {} (asked {}); {}",
         rt.policy,
         rt.priority,
-        rt.requested_priority.map_or("none".into(), |p| p.to_string()),
+        rt.requested_priority
+            .map_or("none".into(), |p| p.to_string()),
         step(&rt.scheduling)
     );
-    let _ = writeln!(o, "- affinity: CPUs {:?} of {} online; {}", rt.cpus, rt.cpus_online, step(&rt.affinity));
+    let _ = writeln!(
+        o,
+        "- affinity: CPUs {:?} of {} online; {}",
+        rt.cpus,
+        rt.cpus_online,
+        step(&rt.affinity)
+    );
     let _ = writeln!(o, "- mlockall: {}; {}", rt.mlockall, step(&rt.memory_lock));
     let _ = writeln!(
         o,
@@ -91,7 +98,9 @@ pub fn render(r: &CertifyReport) -> String {
         l.tool,
         l.workers,
         l.cpus,
-        l.command.as_ref().map_or(String::new(), |c| format!(", `{c}`"))
+        l.command
+            .as_ref()
+            .map_or(String::new(), |c| format!(", `{c}`"))
     );
     let _ = writeln!(
         o,
@@ -108,11 +117,18 @@ pub fn render(r: &CertifyReport) -> String {
         r.frames,
         r.plant.policy,
         r.plant.priority,
-        if r.plant.ended_early { format!("ENDED EARLY ({})", r.plant.status) } else { "ran throughout".into() }
+        if r.plant.ended_early {
+            format!("ENDED EARLY ({})", r.plant.status)
+        } else {
+            "ran throughout".into()
+        }
     );
 
     let _ = writeln!(o, "\n## Distributions (µs)\n");
-    let _ = writeln!(o, "| quantity | n | mean | p50 | p99 | p99.9 | p99.99 | max |\n|---|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        o,
+        "| quantity | n | mean | p50 | p99 | p99.9 | p99.99 | max |\n|---|---:|---:|---:|---:|---:|---:|---:|"
+    );
     row(&mut o, "release jitter", &r.release_jitter_us);
     row(&mut o, "frame time", &r.frame_time_us);
     row(&mut o, "scan age at use", &r.scan_age_us);
@@ -125,7 +141,10 @@ pub fn render(r: &CertifyReport) -> String {
     );
 
     let _ = writeln!(o, "\n## Tasks (µs)\n");
-    let _ = writeln!(o, "| task | budget | runs | p50 | p99 | p99.9 | p99.99 | max | overruns | result |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(
+        o,
+        "| task | budget | runs | p50 | p99 | p99.9 | p99.99 | max | overruns | result |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+    );
     for t in &r.tasks {
         let p = &t.time_us;
         let _ = writeln!(
@@ -159,7 +178,11 @@ pub fn render(r: &CertifyReport) -> String {
             );
         }
         _ => {
-            let _ = writeln!(o, "not run: {}", r.cyclictest_note.as_deref().unwrap_or("unknown reason"));
+            let _ = writeln!(
+                o,
+                "not run: {}",
+                r.cyclictest_note.as_deref().unwrap_or("unknown reason")
+            );
         }
     }
     if !r.files.hlog.is_empty() || r.files.plot.is_some() {

@@ -27,7 +27,11 @@ pub fn percentile_points(h: &LatencyHistogram, x_max: f64) -> Vec<(f64, f64)> {
         .iter_quantiles(5)
         .map(|v| {
             let q = v.quantile_iterated_to();
-            let x = if q >= 1.0 { x_max } else { (1.0 / (1.0 - q)).min(x_max) };
+            let x = if q >= 1.0 {
+                x_max
+            } else {
+                (1.0 / (1.0 - q)).min(x_max)
+            };
             (x, (v.value_iterated_to() as f64 / 1e3).max(0.1))
         })
         .collect();
@@ -46,7 +50,12 @@ fn percentile_label(x: f64) -> String {
 
 /// Writes the percentile chart of `curves` to `file`.
 pub fn write_percentile_svg(file: &Path, title: &str, curves: &[Curve<'_>]) -> Result<()> {
-    let n_max = curves.iter().map(|c| c.histogram.count()).max().unwrap_or(1).max(10);
+    let n_max = curves
+        .iter()
+        .map(|c| c.histogram.count())
+        .max()
+        .unwrap_or(1)
+        .max(10);
     let x_max = 10f64.powi((n_max as f64).log10().ceil() as i32);
     let y_max = curves
         .iter()
@@ -58,8 +67,7 @@ pub fn write_percentile_svg(file: &Path, title: &str, curves: &[Curve<'_>]) -> R
         .filter(|c| c.histogram.count() > 0)
         .map(|c| (c.histogram.value_at_quantile_ns(0.0) as f64 / 1e3).max(0.1))
         .fold(y_max, f64::min)
-        .min(1.0)
-        .max(0.1);
+        .clamp(0.1, 1.0);
     let root = SVGBackend::new(file, (1100, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -85,7 +93,9 @@ pub fn write_percentile_svg(file: &Path, title: &str, curves: &[Curve<'_>]) -> R
         chart
             .draw_series(LineSeries::new(pts, colour.stroke_width(2)))?
             .label(c.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
     }
     chart
         .configure_series_labels()
@@ -93,7 +103,8 @@ pub fn write_percentile_svg(file: &Path, title: &str, curves: &[Curve<'_>]) -> R
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()?;
-    root.present().with_context(|| format!("writing {}", file.display()))?;
+    root.present()
+        .with_context(|| format!("writing {}", file.display()))?;
     Ok(())
 }
 

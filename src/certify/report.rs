@@ -192,7 +192,9 @@ pub struct Files {
 /// The whole certification report.
 #[derive(Debug, Clone, Serialize)]
 pub struct CertifyReport {
-    /// Measured length of the run: first release to one period after the last, s.
+    /// Measured length of the run: first release to one period after the
+    /// last, s (frames plus cycle slips periods, plus the one-time shift of
+    /// less than a period when the frame clock is aligned to the scans).
     pub duration_s: f64,
     /// `--duration`, s.
     pub requested_duration_s: u64,

@@ -109,7 +109,11 @@ fn policy_of(pid: u32) -> (String, i32) {
     unsafe {
         let policy = libc::sched_getscheduler(pid);
         let mut param: libc::sched_param = std::mem::zeroed();
-        let prio = if libc::sched_getparam(pid, &mut param) == 0 { param.sched_priority } else { 0 };
+        let prio = if libc::sched_getparam(pid, &mut param) == 0 {
+            param.sched_priority
+        } else {
+            0
+        };
         (tunnel_timing::rt::policy_name(policy), prio)
     }
 }
@@ -130,7 +134,10 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
         bail!("--duration must be at least 1 s");
     }
     let mut cfg = opt.config.clone();
-    if cfg.estimator.primary == Estimator::Cnn && !cfg.estimator.weights.is_file() {
+    let e = &cfg.estimator;
+    let uses_cnn =
+        e.primary == Estimator::Cnn || (e.primary == Estimator::Geometric && e.cross_check);
+    if uses_cnn && !e.weights.is_file() {
         bail!(
             "the CNN weights {} are missing: train them (`tunnel train`) or certify with --estimator geometric",
             cfg.estimator.weights.display()
@@ -156,7 +163,16 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     let consumer = Consumer::spawn(&prefix, frames as usize + 64, cfg.rt.priority)?;
     let mut sim_cmd = Command::new(&opt.exe);
     sim_cmd
-        .args(["sim", "--scenario", &opt.scenario, "--prefix", &prefix, "--realtime", "--laps", "100000"])
+        .args([
+            "sim",
+            "--scenario",
+            &opt.scenario,
+            "--prefix",
+            &prefix,
+            "--realtime",
+            "--laps",
+            "100000",
+        ])
         .arg("--max-time")
         .arg((3 * opt.duration_s + 120).to_string())
         .stdout(Stdio::null());
@@ -167,14 +183,19 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
         // SAFETY: sched_setscheduler is async-signal-safe; `param` lives on the stack.
         unsafe {
             std::os::unix::process::CommandExt::pre_exec(&mut sim_cmd, move || {
-                let param = libc::sched_param { sched_priority: prio };
+                let param = libc::sched_param {
+                    sched_priority: prio,
+                };
                 libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
                 Ok(())
             });
         }
     }
     let mut sim = Reaped(Some(sim_cmd.spawn().context("starting the plant process")?));
-    let (plant_policy, plant_priority) = sim.0.as_ref().map_or((String::new(), 0), |c| policy_of(c.id()));
+    let (plant_policy, plant_priority) = sim
+        .0
+        .as_ref()
+        .map_or((String::new(), 0), |c| policy_of(c.id()));
     std::thread::sleep(Duration::from_millis(300));
     let mut exec_cmd = Command::new(&opt.exe);
     exec_cmd
@@ -189,7 +210,9 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     if opt.drop_privileges {
         exec_cmd.arg("--drop-privileges");
     }
-    let mut exec = Reaped(Some(exec_cmd.spawn().context("starting the executive process")?));
+    let mut exec = Reaped(Some(
+        exec_cmd.spawn().context("starting the executive process")?,
+    ));
 
     let limit = Duration::from_secs(2 * opt.duration_s + 60);
     let start = Instant::now();
@@ -244,7 +267,10 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             Err(e) => (None, Some(format!("cyclictest failed: {e:#}"))),
         }
     } else {
-        (None, Some("cyclictest is not installed (apt-get install rt-tests)".to_string()))
+        (
+            None,
+            Some("cyclictest is not installed (apt-get install rt-tests)".to_string()),
+        )
     };
     let load_report = load.stop();
 
@@ -265,7 +291,11 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             policy: plant_policy,
             priority: plant_priority,
         },
-        estimator: cfg.estimator.primary.name().to_string(),
+        estimator: match (cfg.estimator.primary, cfg.estimator.cross_check) {
+            (Estimator::Cnn, true) => "cnn (geometric cross-check)".to_string(),
+            (Estimator::Geometric, true) => "geometric (cnn cross-check)".to_string(),
+            (p, _) => p.name().to_string(),
+        },
         criteria: opt.criteria,
     };
     let mut report = analysis::analyse(&exec_output, &consumer_out, &series, ctx)?;
@@ -294,13 +324,23 @@ fn write_files(
         }
     }
     if let Some(path) = &opt.plot {
-        let wanted = ["release_jitter", "frame_time", "scan_age", "processing_latency", "ipc_latency"];
+        let wanted = [
+            "release_jitter",
+            "frame_time",
+            "scan_age",
+            "processing_latency",
+            "ipc_latency",
+        ];
         let hists: Vec<(String, tunnel_timing::LatencyHistogram)> = series
             .iter()
             .filter(|s| wanted.contains(&s.name.as_str()))
             .map(|s| Ok((s.label.clone(), s.histogram()?)))
             .collect::<Result<_>>()?;
-        let ct = report.cyclictest.as_ref().map(hlog_out::cyclictest_histogram).transpose()?;
+        let ct = report
+            .cyclictest
+            .as_ref()
+            .map(hlog_out::cyclictest_histogram)
+            .transpose()?;
         let mut curves: Vec<Curve<'_>> = hists
             .iter()
             .map(|(label, h)| Curve {

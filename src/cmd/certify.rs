@@ -29,9 +29,10 @@ pub struct CertifyArgs {
     /// Executive configuration (TOML): rate, budgets, real-time setup, frame phase.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Where ψd comes from (overrides the configuration).
-    #[arg(long, value_enum, default_value = "cnn")]
-    pub estimator: EstimatorArg,
+    /// Where ψd comes from (overrides the configuration's `[estimator]`,
+    /// whose default is the CNN cross-checked by the geometric estimator).
+    #[arg(long, value_enum)]
+    pub estimator: Option<EstimatorArg>,
     /// Scenario the plant flies (a circuit is flown lap after lap).
     #[arg(long, default_value = "eight")]
     pub scenario: String,
@@ -74,14 +75,19 @@ pub struct CertifyArgs {
 /// Runs `tunnel certify`.
 pub fn run(args: &CertifyArgs) -> Result<()> {
     if let Some(out) = &args.exec_child {
-        let cfg = args.config.as_ref().context("--exec-child needs --config")?;
+        let cfg = args
+            .config
+            .as_ref()
+            .context("--exec-child needs --config")?;
         return run_exec_child(cfg, args.frames, out, args.drop_privileges);
     }
     let mut config = match &args.config {
         Some(p) => Config::from_file(p)?,
         None => Config::default(),
     };
-    config.set_estimator(args.estimator.estimator());
+    if let Some(e) = args.estimator {
+        config.set_estimator(e.estimator());
+    }
     let opt = CertifyOptions {
         duration_s: args.duration.context("--duration is required")?,
         load: args.load,

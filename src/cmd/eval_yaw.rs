@@ -11,8 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::f64::consts::TAU;
 use std::path::PathBuf;
-use tunnel_models::geometric::{GeometricConfig, GeometricYaw};
 use tunnel_models::YawNet;
+use tunnel_models::geometric::{GeometricConfig, GeometricYaw};
 use tunnel_sim::scenario::Scenario;
 use tunnel_sim::world::World;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
@@ -114,15 +114,25 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         (Some(m), Some(a)) => {
             let mesh = tunnel_sim::mesh::read_mesh(m)?;
             let axis = tunnel_sim::mesh::read_axis_csv(a, false)?;
-            (m.display().to_string(), World::new(&mesh, Some(axis))?, None)
+            (
+                m.display().to_string(),
+                World::new(&mesh, Some(axis))?,
+                None,
+            )
         }
         _ => {
             let sc = Scenario::by_name(args.scenario.as_deref().unwrap_or("bent"))?;
             let t = sc.generate()?;
-            (sc.name.to_string(), World::from_tunnel(&t)?, Some(sc.spec.radius_m))
+            (
+                sc.name.to_string(),
+                World::from_tunnel(&t)?,
+                Some(sc.spec.radius_m),
+            )
         }
     };
-    let axis = world.require_axis().context("eval-yaw needs the tunnel's axis")?;
+    let axis = world
+        .require_axis()
+        .context("eval-yaw needs the tunnel's axis")?;
     let mut net = YawNet::load(&args.weights)?;
     let mut geo = GeometricYaw::new(GeometricConfig::default());
     let mut imager = Imager::new()?;
@@ -137,7 +147,14 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         let r = a.radius_m.or(radius).unwrap_or(2.0);
         let lateral = lateral.clamp(-0.5 * r, 0.5 * r);
         let pose = pose_in_tunnel(&a, lateral, 0.0, psi, roll, pitch);
-        let cloud = imager.view(&world, &pose, roll as f32, pitch as f32, &mut rng, &mut image)?;
+        let cloud = imager.view(
+            &world,
+            &pose,
+            roll as f32,
+            pitch as f32,
+            &mut rng,
+            &mut image,
+        )?;
         let g = geo
             .estimate(cloud.top(), cloud.bottom())
             .map_or(f64::NAN, |e| f64::from(e.psi_d_rad));
@@ -169,6 +186,8 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
 }
 
 type Row = (f64, f64, f64, f64, f64, f64, f64);
+/// A plotted series: label, colour and the value it takes from a row.
+type Series = (&'static str, RGBColor, fn(&Row) -> f64);
 
 fn plot(path: &PathBuf, rows: &[Row], report: &EvalReport) -> Result<()> {
     let root = SVGBackend::new(path, (1200, 500)).into_drawing_area();
@@ -190,7 +209,7 @@ fn plot(path: &PathBuf, rows: &[Row], report: &EvalReport) -> Result<()> {
         .x_desc("time (fraction of the run)")
         .y_desc("degrees (lateral: m × 10)")
         .draw()?;
-    let series: [(&str, RGBColor, fn(&Row) -> f64); 6] = [
+    let series: [Series; 6] = [
         ("ψd truth", RED, |r| r.1.to_degrees()),
         ("roll", RGBColor(0, 150, 0), |r| r.2.to_degrees()),
         ("pitch", RGBColor(120, 200, 120), |r| r.3.to_degrees()),
@@ -201,7 +220,9 @@ fn plot(path: &PathBuf, rows: &[Row], report: &EvalReport) -> Result<()> {
     for (label, colour, f) in series {
         chart
             .draw_series(LineSeries::new(
-                rows.iter().filter(|r| f(r).is_finite()).map(|r| (r.0, f(r))),
+                rows.iter()
+                    .filter(|r| f(r).is_finite())
+                    .map(|r| (r.0, f(r))),
                 colour.stroke_width(1),
             ))?
             .label(label)

@@ -96,8 +96,8 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         return Ok(());
     }
     let bus = Bus::<ipc::Service>::open("tunnel-exec", &cfg.ipc.prefix)?;
-    let mut exec = Executive::new(cfg.clone(), &bus)
-        .with_context(|| "building the executive".to_string())?;
+    let mut exec =
+        Executive::new(cfg.clone(), &bus).with_context(|| "building the executive".to_string())?;
     let rt = tunnel_timing::rt::apply(&cfg.rt)?;
     for w in &rt.warnings {
         tracing::warn!("real-time setup: {w}");

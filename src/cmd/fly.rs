@@ -115,7 +115,11 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
 pub fn run(args: &FlyArgs) -> Result<()> {
     let course = args.course.course()?;
     let flight = crate::bench::flight::Flight::new(&course, args.course.laps)?;
-    let lap_len = flight.world.axis().filter(|a| a.is_closed()).map(|a| a.length_m());
+    let lap_len = flight
+        .world
+        .axis()
+        .filter(|a| a.is_closed())
+        .map(|a| a.length_m());
     let prefix = format!(
         "fly/{}/{}",
         std::process::id(),
@@ -146,9 +150,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     let min_speed = args.speed.unwrap_or(flight.speed_law.1).max(0.5);
     let distance = match flight.end {
         crate::bench::flight::End::Distance(d) | crate::bench::flight::End::Flown(d) => d,
-        crate::bench::flight::End::Laps(l) => {
-            f64::from(l) * lap_len.unwrap_or(100.0)
-        }
+        crate::bench::flight::End::Laps(l) => f64::from(l) * lap_len.unwrap_or(100.0),
     };
     let max_time = args.max_time.unwrap_or(30.0 + 2.0 * distance / min_speed);
     let mut sim_cmd = Command::new(&exe);
@@ -211,7 +213,12 @@ fn course_args(c: &CourseArgs) -> Vec<String> {
     }
     if let Some(s) = &c.start {
         v.push("--start".to_string());
-        v.push(s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
+        v.push(
+            s.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(","),
+        );
     }
     v.extend(["--distance".to_string(), c.distance.to_string()]);
     if let Some(l) = c.laps {

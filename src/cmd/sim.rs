@@ -99,7 +99,11 @@ pub fn plant_options(args: &SimArgs) -> PlantOptions {
 pub fn run(args: &SimArgs) -> Result<()> {
     signals::install_termination_handler();
     let flight = Flight::new(&args.course.course()?, args.course.laps)?;
-    let lap_len = flight.world.axis().filter(|a| a.is_closed()).map(|a| a.length_m());
+    let lap_len = flight
+        .world
+        .axis()
+        .filter(|a| a.is_closed())
+        .map(|a| a.length_m());
     let rec = run_plant(&flight, &plant_options(args))?;
     let report = FlightReport::new(&flight.name, None, "unknown", lap_len, &rec, None);
     print!("{}", report.table());

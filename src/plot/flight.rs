@@ -11,7 +11,12 @@ use plotters::prelude::*;
 use std::path::Path;
 
 /// Writes the flight plot as SVG.
-pub fn write_flight_svg(file: &Path, flight: &Flight, rows: &[Row], report: &FlightReport) -> Result<()> {
+pub fn write_flight_svg(
+    file: &Path,
+    flight: &Flight,
+    rows: &[Row],
+    report: &FlightReport,
+) -> Result<()> {
     let view = TopView::from_world(&flight.world, 0.5);
     let path: Vec<PathPoint> = rows
         .iter()
@@ -23,7 +28,9 @@ pub fn write_flight_svg(file: &Path, flight: &Flight, rows: &[Row], report: &Fli
         .collect();
     let (mut x0, mut x1, mut y0, mut y1) = view
         .as_ref()
-        .map_or((f64::MAX, f64::MIN, f64::MAX, f64::MIN), |v| v.bounds(&path));
+        .map_or((f64::MAX, f64::MIN, f64::MAX, f64::MIN), |v| {
+            v.bounds(&path)
+        });
     for p in &path {
         x0 = x0.min(p.x_m);
         x1 = x1.max(p.x_m);
@@ -65,7 +72,10 @@ pub fn write_flight_svg(file: &Path, flight: &Flight, rows: &[Row], report: &Fli
     let brush = RGBColor(120, 160, 255).mix(0.35);
     for w in rows.windows(2).step_by(2) {
         let (a, b) = (&w[0], &w[1]);
-        let (dx, dy) = (b.position_m[0] - a.position_m[0], b.position_m[1] - a.position_m[1]);
+        let (dx, dy) = (
+            b.position_m[0] - a.position_m[0],
+            b.position_m[1] - a.position_m[1],
+        );
         let n = dx.hypot(dy);
         if !(n > 1e-6 && a.rc_m.is_finite()) {
             continue;
@@ -81,9 +91,9 @@ pub fn write_flight_svg(file: &Path, flight: &Flight, rows: &[Row], report: &Fli
     if let Some(v) = &view {
         draw_tunnel(&mut chart, v)?;
     }
-    let (vmin, vmax) = path
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.speed_mps), b.max(p.speed_mps)));
+    let (vmin, vmax) = path.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
+        (a.min(p.speed_mps), b.max(p.speed_mps))
+    });
     for w in path.windows(2) {
         let c = speed_colour(0.5 * (w[0].speed_mps + w[1].speed_mps), vmin, vmax);
         chart.draw_series(LineSeries::new(

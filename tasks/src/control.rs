@@ -379,7 +379,9 @@ mod tests {
         // Outside: vy = ky·yc, vz = kz·zc.
         let cmd = settle(&mut ctl, 0.0, &circle(0.5, -0.3, 1.2));
         assert!(!cmd.in_deadband);
-        assert!((cmd.vy_mps - cfg.ky * 0.5).abs() < 1e-5 && (cmd.vz_mps + cfg.kz * 0.3).abs() < 1e-5);
+        assert!(
+            (cmd.vy_mps - cfg.ky * 0.5).abs() < 1e-5 && (cmd.vz_mps + cfg.kz * 0.3).abs() < 1e-5
+        );
         // Clamped to the lateral limit.
         let cmd = settle(&mut ctl, 0.0, &circle(3.0, 0.0, 1.2));
         assert_eq!(cmd.vy_mps, cfg.max_vy_mps);

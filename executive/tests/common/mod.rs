@@ -3,8 +3,8 @@
 
 #![allow(dead_code)]
 
-use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use tunnel_executive::config::{Config, Estimator, Release};
 use tunnel_ipc::*;
@@ -86,7 +86,11 @@ impl<S: Service> FakePlant<S> {
 
     /// Checks the newest command and telemetry answer the newest scan.
     pub fn assert_answered(&self) {
-        assert_eq!(self.outputs.command().scan_seq, self.seq, "the command answers the scan");
+        assert_eq!(
+            self.outputs.command().scan_seq,
+            self.seq,
+            "the command answers the scan"
+        );
         assert_eq!(self.outputs.telemetry().scan_seq, self.seq);
     }
 }

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Flies every goal of issue 5 with `tunnel fly` and prints one line per flight
+# (the figures README's results table quotes). Usage: scripts/flight-goals.sh [cnn|geometric|truth]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+est="${1:-cnn}"
+cargo build --release --quiet
+bin=target/release/tunnel
+out=$(mktemp -d)
+run() {
+  local name="$1"; shift
+  "$bin" fly "$@" --estimator "$est" --report "$out/$name.json" --plot "$out/$name.svg" >/dev/null 2>&1 \
+    || { echo "$name: FAILED"; return; }
+  python3 - "$name" "$out/$name.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[2]))
+lat = r["latency_us"]
+print(f'{sys.argv[1]:<22} completed={r["completed"]!s:<5} collisions={r["collisions"]} '
+      f'dist={r["distance_m"]:.0f}m avg={r["avg_speed_mps"]:.2f}m/s '
+      f'heading_max={r["heading_error_rad"]["max"]:.3f} rms={r["heading_error_rad"]["rms"]:.3f} '
+      f'lat_max={r["lateral_error_m"]["max"]:.2f}m clear={r["min_clearance_m"]:.2f}m '
+      f'laps={r["laps"]} spread={r["lap_spread_m"]} overruns={r["overruns"]} '
+      f'latency_p50={lat["p50"]:.0f}us p99={lat["p99"]:.0f}us max={lat["max"]:.0f}us '
+      f'hover={r["hover_frames"]} degraded={r["degraded_frames"]}')
+PY
+}
+for v in 3 4 5 6; do run "double-s@$v" --scenario double-s --speed "$v"; done
+run "eight-10-laps@3" --scenario eight --speed 3
+run "rough-triple-s" --scenario rough-triple-s
+echo "reports and plots in $out"

@@ -1,0 +1,406 @@
+//! `tunnel certify`: short certification runs produce every evidence file with
+//! consistent numbers, fail on an impossible budget, and name what the
+//! real-time setup could not apply instead of failing. No assertion depends on
+//! how fast this machine is: only on counts, orderings and exact arithmetic.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tunnel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tunnel"))
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("certify-test-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run_ok(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "tunnel certify failed: {}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn read_json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+const QUANTITIES: [&str; 5] = [
+    "release_jitter_us",
+    "frame_time_us",
+    "scan_age_us",
+    "processing_latency_us",
+    "ipc_latency_us",
+];
+
+fn assert_monotone(what: &str, p: &Value) {
+    let keys = ["min", "p50", "p99", "p999", "p9999", "max"];
+    let v: Vec<f64> = keys
+        .iter()
+        .map(|k| {
+            p[*k]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{what} lacks {k}: {p}"))
+        })
+        .collect();
+    assert!(
+        v.windows(2).all(|w| w[0] <= w[1]),
+        "{what} percentiles not monotone: {p}"
+    );
+}
+
+#[test]
+fn a_short_run_writes_every_file_with_consistent_numbers() {
+    let d = scratch("short");
+    let cfg = d.join("certify.toml");
+    // Frame phase aligned 4 ms after each scan; the RT setup is best effort.
+    std::fs::write(
+        &cfg,
+        "[frame]\nalign_to_scan = true\nscan_phase_offset_us = 4000\n[rt]\npriority = 80\nmlockall = true\n",
+    )
+    .unwrap();
+    let (report, md, hlog, plot) = (
+        d.join("r.json"),
+        d.join("r.md"),
+        d.join("hlog"),
+        d.join("p.svg"),
+    );
+    let out = run_ok(
+        tunnel()
+            .args([
+                "certify",
+                "--duration",
+                "3",
+                "--estimator",
+                "geometric",
+                "--load",
+                "cpu",
+            ])
+            .args([
+                "--config".as_ref(),
+                cfg.as_os_str(),
+                "--report".as_ref(),
+                report.as_os_str(),
+                "--markdown".as_ref(),
+                md.as_os_str(),
+                "--hlog".as_ref(),
+                hlog.as_os_str(),
+                "--plot".as_ref(),
+                plot.as_os_str(),
+            ]),
+    );
+    let r = read_json(&report);
+
+    // Frames: exactly duration × rate, and the measured duration agrees: one
+    // period per frame and per slipped release, plus the one-time shift (less
+    // than a period) that aligns the frame clock to the scans.
+    let frames = r["frames"].as_u64().unwrap();
+    assert_eq!(frames, 180);
+    assert_eq!(r["expected_frames"], 180);
+    let slips = r["cycle_slips"].as_u64().unwrap();
+    let span = r["duration_s"].as_f64().unwrap() * 60.0;
+    let extra = span - (frames + slips) as f64;
+    assert!(
+        (-0.01..1.0).contains(&extra),
+        "duration {span} periods, frames {frames}, slips {slips}"
+    );
+    for k in ["deadline_misses", "overruns", "frame_overruns"] {
+        assert!(r[k].is_u64(), "{k}");
+    }
+
+    // Every quantity: monotone percentiles; per-frame ones counted once per frame.
+    for q in QUANTITIES {
+        assert_monotone(q, &r[q]);
+    }
+    assert_eq!(r["release_jitter_us"]["count"], frames);
+    assert_eq!(r["frame_time_us"]["count"], frames);
+    assert_eq!(r["processing_latency_us"]["count"], r["fresh_scan_frames"]);
+    assert!(r["ipc_latency_us"]["count"].as_u64().unwrap() > 0);
+    // Processing is part of the frame.
+    assert!(
+        r["processing_latency_us"]["max"].as_f64().unwrap()
+            <= r["frame_time_us"]["max"].as_f64().unwrap()
+    );
+
+    let tasks = r["tasks"].as_array().unwrap();
+    assert_eq!(tasks.len(), 9);
+    for t in tasks {
+        assert_monotone(t["name"].as_str().unwrap(), t);
+        assert!(t["budget_us"].as_u64().unwrap() > 0);
+        assert_eq!(t["pass"].as_bool().unwrap(), t["overruns"] == 0, "{t}");
+    }
+    assert_eq!(tasks[0]["name"], "attitude");
+    assert_eq!(tasks[0]["count"], frames, "attitude runs every frame");
+
+    // The RT section says what was obtained, consistently.
+    let rt = &r["rt"];
+    for k in [
+        "policy",
+        "priority",
+        "mlockall",
+        "cpus",
+        "kernel_release",
+        "preempt_rt",
+        "not_applied",
+    ] {
+        assert!(!rt[k].is_null(), "rt.{k} missing: {rt}");
+    }
+    assert_eq!(
+        rt["scheduling"]["status"] == "applied",
+        rt["policy"] == "SCHED_FIFO",
+        "{rt}"
+    );
+    assert_eq!(
+        rt["memory_lock"]["status"] == "applied",
+        rt["mlockall"] == true,
+        "{rt}"
+    );
+
+    // Frame phase: after the first scan every release lies exactly 4 ms after a scan stamp.
+    let phase = &r["frame_phase"];
+    assert_eq!(phase["align_to_scan"], true);
+    assert!(
+        phase["on_phase_fraction"].as_f64().unwrap() >= 0.9,
+        "{phase}"
+    );
+    assert!(r["fresh_scan_frames"].as_u64().unwrap() > 0);
+
+    // The load ran for the whole run and was stopped.
+    assert_eq!(r["load"]["kind"], "cpu");
+    assert_eq!(r["load"]["ran_to_end"], true);
+
+    // cyclictest: run under the same conditions when installed (CI installs it).
+    let installed = std::env::split_paths(&std::env::var_os("PATH").unwrap())
+        .any(|d| d.join("cyclictest").is_file());
+    if installed {
+        let c = &r["cyclictest"];
+        let (min, avg, max) = (
+            c["min_us"].as_f64().unwrap(),
+            c["avg_us"].as_f64().unwrap(),
+            c["max_us"].as_f64().unwrap(),
+        );
+        assert!(min <= avg && avg <= max, "{c}");
+        assert_eq!(c["interval_us"], 16_667);
+        assert_eq!(c["duration_s"], 3);
+        assert_eq!(
+            c["policy"] == "SCHED_FIFO",
+            rt["policy"] == "SCHED_FIFO",
+            "same policy as the executive"
+        );
+        let cycles = c["cycles"].as_f64().unwrap();
+        assert!((cycles - 180.0).abs() <= 18.0, "cyclictest loops {cycles}");
+        let q = &r["jitter_vs_cyclictest"];
+        let ratio = r["release_jitter_us"]["mean"].as_f64().unwrap() / avg.max(1.0);
+        assert!(
+            (q["avg_ratio"].as_f64().unwrap() - ratio).abs() < 1e-9,
+            "{q}"
+        );
+        assert!(hlog.join("cyclictest.hlog").is_file());
+        assert!(
+            r["checks"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|c| c["name"] == "release jitter max / cyclictest max")
+        );
+    } else {
+        assert!(r["cyclictest"].is_null());
+        assert!(
+            r["cyclictest_note"]
+                .as_str()
+                .unwrap()
+                .contains("not installed")
+        );
+    }
+
+    // pass is the conjunction of the checks.
+    let checks = r["checks"].as_array().unwrap();
+    assert_eq!(
+        r["pass"].as_bool().unwrap(),
+        checks.iter().all(|c| c["pass"] == true)
+    );
+
+    // One .hlog per quantity, readable, with exactly the report's counts.
+    for (file, key) in [
+        ("release_jitter", "release_jitter_us"),
+        ("frame_time", "frame_time_us"),
+        ("scan_age", "scan_age_us"),
+        ("processing_latency", "processing_latency_us"),
+        ("ipc_latency", "ipc_latency_us"),
+    ] {
+        let log =
+            tunnel_timing::read_hlog(&std::fs::read(hlog.join(format!("{file}.hlog"))).unwrap())
+                .unwrap();
+        assert!(log.start_time.is_some());
+        assert!(
+            log.intervals.len() >= 3,
+            "{file}: {} intervals",
+            log.intervals.len()
+        );
+        assert!(log.intervals.iter().all(|i| i.tag.as_deref() == Some(file)));
+        let n: u64 = log.intervals.iter().map(|i| i.histogram.len()).sum();
+        assert_eq!(n, r[key]["count"].as_u64().unwrap(), "{file}");
+        let max_ns = log
+            .intervals
+            .iter()
+            .map(|i| i.histogram.max())
+            .max()
+            .unwrap();
+        assert!(
+            (max_ns as f64 / 1e3 - r[key]["max"].as_f64().unwrap()).abs() < 1.0,
+            "{file}"
+        );
+    }
+    for t in tasks {
+        assert!(
+            hlog.join(format!("task_{}.hlog", t["name"].as_str().unwrap()))
+                .is_file()
+        );
+    }
+
+    // Markdown and plot for the reviewer.
+    let text = std::fs::read_to_string(&md).unwrap();
+    let verdict = if r["pass"] == true { "PASS" } else { "FAIL" };
+    assert!(
+        text.starts_with(&format!("# Jitter and latency certification: {verdict}")),
+        "{text}"
+    );
+    assert!(text.contains("| release jitter |") && text.contains("| fusion |"));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        text,
+        "stdout is the Markdown report"
+    );
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("99.9%") && svg.contains("release jitter"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
+    let d = scratch("budget");
+    let cfg = d.join("certify.toml");
+    // CPU 999 does not exist here; FIFO and mlockall lack their capabilities.
+    std::fs::write(
+        &cfg,
+        "[budgets]\nfusion_us = 1\n[rt]\npriority = 80\ncpu = 999\nmlockall = true\n",
+    )
+    .unwrap();
+    let report = d.join("r.json");
+    run_ok(
+        tunnel()
+            .args([
+                "certify",
+                "--duration",
+                "2",
+                "--estimator",
+                "geometric",
+                "--no-cyclictest",
+                "--drop-privileges",
+            ])
+            .args(["--load", "memory", "--load-tool", "built-in"])
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--report")
+            .arg(&report),
+    );
+    let r = read_json(&report);
+    assert_eq!(r["frames"], 120);
+    assert_eq!(r["pass"], false);
+    let fusion = r["tasks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["name"] == "fusion")
+        .unwrap()
+        .clone();
+    assert_eq!(fusion["budget_us"], 1);
+    assert_eq!(fusion["pass"], false);
+    assert!(fusion["overruns"].as_u64().unwrap() > 0);
+    assert!(r["overruns"].as_u64().unwrap() >= fusion["overruns"].as_u64().unwrap());
+    let budget_check = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "task executions over budget")
+        .unwrap()
+        .clone();
+    assert_eq!(budget_check["pass"], false);
+
+    let rt = &r["rt"];
+    let not_applied = rt["not_applied"].as_array().unwrap();
+    let affinity = not_applied
+        .iter()
+        .find(|n| n["step"] == "affinity")
+        .expect("CPU 999 is named");
+    assert!(
+        affinity["reason"].as_str().unwrap().contains("999"),
+        "{affinity}"
+    );
+    assert_eq!(rt["affinity"]["status"], "failed");
+    // Whatever the limits allow without the capabilities, the report is consistent.
+    let fifo = rt["scheduling"]["status"] == "applied";
+    assert_eq!(fifo, rt["policy"] == "SCHED_FIFO", "{rt}");
+    assert_eq!(
+        !fifo,
+        not_applied.iter().any(|n| n["step"] == "scheduling"),
+        "{rt}"
+    );
+    assert_eq!(rt["requested_priority"], 80);
+    let locked = rt["memory_lock"]["status"] == "applied";
+    assert_eq!(locked, rt["mlockall"] == true, "{rt}");
+    assert_eq!(
+        !locked,
+        not_applied.iter().any(|n| n["step"] == "memory_lock"),
+        "{rt}"
+    );
+    assert!(r["cyclictest"].is_null());
+    assert!(r["cyclictest_note"].as_str().unwrap().contains("disabled"));
+    assert_eq!(r["load"]["tool"], "built-in");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_requests_are_clear_errors() {
+    let out = tunnel()
+        .args(["certify", "--duration", "0", "--estimator", "geometric"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
+
+    let d = scratch("errors");
+    let cfg = d.join("cnn.toml");
+    std::fs::write(
+        &cfg,
+        "[estimator]\nweights = \"/nonexistent/yaw_cnn.safetensors\"\n",
+    )
+    .unwrap();
+    let out = tunnel()
+        .args([
+            "certify",
+            "--duration",
+            "1",
+            "--estimator",
+            "cnn",
+            "--config",
+        ])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/nonexistent/yaw_cnn.safetensors") && err.contains("--estimator geometric"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
