@@ -2,6 +2,7 @@
 //! talks to the executive only through iceoryx2 samples, and the flight
 //! record and report it keeps.
 
+pub mod child;
 pub mod flight;
 pub mod nan;
 pub mod plant_loop;

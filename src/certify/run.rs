@@ -11,9 +11,10 @@ use super::load::{self, LoadKind, LoadTool, RunningLoad};
 use super::markdown;
 use super::plot::{self, Curve};
 use super::report::{CertifyReport, PlantReport, Step};
+use crate::bench::child::Reaped;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_executive::config::{Config, Estimator, Release};
 
@@ -49,56 +50,6 @@ pub struct CertifyOptions {
     pub exe: PathBuf,
 }
 
-/// A child process killed when dropped.
-struct Reaped(Option<Child>);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.0.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-impl Reaped {
-    fn try_wait(&mut self) -> Result<Option<ExitStatus>> {
-        match self.0.as_mut() {
-            None => Ok(None),
-            Some(c) => {
-                let s = c.try_wait()?;
-                if s.is_some() {
-                    self.0 = None;
-                }
-                Ok(s)
-            }
-        }
-    }
-
-    /// SIGTERM, then wait up to `grace` (SIGKILL after it).
-    fn terminate(&mut self, grace: Duration) -> Result<Option<ExitStatus>> {
-        let Some(c) = self.0.as_mut() else {
-            return Ok(None);
-        };
-        // SAFETY: kill(2) on our own child's pid.
-        unsafe {
-            libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
-        }
-        let start = Instant::now();
-        while start.elapsed() < grace {
-            if let Some(s) = c.try_wait()? {
-                self.0 = None;
-                return Ok(Some(s));
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = c.kill();
-        let s = c.wait()?;
-        self.0 = None;
-        Ok(Some(s))
-    }
-}
-
 /// The plant runs this many SCHED_FIFO priority levels below the executive.
 pub const PLANT_PRIORITY_BELOW: u8 = 10;
 
@@ -118,16 +69,6 @@ fn policy_of(pid: u32) -> (String, i32) {
     }
 }
 
-fn unique_prefix() -> String {
-    format!(
-        "certify/{}/{}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos())
-    )
-}
-
 /// Runs the certification and writes the files asked for.
 pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     if opt.duration_s == 0 {
@@ -143,7 +84,7 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             cfg.estimator.weights.display()
         );
     }
-    let prefix = unique_prefix();
+    let prefix = crate::bench::child::unique_prefix("certify");
     cfg.ipc.prefix = prefix.clone();
     cfg.frame.release = Release::Time;
     cfg.validate()?;
@@ -191,11 +132,8 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             });
         }
     }
-    let mut sim = Reaped(Some(sim_cmd.spawn().context("starting the plant process")?));
-    let (plant_policy, plant_priority) = sim
-        .0
-        .as_ref()
-        .map_or((String::new(), 0), |c| policy_of(c.id()));
+    let mut sim = Reaped::new(sim_cmd.spawn().context("starting the plant process")?);
+    let (plant_policy, plant_priority) = sim.id().map_or((String::new(), 0), policy_of);
     std::thread::sleep(Duration::from_millis(300));
     let mut exec_cmd = Command::new(&opt.exe);
     exec_cmd
@@ -210,9 +148,7 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     if opt.drop_privileges {
         exec_cmd.arg("--drop-privileges");
     }
-    let mut exec = Reaped(Some(
-        exec_cmd.spawn().context("starting the executive process")?,
-    ));
+    let mut exec = Reaped::new(exec_cmd.spawn().context("starting the executive process")?);
 
     let limit = Duration::from_secs(2 * opt.duration_s + 60);
     let start = Instant::now();

@@ -2,14 +2,15 @@
 //! executive as two separate processes that talk only through iceoryx2
 //! shared memory, flies the course, stops both and reports.
 
+use crate::bench::child::{Reaped, unique_prefix};
 use crate::bench::plant_loop::Row;
 use crate::bench::report::FlightReport;
 use crate::cmd::exec::EstimatorArg;
 use crate::cmd::sim::CourseArgs;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
+use std::time::Duration;
 use tunnel_executive::config::{Config, Release};
 
 /// Arguments of `tunnel fly`.
@@ -46,40 +47,6 @@ pub struct FlyArgs {
     /// Draw the flight (top view coloured by speed, circle C, heading error) as SVG here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-}
-
-/// A child process killed when dropped (so a failed bench leaves nothing running).
-struct Reaped(Option<Child>);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.0.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn terminate(child: &mut Reaped, grace: Duration) -> Result<()> {
-    let Some(c) = child.0.as_mut() else {
-        return Ok(());
-    };
-    // SAFETY: plain kill(2) on our own child's pid.
-    unsafe {
-        libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
-    }
-    let start = Instant::now();
-    while start.elapsed() < grace {
-        if let Some(status) = c.try_wait()? {
-            child.0 = None;
-            if !status.success() {
-                bail!("the executive exited with {status}");
-            }
-            return Ok(());
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    bail!("the executive did not stop within {grace:?} of SIGTERM")
 }
 
 /// The executive's configuration for this flight.
@@ -120,13 +87,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         .axis()
         .filter(|a| a.is_closed())
         .map(|a| a.length_m());
-    let prefix = format!(
-        "fly/{}/{}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos())
-    );
+    let prefix = unique_prefix("fly");
     let dir = std::env::temp_dir().join(prefix.replace('/', "-"));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let cfg = exec_config(args, &prefix, flight.speed_law)?;
@@ -136,7 +97,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     let record_path = dir.join("flight.json");
     let exe = std::env::current_exe().context("locating the tunnel executable")?;
 
-    let mut exec = Reaped(Some(
+    let mut exec = Reaped::new(
         Command::new(&exe)
             .arg("exec")
             .arg("--config")
@@ -146,7 +107,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             .stdout(Stdio::null())
             .spawn()
             .context("starting the executive process")?,
-    ));
+    );
     let min_speed = args.speed.unwrap_or(flight.speed_law.1).max(0.5);
     let distance = match flight.end {
         crate::bench::flight::End::Distance(d) | crate::bench::flight::End::Flown(d) => d,
@@ -172,10 +133,12 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if args.no_noise {
         sim_cmd.arg("--no-noise");
     }
-    let mut sim = Reaped(Some(sim_cmd.spawn().context("starting the plant process")?));
-    let status = sim.0.as_mut().map(|c| c.wait()).transpose()?;
-    sim.0 = None;
-    terminate(&mut exec, Duration::from_secs(10))?;
+    let mut sim = Reaped::new(sim_cmd.spawn().context("starting the plant process")?);
+    let status = sim.wait()?;
+    match exec.terminate(Duration::from_secs(10))? {
+        Some(s) if !s.success() => bail!("the executive exited with {s}"),
+        _ => {}
+    }
     match status {
         Some(s) if s.success() => {}
         Some(s) => bail!("the plant process exited with {s}"),

@@ -1,0 +1,86 @@
+//! Child processes of the bench (`fly`, `certify`): killed when dropped, so a
+//! failed run leaves nothing behind, and stopped with SIGTERM then SIGKILL.
+
+use anyhow::Result;
+use std::process::{Child, ExitStatus};
+use std::time::{Duration, Instant};
+
+/// A per-run service-name prefix: `"{what}/{pid}/{nanoseconds}"`.
+pub fn unique_prefix(what: &str) -> String {
+    format!(
+        "{what}/{}/{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    )
+}
+
+/// A child process killed when dropped.
+pub struct Reaped(Option<Child>);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Reaped {
+    /// Takes ownership of a started child.
+    pub fn new(child: Child) -> Self {
+        Self(Some(child))
+    }
+
+    /// The child's pid, while it runs.
+    pub fn id(&self) -> Option<u32> {
+        self.0.as_ref().map(Child::id)
+    }
+
+    /// Waits for the child to exit.
+    pub fn wait(&mut self) -> Result<Option<ExitStatus>> {
+        match self.0.take() {
+            None => Ok(None),
+            Some(mut c) => Ok(Some(c.wait()?)),
+        }
+    }
+
+    /// Exit status if the child has exited (it is then forgotten).
+    pub fn try_wait(&mut self) -> Result<Option<ExitStatus>> {
+        match self.0.as_mut() {
+            None => Ok(None),
+            Some(c) => {
+                let s = c.try_wait()?;
+                if s.is_some() {
+                    self.0 = None;
+                }
+                Ok(s)
+            }
+        }
+    }
+
+    /// SIGTERM, then wait up to `grace` (SIGKILL after it).
+    pub fn terminate(&mut self, grace: Duration) -> Result<Option<ExitStatus>> {
+        let Some(c) = self.0.as_mut() else {
+            return Ok(None);
+        };
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe {
+            libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+        }
+        let start = Instant::now();
+        while start.elapsed() < grace {
+            if let Some(s) = c.try_wait()? {
+                self.0 = None;
+                return Ok(Some(s));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = c.kill();
+        let s = c.wait()?;
+        self.0 = None;
+        Ok(Some(s))
+    }
+}
