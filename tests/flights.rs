@@ -75,3 +75,17 @@ fn bad_course_arguments_are_clear_errors() {
         "{err}"
     );
 }
+
+#[test]
+fn the_shipped_cnn_flies_a_fresh_clone_through_the_straight_tunnel() {
+    // The default estimator is the CNN with the weights in models/weights/,
+    // cross-checked by the geometric estimator.
+    let r = fly("straight-cnn", &["--scenario", "straight"]);
+    assert_eq!(r["yaw_estimator"], "cnn");
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert!(
+        r["heading_error_rad"]["max"].as_f64().unwrap() < 0.1,
+        "{r:#}"
+    );
+}
