@@ -9,6 +9,25 @@ use iceoryx2::prelude::*;
 use tunnel_executive::Executive;
 use tunnel_ipc::*;
 
+/// An executive and a fake plant on a local bus, after 60 good frames (Nominal).
+fn flying_nominal(
+    prefix: &str,
+) -> (
+    Bus<local::Service>,
+    Executive<local::Service>,
+    FakePlant<local::Service>,
+) {
+    let bus = Bus::<local::Service>::open("exec", prefix).unwrap();
+    let mut exec = Executive::new(truth_config(prefix), &bus).unwrap();
+    let mut plant = FakePlant::new(&bus);
+    for _ in 0..60 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+    }
+    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    (bus, exec, plant)
+}
+
 #[test]
 fn every_scan_gets_its_command_and_the_uav_heads_for_the_centre() {
     let p = prefix("answers");
@@ -39,14 +58,7 @@ fn every_scan_gets_its_command_and_the_uav_heads_for_the_centre() {
 #[test]
 fn all_nan_scans_give_hover_and_never_panic() {
     let p = prefix("nan");
-    let bus = Bus::<local::Service>::open("exec", &p).unwrap();
-    let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
-    let mut plant = FakePlant::new(&bus);
-    for _ in 0..60 {
-        plant.publish(offset_scan(), 0.0);
-        exec.step_data_triggered();
-    }
-    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    let (_bus, mut exec, mut plant) = flying_nominal(&p);
     let mut nan = offset_scan();
     nan.top.ranges_m = [f32::NAN; MAX_BEAMS];
     nan.bottom.ranges_m = [f32::NAN; MAX_BEAMS];
@@ -67,14 +79,7 @@ fn all_nan_scans_give_hover_and_never_panic() {
 #[test]
 fn a_silent_plant_makes_the_executive_hover_within_two_frames() {
     let p = prefix("silent");
-    let bus = Bus::<local::Service>::open("exec", &p).unwrap();
-    let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
-    let mut plant = FakePlant::new(&bus);
-    for _ in 0..60 {
-        plant.publish(offset_scan(), 0.0);
-        exec.step_data_triggered();
-    }
-    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    let (_bus, mut exec, plant) = flying_nominal(&p);
     // No more scans: each step times out after one period and runs a frame.
     exec.step_data_triggered();
     exec.step_data_triggered();

@@ -2,7 +2,7 @@
 //! and the diameter of circle C drawn across it as a brush (as the paper's
 //! rough-tunnel figure does), and the heading error against time below.
 
-use super::top_view::{PathPoint, TopView, draw_tunnel, speed_colour};
+use super::top_view::{PathPoint, TopView, draw_speed_path, draw_tunnel};
 use crate::bench::flight::Flight;
 use crate::bench::plant_loop::Row;
 use crate::bench::report::FlightReport;
@@ -91,16 +91,7 @@ pub fn write_flight_svg(
     if let Some(v) = &view {
         draw_tunnel(&mut chart, v)?;
     }
-    let (vmin, vmax) = path.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
-        (a.min(p.speed_mps), b.max(p.speed_mps))
-    });
-    for w in path.windows(2) {
-        let c = speed_colour(0.5 * (w[0].speed_mps + w[1].speed_mps), vmin, vmax);
-        chart.draw_series(LineSeries::new(
-            [(w[0].x_m, w[0].y_m), (w[1].x_m, w[1].y_m)],
-            c.stroke_width(3),
-        ))?;
-    }
+    let (vmin, vmax) = draw_speed_path(&mut chart, &path)?;
     if let Some((p, _)) = report.crash {
         chart.draw_series([Cross::new((p[0], p[1]), 8, RED.stroke_width(3))])?;
     }

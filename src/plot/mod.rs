@@ -8,4 +8,6 @@
 pub mod flight;
 pub mod top_view;
 
-pub use top_view::{PathPoint, TopChart, TopView, draw_tunnel, speed_colour, write_top_view_svg};
+pub use top_view::{
+    PathPoint, TopChart, TopView, draw_speed_path, draw_tunnel, speed_colour, write_top_view_svg,
+};

@@ -129,6 +129,22 @@ fn runs(points: &[Option<(f64, f64)>]) -> Vec<Vec<(f64, f64)>> {
 pub type TopChart<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// Draws `path` coloured by speed (blue slow … red fast); returns the
+/// speed range (min, max) in m/s the colours span.
+pub fn draw_speed_path(chart: &mut TopChart<'_, '_>, path: &[PathPoint]) -> Result<(f64, f64)> {
+    let (vmin, vmax) = path.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
+        (a.min(p.speed_mps), b.max(p.speed_mps))
+    });
+    for w in path.windows(2) {
+        let c = speed_colour(0.5 * (w[0].speed_mps + w[1].speed_mps), vmin, vmax);
+        chart.draw_series(LineSeries::new(
+            [(w[0].x_m, w[0].y_m), (w[1].x_m, w[1].y_m)],
+            c.stroke_width(3),
+        ))?;
+    }
+    Ok((vmin, vmax))
+}
+
 /// Draws the tunnel into a top-view chart: walls in black (closed on a circuit), the axis
 /// dashed grey.
 pub fn draw_tunnel(chart: &mut TopChart<'_, '_>, view: &TopView) -> Result<()> {
@@ -186,16 +202,7 @@ pub fn write_top_view_svg(
         .draw()?;
     draw_tunnel(&mut chart, view)?;
     if path.len() > 1 {
-        let (vmin, vmax) = path.iter().fold((f64::MAX, f64::MIN), |(a, b), p| {
-            (a.min(p.speed_mps), b.max(p.speed_mps))
-        });
-        for w in path.windows(2) {
-            let c = speed_colour(0.5 * (w[0].speed_mps + w[1].speed_mps), vmin, vmax);
-            chart.draw_series(LineSeries::new(
-                [(w[0].x_m, w[0].y_m), (w[1].x_m, w[1].y_m)],
-                c.stroke_width(3),
-            ))?;
-        }
+        let (vmin, vmax) = draw_speed_path(&mut chart, path)?;
         // Colour bar along the bottom edge.
         let bar = root.margin(0, 10, 40, 40);
         let (bw, bh) = bar.dim_in_pixel();
