@@ -3,15 +3,16 @@
 //! load), the measured distributions, the tasks against their budgets, the
 //! comparison with cyclictest and every check.
 
-use super::report::{CertifyReport, Step};
+use super::report::CertifyReport;
 use std::fmt::Write;
 use tunnel_timing::PercentilesUs;
+use tunnel_timing::StepStatus;
 
-fn step(s: &Step) -> String {
+fn step(s: &StepStatus) -> String {
     match s {
-        Step::NotRequested => "not requested".into(),
-        Step::Applied => "applied".into(),
-        Step::Failed { reason } => format!("**NOT APPLIED**: {reason}"),
+        StepStatus::NotRequested => "not requested".into(),
+        StepStatus::Applied => "applied".into(),
+        StepStatus::Failed { reason } => format!("**NOT APPLIED**: {reason}"),
     }
 }
 

@@ -5,22 +5,7 @@
 use super::cyclictest::CyclictestReport;
 use super::load::LoadReport;
 use serde::{Deserialize, Serialize};
-use tunnel_timing::PercentilesUs;
-
-/// One step of the real-time setup, as `tunnel_timing::rt::StepStatus` serialises it.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "status", rename_all = "snake_case")]
-pub enum Step {
-    /// Not asked for by the configuration.
-    NotRequested,
-    /// Applied.
-    Applied,
-    /// Could not be applied.
-    Failed {
-        /// Why.
-        reason: String,
-    },
-}
+use tunnel_timing::{PercentilesUs, RtReport, StepStatus};
 
 /// A real-time step that could not be applied.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -31,58 +16,39 @@ pub struct NotApplied {
     pub reason: String,
 }
 
-/// The real-time setup the executive obtained (`tunnel_timing::RtReport`
-/// read back, plus the list of what could not be applied).
+/// The real-time setup the executive obtained (its `tunnel_timing::RtReport`,
+/// flattened into the JSON) and the list of what could not be applied.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RtSection {
-    /// Scheduling policy obtained ("SCHED_FIFO", "SCHED_OTHER", ...).
-    pub policy: String,
-    /// Static priority obtained (0 for non-real-time policies).
-    pub priority: i32,
-    /// Priority the configuration asked for.
-    pub requested_priority: Option<u8>,
-    /// `mlockall` succeeded.
-    pub mlockall: bool,
-    /// CPUs the frame thread may run on (its affinity).
-    pub cpus: Vec<usize>,
-    /// CPUs online.
-    pub cpus_online: usize,
-    /// Timer slack, ns.
-    pub timer_slack_ns: Option<u64>,
-    /// `uname -r`.
-    pub kernel_release: String,
-    /// `uname -v`.
-    pub kernel_version: String,
-    /// The kernel is PREEMPT_RT.
-    pub preempt_rt: bool,
-    /// SCHED_FIFO step.
-    pub scheduling: Step,
-    /// Affinity step.
-    pub affinity: Step,
-    /// `mlockall` step.
-    pub memory_lock: Step,
-    /// Timer-slack step.
-    pub timer_slack: Step,
-    /// The steps' warnings, as logged.
-    pub warnings: Vec<String>,
+    /// What the executive's `rt::apply` read back.
+    #[serde(flatten)]
+    pub setup: RtReport,
     /// Every step that was asked for and could not be applied.
     #[serde(default)]
     pub not_applied: Vec<NotApplied>,
+}
+
+impl core::ops::Deref for RtSection {
+    type Target = RtReport;
+    fn deref(&self) -> &RtReport {
+        &self.setup
+    }
 }
 
 impl RtSection {
     /// Reads an `RtReport`'s JSON and lists the steps that failed.
     pub fn from_rt_json(v: &serde_json::Value) -> Result<Self, serde_json::Error> {
         let mut s: RtSection = serde_json::from_value(v.clone())?;
+        let r = &s.setup;
         s.not_applied = [
-            ("scheduling", &s.scheduling),
-            ("affinity", &s.affinity),
-            ("memory_lock", &s.memory_lock),
-            ("timer_slack", &s.timer_slack),
+            ("scheduling", &r.scheduling),
+            ("affinity", &r.affinity),
+            ("memory_lock", &r.memory_lock),
+            ("timer_slack", &r.timer_slack),
         ]
         .into_iter()
         .filter_map(|(step, st)| match st {
-            Step::Failed { reason } => Some(NotApplied {
+            StepStatus::Failed { reason } => Some(NotApplied {
                 step: step.into(),
                 reason: reason.clone(),
             }),

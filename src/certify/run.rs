@@ -10,13 +10,14 @@ use super::hlog_out;
 use super::load::{self, LoadKind, LoadTool, RunningLoad};
 use super::markdown;
 use super::plot::{self, Curve};
-use super::report::{CertifyReport, PlantReport, Step};
+use super::report::{CertifyReport, PlantReport};
 use crate::bench::child::Reaped;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_timing::StepStatus;
 
 /// What to run and where to write it.
 #[derive(Debug, Clone)]
@@ -191,7 +192,7 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             program,
             fifo_priority: (rt.policy == "SCHED_FIFO").then_some(rt.priority),
             cpu: match (&rt.affinity, rt.cpus.as_slice()) {
-                (Step::Applied, [c]) => Some(*c),
+                (StepStatus::Applied, [c]) => Some(*c),
                 _ => None,
             },
             mlockall: rt.mlockall,

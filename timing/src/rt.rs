@@ -72,7 +72,7 @@ impl RtConfig {
 }
 
 /// The outcome of one setup step.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum StepStatus {
     /// The configuration did not ask for this step.
@@ -87,7 +87,7 @@ pub enum StepStatus {
 }
 
 /// What the real-time setup obtained, read back from the kernel after applying.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct RtReport {
     /// SCHED_FIFO step.
     pub scheduling: StepStatus,
