@@ -1,6 +1,13 @@
 //! One-image inference: `YawNet` (ours) vs candle's forward on the same
 //! weights (built-in conv2d reference and the gather training model).
 //!
+//! `YawNet` computes only the output pixels the lit input pixels reach, so
+//! its time depends on the image: it is measured on real rasters of analytic
+//! scans in a 1 m (the `eight`), 2 m (`double-s`) and 5 m (the largest
+//! trained) tunnel, on a random image with 720 scattered lit pixels (nearly
+//! every pixel reached), and densely (`infer_dense`, every pixel computed:
+//! the worst case whatever the image).
+//!
 //! `cargo bench -p tunnel-models --bench inference`
 
 use std::hint::black_box;
@@ -10,9 +17,12 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
-use tunnel_models::testutil::{random_sparse_image, save_seeded_weights, temp_dir};
+use tunnel_models::testutil::{
+    analytic_raster, random_sparse_image, save_seeded_weights, temp_dir,
+};
 use tunnel_models::weights::load_weights;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
+use tunnel_tasks::synthetic::SyntheticTunnel;
 
 fn bench(c: &mut Criterion) {
     let dir = temp_dir("bench-inference");
@@ -29,7 +39,24 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("yaw_inference");
     g.measurement_time(Duration::from_secs(5));
-    g.bench_function("yawnet_ours", |b| b.iter(|| net.infer(black_box(&img))));
+    g.bench_function("yawnet_ours_scattered_720", |b| {
+        b.iter(|| net.infer(black_box(&img)))
+    });
+    g.bench_function("yawnet_ours_dense_worst_case", |b| {
+        b.iter(|| net.infer_dense(black_box(&img)))
+    });
+    for (name, tunnel) in [
+        ("yawnet_ours_tunnel_r1m", SyntheticTunnel::circle(1.0)),
+        (
+            "yawnet_ours_tunnel_r2m",
+            SyntheticTunnel::horseshoe(2.0, 1.2).with_offset(0.5, -0.3),
+        ),
+        ("yawnet_ours_tunnel_r5m", SyntheticTunnel::circle(5.0)),
+    ] {
+        let mut t: Box<Image> = Box::new([0.0; IMAGE_LEN]);
+        t.copy_from_slice(&analytic_raster(&tunnel));
+        g.bench_function(name, |b| b.iter(|| net.infer(black_box(&t))));
+    }
     g.bench_function("candle_conv2d", |b| {
         b.iter(|| {
             let x = batch_nchw(&[black_box(&raw[..])], &norm).expect("batch");

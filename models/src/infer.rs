@@ -4,18 +4,27 @@
 //! channels-last over buffers allocated once in [`YawNet::new`]:
 //! - conv1 exploits the sparse input: output pixels start at the bias and each
 //!   lit input pixel scatters its 3 channels into its 3×3 neighbourhood;
-//! - conv2–conv4 gather an im2col matrix from a zero-bordered buffer and
-//!   multiply it with the reordered weights using faer (`Par::Seq`: one
-//!   thread, no thread pool);
+//! - conv2–conv4 are direct convolutions over zero-bordered channel planes:
+//!   register tiles of 5 pixels × 16 output channels accumulate the 9·CIN
+//!   taps with fused multiply-adds (no im2col matrix, a working set that stays
+//!   in cache even when the frame loop leaves the core idle between frames);
 //! - ReLU and the 2×2 max-pool are fused and write straight into the next
-//!   layer's zero-bordered input.
+//!   layer's zero-bordered input;
+//! - only what the lit pixels can reach is computed: `new` runs the network
+//!   once densely on the empty image and keeps every layer's input and
+//!   output; per image, a mask of the pixels whose receptive field holds a lit
+//!   pixel is propagated through the layers (3×3 dilation per convolution,
+//!   any-of-four per pool) and only the register tiles holding a marked pixel
+//!   are computed; every other value is the empty image's, which is bit for
+//!   bit what the dense computation gives it (borders included).
+//!   [`YawNet::infer_dense`] computes everything: the worst case, and the
+//!   reference the tests hold the partial computation to.
 //!
 //! The input scale of the manifest is folded into conv1's weights and the
 //! output is returned in radians.
 
 use std::path::Path;
 
-use faer::{Accum, MatMut, MatRef, Par};
 use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_WIDTH, Image};
 
 use crate::arch::{
@@ -25,10 +34,6 @@ use crate::weights::{LoadedWeights, WeightsError, load_weights};
 
 const PLANE: usize = IMAGE_HEIGHT * IMAGE_WIDTH;
 const C1: usize = CONV_CHANNELS[1];
-/// Width of conv1's zero-bordered output grid.
-const W1P: usize = IMAGE_WIDTH + 2;
-/// Height of conv1's zero-bordered output grid.
-const H1P: usize = IMAGE_HEIGHT + 2;
 
 // The const shapes of conv2–conv4 below must follow the architecture.
 const _: () = assert!(
@@ -44,19 +49,43 @@ const _: () = assert!(
         && C1 == 8
 );
 
-/// One im2col convolution (conv2–conv4) over an `H`×`W`×`CIN` map, with its
-/// buffers, all channel-major (one plane per channel) so that faer's
-/// column-major product runs its long dimension over pixels.
+/// Output channels of one register tile of the direct convolution (two
+/// 8-lane vectors).
+const TILE_C: usize = 16;
+/// Consecutive output pixels (of one row) of one register tile; every conv
+/// width (40, 20, 10) is a multiple of it.
+const TILE_P: usize = 5;
+
+/// One direct ("implicit im2col") 3×3 convolution (conv2–conv4) over an
+/// `H`×`W`×`CIN` map: each register tile of [`TILE_P`] pixels ×
+/// [`TILE_C`] output channels runs over the 9·`CIN` taps, broadcasting one
+/// input value per pixel and multiply-adding one weight row, so no im2col
+/// matrix is ever written (the working set stays in L1/L2).
 struct ConvLayer<const CIN: usize, const COUT: usize, const H: usize, const W: usize> {
-    /// Zero-bordered input planes, `CIN · (H+2)·(W+2)`.
+    /// Zero-bordered input planes, channel-major `CIN · (H+2)·(W+2)`.
     pad: Vec<f32>,
-    /// im2col matrix, column-major `(H·W, 9·CIN)`, column `c·9 + ky·3 + kx`.
-    col: Vec<f32>,
-    /// Weights, column-major `(9·CIN, COUT)`: candle's `(COUT, CIN, 3, 3)` as is.
-    wmat: Vec<f32>,
+    /// `pad` for the empty image, computed once by [`YawNet::new`].
+    empty_pad: Vec<f32>,
+    /// Offset of tap `k = c·9 + ky·3 + kx` from an output pixel's top-left
+    /// input: `c·(H+2)·(W+2) + ky·(W+2) + kx`.
+    taps: Vec<usize>,
+    /// Weights `[tile][k]`: the [`TILE_C`] output channels of tile `tile`
+    /// for tap `k` (candle's `(COUT, CIN, 3, 3)` transposed).
+    wmat: Vec<[f32; TILE_C]>,
     bias: [f32; COUT],
-    /// Output planes without bias (pre-ReLU), column-major `(H·W, COUT)`.
+    /// Output without bias (pre-ReLU), channels-last `(H·W, COUT)`.
     out: Vec<f32>,
+    /// `out` for the empty image, computed once by [`YawNet::new`].
+    empty_out: Vec<f32>,
+    /// Output pixels (row-major `H`×`W`) whose receptive field holds a lit
+    /// input pixel, set per image; every other pixel equals `empty_out`.
+    active: Vec<bool>,
+}
+
+/// `a·b + c`, fused when the caller was compiled with FMA.
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
 impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
@@ -64,90 +93,174 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
 {
     /// From candle-layout weights `(COUT, CIN, 3, 3)` and bias `(COUT,)`.
     fn new(weights: &[f32], bias: &[f32]) -> Option<Self> {
-        if weights.len() != COUT * CIN * 9 {
+        let k9 = 9 * CIN;
+        if weights.len() != COUT * k9 || !COUT.is_multiple_of(TILE_C) || !W.is_multiple_of(TILE_P) {
             return None;
         }
+        let pp = (H + 2) * (W + 2);
+        let taps = (0..k9)
+            .map(|k| (k / 9) * pp + ((k % 9) / 3) * (W + 2) + k % 3)
+            .collect();
+        let mut wmat = vec![[0f32; TILE_C]; COUT / TILE_C * k9];
+        for (i, row) in wmat.iter_mut().enumerate() {
+            let (tile, k) = (i / k9, i % k9);
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = weights[(tile * TILE_C + j) * k9 + k];
+            }
+        }
         Some(Self {
-            pad: vec![0f32; CIN * (H + 2) * (W + 2)],
-            col: vec![0f32; H * W * 9 * CIN],
-            wmat: weights.to_vec(),
+            pad: vec![0f32; CIN * pp],
+            empty_pad: vec![0f32; CIN * pp],
+            taps,
+            wmat,
             bias: bias.try_into().ok()?,
             out: vec![0f32; H * W * COUT],
+            empty_out: vec![0f32; H * W * COUT],
+            active: vec![true; H * W],
         })
     }
 
-    /// `out = im2col(pad) · wmat` (the bias is added by the consumer).
+    /// `out = conv(pad)` without bias (the consumer adds it): the empty
+    /// image's output, with every register tile that holds an `active` pixel
+    /// computed.
     #[inline(always)]
-    fn run(&mut self) {
-        let (hw, k9, pp) = (H * W, 9 * CIN, (H + 2) * (W + 2));
-        for (j, colj) in self.col.chunks_exact_mut(hw).enumerate().take(k9) {
-            let (c, ky, kx) = (j / 9, (j % 9) / 3, j % 3);
-            let plane = &self.pad[c * pp..(c + 1) * pp];
-            for (y, dst) in colj.chunks_exact_mut(W).enumerate() {
-                let s = (y + ky) * (W + 2) + kx;
-                if let Some(src) = plane.get(s..s + W) {
-                    dst.copy_from_slice(src);
+    fn run<const FMA: bool>(&mut self) {
+        let k9 = 9 * CIN;
+        self.out.copy_from_slice(&self.empty_out);
+        for (tile, wt) in self.wmat.chunks_exact(k9).enumerate() {
+            for y in 0..H {
+                for x0 in (0..W).step_by(TILE_P) {
+                    let m = y * W + x0;
+                    if !self
+                        .active
+                        .get(m..m + TILE_P)
+                        .is_some_and(|a| a.contains(&true))
+                    {
+                        continue;
+                    }
+                    let base = y * (W + 2) + x0;
+                    let mut acc = [[0f32; TILE_C]; TILE_P];
+                    for (w, &off) in wt.iter().zip(&self.taps) {
+                        let Some(a) = self
+                            .pad
+                            .get(base + off..base + off + TILE_P)
+                            .and_then(|s| <&[f32; TILE_P]>::try_from(s).ok())
+                        else {
+                            return;
+                        };
+                        for (accp, &ap) in acc.iter_mut().zip(a) {
+                            for (s, &wj) in accp.iter_mut().zip(w) {
+                                *s = madd::<FMA>(ap, wj, *s);
+                            }
+                        }
+                    }
+                    for (p, accp) in acc.iter().enumerate() {
+                        let o = (y * W + x0 + p) * COUT + tile * TILE_C;
+                        if let Some(dst) = self.out.get_mut(o..o + TILE_C) {
+                            dst.copy_from_slice(accp);
+                        }
+                    }
                 }
             }
         }
-        let lhs = MatRef::from_column_major_slice(&self.col, hw, k9);
-        let rhs = MatRef::from_column_major_slice(&self.wmat, k9, COUT);
-        let dst = MatMut::from_column_major_slice_mut(&mut self.out, hw, COUT);
-        faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
     }
 }
 
-/// Bias + ReLU + 2×2 max-pool (floor) of channel planes `h`×`w` into the
-/// interior of zero-bordered planes `(h/2+2)`×`(w/2+2)`
-/// (max(x) + b = max(x + b), so the bias is added once per pooled value).
+/// Bias + ReLU + 2×2 max-pool (floor) of a channels-last `h`×`w`×`cout` map
+/// into the interior of channel-major zero-bordered planes
+/// `(h/2+2)`×`(w/2+2)`, for the pooled pixels marked in `mask`
+/// (`h/2`×`w/2`) only (max(x) + b = max(x + b), so the bias is added once
+/// per pooled value).
 #[inline(always)]
-fn relu_pool_planes(src: &[f32], bias: &[f32], h: usize, w: usize, dst: &mut [f32]) {
+fn relu_pool_planes(
+    src: &[f32],
+    bias: &[f32],
+    (h, w): (usize, usize),
+    mask: &[bool],
+    dst: &mut [f32],
+) {
+    let cout = bias.len();
     let (ho, wo) = (h / 2, w / 2);
     let dp = (ho + 2) * (wo + 2);
-    for ((s, d), &bc) in src
-        .chunks_exact(h * w)
-        .zip(dst.chunks_exact_mut(dp))
-        .zip(bias)
-    {
-        for y in 0..ho {
-            let (Some(a), Some(b), Some(o)) = (
-                s.get(2 * y * w..2 * y * w + 2 * wo),
-                s.get((2 * y + 1) * w..(2 * y + 1) * w + 2 * wo),
-                d.get_mut((y + 1) * (wo + 2) + 1..(y + 1) * (wo + 2) + 1 + wo),
-            ) else {
-                return;
-            };
-            for ((o, a), b) in o.iter_mut().zip(a.chunks_exact(2)).zip(b.chunks_exact(2)) {
-                *o = (a[0].max(a[1]).max(b[0].max(b[1])) + bc).max(0.0);
-            }
-        }
-    }
-}
-
-/// ReLU + 2×2 max-pool of conv1's channels-last grid (pixel (y, x) at
-/// `(y+1)·82 + x+1`) into conv2's zero-bordered channel planes (32×42).
-#[inline(always)]
-fn relu_pool_conv1(src: &[[f32; C1]], dst: &mut [f32]) {
-    let (ho, wo) = (IMAGE_HEIGHT / 2, IMAGE_WIDTH / 2);
-    let dp = (ho + 2) * (wo + 2);
-    for y in 0..ho {
-        let r0 = (2 * y + 1) * W1P + 1;
-        let (Some(a), Some(b)) = (
-            src.get(r0..r0 + 2 * wo),
-            src.get(r0 + W1P..r0 + W1P + 2 * wo),
+    for (i, _) in mask.iter().enumerate().take(ho * wo).filter(|(_, m)| **m) {
+        let (y, x) = (i / wo, i % wo);
+        let i00 = (2 * y * w + 2 * x) * cout;
+        let i10 = i00 + w * cout;
+        let (Some(a0), Some(a1), Some(b0), Some(b1)) = (
+            src.get(i00..i00 + cout),
+            src.get(i00 + cout..i00 + 2 * cout),
+            src.get(i10..i10 + cout),
+            src.get(i10 + cout..i10 + 2 * cout),
         ) else {
             return;
         };
-        for (x, (a, b)) in a.chunks_exact(2).zip(b.chunks_exact(2)).enumerate() {
-            let mut m = [0f32; C1];
-            for ch in 0..C1 {
-                m[ch] = a[0][ch].max(a[1][ch]).max(b[0][ch].max(b[1][ch])).max(0.0);
+        let at = (y + 1) * (wo + 2) + x + 1;
+        for (c, (((&v0, &v1), (&v2, &v3)), &bc)) in a0
+            .iter()
+            .zip(a1)
+            .zip(b0.iter().zip(b1))
+            .zip(bias)
+            .enumerate()
+        {
+            if let Some(d) = dst.get_mut(c * dp + at) {
+                *d = (v0.max(v1).max(v2.max(v3)) + bc).max(0.0);
             }
-            let at = (y + 1) * (wo + 2) + x + 1;
-            for (ch, v) in m.into_iter().enumerate() {
-                if let Some(d) = dst.get_mut(ch * dp + at) {
-                    *d = v;
-                }
+        }
+    }
+}
+
+/// ReLU + 2×2 max-pool of conv1's channels-last 60×80 map into conv2's
+/// zero-bordered channel planes (32×42), for the pooled pixels marked in
+/// `mask` (30×40) only.
+#[inline(always)]
+fn relu_pool_conv1(src: &[[f32; C1]], mask: &[bool], dst: &mut [f32]) {
+    let (ho, wo) = (IMAGE_HEIGHT / 2, IMAGE_WIDTH / 2);
+    let dp = (ho + 2) * (wo + 2);
+    for (i, _) in mask.iter().enumerate().take(ho * wo).filter(|(_, m)| **m) {
+        let (y, x) = (i / wo, i % wo);
+        let r0 = 2 * y * IMAGE_WIDTH + 2 * x;
+        let r1 = r0 + IMAGE_WIDTH;
+        let (Some(a), Some(b)) = (src.get(r0..r0 + 2), src.get(r1..r1 + 2)) else {
+            return;
+        };
+        let at = (y + 1) * (wo + 2) + x + 1;
+        for ch in 0..C1 {
+            if let Some(d) = dst.get_mut(ch * dp + at) {
+                *d = a[0][ch].max(a[1][ch]).max(b[0][ch].max(b[1][ch])).max(0.0);
+            }
+        }
+    }
+}
+
+/// `dst` marks every pixel of an `h`×`w` mask with a marked pixel of `src`
+/// in its 3×3 neighbourhood (the pixels a 3×3 convolution can change).
+fn dilate_mask(src: &[bool], h: usize, w: usize, dst: &mut [bool]) {
+    for y in 0..h {
+        for x in 0..w {
+            let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let any = (y.saturating_sub(1)..=(y + 1).min(h - 1)).any(|r| {
+                src.get(r * w + x0..=r * w + x1)
+                    .is_some_and(|row| row.contains(&true))
+            });
+            if let Some(d) = dst.get_mut(y * w + x) {
+                *d = any;
+            }
+        }
+    }
+}
+
+/// `dst` (`h/2`×`w/2`) marks every 2×2 block of the `h`×`w` mask `src` that
+/// holds a marked pixel (the pooled values that can change).
+fn pool_mask(src: &[bool], h: usize, w: usize, dst: &mut [bool]) {
+    let (ho, wo) = (h / 2, w / 2);
+    for y in 0..ho {
+        for x in 0..wo {
+            let i = 2 * y * w + 2 * x;
+            let any = [i, i + 1, i + w, i + w + 1]
+                .into_iter()
+                .any(|j| src.get(j).copied().unwrap_or(true));
+            if let Some(d) = dst.get_mut(y * wo + x) {
+                *d = any;
             }
         }
     }
@@ -191,8 +304,16 @@ pub struct YawNet {
     /// conv1 weights `[k][c][o]`, input scale folded in.
     w1: [[[f32; C1]; 3]; 9],
     b1: [f32; C1],
-    /// conv1 output (pre-ReLU) on a 62×82 grid: pixel (y, x) at `(y+1)·82 + x+1`.
+    /// conv1 output (pre-ReLU), channels-last 60×80: pixel (y, x) at `y·80 + x`.
     out1: Vec<[f32; C1]>,
+    /// Indices of this image's lit pixels (capacity: every pixel).
+    lit_px: Vec<u16>,
+    /// Pooled conv1 pixels (30×40) that can differ from the empty image's.
+    lit2: Vec<bool>,
+    /// conv3 input pixels (15×20) that can differ from the empty image's.
+    lit3: Vec<bool>,
+    /// conv4 input pixels (7×10) that can differ from the empty image's.
+    lit4: Vec<bool>,
     conv2: ConvLayer<8, 16, 30, 40>,
     conv3: ConvLayer<16, 32, 15, 20>,
     conv4: ConvLayer<32, 64, 7, 10>,
@@ -255,7 +376,11 @@ impl YawNet {
         let mut net = Self {
             w1,
             b1,
-            out1: vec![[0f32; C1]; H1P * W1P],
+            out1: vec![[0f32; C1]; PLANE],
+            lit_px: Vec::with_capacity(PLANE),
+            lit2: vec![false; 30 * 40],
+            lit3: vec![false; 15 * 20],
+            lit4: vec![false; 7 * 10],
             conv2: ConvLayer::new(&w2, &b2).ok_or_else(|| bad("c2"))?,
             conv3: ConvLayer::new(&w3, &b3).ok_or_else(|| bad("c3"))?,
             conv4: ConvLayer::new(&w4, &b4).ok_or_else(|| bad("c4"))?,
@@ -265,14 +390,30 @@ impl YawNet {
             normalisation: norm,
             avx2: cpu_has_avx2_fma(),
         };
+        net.calibrate();
         net.warm_up();
         Ok(net)
     }
 
-    /// Runs one inference on an empty image. Call it once on the thread that
-    /// will run [`YawNet::infer`], before the first frame: faer's matrix
-    /// product allocates a per-thread packing buffer on a thread's first use
-    /// (`new` already warms up the constructing thread).
+    /// Computes every convolution densely on the empty image and keeps its
+    /// outputs: pixels whose receptive field holds no lit input pixel take
+    /// these values in every later inference (bit for bit what a dense
+    /// computation gives them, borders included).
+    fn calibrate(&mut self) {
+        let empty = [0.0f32; tunnel_tasks::raster::IMAGE_LEN];
+        self.dispatch(&empty, true);
+        self.conv2.empty_pad.copy_from_slice(&self.conv2.pad);
+        self.conv3.empty_pad.copy_from_slice(&self.conv3.pad);
+        self.conv4.empty_pad.copy_from_slice(&self.conv4.pad);
+        self.conv2.empty_out.copy_from_slice(&self.conv2.out);
+        self.conv3.empty_out.copy_from_slice(&self.conv3.out);
+        self.conv4.empty_out.copy_from_slice(&self.conv4.out);
+    }
+
+    /// Runs one inference on an empty image, touching every buffer so that the
+    /// first frame neither faults pages in nor runs on cold caches. Call it on
+    /// the thread that will run [`YawNet::infer`], before the first frame
+    /// (`new` already calls it once).
     pub fn warm_up(&mut self) {
         let warm = [0.0f32; tunnel_tasks::raster::IMAGE_LEN];
         self.infer(&warm);
@@ -288,52 +429,73 @@ impl YawNet {
     /// non-finite input pixel gives a non-finite result (the caller's health
     /// check rejects it).
     pub fn infer(&mut self, image: &Image) -> f32 {
+        self.dispatch(image, false)
+    }
+
+    /// [`YawNet::infer`] computing every output pixel, however few input
+    /// pixels are lit: the worst-case execution time of the forward pass
+    /// (benchmarks) and the reference the partial computation must equal bit
+    /// for bit (tests). Never allocates.
+    pub fn infer_dense(&mut self, image: &Image) -> f32 {
+        self.dispatch(image, true)
+    }
+
+    /// The forward pass on the best code path for this CPU; `dense` computes
+    /// every output pixel (calibration) instead of only those the lit pixels
+    /// reach.
+    fn dispatch(&mut self, image: &Image, dense: bool) -> f32 {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is set only when the CPU reports AVX2 and FMA.
-            return unsafe { self.infer_avx2(image) };
+            return unsafe { self.infer_avx2(image, dense) };
         }
-        self.infer_body(image)
+        self.infer_body::<false>(image, dense)
     }
 
-    /// [`YawNet::infer`] compiled for AVX2 + FMA (the element-wise loops;
-    /// faer picks its own kernels at run time either way).
+    /// [`YawNet::infer`] compiled for AVX2 + FMA (the convolution tiles
+    /// become 8-lane fused multiply-adds).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn infer_avx2(&mut self, image: &Image) -> f32 {
-        self.infer_body(image)
+    fn infer_avx2(&mut self, image: &Image, dense: bool) -> f32 {
+        self.infer_body::<true>(image, dense)
     }
 
     #[inline(always)]
-    fn infer_body(&mut self, image: &Image) -> f32 {
-        self.conv1_sparse(image);
-        relu_pool_conv1(&self.out1, &mut self.conv2.pad);
-        self.conv2.run();
+    fn infer_body<const FMA: bool>(&mut self, image: &Image, dense: bool) -> f32 {
+        self.conv1_sparse(image, dense);
+        self.conv2.pad.copy_from_slice(&self.conv2.empty_pad);
+        relu_pool_conv1(&self.out1, &self.lit2, &mut self.conv2.pad);
+        dilate_mask(&self.lit2, 30, 40, &mut self.conv2.active);
+        self.conv2.run::<FMA>();
+        pool_mask(&self.conv2.active, 30, 40, &mut self.lit3);
+        self.conv3.pad.copy_from_slice(&self.conv3.empty_pad);
         relu_pool_planes(
             &self.conv2.out,
             &self.conv2.bias,
-            30,
-            40,
+            (30, 40),
+            &self.lit3,
             &mut self.conv3.pad,
         );
-        self.conv3.run();
+        dilate_mask(&self.lit3, 15, 20, &mut self.conv3.active);
+        self.conv3.run::<FMA>();
+        pool_mask(&self.conv3.active, 15, 20, &mut self.lit4);
+        self.conv4.pad.copy_from_slice(&self.conv4.empty_pad);
         relu_pool_planes(
             &self.conv3.out,
             &self.conv3.bias,
-            15,
-            20,
+            (15, 20),
+            &self.lit4,
             &mut self.conv4.pad,
         );
-        self.conv4.run();
-        // ReLU + global average pool of conv4.
+        dilate_mask(&self.lit4, 7, 10, &mut self.conv4.active);
+        self.conv4.run::<FMA>();
+        // ReLU + global average pool of conv4 (channels-last).
         let mut feat = [0f32; 64];
         const P4: usize = CONV_INPUT_HW[3].0 * CONV_INPUT_HW[3].1;
-        for ((f, plane), &bc) in feat
-            .iter_mut()
-            .zip(self.conv4.out.chunks_exact(P4))
-            .zip(&self.conv4.bias)
-        {
-            *f = plane.iter().map(|v| (v + bc).max(0.0)).sum::<f32>();
+        for px in self.conv4.out.chunks_exact(64).take(P4) {
+            for ((f, &v), &bc) in feat.iter_mut().zip(px).zip(&self.conv4.bias) {
+                *f += (v + bc).max(0.0);
+            }
         }
         let inv = 1.0 / P4 as f32;
         let [a, b] = &mut self.act;
@@ -347,23 +509,73 @@ impl YawNet {
         a[0] * self.output_scale_rad
     }
 
-    /// conv1 over the sparse input into `out1` (pre-ReLU): every pixel starts
-    /// at the bias, each lit input pixel adds its contribution to its 3×3
-    /// neighbourhood (the grid's border absorbs the out-of-image part).
+    /// conv1 over the sparse input into `out1` (pre-ReLU), touching only
+    /// what the lit pixels reach: marks in `lit2` every pooled pixel a lit
+    /// pixel's 3×3 neighbourhood reaches (all of them when `dense`), resets
+    /// the conv1 outputs of those to the bias, then adds each lit pixel's
+    /// contribution to its 3×3 neighbourhood. A non-finite pixel counts as
+    /// lit, so it reaches the output.
     #[inline(always)]
-    fn conv1_sparse(&mut self, image: &Image) {
-        self.out1.fill(self.b1);
+    fn conv1_sparse(&mut self, image: &Image, dense: bool) {
         let (ch0, rest) = image.split_at(PLANE);
         let (ch1, ch2) = rest.split_at(PLANE);
-        for (p, ((&x0, &x1), &x2)) in ch0.iter().zip(ch1).zip(ch2).enumerate() {
-            if x0 == 0.0 && x1 == 0.0 && x2 == 0.0 {
+        self.lit2.fill(dense);
+        self.lit_px.clear();
+        // Eight pixels at a time: most of the image is empty.
+        for (j, ((a, b), c)) in ch0
+            .chunks_exact(8)
+            .zip(ch1.chunks_exact(8))
+            .zip(ch2.chunks_exact(8))
+            .enumerate()
+        {
+            let any = a.iter().zip(b).zip(c).fold(false, |acc, ((&x, &y), &z)| {
+                acc | (x != 0.0) | (y != 0.0) | (z != 0.0)
+            });
+            if !any {
                 continue;
             }
+            for (i, ((&x, &y), &z)) in a.iter().zip(b).zip(c).enumerate() {
+                if x == 0.0 && y == 0.0 && z == 0.0 {
+                    continue;
+                }
+                let p = j * 8 + i;
+                // `lit_px` has room for every pixel of the image.
+                if self.lit_px.len() < self.lit_px.capacity() {
+                    self.lit_px.push(p as u16);
+                }
+                let (iy, ix) = (p / IMAGE_WIDTH, p % IMAGE_WIDTH);
+                // conv1 outputs rows iy−1..=iy+1, columns ix−1..=ix+1 → pooled /2.
+                let (c0, c1) = (ix.saturating_sub(1) / 2, (ix + 1).min(IMAGE_WIDTH - 1) / 2);
+                for py in iy.saturating_sub(1) / 2..=(iy + 1).min(IMAGE_HEIGHT - 1) / 2 {
+                    if let Some(row) = self.lit2.get_mut(py * 40 + c0..=py * 40 + c1) {
+                        row.fill(true);
+                    }
+                }
+            }
+        }
+        for (i, _) in self.lit2.iter().enumerate().filter(|(_, m)| **m) {
+            let r0 = 2 * (i / 40) * IMAGE_WIDTH + 2 * (i % 40);
+            for r in [r0, r0 + IMAGE_WIDTH] {
+                if let Some(px) = self.out1.get_mut(r..r + 2) {
+                    px.fill(self.b1);
+                }
+            }
+        }
+        for &p in &self.lit_px {
+            let p = usize::from(p);
             let (iy, ix) = (p / IMAGE_WIDTH, p % IMAGE_WIDTH);
+            let (Some(&x0), Some(&x1), Some(&x2)) = (ch0.get(p), ch1.get(p), ch2.get(p)) else {
+                continue;
+            };
             for (k, wk) in self.w1.iter().enumerate() {
-                // Output (iy+1−ky, ix+1−kx) sits at grid (iy+2−ky, ix+2−kx).
-                let g = (iy + 2 - k / 3) * W1P + ix + 2 - k % 3;
-                if let Some(dst) = self.out1.get_mut(g) {
+                // Input (iy, ix) feeds output (iy+1−ky, ix+1−kx) through tap (ky, kx).
+                let (Some(oy), Some(ox)) = (
+                    (iy + 1).checked_sub(k / 3).filter(|&v| v < IMAGE_HEIGHT),
+                    (ix + 1).checked_sub(k % 3).filter(|&v| v < IMAGE_WIDTH),
+                ) else {
+                    continue;
+                };
+                if let Some(dst) = self.out1.get_mut(oy * IMAGE_WIDTH + ox) {
                     let mut acc = *dst;
                     for (((a, w0), w1), w2) in acc.iter_mut().zip(&wk[0]).zip(&wk[1]).zip(&wk[2]) {
                         *a += w0 * x0 + w1 * x1 + w2 * x2;

@@ -1,4 +1,5 @@
-//! Random sparse raster-like images for tests, benches and examples.
+//! Raster images (random sparse ones and real rasters of analytic scans) and
+//! seeded weights for tests, benches and examples.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -47,4 +48,21 @@ pub fn save_seeded_weights(
     crate::weights::save_weights(&vm, &path, &crate::weights::Manifest::new(norm, info))
         .expect("save");
     path
+}
+
+/// The raster image the executive would make from an analytic two-LiDAR scan
+/// of `tunnel` (fusion at the tunnel's roll and pitch, then the raster), CHW.
+pub fn analytic_raster(tunnel: &tunnel_tasks::synthetic::SyntheticTunnel) -> Vec<f32> {
+    let scan = tunnel.scan();
+    let mut cloud = tunnel_tasks::PointCloud::new();
+    let (roll, pitch) = (tunnel.roll_rad as f32, tunnel.pitch_rad as f32);
+    let mut img = vec![0.0f32; IMAGE_LEN];
+    if tunnel_tasks::fusion::Fusion::new(&scan)
+        .step(&scan, roll, pitch, &mut cloud)
+        .is_ok()
+        && let Ok(img_arr) = <&mut [f32; IMAGE_LEN]>::try_from(img.as_mut_slice())
+    {
+        tunnel_tasks::raster::raster(cloud.points(), roll, pitch, img_arr);
+    }
+    img
 }

@@ -4,14 +4,66 @@
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
-use tunnel_models::testutil::{random_sparse_image, save_seeded_weights, temp_dir};
+use tunnel_models::testutil::{
+    analytic_raster, random_sparse_image, save_seeded_weights, temp_dir,
+};
 use tunnel_models::weights::load_weights;
-use tunnel_tasks::raster::{IMAGE_LEN, Image};
+use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, Image};
+use tunnel_tasks::synthetic::SyntheticTunnel;
 
 fn to_image(v: &[f32]) -> Box<Image> {
     let mut b: Box<Image> = Box::new([0.0; IMAGE_LEN]);
     b.copy_from_slice(v);
     b
+}
+
+/// Rasters of analytic two-LiDAR scans, as the executive makes them.
+fn analytic_rasters() -> Vec<Vec<f32>> {
+    let tunnels = [
+        SyntheticTunnel::circle(1.0),
+        SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4),
+        SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1),
+        SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0),
+        SyntheticTunnel::circle(1.5)
+            .with_offset(0.0, 0.6)
+            .with_noise(0.02, 7),
+    ];
+    tunnels
+        .iter()
+        .map(|t| {
+            let img = analytic_raster(t);
+            let lit = img.iter().filter(|v| **v != 0.0).count();
+            assert!(lit > 60, "{lit} lit values");
+            img
+        })
+        .collect()
+}
+
+/// One lit pixel (all three channels) at corners, edges and the centre.
+fn single_pixels() -> Vec<Vec<f32>> {
+    let (h, w) = (IMAGE_HEIGHT - 1, IMAGE_WIDTH - 1);
+    [
+        (0, 0),
+        (0, w),
+        (h, 0),
+        (h, w),
+        (1, 1),
+        (h - 1, w - 1),
+        (0, 40),
+        (h, 41),
+        (30, 0),
+        (29, w),
+        (30, 40),
+    ]
+    .iter()
+    .map(|&(y, x)| {
+        let mut img = vec![0.0f32; IMAGE_LEN];
+        for c in 0..3 {
+            img[c * IMAGE_HEIGHT * IMAGE_WIDTH + y * IMAGE_WIDTH + x] = 0.3 + 0.2 * c as f32;
+        }
+        img
+    })
+    .collect()
 }
 
 #[test]
@@ -28,12 +80,17 @@ fn yawnet_matches_candle_on_many_images() {
     let fast = YawCnn::new(&vm).unwrap();
     let mut net = YawNet::load(&path).unwrap();
 
-    // Sparse like a raster image, plus an empty and a dense image.
+    // Sparse like a raster image, plus an empty and a dense image, then the
+    // images YawNet computes only partly: real rasters of analytic scans
+    // (small to large tunnels, off-centre) and single lit pixels on the
+    // corners and edges, where the zero border meets the lit region.
     let mut imgs: Vec<Vec<f32>> = (0..60u64)
         .map(|s| random_sparse_image(s, 300 + 20 * s as usize))
         .collect();
     imgs.push(vec![0.0; IMAGE_LEN]);
     imgs.push(random_sparse_image(999, 100_000));
+    imgs.extend(analytic_rasters());
+    imgs.extend(single_pixels());
     let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
     let want: Vec<f32> = reference
         .forward(&batch_nchw(&refs, &norm).unwrap())
@@ -60,6 +117,15 @@ fn yawnet_matches_candle_on_many_images() {
             want[i]
         );
         spread = (spread.0.min(got), spread.1.max(got));
+    }
+    // Computing only the pixels the lit ones reach is exact, bit for bit.
+    for (i, img) in imgs.iter().enumerate() {
+        let img = to_image(img);
+        assert_eq!(
+            net.infer(&img).to_bits(),
+            net.infer_dense(&img).to_bits(),
+            "image {i}: partial vs dense"
+        );
     }
     // The outputs really depend on the image.
     assert!(spread.1 - spread.0 > 1e-4, "{spread:?}");
