@@ -221,9 +221,10 @@ impl Frame {
         })
     }
 
-    /// Prepares the calling thread to run frames without allocating (faer
-    /// allocates a per-thread packing buffer on its first product). Call it
-    /// on the frame thread before the first frame; `new` warms its own thread.
+    /// Prepares the calling thread for its first frame (the CNN's buffers are
+    /// touched so the first frame runs on warm caches and mapped pages). Call
+    /// it on the frame thread before the first frame; `new` warms its own
+    /// thread.
     pub fn warm_up(&mut self) {
         if let Some(net) = self.cnn.as_mut() {
             net.warm_up();

@@ -109,16 +109,13 @@ fn geometric_estimate_makes_no_allocation() {
 #[test]
 fn inference_on_another_thread_makes_no_allocation() {
     // Built on one thread, run on another (as the executive's frame thread
-    // would): faer's matrix product keeps a per-thread packing buffer that is
-    // allocated on a thread's first product, so the frame thread calls
-    // `warm_up` once before its first frame.
+    // would): no thread-local state may allocate on a thread's first use.
     let dir = temp_dir("alloc-thread");
     let path = save_seeded_weights(&dir, 6, Normalisation::default());
     let mut net = YawNet::load(&path).unwrap();
     let mut img: Box<Image> = Box::new([0.0; IMAGE_LEN]);
     img.copy_from_slice(&random_sparse_image(3, 720));
     let handle = std::thread::spawn(move || {
-        net.warm_up();
         let before = allocs();
         let y = net.infer(&img);
         let after = allocs();

@@ -1,6 +1,11 @@
 //! Ray-cast throughput: a full two-LiDAR scan (2 × 360 beams) in the `rough-triple-s`
-//! tunnel (≥ 100k triangles), from poses spread along the axis. Goal: ≤ 0.3 ms per scan on
-//! one core.
+//! tunnel (≥ 100k triangles). Goal: ≤ 0.3 ms per scan on one core.
+//!
+//! - `two_lidar_scan_720_beams_*`: poses spread along the whole axis with random offsets
+//!   and attitudes, consecutive scans unrelated (no frame-to-frame coherence).
+//! - `two_lidar_scan_720_beams_trajectory_60hz_4mps_*`: consecutive 60 Hz scans of a
+//!   flight along the axis at 4 m/s with small lateral sway and attitude changes (what the
+//!   closed loop does).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -36,6 +41,36 @@ fn poses(world: &World, n: usize) -> Vec<Isometry3<f64>> {
         .collect()
 }
 
+/// Consecutive 60 Hz poses along the axis at 4 m/s: lateral and vertical sway of ±0.3 m
+/// and ±0.15 m, roll and pitch of a few degrees, yaw ±6° about the axis heading (smooth
+/// sinusoids, as the closed loop flies).
+fn trajectory(world: &World) -> Vec<Isometry3<f64>> {
+    let axis = world.axis().expect("generated tunnel has an axis");
+    let dt_s = 1.0 / 60.0;
+    let n = ((axis.length_m() - 10.0) / (4.0 * dt_s)) as usize;
+    (0..n)
+        .map(|k| {
+            let t = k as f64 * dt_s;
+            let base = axis.pose_at(5.0 + 4.0 * t);
+            let offset = base.rotation
+                * nalgebra::Vector3::new(
+                    0.0,
+                    0.3 * (0.4 * t).sin(),
+                    0.15 * (0.7 * t).sin(),
+                );
+            let tilt = UnitQuaternion::from_euler_angles(
+                0.05 * (1.3 * t).sin(),
+                0.08 + 0.04 * (0.9 * t).sin(),
+                0.1 * (0.5 * t).sin(),
+            );
+            Isometry3::from_parts(
+                Translation3::from(base.translation.vector + offset),
+                base.rotation * tilt,
+            )
+        })
+        .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let scenario = Scenario::by_name("rough-triple-s").expect("preset exists");
     let tunnel = scenario.generate().expect("preset generates");
@@ -57,6 +92,18 @@ fn bench(c: &mut Criterion) {
             std::hint::black_box(&scan);
         })
     });
+    let flight = trajectory(&world);
+    let mut k = 0usize;
+    c.bench_function(
+        &format!("two_lidar_scan_720_beams_trajectory_60hz_4mps_{triangles}_tris"),
+        |b| {
+            b.iter(|| {
+                k = (k + 1) % flight.len();
+                lidars.cast(&world, &flight[k], 0, k as u64, &mut rng, &mut scan);
+                std::hint::black_box(&scan);
+            })
+        },
+    );
     let hokuyo = LidarPair::hokuyo_ust10lx();
     c.bench_function(
         &format!("two_hokuyo_scan_2162_beams_{triangles}_tris"),
