@@ -65,6 +65,13 @@ pub struct TrainConfig {
     pub backend: Backend,
     /// Left–right mirror each training sample with probability ½ (see [`mirror_image`]).
     pub mirror: bool,
+    /// Learning-rate factor applied after every epoch (1 = constant rate).
+    pub lr_decay: f64,
+    /// Start from these weights (safetensors + manifest) instead of a seeded
+    /// init, to continue a training run; their normalisation must be
+    /// `normalisation`. Use the same dataset and `seed` as the run that made
+    /// them, so the validation split stays held out.
+    pub init_weights: Option<std::path::PathBuf>,
 }
 
 impl Default for TrainConfig {
@@ -79,6 +86,8 @@ impl Default for TrainConfig {
             normalisation: Normalisation::default(),
             backend: Backend::Gather,
             mirror: true,
+            lr_decay: 1.0,
+            init_weights: None,
         }
     }
 }
@@ -155,6 +164,9 @@ pub struct TrainReport {
     pub train_len: usize,
     /// Validation sample count.
     pub val_len: usize,
+    /// Where the initial weights came from (file and its manifest's
+    /// method), when the run continued one.
+    pub init_note: Option<String>,
 }
 
 impl TrainReport {
@@ -170,14 +182,19 @@ impl TrainReport {
             best_epoch: self.best_epoch as u32,
             val_rmse_deg: Some(self.best_val_rmse_deg as f32),
             method: format!(
-                "candle {:?} backend, MSE, RMSProp lr={} alpha={} eps={}, batch {}, patience {}, mirror {}",
+                "candle {:?} backend, MSE, RMSProp lr={} (×{} per epoch) alpha={} eps={}, batch {}, patience {}, mirror {}{}",
                 cfg.backend,
                 cfg.optimizer.lr,
+                cfg.lr_decay,
                 cfg.optimizer.alpha,
                 cfg.optimizer.eps,
                 cfg.batch_size,
                 cfg.patience,
-                cfg.mirror
+                cfg.mirror,
+                self.init_note
+                    .as_deref()
+                    .map(|n| format!(", continued from {n}"))
+                    .unwrap_or_default()
             ),
         }
     }
@@ -198,6 +215,12 @@ pub enum TrainError {
     /// A setting is out of range.
     #[error("bad training setting: {0}")]
     Config(&'static str),
+    /// The initial weights could not be loaded.
+    #[error(transparent)]
+    InitWeights(#[from] crate::weights::WeightsError),
+    /// The initial weights were trained with another normalisation.
+    #[error("initial weights {0} were trained with another normalisation")]
+    InitNormalisation(std::path::PathBuf),
 }
 
 enum Model {
@@ -295,6 +318,9 @@ pub fn train(
     if !(cfg.val_fraction > 0.0 && cfg.val_fraction < 1.0) {
         return Err(TrainError::Config("val_fraction must be in (0, 1)"));
     }
+    if !(cfg.lr_decay > 0.0 && cfg.lr_decay <= 1.0) {
+        return Err(TrainError::Config("lr_decay must be in (0, 1]"));
+    }
     let n = data.len();
     let val_len = ((n as f64 * cfg.val_fraction).round() as usize).max(1);
     if n < 2 || val_len >= n {
@@ -306,7 +332,22 @@ pub fn train(
     let (val_idx, train_idx) = order.split_at(val_len);
     let (val_idx, mut train_idx) = (val_idx.to_vec(), train_idx.to_vec());
 
-    let vm = init_varmap(cfg.seed)?;
+    let (vm, init_note) = match &cfg.init_weights {
+        None => (init_varmap(cfg.seed)?, None),
+        Some(path) => {
+            let loaded = crate::weights::load_weights(path)?;
+            if loaded.manifest.normalisation != cfg.normalisation {
+                return Err(TrainError::InitNormalisation(path.clone()));
+            }
+            let note = format!(
+                "{} ({}; {} epochs)",
+                path.display(),
+                loaded.manifest.training.method,
+                loaded.manifest.training.epochs_run
+            );
+            (loaded.to_varmap()?, Some(note))
+        }
+    };
     let model = match cfg.backend {
         Backend::Gather => Model::Gather(YawCnn::new(&vm)?),
         Backend::Conv2d => Model::Conv2d(ReferenceCnn::new(&vm)?),
@@ -356,6 +397,7 @@ pub fn train(
         };
         progress(TrainEvent::Epoch(&row));
         rows.push(row);
+        opt.set_learning_rate(opt.learning_rate() * cfg.lr_decay);
         if best.as_ref().is_none_or(|(b, _, _)| val_loss < *b) {
             let snapshot = vars
                 .iter()
@@ -388,5 +430,6 @@ pub fn train(
         stopped_early,
         train_len: train_idx.len(),
         val_len,
+        init_note,
     })
 }

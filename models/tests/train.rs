@@ -253,3 +253,73 @@ fn mirrored_image_is_the_mirrored_pose() {
     mirror_image(&mut c);
     assert_eq!(c, a);
 }
+
+/// `init_weights` continues a run: with a zero learning rate the first
+/// epoch validates exactly the saved weights; the manifest says where they
+/// came from; a missing file or another normalisation is a clear error.
+#[test]
+fn continues_from_saved_weights() {
+    let data = samples(48);
+    let dir = temp_dir("train-continue");
+    let mut cfg = TrainConfig {
+        epochs: 2,
+        batch_size: 8,
+        patience: 10,
+        seed: 2,
+        lr_decay: 0.5,
+        ..Default::default()
+    };
+    cfg.optimizer.lr = 3e-3;
+    let first = train(&cfg, data.as_slice(), &mut |_| {}).unwrap();
+    let path = dir.join("first.safetensors");
+    let info = first.training_info(&cfg, None);
+    save_weights(
+        &first.varmap,
+        &path,
+        &Manifest::new(cfg.normalisation, info),
+    )
+    .unwrap();
+
+    let mut cont = TrainConfig {
+        epochs: 1,
+        init_weights: Some(path.clone()),
+        ..cfg.clone()
+    };
+    cont.optimizer.lr = 0.0;
+    let again = train(&cont, data.as_slice(), &mut |_| {}).unwrap();
+    let kept = first.rows[first.best_epoch - 1].val_loss;
+    assert!(
+        (again.rows[0].val_loss - kept).abs() <= 1e-6 * kept.max(1e-9),
+        "{} vs {kept}",
+        again.rows[0].val_loss
+    );
+    let method = again.training_info(&cont, None).method;
+    assert!(
+        method.contains("continued from") && method.contains("first.safetensors"),
+        "{method}"
+    );
+    assert!(method.contains("×0.5 per epoch"), "{method}");
+
+    let missing = TrainConfig {
+        init_weights: Some(dir.join("nope.safetensors")),
+        ..cont.clone()
+    };
+    let err = train(&missing, data.as_slice(), &mut |_| {}).err().unwrap();
+    assert!(matches!(err, TrainError::InitWeights(_)), "{err}");
+    assert!(err.to_string().contains("nope"), "{err}");
+
+    let mut other = cont.clone();
+    other.normalisation.output_scale_rad *= 2.0;
+    assert!(matches!(
+        train(&other, data.as_slice(), &mut |_| {}),
+        Err(TrainError::InitNormalisation(_))
+    ));
+    let bad_decay = TrainConfig {
+        lr_decay: 0.0,
+        ..cfg
+    };
+    assert!(matches!(
+        train(&bad_decay, data.as_slice(), &mut |_| {}),
+        Err(TrainError::Config(_))
+    ));
+}

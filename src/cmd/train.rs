@@ -63,6 +63,13 @@ pub struct TrainArgs {
     /// Do not mirror training samples left–right (augmentation, on by default).
     #[arg(long)]
     pub no_mirror: bool,
+    /// Multiply the learning rate by this after every epoch (1 = constant).
+    #[arg(long, default_value_t = 1.0)]
+    pub lr_decay: f64,
+    /// Continue from these weights instead of a seeded init (same --data and
+    /// --seed as the run that made them, so validation stays held out).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
 }
 
 /// Runs `tunnel train`.
@@ -79,6 +86,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             BackendArg::Conv2d => Backend::Conv2d,
         },
         mirror: !args.no_mirror,
+        lr_decay: args.lr_decay,
+        init_weights: args.init.clone(),
         ..Default::default()
     };
     cfg.optimizer.lr = args.lr;
