@@ -120,10 +120,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 bar.set_message(format!("loss {loss:.4}"));
             }
         }
-        TrainEvent::Epoch(row) => bar.println(format!(
-            "epoch {:>3}: train {:.5}  val {:.5}  val RMSE {:.2}°  {:.0} samples/s",
-            row.epoch, row.train_loss, row.val_loss, row.val_rmse_deg, row.samples_per_s
-        )),
+        // `suspend`, not `println`: the epoch lines must reach stderr also
+        // when it is not a terminal (the bar is hidden then).
+        TrainEvent::Epoch(row) => bar.suspend(|| {
+            eprintln!(
+                "epoch {:>3}: train {:.5}  val {:.5}  val RMSE {:.2}°  {:.0} samples/s",
+                row.epoch, row.train_loss, row.val_loss, row.val_rmse_deg, row.samples_per_s
+            )
+        }),
     })?;
     bar.finish_and_clear();
 
