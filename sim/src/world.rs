@@ -25,6 +25,10 @@ use parry3d::shape::TriMesh;
 use crate::mesh::{Mesh, MeshError};
 use crate::tunnel::{Axis, Tunnel};
 
+mod ray_fan;
+
+pub use ray_fan::{RAY_FAN_CAPACITY, RayFan};
+
 /// Length of the origin nudge of a retried ray cast, m (see [`World::cast_ray_f32`]).
 pub const EDGE_NUDGE_M: f32 = 2e-4;
 
@@ -116,15 +120,28 @@ impl World {
     /// ring). A miss is therefore cast once more from an origin nudged by
     /// [`EDGE_NUDGE_M`]; the range changes by at most that much. Genuine misses (open
     /// tunnel ends, beyond `max_m`) cost two casts.
+    ///
+    /// This is the reference cast; many rays from one origin (a LiDAR scan) are cheaper
+    /// through [`World::ray_fan`], with the same results.
     #[inline]
     pub fn cast_ray_f32(&self, origin: Vector, dir: Vector, max_m: f32) -> Option<f32> {
         self.trimesh
             .cast_local_ray(&Ray::new(origin, dir), max_m, false)
-            .or_else(|| {
-                let nudged = origin + Vector::new(0.61, -0.43, 0.67) * EDGE_NUDGE_M;
-                self.trimesh
-                    .cast_local_ray(&Ray::new(nudged, dir), max_m, false)
-            })
+            .or_else(|| self.cast_ray_nudged(origin, dir, max_m))
+    }
+
+    /// The retry of [`World::cast_ray_f32`] after a miss: the cast from the nudged origin.
+    #[inline]
+    fn cast_ray_nudged(&self, origin: Vector, dir: Vector, max_m: f32) -> Option<f32> {
+        let nudged = origin + Vector::new(0.61, -0.43, 0.67) * EDGE_NUDGE_M;
+        self.trimesh
+            .cast_local_ray(&Ray::new(nudged, dir), max_m, false)
+    }
+
+    /// Prepares casting many rays from `origin` (m, world frame, parry3d's f32 type), e.g.
+    /// the beams of one LiDAR scan: see [`RayFan`]. Allocation free.
+    pub fn ray_fan(&self, origin: Vector) -> RayFan<'_> {
+        RayFan::new(self, origin)
     }
 
     /// Distance from `p` to the nearest point of the wall, m (the wall is a surface: the

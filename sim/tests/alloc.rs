@@ -1,4 +1,5 @@
-//! The per-frame LiDAR cast allocates nothing (counting global allocator).
+//! The per-frame LiDAR cast (a [`tunnel_sim::world::RayFan`] per LiDAR) allocates nothing
+//! (counting global allocator).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -36,9 +37,14 @@ fn lidar_cast_and_clearance_do_not_allocate() {
     let lidars = LidarPair::new(top, LidarConfig::default_bottom()).unwrap();
     let mut scan = empty_scan_sample();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let poses: Vec<_> = (0..50)
+    // Along the axis, a 60 Hz flight at 4 m/s, a pose outside the tunnel (all beams miss
+    // and are retried) and one near the wall.
+    let mut poses: Vec<_> = (0..50)
         .map(|k| tunnel.axis.pose_at(5.0 + k as f64))
         .collect();
+    poses.extend((0..60).map(|k| tunnel.axis.pose_at(20.0 + k as f64 * 4.0 / 60.0)));
+    poses.push(nalgebra::Isometry3::translation(0.0, 0.0, 30.0));
+    poses.push(tunnel.axis.pose_at(30.0) * nalgebra::Translation3::new(0.0, 1.9, 0.0));
     let before = ALLOCS.load(Ordering::SeqCst);
     let mut sum = 0.0;
     for (k, pose) in poses.iter().enumerate() {
@@ -46,6 +52,11 @@ fn lidar_cast_and_clearance_do_not_allocate() {
         sum += world.clearance(&pose.translation.vector.into());
     }
     let after = ALLOCS.load(Ordering::SeqCst);
-    assert_eq!(after - before, 0, "allocations during 50 scans");
+    assert_eq!(
+        after - before,
+        0,
+        "allocations during {} scans",
+        poses.len()
+    );
     assert!(sum > 0.0 && scan.top.ranges().iter().any(|r| r.is_finite()));
 }

@@ -1,5 +1,6 @@
 //! The two tilted 2D LiDARs: beam geometry from [`LidarConfig`], ray casting against the
-//! [`World`] (parry3d BVH), Gaussian range noise and random dropouts,
+//! [`World`] (parry3d BVH; all beams of a scan share one [`crate::world::RayFan`]),
+//! Gaussian range noise and random dropouts,
 //! written straight into a [`tunnel_ipc::ScanSample`].
 //!
 //! A beam with no return (nothing hit within `range_max_m`, a hit closer than
@@ -80,9 +81,10 @@ impl Lidar {
         let (min, max) = (c.range_min_m as f32, c.range_max_m as f32);
         let sigma = c.range_noise_sigma_m as f32;
         let dropout = c.dropout_probability;
+        let fan = world.ray_fan(o);
         for (d, out) in self.directions.iter().zip(scan.ranges_m.iter_mut()) {
             let dir = to_parry(&(rot * d));
-            let mut r = world.cast_ray_f32(o, dir, max).unwrap_or(f32::NAN);
+            let mut r = fan.cast(dir, max).unwrap_or(f32::NAN);
             if sigma > 0.0 {
                 r += sigma * rng.sample::<f32, _>(StandardNormal);
             }
