@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # Flies every goal of issue 5 with `tunnel fly` and prints one line per flight
-# (the figures README's results table quotes). Usage: scripts/flight-goals.sh [cnn|geometric|truth]
+# (the figures README's results table quotes).
+# Usage: scripts/flight-goals.sh [cnn|geometric|truth] [EXECUTIVE_CONFIG.toml]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 est="${1:-cnn}"
+cfg=()
+if [[ $# -ge 2 ]]; then cfg=(--config "$2"); fi
 cargo build --release --quiet
 bin=target/release/tunnel
 out=$(mktemp -d)
 run() {
   local name="$1"; shift
-  "$bin" fly "$@" --estimator "$est" --report "$out/$name.json" --plot "$out/$name.svg" >/dev/null 2>&1 \
+  "$bin" fly "$@" "${cfg[@]}" --estimator "$est" --report "$out/$name.json" --plot "$out/$name.svg" >/dev/null 2>&1 \
     || { echo "$name: FAILED"; return; }
   python3 - "$name" "$out/$name.json" <<'PY'
 import json, sys
