@@ -80,6 +80,12 @@ struct ConvLayer<const CIN: usize, const COUT: usize, const H: usize, const W: u
     /// Output pixels (row-major `H`×`W`) whose receptive field holds a lit
     /// input pixel, set per image; every other pixel equals `empty_out`.
     active: Vec<bool>,
+    /// Register-tile positions (`H·W / TILE_P`, row-major) whose `out` may
+    /// differ from `empty_out` (computed for the last image).
+    computed: Vec<bool>,
+    /// Interior cells of `pad` (row-major `H`×`W`) that may differ from
+    /// `empty_pad` (written for the last image).
+    written: Vec<bool>,
 }
 
 /// `a·b + c`, fused when the caller was compiled with FMA.
@@ -117,25 +123,62 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
             out: vec![0f32; H * W * COUT],
             empty_out: vec![0f32; H * W * COUT],
             active: vec![true; H * W],
+            computed: vec![true; H * W / TILE_P],
+            written: vec![true; H * W],
         })
     }
 
-    /// `out = conv(pad)` without bias (the consumer adds it): the empty
-    /// image's output, with every register tile that holds an `active` pixel
-    /// computed.
+    /// Gives the interior cells of `pad` that will not be written for this
+    /// image (`now` false: row-major `H`×`W`) the empty image's values,
+    /// copying only those written for the last image (the others still hold
+    /// them), and remembers `now`.
+    #[inline(always)]
+    fn restore_pad(&mut self, now: &[bool]) {
+        let pp = (H + 2) * (W + 2);
+        for (i, (was, &n)) in self.written.iter_mut().zip(now).enumerate() {
+            if *was && !n {
+                let at = (i / W + 1) * (W + 2) + i % W + 1;
+                for c in 0..CIN {
+                    if let (Some(d), Some(&e)) = (
+                        self.pad.get_mut(c * pp + at),
+                        self.empty_pad.get(c * pp + at),
+                    ) {
+                        *d = e;
+                    }
+                }
+            }
+            *was = n;
+        }
+    }
+
+    /// `out = conv(pad)` without bias (the consumer adds it): every register
+    /// tile that holds an `active` pixel is computed, every other one holds
+    /// the empty image's output (copied back only where the last image
+    /// computed it).
     #[inline(always)]
     fn run<const FMA: bool>(&mut self) {
         let k9 = 9 * CIN;
-        self.out.copy_from_slice(&self.empty_out);
+        for (t, done) in self.computed.iter_mut().enumerate() {
+            let m = t * TILE_P;
+            let now = self
+                .active
+                .get(m..m + TILE_P)
+                .is_some_and(|a| a.contains(&true));
+            if *done
+                && !now
+                && let (Some(d), Some(e)) = (
+                    self.out.get_mut(m * COUT..(m + TILE_P) * COUT),
+                    self.empty_out.get(m * COUT..(m + TILE_P) * COUT),
+                )
+            {
+                d.copy_from_slice(e);
+            }
+            *done = now;
+        }
         for (tile, wt) in self.wmat.chunks_exact(k9).enumerate() {
             for y in 0..H {
                 for x0 in (0..W).step_by(TILE_P) {
-                    let m = y * W + x0;
-                    if !self
-                        .active
-                        .get(m..m + TILE_P)
-                        .is_some_and(|a| a.contains(&true))
-                    {
+                    if !self.computed.get((y * W + x0) / TILE_P).is_some_and(|&c| c) {
                         continue;
                     }
                     let base = y * (W + 2) + x0;
@@ -463,12 +506,12 @@ impl YawNet {
     #[inline(always)]
     fn infer_body<const FMA: bool>(&mut self, image: &Image, dense: bool) -> f32 {
         self.conv1_sparse(image, dense);
-        self.conv2.pad.copy_from_slice(&self.conv2.empty_pad);
+        self.conv2.restore_pad(&self.lit2);
         relu_pool_conv1(&self.out1, &self.lit2, &mut self.conv2.pad);
         dilate_mask(&self.lit2, 30, 40, &mut self.conv2.active);
         self.conv2.run::<FMA>();
         pool_mask(&self.conv2.active, 30, 40, &mut self.lit3);
-        self.conv3.pad.copy_from_slice(&self.conv3.empty_pad);
+        self.conv3.restore_pad(&self.lit3);
         relu_pool_planes(
             &self.conv2.out,
             &self.conv2.bias,
@@ -479,7 +522,7 @@ impl YawNet {
         dilate_mask(&self.lit3, 15, 20, &mut self.conv3.active);
         self.conv3.run::<FMA>();
         pool_mask(&self.conv3.active, 15, 20, &mut self.lit4);
-        self.conv4.pad.copy_from_slice(&self.conv4.empty_pad);
+        self.conv4.restore_pad(&self.lit4);
         relu_pool_planes(
             &self.conv3.out,
             &self.conv3.bias,

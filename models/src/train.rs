@@ -217,7 +217,7 @@ pub enum TrainError {
     Config(&'static str),
     /// The initial weights could not be loaded.
     #[error(transparent)]
-    InitWeights(#[from] crate::weights::WeightsError),
+    InitWeights(Box<crate::weights::WeightsError>),
     /// The initial weights were trained with another normalisation.
     #[error("initial weights {0} were trained with another normalisation")]
     InitNormalisation(std::path::PathBuf),
@@ -335,7 +335,8 @@ pub fn train(
     let (vm, init_note) = match &cfg.init_weights {
         None => (init_varmap(cfg.seed)?, None),
         Some(path) => {
-            let loaded = crate::weights::load_weights(path)?;
+            let boxed = |e| TrainError::InitWeights(Box::new(e));
+            let loaded = crate::weights::load_weights(path).map_err(boxed)?;
             if loaded.manifest.normalisation != cfg.normalisation {
                 return Err(TrainError::InitNormalisation(path.clone()));
             }
@@ -345,7 +346,7 @@ pub fn train(
                 loaded.manifest.training.method,
                 loaded.manifest.training.epochs_run
             );
-            (loaded.to_varmap()?, Some(note))
+            (loaded.to_varmap().map_err(boxed)?, Some(note))
         }
     };
     let model = match cfg.backend {

@@ -118,12 +118,18 @@ fn yawnet_matches_candle_on_many_images() {
         );
         spread = (spread.0.min(got), spread.1.max(got));
     }
-    // Computing only the pixels the lit ones reach is exact, bit for bit.
-    for (i, img) in imgs.iter().enumerate() {
-        let img = to_image(img);
+    // Computing only the pixels the lit ones reach is exact, bit for bit,
+    // also image after image (each partial pass restores what the previous
+    // one changed), in both orders and after a dense pass.
+    let dense: Vec<u32> = imgs
+        .iter()
+        .map(|img| net.infer_dense(&to_image(img)).to_bits())
+        .collect();
+    let order: Vec<usize> = (0..imgs.len()).chain((0..imgs.len()).rev()).collect();
+    for &i in &order {
         assert_eq!(
-            net.infer(&img).to_bits(),
-            net.infer_dense(&img).to_bits(),
+            net.infer(&to_image(&imgs[i])).to_bits(),
+            dense[i],
             "image {i}: partial vs dense"
         );
     }
