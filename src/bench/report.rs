@@ -68,6 +68,9 @@ pub struct FlightReport {
     pub degraded_frames: u64,
     /// Task executions over budget in the executive (from its summary).
     pub overruns: Option<u64>,
+    /// The same by task name, only the tasks that overran.
+    #[serde(default)]
+    pub overruns_by_task: std::collections::BTreeMap<String, u64>,
     /// Scan published → its command received by the plant (wall clock,
     /// lock-step runs; null in real time), µs.
     pub latency_us: LatencyUs,
@@ -181,6 +184,7 @@ impl FlightReport {
             hover_frames: rec.hover_frames,
             degraded_frames: rec.degraded_frames,
             overruns,
+            overruns_by_task: Default::default(),
             latency_us: LatencyUs {
                 p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
                 p99: lat(rec.latency.value_at_quantile_ns(0.99) as f64),
@@ -249,9 +253,18 @@ impl FlightReport {
                 self.frames, self.hover_frames, self.degraded_frames
             ),
         );
+        let by_task: Vec<String> = self
+            .overruns_by_task
+            .iter()
+            .map(|(t, n)| format!("{t} {n}"))
+            .collect();
         row(
             "overruns",
-            self.overruns.map_or("n/a".into(), |v| v.to_string()),
+            match (self.overruns, by_task.is_empty()) {
+                (None, _) => "n/a".into(),
+                (Some(v), true) => v.to_string(),
+                (Some(v), false) => format!("{v} ({})", by_task.join(", ")),
+            },
         );
         row(
             "latency",

@@ -149,7 +149,10 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     report.scenario = flight.name.clone();
     report.speed_mps = args.speed;
     report.yaw_estimator = cfg.estimator.primary.name().to_string();
-    report.overruns = read_overruns(&summary_path);
+    if let Some((total, by_task)) = read_overruns(&summary_path) {
+        report.overruns = Some(total);
+        report.overruns_by_task = by_task;
+    }
     let _ = lap_len;
     println!("{}", report.table());
     if let Some(path) = &args.report {
@@ -203,8 +206,43 @@ fn read_record(path: &Path) -> Result<(FlightReport, Vec<Row>)> {
     Ok((r.report, r.rows))
 }
 
-fn read_overruns(path: &Path) -> Option<u64> {
+/// Total task overruns and the tasks that overran, from the executive's
+/// `--summary` JSON (`None` if it is missing or unreadable).
+fn read_overruns(path: &Path) -> Option<(u64, std::collections::BTreeMap<String, u64>)> {
     let text = std::fs::read_to_string(path).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["summary"]["overruns"].as_u64()
+    let by_task = v["summary"]["tasks"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["overruns"].as_u64()?)))
+        .filter(|(_, n)| *n > 0)
+        .collect();
+    Some((v["summary"]["overruns"].as_u64()?, by_task))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::read_overruns;
+
+    #[test]
+    fn overruns_are_read_by_task() {
+        let dir = std::env::temp_dir().join(format!("fly-overruns-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.json");
+        let json = r#"{"summary": {"overruns": 3, "tasks": [
+            {"name": "attitude", "overruns": 0},
+            {"name": "raster", "overruns": 1},
+            {"name": "cnn", "overruns": 2}]}}"#;
+        std::fs::write(&path, json).unwrap();
+        let (total, by_task) = read_overruns(&path).unwrap();
+        assert_eq!(total, 3);
+        assert_eq!(
+            by_task.into_iter().collect::<Vec<_>>(),
+            [("cnn".to_string(), 2), ("raster".to_string(), 1)]
+        );
+        std::fs::write(&path, "not json").unwrap();
+        assert!(read_overruns(&path).is_none());
+        assert!(read_overruns(&dir.join("missing.json")).is_none());
+    }
 }
