@@ -4,7 +4,7 @@
 //! channels-last over buffers allocated once in [`YawNet::new`]:
 //! - conv1 exploits the sparse input: output pixels start at the bias and each
 //!   lit input pixel scatters its 3 channels into its 3×3 neighbourhood;
-//! - conv2–conv4 are direct convolutions over zero-bordered channel planes:
+//! - conv2–conv4 are direct convolutions over zero-bordered channels-last grids:
 //!   register tiles of 5 pixels × 16 output channels accumulate the 9·CIN
 //!   taps with fused multiply-adds (no im2col matrix, a working set that stays
 //!   in cache even when the frame loop leaves the core idle between frames);
@@ -62,12 +62,13 @@ const TILE_P: usize = 5;
 /// input value per pixel and multiply-adding one weight row, so no im2col
 /// matrix is ever written (the working set stays in L1/L2).
 struct ConvLayer<const CIN: usize, const COUT: usize, const H: usize, const W: usize> {
-    /// Zero-bordered input planes, channel-major `CIN · (H+2)·(W+2)`.
+    /// Zero-bordered input, channels-last: cell `(y, x)` of the
+    /// `(H+2)`×`(W+2)` grid holds its `CIN` channels at `(y·(W+2) + x)·CIN`.
     pad: Vec<f32>,
     /// `pad` for the empty image, computed once by [`YawNet::new`].
     empty_pad: Vec<f32>,
     /// Offset of tap `k = c·9 + ky·3 + kx` from an output pixel's top-left
-    /// input: `c·(H+2)·(W+2) + ky·(W+2) + kx`.
+    /// input: `(ky·(W+2) + kx)·CIN + c`.
     taps: Vec<usize>,
     /// Weights `[tile][k]`: the [`TILE_C`] output channels of tile `tile`
     /// for tap `k` (candle's `(COUT, CIN, 3, 3)` transposed).
@@ -105,7 +106,7 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
         }
         let pp = (H + 2) * (W + 2);
         let taps = (0..k9)
-            .map(|k| (k / 9) * pp + ((k % 9) / 3) * (W + 2) + k % 3)
+            .map(|k| (((k % 9) / 3) * (W + 2) + k % 3) * CIN + k / 9)
             .collect();
         let mut wmat = vec![[0f32; TILE_C]; COUT / TILE_C * k9];
         for (i, row) in wmat.iter_mut().enumerate() {
@@ -134,17 +135,14 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
     /// them), and remembers `now`.
     #[inline(always)]
     fn restore_pad(&mut self, now: &[bool]) {
-        let pp = (H + 2) * (W + 2);
         for (i, (was, &n)) in self.written.iter_mut().zip(now).enumerate() {
             if *was && !n {
-                let at = (i / W + 1) * (W + 2) + i % W + 1;
-                for c in 0..CIN {
-                    if let (Some(d), Some(&e)) = (
-                        self.pad.get_mut(c * pp + at),
-                        self.empty_pad.get(c * pp + at),
-                    ) {
-                        *d = e;
-                    }
+                let at = ((i / W + 1) * (W + 2) + i % W + 1) * CIN;
+                if let (Some(d), Some(e)) = (
+                    self.pad.get_mut(at..at + CIN),
+                    self.empty_pad.get(at..at + CIN),
+                ) {
+                    d.copy_from_slice(e);
                 }
             }
             *was = n;
@@ -181,17 +179,18 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
                     if !self.computed.get((y * W + x0) / TILE_P).is_some_and(|&c| c) {
                         continue;
                     }
-                    let base = y * (W + 2) + x0;
+                    let base = (y * (W + 2) + x0) * CIN;
                     let mut acc = [[0f32; TILE_C]; TILE_P];
                     for (w, &off) in wt.iter().zip(&self.taps) {
+                        // The tap's value for the tile's pixels, `CIN` apart.
                         let Some(a) = self
                             .pad
-                            .get(base + off..base + off + TILE_P)
-                            .and_then(|s| <&[f32; TILE_P]>::try_from(s).ok())
+                            .get(base + off..base + off + (TILE_P - 1) * CIN + 1)
                         else {
                             return;
                         };
-                        for (accp, &ap) in acc.iter_mut().zip(a) {
+                        for (p, accp) in acc.iter_mut().enumerate() {
+                            let ap = a[p * CIN];
                             for (s, &wj) in accp.iter_mut().zip(w) {
                                 *s = madd::<FMA>(ap, wj, *s);
                             }
@@ -210,8 +209,8 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
 }
 
 /// Bias + ReLU + 2×2 max-pool (floor) of a channels-last `h`×`w`×`cout` map
-/// into the interior of channel-major zero-bordered planes
-/// `(h/2+2)`×`(w/2+2)`, for the pooled pixels marked in `mask`
+/// into the interior of a channels-last zero-bordered
+/// `(h/2+2)`×`(w/2+2)`×`cout` grid, for the pooled pixels marked in `mask`
 /// (`h/2`×`w/2`) only (max(x) + b = max(x + b), so the bias is added once
 /// per pooled value).
 #[inline(always)]
@@ -224,7 +223,6 @@ fn relu_pool_planes(
 ) {
     let cout = bias.len();
     let (ho, wo) = (h / 2, w / 2);
-    let dp = (ho + 2) * (wo + 2);
     for (i, _) in mask.iter().enumerate().take(ho * wo).filter(|(_, m)| **m) {
         let (y, x) = (i / wo, i % wo);
         let i00 = (2 * y * w + 2 * x) * cout;
@@ -237,40 +235,42 @@ fn relu_pool_planes(
         ) else {
             return;
         };
-        let at = (y + 1) * (wo + 2) + x + 1;
-        for (c, (((&v0, &v1), (&v2, &v3)), &bc)) in a0
-            .iter()
+        let at = ((y + 1) * (wo + 2) + x + 1) * cout;
+        let Some(d) = dst.get_mut(at..at + cout) else {
+            return;
+        };
+        for ((((d, &v0), &v1), (&v2, &v3)), &bc) in d
+            .iter_mut()
+            .zip(a0)
             .zip(a1)
             .zip(b0.iter().zip(b1))
             .zip(bias)
-            .enumerate()
         {
-            if let Some(d) = dst.get_mut(c * dp + at) {
-                *d = (v0.max(v1).max(v2.max(v3)) + bc).max(0.0);
-            }
+            *d = (v0.max(v1).max(v2.max(v3)) + bc).max(0.0);
         }
     }
 }
 
 /// ReLU + 2×2 max-pool of conv1's channels-last 60×80 map into conv2's
-/// zero-bordered channel planes (32×42), for the pooled pixels marked in
+/// zero-bordered channels-last 32×42×8 grid, for the pooled pixels marked in
 /// `mask` (30×40) only.
 #[inline(always)]
 fn relu_pool_conv1(src: &[[f32; C1]], mask: &[bool], dst: &mut [f32]) {
     let (ho, wo) = (IMAGE_HEIGHT / 2, IMAGE_WIDTH / 2);
-    let dp = (ho + 2) * (wo + 2);
     for (i, _) in mask.iter().enumerate().take(ho * wo).filter(|(_, m)| **m) {
         let (y, x) = (i / wo, i % wo);
         let r0 = 2 * y * IMAGE_WIDTH + 2 * x;
         let r1 = r0 + IMAGE_WIDTH;
-        let (Some(a), Some(b)) = (src.get(r0..r0 + 2), src.get(r1..r1 + 2)) else {
+        let at = ((y + 1) * (wo + 2) + x + 1) * C1;
+        let (Some(a), Some(b), Some(d)) = (
+            src.get(r0..r0 + 2),
+            src.get(r1..r1 + 2),
+            dst.get_mut(at..at + C1),
+        ) else {
             return;
         };
-        let at = (y + 1) * (wo + 2) + x + 1;
-        for ch in 0..C1 {
-            if let Some(d) = dst.get_mut(ch * dp + at) {
-                *d = a[0][ch].max(a[1][ch]).max(b[0][ch].max(b[1][ch])).max(0.0);
-            }
+        for (ch, d) in d.iter_mut().enumerate() {
+            *d = a[0][ch].max(a[1][ch]).max(b[0][ch].max(b[1][ch])).max(0.0);
         }
     }
 }
@@ -351,6 +351,8 @@ pub struct YawNet {
     out1: Vec<[f32; C1]>,
     /// Indices of this image's lit pixels (capacity: every pixel).
     lit_px: Vec<u16>,
+    /// This image has a non-finite pixel (the result is NaN).
+    non_finite: bool,
     /// Pooled conv1 pixels (30×40) that can differ from the empty image's.
     lit2: Vec<bool>,
     /// conv3 input pixels (15×20) that can differ from the empty image's.
@@ -421,6 +423,7 @@ impl YawNet {
             b1,
             out1: vec![[0f32; C1]; PLANE],
             lit_px: Vec::with_capacity(PLANE),
+            non_finite: false,
             lit2: vec![false; 30 * 40],
             lit3: vec![false; 15 * 20],
             lit4: vec![false; 7 * 10],
@@ -469,7 +472,7 @@ impl YawNet {
 
     /// ψd in radians for one raster image. Never allocates (once the thread
     /// is warmed up, see [`YawNet::warm_up`]) and never panics; a
-    /// non-finite input pixel gives a non-finite result (the caller's health
+    /// non-finite input pixel gives NaN (the caller's health
     /// check rejects it).
     pub fn infer(&mut self, image: &Image) -> f32 {
         self.dispatch(image, false)
@@ -549,6 +552,10 @@ impl YawNet {
         self.dense[1].run(&b[..MLP_WIDTHS[1]], &mut a[..MLP_WIDTHS[2]], true);
         self.dense[2].run(&a[..MLP_WIDTHS[2]], &mut b[..MLP_WIDTHS[3]], true);
         self.dense[3].run(&b[..MLP_WIDTHS[3]], &mut a[..1], false);
+        if self.non_finite {
+            // Max-pool and ReLU would drop a NaN: say so explicitly.
+            return f32::NAN;
+        }
         a[0] * self.output_scale_rad
     }
 
@@ -557,13 +564,14 @@ impl YawNet {
     /// pixel's 3×3 neighbourhood reaches (all of them when `dense`), resets
     /// the conv1 outputs of those to the bias, then adds each lit pixel's
     /// contribution to its 3×3 neighbourhood. A non-finite pixel counts as
-    /// lit, so it reaches the output.
+    /// lit and sets `non_finite`.
     #[inline(always)]
     fn conv1_sparse(&mut self, image: &Image, dense: bool) {
         let (ch0, rest) = image.split_at(PLANE);
         let (ch1, ch2) = rest.split_at(PLANE);
         self.lit2.fill(dense);
         self.lit_px.clear();
+        self.non_finite = false;
         // Eight pixels at a time: most of the image is empty.
         for (j, ((a, b), c)) in ch0
             .chunks_exact(8)
@@ -571,10 +579,12 @@ impl YawNet {
             .zip(ch2.chunks_exact(8))
             .enumerate()
         {
-            let any = a.iter().zip(b).zip(c).fold(false, |acc, ((&x, &y), &z)| {
-                acc | (x != 0.0) | (y != 0.0) | (z != 0.0)
+            // Some value is neither +0 nor −0 (NaN included): the OR of the
+            // bits without the sign.
+            let bits = a.iter().zip(b).zip(c).fold(0u32, |m, ((&x, &y), &z)| {
+                m | x.to_bits() | y.to_bits() | z.to_bits()
             });
-            if !any {
+            if bits & 0x7fff_ffff == 0 {
                 continue;
             }
             for (i, ((&x, &y), &z)) in a.iter().zip(b).zip(c).enumerate() {
@@ -582,6 +592,7 @@ impl YawNet {
                     continue;
                 }
                 let p = j * 8 + i;
+                self.non_finite |= !(x.is_finite() && y.is_finite() && z.is_finite());
                 // `lit_px` has room for every pixel of the image.
                 if self.lit_px.len() < self.lit_px.capacity() {
                     self.lit_px.push(p as u16);

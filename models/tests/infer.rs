@@ -140,3 +140,26 @@ fn yawnet_matches_candle_on_many_images() {
     let _ = net.infer(&to_image(&imgs[61]));
     assert_eq!(a, net.infer(&to_image(&imgs[3])));
 }
+
+/// A non-finite pixel anywhere reaches the output (the health check then
+/// rejects the estimate), on an empty image and on a real raster, and the
+/// next clean image is unaffected.
+#[test]
+fn a_non_finite_pixel_gives_a_non_finite_output() {
+    let dir = temp_dir("infer-nan");
+    let path = save_seeded_weights(&dir, 5, Normalisation::default());
+    let mut net = YawNet::load(&path).unwrap();
+    let clean = to_image(&analytic_raster(&SyntheticTunnel::circle(2.0)));
+    let want = net.infer(&clean);
+    for (base, at) in [
+        (vec![0.0; IMAGE_LEN], 0),
+        (clean.to_vec(), 2 * 4800 + 59 * 80 + 79),
+    ] {
+        for bad in [f32::NAN, f32::INFINITY] {
+            let mut img = base.clone();
+            img[at] = bad;
+            assert!(!net.infer(&to_image(&img)).is_finite(), "{bad} at {at}");
+        }
+    }
+    assert_eq!(net.infer(&clean).to_bits(), want.to_bits());
+}
