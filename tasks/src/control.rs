@@ -50,7 +50,7 @@ pub struct ControlConfig {
     /// Threshold th of R = rc/rsc at and below which vx = vmin; the default
     /// 0.76 makes Eq. (1) continuous there (3·0.76⁴ ≈ 1.0 = vmin).
     pub th: f32,
-    /// Yaw gain kψ, 1/s (yaw_rate = −kψ·ψd; 0.25 s time constant).
+    /// Yaw gain kψ, 1/s (yaw_rate = −kψ·ψd; 0.17 s time constant; tuned in closed loop, see README).
     pub k_psi: f32,
     /// Lateral gain ky, 1/s (vy = ky·yc; 0.5 s time constant).
     pub ky: f32,
@@ -79,7 +79,7 @@ impl Default for ControlConfig {
             vmin_mps: 1.0,
             rsc_m: 0.8,
             th: 0.76,
-            k_psi: 4.0,
+            k_psi: 6.0,
             ky: 2.0,
             kz: 2.0,
             max_vy_mps: 1.5,
