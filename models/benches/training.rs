@@ -1,5 +1,6 @@
 //! One training step (forward + backward + RMSProp, batch 64, MSE) on random
-//! sparse images (~720 lit pixels of 4800): the im2col-gather model against
+//! sparse images (~720 lit pixels of 4800): our model of fused candle ops
+//! (`YawCnn`: sparse conv1, im2col gather + matmul with their pooling) against
 //! candle's built-in conv2d model over the same variables.
 //! Samples/s = 64 / median step time.
 //!

@@ -5,7 +5,8 @@
 //! as cross-check and fallback.
 //!
 //! - [`arch`]: layer sizes, variable names, [`arch::ARCH_VERSION`], normalisation.
-//! - [`net`]: the candle models (fast im2col-gather training model and the
+//! - [`net`]: the candle models (the fast training model of fused custom ops
+//!   — sparse conv1, im2col convolutions with their pooling — and the
 //!   built-in-conv2d reference).
 //! - [`init`], [`rmsprop`], [`train`]: seeded init, RMSProp, the training loop.
 //! - [`dataset`]: the sparse on-disk training-set format.

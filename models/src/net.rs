@@ -2,12 +2,13 @@
 //!
 //! - [`YawCnn`]: the training model. Activations are kept channel-major with
 //!   the batch innermost, `(channel · pixel, batch)`, plus one trailing zero
-//!   row. Each convolution is a gather of precomputed rows (`index_select`,
-//!   index tensor built once per layer) into an im2col matrix
-//!   `(9·C_in, pixels · batch)` followed by one `matmul`; max-pooling is four
-//!   gathers and `maximum`. Backward is therefore matmul + `index_add` over
-//!   whole batch rows, with no `conv_transpose2d` and no gradient for the
-//!   input image.
+//!   row. The first convolution, its ReLU and max-pool are one op over the
+//!   lit pixels of each image (the image is sparse; see `conv1_pool`), with
+//!   no gradient for the input image. Each later convolution is a gather of
+//!   precomputed rows (`index_select`, index tensor built once per layer)
+//!   into an im2col matrix `(9·C_in, pixels · batch)` followed by one
+//!   `matmul`; max-pool + ReLU is one row op. Backward is therefore matmul +
+//!   `index_add` over whole batch rows, with no `conv_transpose2d`.
 //! - [`ReferenceCnn`]: the same network with candle's built-in `conv2d` and
 //!   `max_pool2d` on NCHW input, kept as the reference (and the "before"
 //!   training speed).
@@ -15,9 +16,20 @@
 //! Both read the variables named in [`crate::arch`] from a `VarMap`, and both
 //! return the normalised output (ψd / `output_scale_rad`), one per image.
 
+use std::sync::Arc;
+
 use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarBuilder, VarMap};
 use tunnel_tasks::raster::{IMAGE_CHANNELS, IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH};
+
+mod conv1_pool;
+mod conv_gather;
+mod matmul;
+#[cfg(test)]
+mod pool_relu;
+
+use conv_gather::{ConvGather, Epilogue};
+use conv1_pool::Conv1PoolRelu;
 
 use crate::arch::{
     CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation,
@@ -67,125 +79,6 @@ fn pool_source_rows(c: usize, h: usize, w: usize) -> Vec<[u32; 4]> {
     idx
 }
 
-/// ReLU(max-pool 2×2) over rows of batch-innermost activations, as one
-/// candle op: input `(rows_in, B)`, output `(N + 2, B)` with the two trailing
-/// rows zero and one (padding and bias rows of the next gather). The backward
-/// pass routes each gradient to the first maximal source (if positive).
-struct PoolRelu {
-    src: std::sync::Arc<Vec<[u32; 4]>>,
-}
-
-impl PoolRelu {
-    #[inline(always)]
-    fn first_max(x: &[f32], b: usize, j: usize, src: &[u32; 4]) -> (usize, f32) {
-        let mut best = (src[0] as usize, x[src[0] as usize * b + j]);
-        for &r in &src[1..] {
-            let v = x[r as usize * b + j];
-            if v > best.1 {
-                best = (r as usize, v);
-            }
-        }
-        best
-    }
-}
-
-impl candle_core::CustomOp1 for PoolRelu {
-    fn name(&self) -> &'static str {
-        "pool-relu-rows"
-    }
-
-    fn cpu_fwd(
-        &self,
-        storage: &candle_core::CpuStorage,
-        layout: &candle_core::Layout,
-    ) -> Result<(candle_core::CpuStorage, candle_core::Shape)> {
-        let (rows, b) = layout.shape().dims2()?;
-        let x = match (storage, layout.contiguous_offsets()) {
-            (candle_core::CpuStorage::F32(v), Some((o1, o2))) => &v[o1..o2],
-            _ => candle_core::bail!("pool-relu-rows needs a contiguous f32 tensor"),
-        };
-        let n = self.src.len();
-        if self
-            .src
-            .iter()
-            .any(|s| s.iter().any(|&r| r as usize >= rows))
-        {
-            candle_core::bail!("pool-relu-rows: source row out of range");
-        }
-        let mut out = vec![0f32; (n + 2) * b];
-        simd(|| {
-            for (dst, src) in out.chunks_exact_mut(b).zip(self.src.iter()) {
-                let rows = src.map(|r| &x[r as usize * b..(r as usize + 1) * b]);
-                for (j, d) in dst.iter_mut().enumerate() {
-                    *d = rows[0][j]
-                        .max(rows[1][j])
-                        .max(rows[2][j].max(rows[3][j]))
-                        .max(0.0);
-                }
-            }
-        });
-        out[(n + 1) * b..].fill(1.0);
-        Ok((candle_core::CpuStorage::F32(out), (n + 2, b).into()))
-    }
-
-    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        let (rows, b) = arg.dims2()?;
-        let x: Vec<f32> = arg.flatten_all()?.to_vec1()?;
-        let g: Vec<f32> = grad_res.flatten_all()?.to_vec1()?;
-        let mut ga = vec![0f32; rows * b];
-        simd(|| {
-            for (gr, src) in g.chunks_exact(b).zip(self.src.iter()) {
-                for (j, &gv) in gr.iter().enumerate() {
-                    let (r, v) = Self::first_max(&x, b, j, src);
-                    if v > 0.0 {
-                        ga[r * b + j] += gv;
-                    }
-                }
-            }
-        });
-        Ok(Some(Tensor::from_vec(ga, (rows, b), arg.device())?))
-    }
-}
-
-/// The first convolution as one candle op over batch-innermost rows:
-/// inputs `x (cin·h·w + 2, B)` (rows `c·h·w + p`, then zero and one rows) and
-/// `w (cout, 9·cin + 1)` (weights then bias); output `(cout·h·w, B)`. Every
-/// step is a 64-wide row operation (fast without any im2col tensor), and the
-/// backward pass returns only the weight gradient: the input image needs none.
-struct Conv1Rows {
-    cin: usize,
-    cout: usize,
-    h: usize,
-    w: usize,
-}
-
-impl Conv1Rows {
-    /// Calls `f(k, c, q, src_row)` for every tap: output pixel `q`, input row.
-    #[inline(always)]
-    fn for_each_tap(&self, mut f: impl FnMut(usize, usize, usize, usize)) {
-        let (h, w) = (self.h as isize, self.w as isize);
-        for c in 0..self.cin {
-            for k in 0..9 {
-                let (dy, dx) = ((k / 3) as isize - 1, (k % 3) as isize - 1);
-                for y in 0..h {
-                    let yy = y + dy;
-                    if yy < 0 || yy >= h {
-                        continue;
-                    }
-                    for x in 0..w {
-                        let xx = x + dx;
-                        if xx < 0 || xx >= w {
-                            continue;
-                        }
-                        let src = c * self.h * self.w + (yy * w + xx) as usize;
-                        f(k, c, (y * w + x) as usize, src);
-                    }
-                }
-            }
-        }
-    }
-}
-
 /// Runs `f` compiled for AVX2 + FMA when the CPU has them (the closure is
 /// inlined into the feature-enabled frame), else as is.
 #[inline(always)]
@@ -212,85 +105,17 @@ fn f32_slice<'a>(s: &'a candle_core::CpuStorage, l: &candle_core::Layout) -> Res
     }
 }
 
-impl candle_core::CustomOp2 for Conv1Rows {
-    fn name(&self) -> &'static str {
-        "conv1-rows"
-    }
+const _: () = assert!(CONV_CHANNELS[0] == conv1_pool::CIN && CONV_CHANNELS[1] == conv1_pool::COUT);
 
-    fn cpu_fwd(
-        &self,
-        s1: &candle_core::CpuStorage,
-        l1: &candle_core::Layout,
-        s2: &candle_core::CpuStorage,
-        l2: &candle_core::Layout,
-    ) -> Result<(candle_core::CpuStorage, candle_core::Shape)> {
-        let (rows, b) = l1.shape().dims2()?;
-        let p = self.h * self.w;
-        let k9 = 9 * self.cin + 1;
-        if rows < self.cin * p || l2.shape().dims2()? != (self.cout, k9) {
-            candle_core::bail!("conv1-rows: bad shapes {:?} {:?}", l1.shape(), l2.shape());
-        }
-        let (x, wt) = (f32_slice(s1, l1)?, f32_slice(s2, l2)?);
-        let mut out = vec![0f32; self.cout * p * b];
-        for o in 0..self.cout {
-            let bias = wt[o * k9 + k9 - 1];
-            out[o * p * b..(o + 1) * p * b].fill(bias);
-        }
-        simd(|| {
-            self.for_each_tap(|k, c, q, src| {
-                let xr = &x[src * b..(src + 1) * b];
-                for o in 0..self.cout {
-                    let wv = wt[o * k9 + c * 9 + k];
-                    let dst = &mut out[(o * p + q) * b..(o * p + q + 1) * b];
-                    for (d, v) in dst.iter_mut().zip(xr) {
-                        *d += wv * v;
-                    }
-                }
-            })
-        });
-        Ok((candle_core::CpuStorage::F32(out), (self.cout * p, b).into()))
-    }
-
-    fn bwd(
-        &self,
-        x: &Tensor,
-        w: &Tensor,
-        _res: &Tensor,
-        grad: &Tensor,
-    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let b = x.dim(1)?;
-        let p = self.h * self.w;
-        let k9 = 9 * self.cin + 1;
-        let xv: Vec<f32> = x.flatten_all()?.to_vec1()?;
-        let g: Vec<f32> = grad.flatten_all()?.to_vec1()?;
-        // One accumulator lane per batch column (vectorises); summed at the end.
-        let mut lanes = vec![0f32; self.cout * k9 * b];
-        simd(|| {
-            self.for_each_tap(|k, c, q, src| {
-                let xr = &xv[src * b..(src + 1) * b];
-                for o in 0..self.cout {
-                    let gr = &g[(o * p + q) * b..(o * p + q + 1) * b];
-                    let acc = &mut lanes[(o * k9 + c * 9 + k) * b..(o * k9 + c * 9 + k + 1) * b];
-                    for ((a, gv), xv) in acc.iter_mut().zip(gr).zip(xr) {
-                        *a += gv * xv;
-                    }
-                }
-            })
-        });
-        for o in 0..self.cout {
-            let acc = &mut lanes[(o * k9 + k9 - 1) * b..(o * k9 + k9) * b];
-            for gr in g[o * p * b..(o + 1) * p * b].chunks_exact(b) {
-                for (a, gv) in acc.iter_mut().zip(gr) {
-                    *a += gv;
-                }
-            }
-        }
-        let gw: Vec<f32> = lanes.chunks_exact(b).map(|l| l.iter().sum()).collect();
-        Ok((
-            None,
-            Some(Tensor::from_vec(gw, (self.cout, k9), w.device())?),
-        ))
-    }
+/// Which ops [`YawCnn`] builds its convolutions from.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Ops {
+    /// [`Conv1PoolRelu`] over the lit pixels, then [`ConvGather`] (training).
+    Fused,
+    /// candle's `index_select` + `matmul` and a pooling op for every
+    /// convolution (the test reference for the fused ops).
+    #[cfg(test)]
+    Candle,
 }
 
 /// The training model (see the module docs).
@@ -299,8 +124,10 @@ pub struct YawCnn {
     conv_w: Vec<Tensor>,
     /// `(out, 1)` views of the bias variables.
     conv_b: Vec<Tensor>,
-    conv_idx: Vec<Tensor>,
-    pools: Vec<PoolRelu>,
+    /// Per convolution, the source row of every im2col row.
+    conv_rows: Vec<Arc<Vec<u32>>>,
+    /// Per max-pool, the four source rows of every output row.
+    pool_rows: Vec<Arc<Vec<[u32; 4]>>>,
     lin_w: Vec<Tensor>,
     lin_b: Vec<Tensor>,
 }
@@ -314,8 +141,8 @@ impl YawCnn {
         let mut s = Self {
             conv_w: Vec::new(),
             conv_b: Vec::new(),
-            conv_idx: Vec::new(),
-            pools: Vec::new(),
+            conv_rows: Vec::new(),
+            pool_rows: Vec::new(),
             lin_w: Vec::new(),
             lin_b: Vec::new(),
         };
@@ -326,13 +153,9 @@ impl YawCnn {
             let wt = vbl.get((cout, cin, 3, 3), "weight")?;
             s.conv_w.push(wt.reshape((cout, cin * 9))?);
             s.conv_b.push(vbl.get(cout, "bias")?.reshape((cout, 1))?);
-            let idx = conv_gather_index(cin, h, w);
-            let n = idx.len();
-            s.conv_idx.push(Tensor::from_vec(idx, n, &dev)?);
+            s.conv_rows.push(Arc::new(conv_gather_index(cin, h, w)));
             if i < 3 {
-                s.pools.push(PoolRelu {
-                    src: std::sync::Arc::new(pool_source_rows(cout, h, w)),
-                });
+                s.pool_rows.push(Arc::new(pool_source_rows(cout, h, w)));
             }
         }
         for (i, name) in LINEAR_NAMES.iter().enumerate() {
@@ -347,29 +170,29 @@ impl YawCnn {
     /// Forward pass on a batch made by [`batch_chwn`]: `(C·H·W + 2, B)` →
     /// normalised outputs `(B,)`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_with(x, Ops::Fused)
+    }
+
+    fn forward_with(&self, x: &Tensor, ops: Ops) -> Result<Tensor> {
         let b = x.dim(1)?;
         let mut x = x.clone();
         for i in 0..4 {
             let (cin, cout) = (CONV_CHANNELS[i], CONV_CHANNELS[i + 1]);
             let (h, w) = CONV_INPUT_HW[i];
-            let p = h * w;
             // Built per call: the variables change under the optimizer.
             let w_ext = Tensor::cat(&[&self.conv_w[i], &self.conv_b[i]], 1)?;
-            let y = if i == 0 {
-                x.apply_op2(&w_ext, Conv1Rows { cin, cout, h, w })?
-                    .reshape((cout, p * b))?
-            } else {
-                let col = x
-                    .index_select(&self.conv_idx[i], 0)?
-                    .reshape((cin * 9 + 1, p * b))?;
-                w_ext.matmul(&col)?
-            };
-            x = if i < 3 {
-                y.reshape((cout * p, b))?.apply_op1(PoolRelu {
-                    src: self.pools[i].src.clone(),
-                })?
-            } else {
-                y.relu()?.reshape((cout, p, b))?.mean(1)?
+            x = match ops {
+                Ops::Fused if i == 0 => x.apply_op2(&w_ext, Conv1PoolRelu::new(h, w))?,
+                Ops::Fused => {
+                    let epilogue = match self.pool_rows.get(i) {
+                        Some(rows) => Epilogue::PoolRelu(rows.clone()),
+                        None => Epilogue::ReluMean,
+                    };
+                    let rows = self.conv_rows[i].clone();
+                    x.apply_op2(&w_ext, ConvGather::new(cin, cout, h * w, rows, epilogue))?
+                }
+                #[cfg(test)]
+                Ops::Candle => self.candle_layer(i, &x, &w_ext)?,
             };
         }
         for i in 0..4 {
@@ -377,6 +200,30 @@ impl YawCnn {
             x = if i < 3 { z.relu()? } else { z };
         }
         x.reshape(b)
+    }
+}
+
+#[cfg(test)]
+impl YawCnn {
+    /// Layer `i` from candle ops: `index_select` + `matmul`, then
+    /// [`pool_relu::PoolRelu`] or ReLU + mean.
+    fn candle_layer(&self, i: usize, x: &Tensor, w_ext: &Tensor) -> Result<Tensor> {
+        let b = x.dim(1)?;
+        let (cin, cout) = (CONV_CHANNELS[i], CONV_CHANNELS[i + 1]);
+        let (h, w) = CONV_INPUT_HW[i];
+        let p = h * w;
+        let idx = Tensor::from_vec(
+            self.conv_rows[i].to_vec(),
+            self.conv_rows[i].len(),
+            x.device(),
+        )?;
+        let y = w_ext.matmul(&x.index_select(&idx, 0)?.reshape((cin * 9 + 1, p * b))?)?;
+        match self.pool_rows.get(i) {
+            Some(rows) => y
+                .reshape((cout * p, b))?
+                .apply_op1(pool_relu::PoolRelu { src: rows.clone() }),
+            None => y.relu()?.reshape((cout, p, b))?.mean(1),
+        }
     }
 }
 
@@ -524,6 +371,91 @@ mod tests {
         }
         // Different images give different outputs (the test is not vacuous).
         assert!((a[0] - a[1]).abs() > 1e-6);
+    }
+
+    /// The fused ops against candle's own (gather + matmul + `PoolRelu` for
+    /// every layer): same outputs and the same gradient for every variable,
+    /// on images with lit corner and edge pixels (every tap's bounds) and on
+    /// an empty image.
+    #[test]
+    fn fused_ops_match_candle_ops() {
+        let vm = init_varmap(5).unwrap();
+        let net = YawCnn::new(&vm).unwrap();
+        let mut imgs: Vec<Vec<f32>> = (20..37).map(|s| random_sparse_image(s, 700)).collect();
+        let plane = IMAGE_HEIGHT * IMAGE_WIDTH;
+        let mut edges = vec![0f32; IMAGE_LEN];
+        for (i, p) in [
+            0,
+            IMAGE_WIDTH - 1,
+            plane - IMAGE_WIDTH,
+            plane - 1,
+            5,
+            plane - 7,
+            3 * IMAGE_WIDTH,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for c in 0..IMAGE_CHANNELS {
+                edges[c * plane + p] = 0.3 + 0.1 * (i + c) as f32;
+            }
+        }
+        imgs.push(edges);
+        imgs.push(vec![0f32; IMAGE_LEN]);
+        let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
+        let x = batch_chwn(&refs, &Normalisation::default()).unwrap();
+        let sparse = net.forward_with(&x, Ops::Fused).unwrap();
+        let dense = net.forward_with(&x, Ops::Candle).unwrap();
+        let (a, b): (Vec<f32>, Vec<f32>) = (sparse.to_vec1().unwrap(), dense.to_vec1().unwrap());
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        }
+        // A weighted loss so that every sample's gradient matters.
+        let wts = Tensor::from_vec(
+            (0..imgs.len())
+                .map(|i| 1.0 + i as f32 * 0.1)
+                .collect::<Vec<f32>>(),
+            imgs.len(),
+            &Device::Cpu,
+        )
+        .unwrap();
+        let gs = (sparse * &wts)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        let gd = (dense * &wts)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
+        let data = vm.data().lock().unwrap();
+        for (name, var) in data.iter() {
+            let g1: Vec<f32> = gs
+                .get(var.as_tensor())
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1()
+                .unwrap();
+            let g2: Vec<f32> = gd
+                .get(var.as_tensor())
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1()
+                .unwrap();
+            let scale = g2.iter().fold(0f32, |m, v| m.max(v.abs()));
+            assert!(scale > 0.0, "{name}: zero gradient");
+            for (u, v) in g1.iter().zip(&g2) {
+                assert!(
+                    (u - v).abs() <= 1e-4 * scale,
+                    "{name}: {u} vs {v} (scale {scale})"
+                );
+            }
+        }
     }
 
     /// Central finite differences of the summed output against the analytic

@@ -38,7 +38,7 @@ pub fn tune_allocator_for_training() {
 /// Which candle model to train (same variables, same result up to rounding).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
-    /// [`YawCnn`]: im2col gather + matmul (fast).
+    /// [`YawCnn`]: fused candle ops — sparse conv1, im2col gather + matmul (fast).
     Gather,
     /// [`ReferenceCnn`]: candle's built-in conv2d (slow, the reference).
     Conv2d,

@@ -18,7 +18,7 @@ use tunnel_models::weights::{Manifest, save_weights};
 /// Model implementation of `--backend`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum BackendArg {
-    /// im2col gather + matmul (fast).
+    /// fused candle ops: sparse conv1, im2col gather + matmul (fast).
     Gather,
     /// candle's built-in conv2d (the slow reference).
     Conv2d,
