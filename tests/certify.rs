@@ -135,8 +135,42 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
     for t in tasks {
         assert_monotone(t["name"].as_str().unwrap(), t);
         assert!(t["budget_us"].as_u64().unwrap() > 0);
+        // pass is about CPU time only: stalls (wall time alone) never fail a task.
         assert_eq!(t["pass"].as_bool().unwrap(), t["overruns"] == 0, "{t}");
+        assert!(t["stalls"].is_u64(), "{t}");
+        // CPU time is measured inside the wall-time interval.
+        let cpu_max = t["cpu_max_us"].as_f64().unwrap();
+        assert!(cpu_max <= t["max"].as_f64().unwrap() + 1.0, "{t}");
+        assert!(
+            cpu_max > 0.0 || t["count"] == 0,
+            "a task that ran used CPU time: {t}"
+        );
     }
+    let sum = |k: &str| tasks.iter().map(|t| t[k].as_u64().unwrap()).sum::<u64>();
+    assert_eq!(r["stalls"].as_u64().unwrap(), sum("stalls"));
+    assert_eq!(
+        r["overruns"].as_u64().unwrap(),
+        sum("overruns") + r["frame_overruns"].as_u64().unwrap()
+    );
+    let budget_check = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "task executions over budget")
+        .unwrap()
+        .clone();
+    assert_eq!(
+        budget_check["value"].as_f64().unwrap(),
+        sum("overruns") as f64
+    );
+    assert!(
+        r["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| !c["name"].as_str().unwrap().contains("stall")),
+        "stalls are evidence, not a check"
+    );
     assert_eq!(tasks[0]["name"], "attitude");
     assert_eq!(tasks[0]["count"], frames, "attitude runs every frame");
 
@@ -274,6 +308,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         "{text}"
     );
     assert!(text.contains("| release jitter |") && text.contains("| fusion |"));
+    assert!(text.contains("| cpu max | overruns | stalls |"), "{text}");
     assert_eq!(
         String::from_utf8_lossy(&out.stdout),
         text,
@@ -325,6 +360,14 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
     assert_eq!(fusion["budget_us"], 1);
     assert_eq!(fusion["pass"], false);
     assert!(fusion["overruns"].as_u64().unwrap() > 0);
+    // Every fusion execution is over 1 µs of wall time: by its CPU time
+    // (overrun) or by the platform alone (stall).
+    assert_eq!(
+        fusion["overruns"].as_u64().unwrap() + fusion["stalls"].as_u64().unwrap(),
+        fusion["count"].as_u64().unwrap(),
+        "{fusion}"
+    );
+    assert!(fusion["cpu_max_us"].as_f64().unwrap() > 1.0, "{fusion}");
     assert!(r["overruns"].as_u64().unwrap() >= fusion["overruns"].as_u64().unwrap());
     let budget_check = r["checks"]
         .as_array()

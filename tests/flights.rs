@@ -35,8 +35,10 @@ fn a_straight_flight_completes_without_collision() {
     assert!(r["distance_m"].as_f64().unwrap() >= 50.0);
     assert!(r["min_clearance_m"].as_f64().unwrap() > 0.4, "{r:#}");
     assert!(r["avg_speed_mps"].as_f64().unwrap() > 2.0, "{r:#}");
-    // Overruns are timing on a shared machine: reported, not asserted here.
+    // Overruns (CPU time) and stalls (wall time alone) are timing on a shared
+    // machine: reported, not asserted here.
     assert!(r["overruns"].is_u64(), "{r:#}");
+    assert!(r["stalls"].is_u64(), "{r:#}");
 }
 
 #[test]

@@ -140,7 +140,8 @@ impl Default for GeometryConfig {
     }
 }
 
-/// `[budgets]`: worst-case execution time allowed per task, µs.
+/// `[budgets]`: worst-case execution time allowed per task (the thread's CPU
+/// time, `CLOCK_THREAD_CPUTIME_ID`), µs; and the whole frame's wall time, µs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Budgets {
@@ -162,7 +163,7 @@ pub struct Budgets {
     pub polylabel_us: u32,
     /// Control law.
     pub control_us: u32,
-    /// The whole frame, including publishing.
+    /// The whole frame, including publishing (wall time, CLOCK_MONOTONIC).
     pub frame_us: u32,
 }
 

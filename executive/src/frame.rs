@@ -231,7 +231,7 @@ impl Frame {
         }
     }
 
-    /// The per-task budgets, histograms and overrun counters.
+    /// The per-task budgets (CPU time), wall-time histograms, overrun and stall counters.
     pub fn budgets(&self) -> &BudgetTable {
         &self.budgets
     }
@@ -272,7 +272,8 @@ impl Frame {
             if perception && !scan_fresh {
                 continue;
             }
-            let t0 = now_ns();
+            // Both clocks: the budget bounds CPU time, the telemetry shows wall time.
+            let timer = self.budgets.start(self.task_ids[task.index()]);
             match task {
                 Task::Attitude => {
                     // Bounded by the IMU queue's capacity (the subscriber
@@ -375,9 +376,9 @@ impl Frame {
                     }
                 }
             }
-            let elapsed = now_ns().saturating_sub(t0);
-            times_us[task.index()] = elapsed as f32 * 1e-3;
-            if let Ok(rec) = self.budgets.record(self.task_ids[task.index()], elapsed) {
+            if let Ok(rec) = self.budgets.stop(timer) {
+                times_us[task.index()] = rec.time.wall_ns as f32 * 1e-3;
+                // CPU time over budget; a stall (wall only) is the platform's, not the task's.
                 overrun |= rec.overrun;
             }
         }

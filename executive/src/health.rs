@@ -29,7 +29,7 @@ pub struct HealthConfig {
     pub stale_scan_frames: u32,
     /// Frames in a row without a new IMU sample before Hover.
     pub stale_imu_frames: u32,
-    /// Consecutive frames a task may exceed its budget before Hover.
+    /// Consecutive frames a task's CPU time may exceed its budget before Hover.
     pub overrun_frames: u32,
     /// Fewer valid LiDAR points than this is Hover.
     pub min_points: u32,
@@ -104,7 +104,8 @@ pub struct FrameObservation {
     pub scan_fresh: bool,
     /// An IMU sample newer than the previous frame's arrived.
     pub imu_fresh: bool,
-    /// Some task exceeded its budget this frame.
+    /// Some task's CPU time exceeded its budget, or the frame's wall time
+    /// the frame budget, this frame.
     pub overrun: bool,
     /// Every estimate (attitude, ψd, circle C) is finite and valid.
     pub estimates_valid: bool,

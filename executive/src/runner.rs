@@ -93,8 +93,11 @@ pub struct RunSummary {
     pub cycle_slips: u64,
     /// Frames that started after their release had passed (time mode).
     pub deadline_misses: u64,
-    /// Task executions over budget.
+    /// Task executions whose CPU time exceeded their budget.
     pub overruns: u64,
+    /// Task executions whose wall time exceeded their budget while their CPU
+    /// time stayed within it (the platform kept the task from running).
+    pub stalls: u64,
     /// Mode or reason changes.
     pub transitions: u64,
     /// Receives, waits or notifications that failed.
@@ -107,7 +110,8 @@ pub struct RunSummary {
     pub scan_age_us: PercentilesUs,
     /// Scan taken from the subscriber → command sent, µs.
     pub processing_latency_us: PercentilesUs,
-    /// Per-task execution times and budgets.
+    /// Per task: budget, wall-time percentiles, largest CPU time, overruns
+    /// and stalls.
     pub tasks: Vec<TaskSummary>,
 }
 
@@ -137,10 +141,13 @@ pub struct FrameRecord {
     pub processing_ns: Option<u64>,
     /// When the command was published (its stamp in time mode), ns.
     pub publish_ns: u64,
-    /// Execution time of each task of the budget table, ns, in table order
-    /// (`None`: the task did not run this frame).
+    /// Wall time (response time) of each task of the budget table, ns, in
+    /// table order (`None`: the task did not run this frame).
     pub task_ns: [Option<u64>; MAX_TASKS],
-    /// A task or the whole frame was over budget.
+    /// CPU time (execution time, what the budget bounds) of each task, ns,
+    /// in table order (`None`: the task did not run this frame).
+    pub task_cpu_ns: [Option<u64>; MAX_TASKS],
+    /// A task's CPU time or the whole frame's wall time was over budget.
     pub overrun: bool,
     /// Mode commanded (`Mode` code).
     pub mode: u8,
@@ -442,6 +449,7 @@ impl<S: Service> Executive<S> {
                 processing_ns: processing,
                 publish_ns,
                 task_ns: [None; MAX_TASKS],
+                task_cpu_ns: [None; MAX_TASKS],
                 overrun: frame_time_ns > u64::from(self.config.budgets.frame_us) * 1000,
                 mode: decision.mode as u8,
             });
@@ -458,18 +466,22 @@ impl<S: Service> Executive<S> {
         fresh_stamp
     }
 
-    /// Fills the task times of `rec` from the budget table (a task ran if its
-    /// histogram grew) and keeps it. Frame path: no allocation (the buffer was
-    /// reserved by `record_frames`), bounded by `MAX_TASKS`.
+    /// Fills the task times (wall and CPU) of `rec` from the budget table (a
+    /// task ran if its histogram grew) and keeps it. Frame path: no allocation
+    /// (the buffer was reserved by `record_frames`), bounded by `MAX_TASKS`.
     fn record_frame(&mut self, mut rec: FrameRecord) {
         for (i, (_, task)) in self.frame.budgets().iter().enumerate().take(MAX_TASKS) {
             let count = task.histogram.count();
-            if let (Some(seen), Some(slot)) = (self.task_counts.get_mut(i), rec.task_ns.get_mut(i))
-                && count != *seen
+            if let (Some(seen), Some(wall), Some(cpu)) = (
+                self.task_counts.get_mut(i),
+                rec.task_ns.get_mut(i),
+                rec.task_cpu_ns.get_mut(i),
+            ) && count != *seen
             {
                 *seen = count;
-                *slot = Some(task.last_ns);
-                rec.overrun |= task.last_ns > task.budget_ns();
+                *wall = Some(task.last.wall_ns);
+                *cpu = Some(task.last.cpu_ns);
+                rec.overrun |= task.last.cpu_ns > task.budget_ns();
             }
         }
         if self.records.len() < self.records.capacity() {
@@ -490,6 +502,7 @@ impl<S: Service> Executive<S> {
             cycle_slips: s.cycle_slips,
             deadline_misses: s.deadline_misses,
             overruns: budgets.total_overruns(),
+            stalls: budgets.total_stalls(),
             transitions: s.transitions,
             ipc_errors: s.ipc_errors,
             release_jitter_us: s.release_jitter.summary(),

@@ -89,4 +89,12 @@ fn ten_thousand_frames_allocate_nothing() {
         exec.frame_records().iter().all(|r| r.task_ns[0].is_some()),
         "attitude runs every frame"
     );
+    assert!(
+        exec.frame_records().iter().all(|r| r
+            .task_ns
+            .iter()
+            .zip(&r.task_cpu_ns)
+            .all(|(wall, cpu)| wall.is_some() == cpu.is_some())),
+        "each task that ran has both its wall and its CPU time"
+    );
 }

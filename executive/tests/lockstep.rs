@@ -53,6 +53,18 @@ fn every_scan_gets_its_command_and_the_uav_heads_for_the_centre() {
     let s = exec.summary();
     assert_eq!(s.frames, 120);
     assert!(s.transitions >= 2, "startup hover -> recovering -> nominal");
+    // Overruns (CPU time) and stalls (wall time only) add up over the tasks;
+    // each task's CPU time is within its wall time.
+    assert_eq!(s.tasks.len(), 9);
+    assert_eq!(s.overruns, s.tasks.iter().map(|t| t.overruns).sum::<u64>());
+    assert_eq!(s.stalls, s.tasks.iter().map(|t| t.stalls).sum::<u64>());
+    for t in &s.tasks {
+        assert!(t.cpu_max_us <= t.time_us.max + 1.0, "{t:?}");
+        assert_eq!(t.pass, t.overruns == 0);
+    }
+    let attitude = &s.tasks[0];
+    assert_eq!(attitude.time_us.count, 120);
+    assert!(attitude.cpu_max_us > 0.0, "the CPU clock was read");
 }
 
 #[test]

@@ -53,7 +53,8 @@ pub struct TelemetrySample {
     pub yaw_rate_radps: f32,
     /// Whole-frame execution time, µs.
     pub frame_time_us: f32,
-    /// Execution time of each task of the frame's table, µs (first `task_count`).
+    /// Wall time (start to end) of each task of the frame's table, µs (first
+    /// `task_count`); budgets bound CPU time, see the executive's summary.
     pub task_time_us: [f32; MAX_TASKS],
     /// Number of tasks in `task_time_us`.
     pub task_count: u32,

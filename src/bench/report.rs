@@ -66,11 +66,17 @@ pub struct FlightReport {
     pub hover_frames: u64,
     /// Executive frames in Degraded.
     pub degraded_frames: u64,
-    /// Task executions over budget in the executive (from its summary).
+    /// Task executions whose CPU time exceeded their budget in the executive
+    /// (from its summary).
     pub overruns: Option<u64>,
     /// The same by task name, only the tasks that overran.
     #[serde(default)]
     pub overruns_by_task: std::collections::BTreeMap<String, u64>,
+    /// Task executions whose wall time exceeded their budget while their CPU
+    /// time stayed within it: the platform (a vCPU stall, preemption) kept the
+    /// task from running. Evidence, not an overrun (from the executive's summary).
+    #[serde(default)]
+    pub stalls: Option<u64>,
     /// Scan published → its command received by the plant (wall clock,
     /// lock-step runs; null in real time), µs.
     pub latency_us: LatencyUs,
@@ -185,6 +191,7 @@ impl FlightReport {
             degraded_frames: rec.degraded_frames,
             overruns,
             overruns_by_task: Default::default(),
+            stalls: None,
             latency_us: LatencyUs {
                 p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
                 p99: lat(rec.latency.value_at_quantile_ns(0.99) as f64),
@@ -265,6 +272,12 @@ impl FlightReport {
                 (Some(v), true) => v.to_string(),
                 (Some(v), false) => format!("{v} ({})", by_task.join(", ")),
             },
+        );
+        row(
+            "stalls",
+            self.stalls.map_or("n/a".into(), |v| {
+                format!("{v} (wall time over budget, CPU time within)")
+            }),
         );
         row(
             "latency",

@@ -1,7 +1,13 @@
 //! From the executive's frame records and the consumer's samples to the
 //! report: one time series per measured quantity, their percentiles, the
-//! counters (deadline misses, cycle slips, overruns) and the checks behind
-//! the overall `pass`.
+//! counters (deadline misses, cycle slips, overruns, stalls) and the checks
+//! behind the overall `pass`.
+//!
+//! A task's budget bounds its CPU time: an execution over it is an overrun
+//! and fails the "task executions over budget" check. An execution whose
+//! wall time exceeded the budget with its CPU time within is a stall (the
+//! platform kept the task from running): shown per task, never a check.
+//! Deadlines, the frame budget and the latencies stay wall-clock.
 
 use super::consumer::ConsumerOutput;
 use super::cyclictest::CyclictestReport;
@@ -12,6 +18,7 @@ use super::report::{
     TaskReport,
 };
 use anyhow::{Context, Result};
+use tunnel_executive::FrameRecord;
 use tunnel_timing::{HistogramBounds, LatencyHistogram, NS_PER_US, PercentilesUs};
 
 /// The limits a run is judged against (issue 6's goals by default).
@@ -114,7 +121,7 @@ pub fn series(exec: &ExecOutput, consumer: &ConsumerOutput) -> Vec<Series> {
     for (i, name) in exec.task_names.iter().enumerate() {
         out.push(mk(
             &format!("task_{name}"),
-            &format!("task {name} execution time"),
+            &format!("task {name} wall time (start to end)"),
             r.iter()
                 .filter_map(|f| {
                     f.task_ns
@@ -127,6 +134,37 @@ pub fn series(exec: &ExecOutput, consumer: &ConsumerOutput) -> Vec<Series> {
         ));
     }
     out
+}
+
+/// One task's budget counters over a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BudgetCounts {
+    /// Executions whose CPU time exceeded the budget.
+    pub overruns: u64,
+    /// Executions whose wall time exceeded the budget, CPU time within.
+    pub stalls: u64,
+    /// Largest CPU time of one execution, ns.
+    pub cpu_max_ns: u64,
+}
+
+/// Counts the overruns and stalls of task `i` (table order) against
+/// `budget_ns`. An execution recorded without its CPU time is judged on its
+/// wall time (counted as an overrun when over budget, never as a stall).
+pub fn budget_counts(records: &[FrameRecord], i: usize, budget_ns: u64) -> BudgetCounts {
+    let mut c = BudgetCounts::default();
+    for f in records {
+        let Some(wall) = f.task_ns.get(i).copied().flatten() else {
+            continue;
+        };
+        let cpu = f.task_cpu_ns.get(i).copied().flatten();
+        c.cpu_max_ns = c.cpu_max_ns.max(cpu.unwrap_or(0));
+        if cpu.unwrap_or(wall) > budget_ns {
+            c.overruns += 1;
+        } else if wall > budget_ns {
+            c.stalls += 1;
+        }
+    }
+    c
 }
 
 /// Everything the report is made of besides the frame records.
@@ -203,20 +241,19 @@ pub fn analyse(
             .iter()
             .find(|s| s.name == format!("task_{name}"))
             .with_context(|| format!("no series for task {name}"))?;
-        let overruns = s
-            .samples
-            .iter()
-            .filter(|(_, v)| *v > u64::from(budget_us) * NS_PER_US)
-            .count() as u64;
+        let c = budget_counts(recs, i, u64::from(budget_us) * NS_PER_US);
         tasks.push(TaskReport {
             name: name.clone(),
             budget_us,
             time_us: s.percentiles()?,
-            overruns,
-            pass: overruns == 0,
+            cpu_max_us: c.cpu_max_ns as f64 / NS_PER_US as f64,
+            overruns: c.overruns,
+            stalls: c.stalls,
+            pass: c.overruns == 0,
         });
     }
     let task_overruns: u64 = tasks.iter().map(|t| t.overruns).sum();
+    let stalls: u64 = tasks.iter().map(|t| t.stalls).sum();
     let release_jitter_us = get("release_jitter")?;
     let frame_time_us = get("frame_time")?;
     let processing_latency_us = get("processing_latency")?;
@@ -296,6 +333,7 @@ pub fn analyse(
         deadline_misses,
         cycle_slips,
         overruns: task_overruns + frame_overruns,
+        stalls,
         frame_budget_us: ctx.frame_budget_us,
         frame_overruns,
         release_jitter_us,
@@ -325,4 +363,47 @@ pub fn analyse(
         pass,
         files: Files::default(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(task0: Option<(u64, u64)>) -> FrameRecord {
+        let mut f = FrameRecord::default();
+        if let Some((wall, cpu)) = task0 {
+            f.task_ns[0] = Some(wall);
+            f.task_cpu_ns[0] = Some(cpu);
+        }
+        f
+    }
+
+    #[test]
+    fn cpu_time_over_budget_is_an_overrun_wall_time_alone_a_stall() {
+        // Budget 200 µs; (wall, cpu) in ns.
+        let recs = [
+            frame(Some((10_000, 9_000))),    // within
+            frame(Some((339_000, 12_000))),  // stall: the vCPU was held
+            frame(None),                     // did not run
+            frame(Some((250_000, 201_000))), // overrun
+            frame(Some((900_000, 600_000))), // overrun (and stalled: still an overrun)
+            frame(Some((200_000, 200_000))), // exactly at the budget
+        ];
+        let c = budget_counts(&recs, 0, 200_000);
+        assert_eq!(
+            c,
+            BudgetCounts {
+                overruns: 2,
+                stalls: 1,
+                cpu_max_ns: 600_000
+            }
+        );
+        // Another task index has no executions at all.
+        assert_eq!(budget_counts(&recs, 1, 1), BudgetCounts::default());
+        // Without its CPU time an execution is judged on its wall time.
+        let mut old = FrameRecord::default();
+        old.task_ns[0] = Some(300_000);
+        let c = budget_counts(&[old], 0, 200_000);
+        assert_eq!((c.overruns, c.stalls, c.cpu_max_ns), (1, 0, 0));
+    }
 }

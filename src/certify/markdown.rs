@@ -48,8 +48,8 @@ pub fn render(r: &CertifyReport) -> String {
     }
     let _ = writeln!(
         o,
-        "\nDeadline misses {}, cycle slips {}, budget overruns {} (of which frames over the {} µs frame budget: {}).\n",
-        r.deadline_misses, r.cycle_slips, r.overruns, r.frame_budget_us, r.frame_overruns
+        "\nDeadline misses {}, cycle slips {}, budget overruns {} (of which frames over the {} µs frame budget: {}); task stalls {} (wall time over budget, CPU time within: not a failure).\n",
+        r.deadline_misses, r.cycle_slips, r.overruns, r.frame_budget_us, r.frame_overruns, r.stalls
     );
 
     let rt = &r.rt;
@@ -144,13 +144,17 @@ pub fn render(r: &CertifyReport) -> String {
     let _ = writeln!(o, "\n## Tasks (µs)\n");
     let _ = writeln!(
         o,
-        "| task | budget | runs | p50 | p99 | p99.9 | p99.99 | max | overruns | result |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+        "Budgets bound each task's CPU time (execution time). Percentiles are wall time (response time). An overrun is CPU time over budget; a stall is wall time over budget with CPU time within (the platform kept the task from running), shown as evidence, not a failure.\n"
+    );
+    let _ = writeln!(
+        o,
+        "| task | budget | runs | p50 | p99 | p99.9 | p99.99 | max | cpu max | overruns | stalls | result |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"
     );
     for t in &r.tasks {
         let p = &t.time_us;
         let _ = writeln!(
             o,
-            "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} |",
+            "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} |",
             t.name,
             t.budget_us,
             p.count,
@@ -159,7 +163,9 @@ pub fn render(r: &CertifyReport) -> String {
             p.p999,
             p.p9999,
             p.max,
+            t.cpu_max_us,
             t.overruns,
+            t.stalls,
             if t.pass { "pass" } else { "**FAIL**" }
         );
     }

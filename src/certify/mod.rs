@@ -5,13 +5,13 @@
 //! setup of its configuration) as two processes that talk only over iceoryx2,
 //! plus a command consumer that waits on the command event and measures the
 //! IPC latency. The executive keeps one [`tunnel_executive::FrameRecord`] per
-//! frame (release, frame and task times, scan age, processing latency) and
-//! hands them over when it stops; [`analysis`] turns them into percentiles,
-//! counters and pass/fail checks, [`hlog_out`] into HdrHistogram interval
-//! logs, [`markdown`] and [`plot`] into the reviewer's evidence. Optionally a
-//! bounded background stressor ([`load`]) runs during the whole run, and
-//! `cyclictest` ([`cyclictest`]) measures the OS floor under the same
-//! priority, interval, duration and load afterwards.
+//! frame (release, frame time, task wall and CPU times, scan age, processing
+//! latency) and hands them over when it stops; [`analysis`] turns them into
+//! percentiles, counters and pass/fail checks, [`hlog_out`] into HdrHistogram
+//! interval logs, [`markdown`] and [`plot`] into the reviewer's evidence.
+//! Optionally a bounded background stressor ([`load`]) runs during the whole
+//! run, and `cyclictest` ([`cyclictest`]) measures the OS floor under the
+//! same priority, interval, duration and load afterwards.
 //!
 //! [`run::certify`] is the whole run; [`exec_child`] is the executive's
 //! process (a hidden role of `tunnel certify`).

@@ -66,12 +66,17 @@ pub struct TaskReport {
     pub name: String,
     /// Budget, µs.
     pub budget_us: u32,
-    /// Execution-time percentiles, µs (flattened: `p50`, `p99`, ...).
+    /// Wall-time (response-time) percentiles, µs (flattened: `p50`, `p99`, ...).
     #[serde(flatten)]
     pub time_us: PercentilesUs,
-    /// Executions over budget.
+    /// Largest CPU time (execution time) of one execution, µs.
+    pub cpu_max_us: f64,
+    /// Executions whose CPU time exceeded the budget.
     pub overruns: u64,
-    /// No execution exceeded the budget.
+    /// Executions whose wall time exceeded the budget while their CPU time
+    /// stayed within it (the platform kept the task from running; not a failure).
+    pub stalls: u64,
+    /// No execution's CPU time exceeded the budget.
     pub pass: bool,
 }
 
@@ -175,8 +180,12 @@ pub struct CertifyReport {
     pub deadline_misses: u64,
     /// Releases skipped because a frame ran past them.
     pub cycle_slips: u64,
-    /// Budget overruns: task executions over their budget plus frames over the frame budget.
+    /// Budget overruns: task executions whose CPU time exceeded their budget plus frames whose
+    /// wall time exceeded the frame budget.
     pub overruns: u64,
+    /// Task executions over their budget in wall time only (platform stalls; shown, not a
+    /// check).
+    pub stalls: u64,
     /// Frame budget, µs.
     pub frame_budget_us: u32,
     /// Frames over the frame budget.
@@ -191,7 +200,7 @@ pub struct CertifyReport {
     pub processing_latency_us: PercentilesUs,
     /// Command sent → received by the consumer, µs.
     pub ipc_latency_us: PercentilesUs,
-    /// Per task: execution-time percentiles, budget, pass.
+    /// Per task: wall-time percentiles, largest CPU time, budget, overruns, stalls, pass.
     pub tasks: Vec<TaskReport>,
     /// What the real-time setup obtained.
     pub rt: RtSection,

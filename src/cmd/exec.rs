@@ -113,6 +113,7 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         frames = summary.frames,
         hover = summary.hover_frames,
         overruns = summary.overruns,
+        stalls = summary.stalls,
         "executive stopped"
     );
     if let Some(path) = &args.summary {

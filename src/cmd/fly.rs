@@ -149,9 +149,10 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     report.scenario = flight.name.clone();
     report.speed_mps = args.speed;
     report.yaw_estimator = cfg.estimator.primary.name().to_string();
-    if let Some((total, by_task)) = read_overruns(&summary_path) {
-        report.overruns = Some(total);
-        report.overruns_by_task = by_task;
+    if let Some(counts) = read_overruns(&summary_path) {
+        report.overruns = Some(counts.overruns);
+        report.overruns_by_task = counts.overruns_by_task;
+        report.stalls = counts.stalls;
     }
     let _ = lap_len;
     println!("{}", report.table());
@@ -206,19 +207,34 @@ fn read_record(path: &Path) -> Result<(FlightReport, Vec<Row>)> {
     Ok((r.report, r.rows))
 }
 
-/// Total task overruns and the tasks that overran, from the executive's
-/// `--summary` JSON (`None` if it is missing or unreadable).
-fn read_overruns(path: &Path) -> Option<(u64, std::collections::BTreeMap<String, u64>)> {
+/// The budget counters of the executive's summary.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct ExecCounts {
+    /// Task executions whose CPU time exceeded their budget.
+    overruns: u64,
+    /// The same by task name, only the tasks that overran.
+    overruns_by_task: std::collections::BTreeMap<String, u64>,
+    /// Task executions over budget in wall time only (`None`: not in the summary).
+    stalls: Option<u64>,
+}
+
+/// Total task overruns, the tasks that overran and total stalls, from the
+/// executive's `--summary` JSON (`None` if it is missing or unreadable).
+fn read_overruns(path: &Path) -> Option<ExecCounts> {
     let text = std::fs::read_to_string(path).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let by_task = v["summary"]["tasks"]
+    let overruns_by_task = v["summary"]["tasks"]
         .as_array()
         .into_iter()
         .flatten()
         .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["overruns"].as_u64()?)))
         .filter(|(_, n)| *n > 0)
         .collect();
-    Some((v["summary"]["overruns"].as_u64()?, by_task))
+    Some(ExecCounts {
+        overruns: v["summary"]["overruns"].as_u64()?,
+        overruns_by_task,
+        stalls: v["summary"]["stalls"].as_u64(),
+    })
 }
 
 #[cfg(test)]
@@ -226,21 +242,26 @@ mod tests {
     use super::read_overruns;
 
     #[test]
-    fn overruns_are_read_by_task() {
+    fn overruns_are_read_by_task_and_stalls_in_total() {
         let dir = std::env::temp_dir().join(format!("fly-overruns-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("summary.json");
-        let json = r#"{"summary": {"overruns": 3, "tasks": [
-            {"name": "attitude", "overruns": 0},
-            {"name": "raster", "overruns": 1},
-            {"name": "cnn", "overruns": 2}]}}"#;
+        let json = r#"{"summary": {"overruns": 3, "stalls": 4, "tasks": [
+            {"name": "attitude", "overruns": 0, "stalls": 4},
+            {"name": "raster", "overruns": 1, "stalls": 0},
+            {"name": "cnn", "overruns": 2, "stalls": 0}]}}"#;
         std::fs::write(&path, json).unwrap();
-        let (total, by_task) = read_overruns(&path).unwrap();
-        assert_eq!(total, 3);
+        let c = read_overruns(&path).unwrap();
+        assert_eq!((c.overruns, c.stalls), (3, Some(4)));
         assert_eq!(
-            by_task.into_iter().collect::<Vec<_>>(),
+            c.overruns_by_task.into_iter().collect::<Vec<_>>(),
             [("cnn".to_string(), 2), ("raster".to_string(), 1)]
         );
+        // A summary without stalls still gives its overruns.
+        std::fs::write(&path, r#"{"summary": {"overruns": 0, "tasks": []}}"#).unwrap();
+        let c = read_overruns(&path).unwrap();
+        assert_eq!((c.overruns, c.stalls), (0, None));
+        assert!(c.overruns_by_task.is_empty());
         std::fs::write(&path, "not json").unwrap();
         assert!(read_overruns(&path).is_none());
         assert!(read_overruns(&dir.join("missing.json")).is_none());

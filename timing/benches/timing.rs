@@ -1,17 +1,26 @@
-//! Cost of the frame-path timing primitives: clock read, histogram record, budget stop,
-//! stopwatch.
+//! Cost of the frame-path timing primitives: clock reads (monotonic and thread CPU time),
+//! histogram record, budget start+stop (both clocks), stopwatch.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use tunnel_timing::{BudgetTable, HistogramBounds, LatencyHistogram, Stopwatch, now_ns};
+use tunnel_timing::{
+    BudgetTable, ExecutionTimer, HistogramBounds, LatencyHistogram, Stopwatch, now_ns,
+    thread_cpu_ns,
+};
 
 fn clock(c: &mut Criterion) {
     c.bench_function("now_ns (clock_gettime MONOTONIC)", |b| {
         b.iter(|| black_box(now_ns()))
     });
+    c.bench_function("thread_cpu_ns (clock_gettime THREAD_CPUTIME_ID)", |b| {
+        b.iter(|| black_box(thread_cpu_ns()))
+    });
     c.bench_function("stopwatch start+elapsed", |b| {
         b.iter(|| black_box(Stopwatch::start().elapsed_ns()))
+    });
+    c.bench_function("ExecutionTimer start+stop (wall + CPU)", |b| {
+        b.iter(|| black_box(ExecutionTimer::start().stop()))
     });
 }
 

@@ -1,25 +1,45 @@
-//! The per-task budget table: each task's worst-case budget, its execution-time histogram and
-//! its overrun counters (total and consecutive, as the executive's watchdog needs "over budget
-//! on K consecutive frames").
+//! The per-task budget table: each task's worst-case execution-time budget, its measured
+//! times and its overrun counters (total and consecutive, as the executive's watchdog needs
+//! "over budget on K consecutive frames").
+//!
+//! A budget bounds the task's *execution time*: the CPU time its thread consumed
+//! (`CLOCK_THREAD_CPUTIME_ID`, see [`crate::cputime`]), as in AUTOSAR OS timing protection
+//! and POSIX execution-time clocks. Each execution is recorded with both clocks:
+//!
+//! - **overrun**: CPU time > budget — the task itself ran too long. Overruns feed the
+//!   consecutive counter the watchdog reads ([`BudgetTable::over_budget_for`]) and a task's
+//!   `pass`.
+//! - **stall**: wall time > budget while CPU time ≤ budget — the platform (preemption, a
+//!   blocked call, a hypervisor stall of the vCPU) kept the task from running. Counted as
+//!   evidence, not a failure of the task.
+//!
+//! The histogram holds wall times (the task's response time, what reports and certification
+//! show as its percentiles); the largest CPU time is kept beside it. Deadlines and the frame
+//! budget are wall-clock checks made by the executive, not here.
 //!
 //! The table is filled before the first frame ([`BudgetTable::add`] allocates the task's
-//! histogram); timing a task each frame ([`BudgetTable::start`] / [`BudgetTable::stop`] or
-//! [`BudgetTable::record`]) never allocates.
+//! histogram); timing a task each frame ([`BudgetTable::start`] / [`BudgetTable::stop`],
+//! [`BudgetTable::time`], or [`BudgetTable::record`] with a measured [`ExecutionTime`])
+//! never allocates.
 //!
 //! ```
-//! use tunnel_timing::{BudgetTable, HistogramBounds};
+//! use tunnel_timing::{BudgetTable, ExecutionTime, HistogramBounds};
 //! let mut table = BudgetTable::new(HistogramBounds::default());
 //! let fusion = table.add("fusion", 500).unwrap();
 //! let timer = table.start(fusion);
 //! // ... run fusion ...
 //! let rec = table.stop(timer).unwrap();
-//! assert_eq!(rec.overrun, rec.elapsed_ns > 500_000);
+//! assert_eq!(rec.overrun, rec.time.cpu_ns > 500_000);
 //! assert_eq!(table.stats(fusion).unwrap().histogram.count(), 1);
+//!
+//! // 900 µs of wall time of which 40 µs executing: the platform stalled it.
+//! let rec = table.record(fusion, ExecutionTime { wall_ns: 900_000, cpu_ns: 40_000 }).unwrap();
+//! assert!(rec.stall && !rec.overrun);
 //! ```
 
 use crate::clock::NS_PER_US;
+use crate::cputime::{ExecutionTime, ExecutionTimer};
 use crate::histogram::{HistogramBounds, HistogramCreateError, LatencyHistogram, PercentilesUs};
-use crate::stopwatch::Stopwatch;
 
 /// Most tasks one table holds.
 pub const MAX_TASKS: usize = 16;
@@ -41,18 +61,23 @@ impl TaskId {
 pub struct TaskStats {
     /// Task name (paper order: fusion, raster, inference, ...).
     pub name: &'static str,
-    /// Worst-case execution-time budget, µs.
+    /// Worst-case execution-time (CPU-time) budget, µs.
     pub budget_us: u32,
-    /// Execution times, ns.
+    /// Wall times (start to end, the task's response time), ns.
     pub histogram: LatencyHistogram,
-    /// Executions that took longer than the budget.
+    /// Largest CPU time of one execution, ns.
+    pub cpu_max_ns: u64,
+    /// Executions whose CPU time exceeded the budget.
     pub overruns: u64,
-    /// Overruns in a row up to the latest execution (0 after an execution within budget).
+    /// Executions whose wall time exceeded the budget while their CPU time stayed within it
+    /// (the platform kept the task from running).
+    pub stalls: u64,
+    /// CPU overruns in a row up to the latest execution (0 after one within budget).
     pub consecutive_overruns: u32,
     /// Longest run of consecutive overruns seen.
     pub max_consecutive_overruns: u32,
-    /// Latest execution time, ns.
-    pub last_ns: u64,
+    /// Wall and CPU time of the latest execution, ns.
+    pub last: ExecutionTime,
 }
 
 impl TaskStats {
@@ -68,10 +93,13 @@ impl TaskStats {
 pub struct TaskRecord {
     /// Which task.
     pub task: TaskId,
-    /// Its execution time, ns.
-    pub elapsed_ns: u64,
-    /// It took longer than its budget.
+    /// Its wall and CPU time, ns.
+    pub time: ExecutionTime,
+    /// Its CPU time exceeded the budget.
     pub overrun: bool,
+    /// Its wall time exceeded the budget, its CPU time did not (never together with
+    /// `overrun`).
+    pub stall: bool,
     /// Overruns in a row including this one (0 if this one was within budget).
     pub consecutive_overruns: u32,
 }
@@ -81,7 +109,7 @@ pub struct TaskRecord {
 #[must_use = "pass the timer to BudgetTable::stop to record the task"]
 pub struct TaskTimer {
     task: TaskId,
-    stopwatch: Stopwatch,
+    timer: ExecutionTimer,
 }
 
 impl TaskTimer {
@@ -117,22 +145,27 @@ pub enum BudgetRecordError {
     UnknownTask(TaskId),
 }
 
-/// Per-task summary for reports (percentiles in µs). In JSON the percentiles are flattened
-/// beside `budget_us` and `pass`: `{"name", "budget_us", "count", "p50", ..., "max", "pass"}`.
+/// Per-task summary for reports (µs). In JSON the wall-time percentiles are flattened beside
+/// the counters: `{"name", "budget_us", "count", "p50", ..., "max", "cpu_max_us", "overruns",
+/// "stalls", "max_consecutive_overruns", "pass"}`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct TaskSummary {
     /// Task name.
     pub name: &'static str,
     /// Budget, µs.
     pub budget_us: u32,
-    /// Execution-time percentiles, µs.
+    /// Wall-time (response-time) percentiles, µs.
     #[serde(flatten)]
     pub time_us: PercentilesUs,
-    /// Executions over budget.
+    /// Largest CPU time of one execution, µs.
+    pub cpu_max_us: f64,
+    /// Executions whose CPU time exceeded the budget.
     pub overruns: u64,
+    /// Executions over budget in wall time only (platform stalls, see [`TaskStats::stalls`]).
+    pub stalls: u64,
     /// Longest run of consecutive overruns.
     pub max_consecutive_overruns: u32,
-    /// No execution exceeded the budget.
+    /// No execution's CPU time exceeded the budget (stalls do not fail a task).
     pub pass: bool,
 }
 
@@ -168,10 +201,12 @@ impl BudgetTable {
             name,
             budget_us,
             histogram: LatencyHistogram::new(self.bounds)?,
+            cpu_max_ns: 0,
             overruns: 0,
+            stalls: 0,
             consecutive_overruns: 0,
             max_consecutive_overruns: 0,
-            last_ns: 0,
+            last: ExecutionTime::default(),
         };
         self.tasks
             .push(stats)
@@ -200,22 +235,24 @@ impl BudgetTable {
             .map(TaskId)
     }
 
-    /// Starts timing `task` now.
+    /// Starts timing `task` now, on both clocks of the calling thread (stop it on the same
+    /// thread).
     #[inline]
     pub fn start(&self, task: TaskId) -> TaskTimer {
         TaskTimer {
             task,
-            stopwatch: Stopwatch::start(),
+            timer: ExecutionTimer::start(),
         }
     }
 
-    /// Stops `timer` and records the elapsed time. Frame path: no allocation.
+    /// Stops `timer` and records the execution's wall and CPU time. Frame path: no
+    /// allocation.
     #[inline]
     pub fn stop(&mut self, timer: TaskTimer) -> Result<TaskRecord, BudgetRecordError> {
-        self.record(timer.task, timer.stopwatch.elapsed_ns())
+        self.record(timer.task, timer.timer.stop())
     }
 
-    /// Times `f` as an execution of `task`.
+    /// Times `f` as an execution of `task` (start, `f`, stop).
     #[inline]
     pub fn time<R>(
         &mut self,
@@ -227,20 +264,27 @@ impl BudgetTable {
         self.stop(t).map(|rec| (r, rec))
     }
 
-    /// Records one execution of `task` that took `elapsed_ns`, updating its histogram and
-    /// overrun counters. Frame path: no allocation.
+    /// Records one execution of `task` measured as `time` (wall and CPU ns), updating its
+    /// histogram (wall time), largest CPU time and overrun (CPU time > budget) and stall
+    /// (wall time > budget ≥ CPU time) counters. Frame path: no allocation.
     pub fn record(
         &mut self,
         task: TaskId,
-        elapsed_ns: u64,
+        time: ExecutionTime,
     ) -> Result<TaskRecord, BudgetRecordError> {
         let t = self
             .tasks
             .get_mut(task.index())
             .ok_or(BudgetRecordError::UnknownTask(task))?;
-        t.histogram.record(elapsed_ns);
-        t.last_ns = elapsed_ns;
-        let overrun = elapsed_ns > t.budget_ns();
+        t.histogram.record(time.wall_ns);
+        t.cpu_max_ns = t.cpu_max_ns.max(time.cpu_ns);
+        t.last = time;
+        let budget_ns = t.budget_ns();
+        let overrun = time.cpu_ns > budget_ns;
+        let stall = !overrun && time.wall_ns > budget_ns;
+        if stall {
+            t.stalls = t.stalls.saturating_add(1);
+        }
         if overrun {
             t.overruns = t.overruns.saturating_add(1);
             t.consecutive_overruns = t.consecutive_overruns.saturating_add(1);
@@ -250,8 +294,9 @@ impl BudgetTable {
         }
         Ok(TaskRecord {
             task,
-            elapsed_ns,
+            time,
             overrun,
+            stall,
             consecutive_overruns: t.consecutive_overruns,
         })
     }
@@ -270,9 +315,9 @@ impl BudgetTable {
             .map(|(i, t)| (TaskId(i as u8), t))
     }
 
-    /// The first task (in table order) that is over budget on at least `k` consecutive
-    /// executions, with its current count — the watchdog's "overrun on K frames" check.
-    /// `k == 0` is treated as 1.
+    /// The first task (in table order) whose CPU time is over budget on at least `k`
+    /// consecutive executions, with its current count — the watchdog's "overrun on K frames"
+    /// check (stalls do not count). `k == 0` is treated as 1.
     pub fn over_budget_for(&self, k: u32) -> Option<(TaskId, u32)> {
         let k = k.max(1);
         self.iter()
@@ -280,21 +325,30 @@ impl BudgetTable {
             .map(|(id, t)| (id, t.consecutive_overruns))
     }
 
-    /// Total overruns over all tasks.
+    /// Total overruns (CPU time over budget) over all tasks.
     pub fn total_overruns(&self) -> u64 {
         self.tasks
             .iter()
             .fold(0u64, |a, t| a.saturating_add(t.overruns))
     }
 
+    /// Total stalls (wall time over budget, CPU time within) over all tasks.
+    pub fn total_stalls(&self) -> u64 {
+        self.tasks
+            .iter()
+            .fold(0u64, |a, t| a.saturating_add(t.stalls))
+    }
+
     /// Clears histograms and counters of every task, keeping tasks and budgets (no allocation).
     pub fn reset(&mut self) {
         for t in self.tasks.iter_mut() {
             t.histogram.reset();
+            t.cpu_max_ns = 0;
             t.overruns = 0;
+            t.stalls = 0;
             t.consecutive_overruns = 0;
             t.max_consecutive_overruns = 0;
-            t.last_ns = 0;
+            t.last = ExecutionTime::default();
         }
     }
 
@@ -304,7 +358,9 @@ impl BudgetTable {
             name: t.name,
             budget_us: t.budget_us,
             time_us: t.histogram.summary(),
+            cpu_max_us: t.cpu_max_ns as f64 / NS_PER_US as f64,
             overruns: t.overruns,
+            stalls: t.stalls,
             max_consecutive_overruns: t.max_consecutive_overruns,
             pass: t.overruns == 0,
         })
@@ -314,12 +370,21 @@ impl BudgetTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cputime::spin_cpu;
 
     fn table() -> (BudgetTable, TaskId, TaskId) {
         let mut t = BudgetTable::new(HistogramBounds::default());
         let a = t.add("fusion", 100).unwrap();
         let b = t.add("raster", 50).unwrap();
         (t, a, b)
+    }
+
+    /// An execution that ran (CPU time = wall time) for `ns`.
+    fn ran(ns: u64) -> ExecutionTime {
+        ExecutionTime {
+            wall_ns: ns,
+            cpu_ns: ns,
+        }
     }
 
     #[test]
@@ -347,15 +412,18 @@ mod tests {
         let pattern = [50_000, 150_000, 100_001, 200_000, 100_000, 300_000];
         let expect_consec = [0, 1, 2, 3, 0, 1];
         for (ns, want) in pattern.into_iter().zip(expect_consec) {
-            let r = t.record(a, ns).unwrap();
+            let r = t.record(a, ran(ns)).unwrap();
             assert_eq!(r.consecutive_overruns, want, "at {ns} ns");
             assert_eq!(r.overrun, want > 0);
+            assert!(!r.stall);
         }
         let s = t.stats(a).unwrap();
         assert_eq!(s.overruns, 4);
+        assert_eq!(s.stalls, 0);
         assert_eq!(s.max_consecutive_overruns, 3);
         assert_eq!(s.consecutive_overruns, 1);
         assert_eq!(s.histogram.count(), 6);
+        assert_eq!(s.cpu_max_ns, 300_000);
         // raster untouched.
         assert_eq!(t.stats(b).unwrap().overruns, 0);
         assert_eq!(t.total_overruns(), 4);
@@ -366,23 +434,93 @@ mod tests {
         assert_eq!(json["name"], "fusion");
         assert_eq!(json["budget_us"], 100);
         assert_eq!(json["pass"], false);
+        assert_eq!(json["overruns"], 4);
+        assert_eq!(json["stalls"], 0);
         assert!((json["max"].as_f64().unwrap() - 300.0).abs() < 0.5);
+        assert_eq!(json["cpu_max_us"].as_f64(), Some(300.0));
+    }
+
+    #[test]
+    fn wall_over_budget_with_cpu_within_is_a_stall_not_an_overrun() {
+        let (mut t, a, b) = table();
+        // fusion, budget 100 µs: (wall, cpu) → (overrun, stall).
+        let cases = [
+            ((50_000, 50_000), (false, false)),    // within on both clocks
+            ((339_000, 10_000), (false, true)),    // stalled: the platform held it
+            ((100_001, 100_000), (false, true)),   // CPU exactly at the budget
+            ((150_000, 100_001), (true, false)),   // executed too long
+            ((5_000_000, 150_000), (true, false)), // executed too long and stalled
+            ((100_000, 100_000), (false, false)),  // at the budget on both
+        ];
+        for ((wall_ns, cpu_ns), (overrun, stall)) in cases {
+            let r = t.record(a, ExecutionTime { wall_ns, cpu_ns }).unwrap();
+            assert_eq!((r.overrun, r.stall), (overrun, stall), "{wall_ns}/{cpu_ns}");
+            assert_eq!(r.time, ExecutionTime { wall_ns, cpu_ns });
+        }
+        let s = t.stats(a).unwrap();
+        assert_eq!((s.overruns, s.stalls), (2, 2));
+        assert_eq!(s.cpu_max_ns, 150_000);
+        assert_eq!(
+            s.last,
+            ExecutionTime {
+                wall_ns: 100_000,
+                cpu_ns: 100_000
+            }
+        );
+        // The histogram holds the wall times.
+        assert_eq!(s.histogram.count(), 6);
+        assert!(s.histogram.max_ns() >= 5_000_000);
+        // Stalls alone never fail a task nor build up a consecutive count.
+        for _ in 0..5 {
+            let r = t
+                .record(
+                    b,
+                    ExecutionTime {
+                        wall_ns: 1_000_000,
+                        cpu_ns: 1_000,
+                    },
+                )
+                .unwrap();
+            assert_eq!(r.consecutive_overruns, 0);
+        }
+        assert_eq!(t.over_budget_for(1), None);
+        let sb = t.summary(b).unwrap();
+        assert!(sb.pass);
+        assert_eq!((sb.overruns, sb.stalls), (0, 5));
+        assert!((sb.cpu_max_us - 1.0).abs() < 1e-9);
+        assert!(sb.time_us.max >= 999.0);
+        assert_eq!(t.total_stalls(), 7);
+        assert_eq!(t.total_overruns(), 2);
+        t.reset();
+        assert_eq!((t.total_stalls(), t.total_overruns()), (0, 0));
+        assert_eq!(t.stats(a).unwrap().cpu_max_ns, 0);
     }
 
     #[test]
     fn watchdog_query_finds_k_consecutive() {
         let (mut t, a, b) = table();
         for _ in 0..2 {
-            t.record(a, 1_000_000).unwrap();
+            t.record(a, ran(1_000_000)).unwrap();
         }
         for _ in 0..3 {
-            t.record(b, 1_000_000).unwrap();
+            t.record(b, ran(1_000_000)).unwrap();
         }
         assert_eq!(t.over_budget_for(3), Some((b, 3)));
         assert_eq!(t.over_budget_for(2), Some((a, 2)));
         assert_eq!(t.over_budget_for(4), None);
-        t.record(b, 1).unwrap();
+        t.record(b, ran(1)).unwrap();
         assert_eq!(t.over_budget_for(3), None);
+        // A stall between overruns breaks the run: the task did not execute too long.
+        t.record(
+            a,
+            ExecutionTime {
+                wall_ns: 1_000_000,
+                cpu_ns: 1,
+            },
+        )
+        .unwrap();
+        t.record(a, ran(1_000_000)).unwrap();
+        assert_eq!(t.over_budget_for(2), None);
         t.reset();
         assert_eq!(t.total_overruns(), 0);
         assert_eq!(t.over_budget_for(1), None);
@@ -393,15 +531,15 @@ mod tests {
         let (mut t, _, _) = table();
         let other = TaskId(9);
         assert_eq!(
-            t.record(other, 1),
+            t.record(other, ran(1)),
             Err(BudgetRecordError::UnknownTask(other))
         );
         assert!(t.stats(other).is_none());
     }
 
     #[test]
-    fn timer_measures_real_time() {
-        let (mut t, a, _) = table();
+    fn a_sleeping_task_stalls_and_a_spinning_task_overruns() {
+        let (mut t, a, _) = table(); // fusion: 100 µs budget
         let (v, rec) = t
             .time(a, || {
                 std::thread::sleep(std::time::Duration::from_micros(300));
@@ -409,7 +547,19 @@ mod tests {
             })
             .unwrap();
         assert_eq!(v, 7);
-        assert!(rec.elapsed_ns >= 300_000);
-        assert!(rec.overrun); // 300 µs > 100 µs budget
+        assert!(rec.time.wall_ns >= 300_000, "{rec:?}");
+        assert!(rec.time.cpu_ns < 100_000, "sleeping executed {rec:?}");
+        assert!(rec.stall && !rec.overrun, "{rec:?}");
+
+        let timer = t.start(a);
+        assert_eq!(timer.task(), a);
+        spin_cpu(300_000);
+        let rec = t.stop(timer).unwrap();
+        assert!(rec.time.cpu_ns >= 300_000, "{rec:?}");
+        assert!(rec.time.wall_ns + 1_000 >= rec.time.cpu_ns, "{rec:?}");
+        assert!(rec.overrun && !rec.stall, "{rec:?}");
+        let s = t.stats(a).unwrap();
+        assert_eq!((s.overruns, s.stalls, s.consecutive_overruns), (1, 1, 1));
+        assert!(s.cpu_max_ns >= 300_000);
     }
 }

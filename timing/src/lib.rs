@@ -1,11 +1,13 @@
-//! Timing for the 60 Hz executive: the monotonic clock, periodic release on absolute
-//! deadlines, the per-task budget table, allocation-free HdrHistogram recorders with
+//! Timing for the 60 Hz executive: the monotonic clock and the thread CPU-time clock,
+//! periodic release on absolute deadlines, the per-task budget table (execution-time
+//! budgets, with wall-time evidence beside them), allocation-free HdrHistogram recorders with
 //! percentile summaries and `.hlog` interval logs, and the real-time setup of the frame
 //! thread (SCHED_FIFO, affinity, mlockall, timer slack).
 //!
-//! Everything a frame calls — [`now_ns`], [`PeriodicRelease::wait_next`],
-//! [`BudgetTable::start`]/[`BudgetTable::stop`], [`LatencyHistogram::record`],
-//! [`IntervalSeries::record`], [`Stopwatch`] — never allocates and never panics
+//! Everything a frame calls — [`now_ns`], [`thread_cpu_ns`], [`ExecutionTimer`],
+//! [`PeriodicRelease::wait_next`], [`BudgetTable::start`]/[`BudgetTable::stop`],
+//! [`LatencyHistogram::record`], [`IntervalSeries::record`], [`Stopwatch`] — never
+//! allocates and never panics
 //! (`tests/alloc.rs` proves the allocation part with a counting allocator). Setup
 //! ([`rt::apply`], `BudgetTable::add`, histogram creation) and reporting allocate and run
 //! before or after the frames.
@@ -34,7 +36,8 @@
 //!     budgets.stop(t)?;
 //!     let (_cmd, rec) = budgets.time(control, || points * 0.5)?;
 //!     if budgets.over_budget_for(3).is_some() { /* watchdog: Degraded / Hover */ }
-//!     let _ = (rel.missed, rec.overrun);       // cycle slips, overrun flag
+//!     // cycle slips; CPU time over budget; wall time over budget with CPU time within.
+//!     let _ = (rel.missed, rec.overrun, rec.stall);
 //! }
 //!
 //! assert_eq!(jitter.count(), 5);
@@ -46,6 +49,7 @@
 
 pub mod budget;
 pub mod clock;
+pub mod cputime;
 pub mod histogram;
 pub mod hlog;
 pub mod interval;
@@ -58,6 +62,7 @@ pub use budget::{
     TaskSummary, TaskTimer,
 };
 pub use clock::{NS_PER_MS, NS_PER_S, NS_PER_US, now_ns};
+pub use cputime::{ExecutionTime, ExecutionTimer, thread_cpu_ns};
 pub use histogram::{HistogramBounds, HistogramCreateError, LatencyHistogram, PercentilesUs};
 pub use hlog::{HlogFile, HlogInterval, HlogReadError, HlogWriteError, HlogWriter, read_hlog};
 pub use interval::{IntervalSeries, IntervalSeriesCreateError};

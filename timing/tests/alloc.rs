@@ -5,8 +5,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use tunnel_timing::{
-    BudgetTable, HistogramBounds, IntervalSeries, LatencyHistogram, NS_PER_MS, NS_PER_S,
-    PeriodicRelease, Stopwatch, now_ns,
+    BudgetTable, ExecutionTime, ExecutionTimer, HistogramBounds, IntervalSeries, LatencyHistogram,
+    NS_PER_MS, NS_PER_S, PeriodicRelease, Stopwatch, now_ns, thread_cpu_ns,
 };
 
 struct Counting;
@@ -63,6 +63,7 @@ fn frame_path_never_allocates() {
     let before = ALLOCS.load(Ordering::SeqCst);
     let mut x: u64 = 1;
     let mut slips = 0;
+    let (mut cpu_sum, mut last_cpu) = (0u64, 0u64);
     for i in 0..20_000u64 {
         x = x
             .wrapping_mul(6364136223846793005)
@@ -72,11 +73,25 @@ fn frame_path_never_allocates() {
         saturating.record(v);
         series.record(start + i * 1_000, v);
         let sw = Stopwatch::start();
+        let both = ExecutionTimer::start();
         let t = table.start(a);
         let _ = table.stop(t).unwrap();
-        let _ = table.record(b, v % 5_000).unwrap();
+        let _ = table.time(a, || x.count_ones()).unwrap();
+        // control (1 µs budget): alternately an overrun (CPU) and a stall (wall only).
+        let cpu_ns = if i % 2 == 0 { v % 5_000 } else { 0 };
+        let _ = table
+            .record(
+                b,
+                ExecutionTime {
+                    wall_ns: v % 5_000,
+                    cpu_ns,
+                },
+            )
+            .unwrap();
         let _ = table.over_budget_for(3);
         let _ = sw.elapsed_ns();
+        cpu_sum = cpu_sum.wrapping_add(both.stop().cpu_ns);
+        last_cpu = thread_cpu_ns();
         if i % 2_000 == 0 {
             // A few real sleeps on the absolute-deadline clock (kept short).
             slips += release.wait_next().missed;
@@ -84,6 +99,7 @@ fn frame_path_never_allocates() {
     }
     let s = hist.summary();
     let _ = table.summary(a);
+    let _ = (table.total_overruns(), table.total_stalls());
     hist.add(&other);
     hist.reset();
     let after = ALLOCS.load(Ordering::SeqCst);
@@ -102,8 +118,10 @@ fn frame_path_never_allocates() {
     );
     assert_eq!(saturating.count(), 20_000);
     assert_eq!(series.total().count(), 20_000);
-    assert_eq!(table.stats(a).unwrap().histogram.count(), 20_000);
+    assert_eq!(table.stats(a).unwrap().histogram.count(), 40_000);
     assert!(table.stats(b).unwrap().overruns > 0);
+    assert!(table.stats(b).unwrap().stalls > 0);
+    assert!(cpu_sum > 0 && last_cpu > 0, "the CPU clock was read");
     let _ = slips;
     let _ = NS_PER_S;
 }
