@@ -34,6 +34,8 @@ enum Command {
     EvalYaw(cmd::eval_yaw::EvalYawArgs),
     /// Jitter and latency certification run: executive against the real-time plant, evidence files.
     Certify(cmd::certify::CertifyArgs),
+    /// Measure platform noise: how often a busy thread is held off the CPU, and how much of it is charged to its CPU time.
+    Noise(cmd::noise::NoiseArgs),
 }
 
 fn main() -> Result<()> {
@@ -53,5 +55,6 @@ fn main() -> Result<()> {
         Command::Train(a) => cmd::train::run(&a),
         Command::EvalYaw(a) => cmd::eval_yaw::run(&a),
         Command::Certify(a) => cmd::certify::run(&a),
+        Command::Noise(a) => cmd::noise::run(&a),
     }
 }

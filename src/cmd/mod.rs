@@ -6,5 +6,6 @@ pub mod eval_yaw;
 pub mod exec;
 pub mod fly;
 pub mod r#gen;
+pub mod noise;
 pub mod sim;
 pub mod train;

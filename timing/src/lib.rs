@@ -53,6 +53,7 @@ pub mod cputime;
 pub mod histogram;
 pub mod hlog;
 pub mod interval;
+pub mod noise;
 pub mod release;
 pub mod rt;
 pub mod stopwatch;
