@@ -77,6 +77,10 @@ pub struct FlightReport {
     /// task from running. Evidence, not an overrun (from the executive's summary).
     #[serde(default)]
     pub stalls: Option<u64>,
+    /// The longest CPU time of each task that overran, µs (how far over its
+    /// budget the worst execution went).
+    #[serde(default)]
+    pub overrun_cpu_max_us: std::collections::BTreeMap<String, f64>,
     /// Scan published → its command received by the plant (wall clock,
     /// lock-step runs; null in real time), µs.
     pub latency_us: LatencyUs,
@@ -192,6 +196,7 @@ impl FlightReport {
             overruns,
             overruns_by_task: Default::default(),
             stalls: None,
+            overrun_cpu_max_us: Default::default(),
             latency_us: LatencyUs {
                 p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
                 p99: lat(rec.latency.value_at_quantile_ns(0.99) as f64),

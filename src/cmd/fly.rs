@@ -153,6 +153,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         report.overruns = Some(counts.overruns);
         report.overruns_by_task = counts.overruns_by_task;
         report.stalls = counts.stalls;
+        report.overrun_cpu_max_us = counts.overrun_cpu_max_us;
     }
     let _ = lap_len;
     println!("{}", report.table());
@@ -208,7 +209,7 @@ fn read_record(path: &Path) -> Result<(FlightReport, Vec<Row>)> {
 }
 
 /// The budget counters of the executive's summary.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 struct ExecCounts {
     /// Task executions whose CPU time exceeded their budget.
     overruns: u64,
@@ -216,6 +217,8 @@ struct ExecCounts {
     overruns_by_task: std::collections::BTreeMap<String, u64>,
     /// Task executions over budget in wall time only (`None`: not in the summary).
     stalls: Option<u64>,
+    /// The longest CPU time of each task that overran, µs.
+    overrun_cpu_max_us: std::collections::BTreeMap<String, f64>,
 }
 
 /// Total task overruns, the tasks that overran and total stalls, from the
@@ -229,8 +232,16 @@ fn read_overruns(path: &Path) -> Option<ExecCounts> {
         .flatten()
         .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["overruns"].as_u64()?)))
         .filter(|(_, n)| *n > 0)
+        .collect::<std::collections::BTreeMap<String, u64>>();
+    let overrun_cpu_max_us = v["summary"]["tasks"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["cpu_max_us"].as_f64()?)))
+        .filter(|(name, _)| overruns_by_task.contains_key(name))
         .collect();
     Some(ExecCounts {
+        overrun_cpu_max_us,
         overruns: v["summary"]["overruns"].as_u64()?,
         overruns_by_task,
         stalls: v["summary"]["stalls"].as_u64(),
@@ -248,14 +259,18 @@ mod tests {
         let path = dir.join("summary.json");
         let json = r#"{"summary": {"overruns": 3, "stalls": 4, "tasks": [
             {"name": "attitude", "overruns": 0, "stalls": 4},
-            {"name": "raster", "overruns": 1, "stalls": 0},
-            {"name": "cnn", "overruns": 2, "stalls": 0}]}}"#;
+            {"name": "raster", "overruns": 1, "stalls": 0, "cpu_max_us": 250.5},
+            {"name": "cnn", "overruns": 2, "stalls": 0, "cpu_max_us": 1600.0}]}}"#;
         std::fs::write(&path, json).unwrap();
         let c = read_overruns(&path).unwrap();
         assert_eq!((c.overruns, c.stalls), (3, Some(4)));
         assert_eq!(
             c.overruns_by_task.into_iter().collect::<Vec<_>>(),
             [("cnn".to_string(), 2), ("raster".to_string(), 1)]
+        );
+        assert_eq!(
+            c.overrun_cpu_max_us.into_iter().collect::<Vec<_>>(),
+            [("cnn".to_string(), 1600.0), ("raster".to_string(), 250.5)]
         );
         // A summary without stalls still gives its overruns.
         std::fs::write(&path, r#"{"summary": {"overruns": 0, "tasks": []}}"#).unwrap();
