@@ -11,6 +11,17 @@ fn tunnel() -> Command {
     Command::new(env!("CARGO_BIN_EXE_tunnel"))
 }
 
+/// The check called `name` in a certify report.
+fn check(r: &serde_json::Value, name: &str) -> serde_json::Value {
+    r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no check {name:?}"))
+        .clone()
+}
+
 fn scratch(test: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("certify-test-{}-{test}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -152,13 +163,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         r["overruns"].as_u64().unwrap(),
         sum("overruns") + r["frame_overruns"].as_u64().unwrap()
     );
-    let budget_check = r["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["name"] == "task executions over budget")
-        .unwrap()
-        .clone();
+    let budget_check = check(&r, "task executions over budget");
     assert_eq!(
         budget_check["value"].as_f64().unwrap(),
         sum("overruns") as f64
@@ -369,13 +374,7 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
     );
     assert!(fusion["cpu_max_us"].as_f64().unwrap() > 1.0, "{fusion}");
     assert!(r["overruns"].as_u64().unwrap() >= fusion["overruns"].as_u64().unwrap());
-    let budget_check = r["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["name"] == "task executions over budget")
-        .unwrap()
-        .clone();
+    let budget_check = check(&r, "task executions over budget");
     assert_eq!(budget_check["pass"], false);
 
     let rt = &r["rt"];

@@ -433,20 +433,11 @@ mod tests {
             .unwrap();
         let data = vm.data().lock().unwrap();
         for (name, var) in data.iter() {
-            let g1: Vec<f32> = gs
-                .get(var.as_tensor())
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .to_vec1()
-                .unwrap();
-            let g2: Vec<f32> = gd
-                .get(var.as_tensor())
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .to_vec1()
-                .unwrap();
+            let of = |g: &candle_core::backprop::GradStore| -> Vec<f32> {
+                let t = g.get(var.as_tensor()).unwrap();
+                t.flatten_all().unwrap().to_vec1().unwrap()
+            };
+            let (g1, g2) = (of(&gs), of(&gd));
             let scale = g2.iter().fold(0f32, |m, v| m.max(v.abs()));
             assert!(scale > 0.0, "{name}: zero gradient");
             for (u, v) in g1.iter().zip(&g2) {
