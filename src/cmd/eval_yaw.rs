@@ -70,6 +70,12 @@ pub struct EvalReport {
     pub cnn: Errors,
     /// The geometric estimator.
     pub geometric: Errors,
+    /// The CNN measured against the geometric estimate instead of the label
+    /// (poses where both gave one): how far the two independent estimators
+    /// disagree. Much smaller than either one's error means both read the
+    /// walls alike and the label (the generator's smooth axis) is what they
+    /// miss.
+    pub cnn_vs_geometric: Errors,
 }
 
 fn errors(pairs: &[(f64, f64)]) -> Errors {
@@ -163,13 +169,25 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     }
     let cnn = errors(&rows.iter().map(|r| (r.1, r.5)).collect::<Vec<_>>());
     let geometric = errors(&rows.iter().map(|r| (r.1, r.6)).collect::<Vec<_>>());
+    let cnn_vs_geometric = errors(
+        &rows
+            .iter()
+            .filter(|r| r.6.is_finite())
+            .map(|r| (r.6, r.5))
+            .collect::<Vec<_>>(),
+    );
     let report = EvalReport {
         tunnel: name,
         samples: rows.len(),
         cnn,
         geometric,
+        cnn_vs_geometric,
     };
-    for (n, e) in [("cnn", &report.cnn), ("geometric", &report.geometric)] {
+    for (n, e) in [
+        ("cnn", &report.cnn),
+        ("geometric", &report.geometric),
+        ("cnn−geo", &report.cnn_vs_geometric),
+    ] {
         println!(
             "{n:<10} rmse {:.2}°  max {:.2}°  bias {:+.2}°  failures {}",
             e.rmse_deg, e.max_abs_deg, e.bias_deg, e.failures
