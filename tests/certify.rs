@@ -305,8 +305,30 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         );
     }
 
+    // The platform's noise measured after cyclictest (3 s here): rates that
+    // shrink with the threshold, charged ones never above all.
+    let noise = &r["platform_noise"];
+    assert!(noise.is_object(), "{}", r["platform_noise_note"]);
+    let busy = noise["busy_s"].as_f64().unwrap();
+    assert!(busy > 0.2 && busy < 3.0, "busy {busy} s of 3 s");
+    let rates = noise["rates"].as_array().unwrap();
+    assert_eq!(rates.len(), 5);
+    for q in rates {
+        assert!(q["charged_per_busy_s"].as_f64() <= q["interruptions_per_busy_s"].as_f64());
+    }
+    for pair in rates.windows(2) {
+        assert!(
+            pair[1]["interruptions_per_busy_s"].as_f64()
+                <= pair[0]["interruptions_per_busy_s"].as_f64()
+        );
+    }
+
     // Markdown and plot for the reviewer.
     let text = std::fs::read_to_string(&md).unwrap();
+    assert!(
+        text.contains("## Platform noise") && text.contains("| 200 µs |"),
+        "{text}"
+    );
     let verdict = if r["pass"] == true { "PASS" } else { "FAIL" };
     assert!(
         text.starts_with(&format!("# Jitter and latency certification: {verdict}")),

@@ -184,6 +184,10 @@ pub struct RunContext {
     pub cyclictest: Option<CyclictestReport>,
     /// Why it did not, if it did not.
     pub cyclictest_note: Option<String>,
+    /// `tunnel noise` on the executive's CPU and priority after cyclictest, if it ran.
+    pub platform_noise: Option<tunnel_timing::noise::NoiseFigures>,
+    /// Why it did not, if it did not.
+    pub platform_noise_note: Option<String>,
     /// The load.
     pub load: LoadReport,
     /// The plant.
@@ -345,6 +349,8 @@ pub fn analyse(
         rt: RtSection::from_rt_json(&exec.rt).context("reading the executive's RT report")?,
         cyclictest: ctx.cyclictest,
         cyclictest_note: ctx.cyclictest_note,
+        platform_noise: ctx.platform_noise,
+        platform_noise_note: ctx.platform_noise_note,
         jitter_vs_cyclictest,
         load: ctx.load,
         ipc: IpcCounts {

@@ -192,6 +192,39 @@ pub fn render(r: &CertifyReport) -> String {
             );
         }
     }
+    let _ = writeln!(o, "\n## Platform noise (`tunnel noise`)\n");
+    match &r.platform_noise {
+        Some(n) => {
+            let _ = writeln!(
+                o,
+                "A thread at the executive's priority on its CPU, spinning 2 ms of every 60 Hz frame under the same load ({:.1} s busy): how often it was held off the CPU, and how often that time was charged to its own CPU time (what a task's CPU-time budget cannot tell from the task's work).\n",
+                n.busy_s
+            );
+            let _ = writeln!(
+                o,
+                "| longer than | interruptions / busy s | charged to the thread / busy s |\n|---:|---:|---:|"
+            );
+            for q in &n.rates {
+                let _ = writeln!(
+                    o,
+                    "| {} µs | {:.2} | {:.2} |",
+                    q.above_us, q.interruptions_per_busy_s, q.charged_per_busy_s
+                );
+            }
+            let _ = writeln!(
+                o,
+                "\nLongest interruption {:.0} µs; most charged at once {:.0} µs.",
+                n.max_interruption_us, n.max_charged_us
+            );
+        }
+        None => {
+            let _ = writeln!(
+                o,
+                "not run: {}",
+                r.platform_noise_note.as_deref().unwrap_or("unknown reason")
+            );
+        }
+    }
     if !r.files.hlog.is_empty() || r.files.plot.is_some() {
         let _ = writeln!(o, "\n## Evidence files\n");
         if let Some(p) = &r.files.plot {

@@ -208,6 +208,11 @@ pub struct CertifyReport {
     pub cyclictest: Option<CyclictestReport>,
     /// Why cyclictest is null, when it is.
     pub cyclictest_note: Option<String>,
+    /// Platform noise (`tunnel noise`) on the executive's CPU and priority,
+    /// under the same load, right after cyclictest: evidence, not a check.
+    pub platform_noise: Option<tunnel_timing::noise::NoiseFigures>,
+    /// Why `platform_noise` is null, when it is.
+    pub platform_noise_note: Option<String>,
     /// Our release jitter as ratios to cyclictest's, when it ran.
     pub jitter_vs_cyclictest: Option<JitterRatios>,
     /// The background load.

@@ -209,6 +209,12 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             Some("cyclictest is not installed (apt-get install rt-tests)".to_string()),
         )
     };
+    // The platform's noise under the same conditions, for the record.
+    let noise_s = opt.duration_s.clamp(1, 10);
+    let (platform_noise, platform_noise_note) = match platform_noise(&opt.exe, &rt, noise_s, &dir) {
+        Ok(n) => (Some(n), None),
+        Err(e) => (None, Some(format!("tunnel noise failed: {e:#}"))),
+    };
     let load_report = load.stop();
 
     let series = analysis::series(&exec_output, &consumer_out);
@@ -220,6 +226,8 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
         scan_phase_offset_us: cfg.frame.scan_phase_offset_us,
         cyclictest,
         cyclictest_note,
+        platform_noise,
+        platform_noise_note,
         load: load_report,
         plant: PlantReport {
             scenario: opt.scenario.clone(),
@@ -315,4 +323,37 @@ fn write_files(
 
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs `tunnel noise` for `seconds` at the priority and on the CPU the
+/// executive obtained, and reads its figures.
+fn platform_noise(
+    exe: &std::path::Path,
+    rt: &super::report::RtSection,
+    seconds: u64,
+    dir: &std::path::Path,
+) -> Result<tunnel_timing::noise::NoiseFigures> {
+    let path = dir.join("noise.json");
+    let mut cmd = Command::new(exe);
+    cmd.arg("noise")
+        .arg("--duration")
+        .arg(seconds.to_string())
+        .arg("--report")
+        .arg(&path)
+        .stdout(Stdio::null());
+    if rt.policy == "SCHED_FIFO" {
+        cmd.arg("--priority").arg(rt.priority.to_string());
+    }
+    if let (StepStatus::Applied, [c]) = (&rt.affinity, rt.cpus.as_slice()) {
+        cmd.arg("--cpu").arg(c.to_string());
+    }
+    let status = cmd.status().context("starting tunnel noise")?;
+    if !status.success() {
+        bail!("tunnel noise exited with {status}");
+    }
+    let file: crate::cmd::noise::NoiseFile = serde_json::from_slice(
+        &std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .context("parsing the noise report")?;
+    Ok(file.figures)
 }

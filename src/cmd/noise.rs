@@ -4,7 +4,7 @@
 //! board or a bench VM before flights and certification runs.
 
 use anyhow::{Context, Result};
-use tunnel_timing::noise::{NoiseConfig, measure};
+use tunnel_timing::noise::{NoiseConfig, NoiseFigures, measure};
 use tunnel_timing::rt::RtConfig;
 
 /// Arguments of `tunnel noise`.
@@ -26,9 +26,6 @@ pub struct NoiseArgs {
     #[arg(long)]
     pub report: Option<std::path::PathBuf>,
 }
-
-/// Thresholds reported, µs.
-const THRESHOLDS_US: [u64; 5] = [50, 100, 200, 500, 1000];
 
 /// Runs `tunnel noise`.
 pub fn run(a: &NoiseArgs) -> Result<()> {
@@ -58,46 +55,54 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
     for w in &rt.warnings {
         tracing::warn!("real-time setup: {w}");
     }
-    let r = measure(&cfg).context("measuring platform noise")?;
+    let f = measure(&cfg).context("measuring platform noise")?.figures();
     println!(
         "platform noise on CPUs {:?} ({} priority {}), {:.1} s busy of {:.0} s, kernel {}:",
-        rt.cpus,
-        rt.policy,
-        rt.priority,
-        r.busy_ns as f64 * 1e-9,
-        a.duration,
-        rt.kernel_release
+        rt.cpus, rt.policy, rt.priority, f.busy_s, a.duration, rt.kernel_release
     );
     println!(
         "{:>10} {:>22} {:>26}",
         "longer than", "interruptions / busy s", "charged to the thread / busy s"
     );
-    let mut rows = Vec::new();
-    for us in THRESHOLDS_US {
-        let (wall, charged) = r.rate_above_us(us);
-        println!("{:>8} µs {wall:>22.2} {charged:>26.2}", us);
-        rows.push(serde_json::json!({"above_us": us, "interruptions_per_busy_s": wall, "charged_per_busy_s": charged}));
+    for r in &f.rates {
+        println!(
+            "{:>8} µs {:>22.2} {:>26.2}",
+            r.above_us, r.interruptions_per_busy_s, r.charged_per_busy_s
+        );
     }
-    let max_us = |h: &tunnel_timing::LatencyHistogram| h.max_ns() as f64 * 1e-3;
     println!(
         "longest interruption {:.0} µs; most charged to the thread at once {:.0} µs",
-        max_us(&r.interruptions),
-        max_us(&r.charged)
+        f.max_interruption_us, f.max_charged_us
     );
     if let Some(path) = &a.report {
-        let json = serde_json::json!({
-            "busy_s": r.busy_ns as f64 * 1e-9,
-            "duration_s": a.duration,
-            "cpus": rt.cpus,
-            "policy": rt.policy,
-            "priority": rt.priority,
-            "kernel": rt.kernel_release,
-            "rates": rows,
-            "max_interruption_us": max_us(&r.interruptions),
-            "max_charged_us": max_us(&r.charged),
-        });
+        let json = NoiseFile {
+            duration_s: a.duration,
+            cpus: rt.cpus.clone(),
+            policy: rt.policy.clone(),
+            priority: rt.priority,
+            kernel: rt.kernel_release.clone(),
+            figures: f,
+        };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// The `--report` JSON: the figures and the conditions they were measured under.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct NoiseFile {
+    /// `--duration`, s.
+    pub duration_s: f64,
+    /// CPUs the probe ran on.
+    pub cpus: Vec<usize>,
+    /// Scheduling policy obtained.
+    pub policy: String,
+    /// Priority obtained.
+    pub priority: i32,
+    /// `uname -r`.
+    pub kernel: String,
+    /// What was measured.
+    #[serde(flatten)]
+    pub figures: NoiseFigures,
 }

@@ -81,6 +81,56 @@ impl NoiseReport {
     }
 }
 
+/// Thresholds [`NoiseReport::figures`] reports, µs.
+pub const THRESHOLDS_US: [u64; 5] = [50, 100, 200, 500, 1000];
+
+/// Interruptions longer than `above_us`, per second of busy time.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NoiseRate {
+    /// Threshold, µs.
+    pub above_us: u64,
+    /// Interruptions (wall) per busy second.
+    pub interruptions_per_busy_s: f64,
+    /// Of those, charged to the thread's CPU time, per busy second.
+    pub charged_per_busy_s: f64,
+}
+
+/// A [`NoiseReport`] as numbers for reports (JSON).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NoiseFigures {
+    /// Time spent spinning, s.
+    pub busy_s: f64,
+    /// Rates above each of [`THRESHOLDS_US`].
+    pub rates: Vec<NoiseRate>,
+    /// Longest interruption, µs.
+    pub max_interruption_us: f64,
+    /// Most CPU time charged to the thread over one interruption, µs.
+    pub max_charged_us: f64,
+}
+
+impl NoiseReport {
+    /// The figures of this measurement.
+    pub fn figures(&self) -> NoiseFigures {
+        NoiseFigures {
+            busy_s: self.busy_ns as f64 * 1e-9,
+            rates: THRESHOLDS_US
+                .iter()
+                .map(|&above_us| {
+                    let (interruptions_per_busy_s, charged_per_busy_s) =
+                        self.rate_above_us(above_us);
+                    NoiseRate {
+                        above_us,
+                        interruptions_per_busy_s,
+                        charged_per_busy_s,
+                    }
+                })
+                .collect(),
+            max_interruption_us: self.interruptions.max_ns() as f64 * 1e-3,
+            max_charged_us: self.charged.max_ns() as f64 * 1e-3,
+        }
+    }
+}
+
 /// Classifies one step between two reads of both clocks (ns): its wall length if it is an
 /// interruption, and the charged CPU time if that also exceeds `threshold_ns`.
 pub fn classify(wall_ns: u64, cpu_ns: u64, threshold_ns: u64) -> (Option<u64>, Option<u64>) {
