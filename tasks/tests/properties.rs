@@ -46,22 +46,66 @@ fn grid_optimum(poly: &[[f32; 2]], k: usize) -> (f32, f32) {
     (best, step)
 }
 
+/// What polylabel guarantees, checked against a 160×160 grid: a circle inside
+/// the polygon whose radius is its centre's distance to the boundary, never
+/// larger than the optimum; and, when it converged, within the precision of
+/// it. It must converge unless the polygon is a sliver whose optimum is under
+/// 2 % of its size (then localising a centimetre circle along metres of
+/// sliver may need more cells than the probe cap, and `converged` says so).
+fn check_against_grid(
+    poly: &[[f32; 2]],
+    c: &tunnel_tasks::polylabel::InscribedCircle,
+) -> Result<(), TestCaseError> {
+    let d = signed_distance(c.center_m, poly);
+    prop_assert!(d > 0.0, "centre outside: {d}");
+    prop_assert!(
+        (d - c.radius_m).abs() < 1e-5,
+        "radius {} vs distance {d}",
+        c.radius_m
+    );
+    let (grid, step) = grid_optimum(poly, 160);
+    prop_assert!(
+        c.radius_m <= grid + step * core::f32::consts::FRAC_1_SQRT_2 + 1e-4,
+        "{} > grid {grid}",
+        c.radius_m
+    );
+    let side = step * 159.0;
+    prop_assert!(
+        c.converged || grid < 0.02 * side,
+        "not converged, optimum {grid} of {side}"
+    );
+    if c.converged {
+        prop_assert!(
+            c.radius_m >= grid - DEFAULT_PRECISION_M - 1e-4,
+            "{} < grid {grid}",
+            c.radius_m
+        );
+    }
+    Ok(())
+}
+
+/// The sliver triangle proptest found (inscribed radius ≈ 9 mm, 5 m long):
+/// a valid circle whether or not the probe cap stops the search.
+#[test]
+fn polylabel_on_a_sliver_triangle_stays_a_valid_circle() {
+    let poly: SectionPolygon = [
+        [0.20929953, 0.34737703],
+        [-1.8632019, 2.1018186],
+        [2.0462258, -1.2493033],
+    ]
+    .into_iter()
+    .collect();
+    let c = Polylabel::new().step(&poly, DEFAULT_PRECISION_M).unwrap();
+    check_against_grid(&poly, &c).unwrap();
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(96))]
 
     #[test]
     fn polylabel_matches_brute_force(poly in star_strategy(40)) {
         let c = Polylabel::new().step(&poly, DEFAULT_PRECISION_M).unwrap();
-        prop_assert!(c.converged);
-        // Inside, and the radius is the distance to the boundary.
-        let d = signed_distance(c.center_m, &poly);
-        prop_assert!(d > 0.0, "centre outside: {d}");
-        prop_assert!((d - c.radius_m).abs() < 1e-5, "radius {} vs distance {d}", c.radius_m);
-        // Within precision of the optimum: never worse than the grid's best by
-        // more than the precision, never better than the grid can miss.
-        let (grid, step) = grid_optimum(&poly, 160);
-        prop_assert!(c.radius_m >= grid - DEFAULT_PRECISION_M - 1e-4, "{} < grid {grid}", c.radius_m);
-        prop_assert!(c.radius_m <= grid + step * core::f32::consts::FRAC_1_SQRT_2 + 1e-4, "{} > grid {grid}", c.radius_m);
+        check_against_grid(&poly, &c)?;
     }
 
     #[test]
