@@ -419,18 +419,8 @@ mod tests {
             &Device::Cpu,
         )
         .unwrap();
-        let gs = (sparse * &wts)
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .backward()
-            .unwrap();
-        let gd = (dense * &wts)
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .backward()
-            .unwrap();
+        let grads = |y: Tensor| (y * &wts).unwrap().sum_all().unwrap().backward().unwrap();
+        let (gs, gd) = (grads(sparse), grads(dense));
         let data = vm.data().lock().unwrap();
         for (name, var) in data.iter() {
             let of = |g: &candle_core::backprop::GradStore| -> Vec<f32> {
