@@ -22,12 +22,19 @@ pub const NS_PER_S: u64 = 1_000_000_000;
 /// with a valid pointer; if it ever did, this returns 0 rather than panicking.
 #[inline]
 pub fn now_ns() -> u64 {
+    read_clock_ns(libc::CLOCK_MONOTONIC)
+}
+
+/// Reads `clock` with `clock_gettime`, ns; 0 if the call fails (it cannot on Linux for the
+/// clocks this crate reads, with a valid pointer). Never allocates, never panics.
+#[inline]
+pub(crate) fn read_clock_ns(clock: libc::clockid_t) -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
     // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    let rc = unsafe { libc::clock_gettime(clock, &mut ts) };
     if rc != 0 {
         return 0;
     }

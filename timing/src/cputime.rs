@@ -24,7 +24,7 @@
 //! assert!(thread_cpu_ns() > 0);
 //! ```
 
-use crate::clock::{now_ns, timespec_to_ns};
+use crate::clock::{now_ns, read_clock_ns};
 
 /// Reads the calling thread's CPU-time clock (`CLOCK_THREAD_CPUTIME_ID`), ns: the CPU time
 /// this thread has consumed since it started (user + system, without steal time).
@@ -35,16 +35,7 @@ use crate::clock::{now_ns, timespec_to_ns};
 /// spurious overrun.
 #[inline]
 pub fn thread_cpu_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return 0;
-    }
-    timespec_to_ns(&ts)
+    read_clock_ns(libc::CLOCK_THREAD_CPUTIME_ID)
 }
 
 /// Wall time and CPU time of one measured execution, ns.
