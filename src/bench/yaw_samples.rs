@@ -8,6 +8,7 @@ use anyhow::Result;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::ops::RangeInclusive;
 use tunnel_ipc::ScanSample;
 use tunnel_models::dataset::SampleMeta;
 use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
@@ -26,9 +27,17 @@ pub const MAX_OFFSET_M: f64 = 2.0;
 /// Smallest distance from the UAV to a wall, m (the airframe's half span).
 pub const MIN_CLEARANCE_M: f64 = 0.45;
 
+/// The paper's training roughness range (peak wall displacement over radius).
+pub const PAPER_ROUGHNESS: RangeInclusive<f64> = 0.0..=0.4;
+
 /// A random training tunnel (paper: radius 1–5 m, roughness 0–0.4, circular
-/// and horseshoe sections, straight, curved, S and random shapes).
-pub fn random_tunnel_spec(rng: &mut impl Rng, seed: u64) -> TunnelSpec {
+/// and horseshoe sections, straight, curved, S and random shapes), with its
+/// roughness drawn uniformly from `roughness`.
+pub fn random_tunnel_spec(
+    rng: &mut impl Rng,
+    seed: u64,
+    roughness: &RangeInclusive<f64>,
+) -> TunnelSpec {
     let shape = match rng.random_range(0..4) {
         0 => Shape::Straight,
         1 => Shape::Curve,
@@ -37,7 +46,14 @@ pub fn random_tunnel_spec(rng: &mut impl Rng, seed: u64) -> TunnelSpec {
     };
     let mut spec = TunnelSpec::new(shape);
     spec.radius_m = rng.random_range(1.0..5.0);
-    spec.roughness = rng.random_range(0.0..0.4);
+    // One draw whatever the range, so the rest of the tunnel is the same.
+    let (lo, hi) = (*roughness.start(), *roughness.end());
+    spec.roughness = if lo < hi {
+        rng.random_range(lo..hi)
+    } else {
+        let _: f64 = rng.random_range(0.0..1.0);
+        lo
+    };
     spec.seed = seed;
     spec.length_m = 60.0;
     spec.turn_deg = rng.random_range(30.0..120.0);
@@ -177,4 +193,40 @@ fn gauss(rng: &mut impl Rng) -> f64 {
     let u1: f64 = rng.random_range(f64::EPSILON..1.0);
     let u2: f64 = rng.random();
     (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{PAPER_ROUGHNESS, random_tunnel_spec};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn roughness_range_changes_only_the_roughness() {
+        for seed in 0..50u64 {
+            let paper =
+                random_tunnel_spec(&mut ChaCha8Rng::seed_from_u64(seed), seed, &PAPER_ROUGHNESS);
+            assert!(
+                PAPER_ROUGHNESS.contains(&paper.roughness),
+                "{}",
+                paper.roughness
+            );
+            let rough =
+                random_tunnel_spec(&mut ChaCha8Rng::seed_from_u64(seed), seed, &(0.3..=0.4));
+            assert!(
+                (0.3..=0.4).contains(&rough.roughness),
+                "{}",
+                rough.roughness
+            );
+            let fixed =
+                random_tunnel_spec(&mut ChaCha8Rng::seed_from_u64(seed), seed, &(0.25..=0.25));
+            assert_eq!(fixed.roughness, 0.25);
+            for s in [&rough, &fixed] {
+                assert_eq!(s.shape, paper.shape);
+                assert_eq!(s.radius_m, paper.radius_m);
+                assert_eq!(s.turn_deg, paper.turn_deg);
+                assert_eq!(s.section, paper.section);
+            }
+        }
+    }
 }

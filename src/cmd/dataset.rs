@@ -2,12 +2,13 @@
 //! (random tunnels, random poses, both LiDARs with noise, the executive's own
 //! fusion and raster), written compactly as `*.tyaw` files.
 
-use crate::bench::yaw_samples::{random_tunnel_spec, tunnel_samples};
+use crate::bench::yaw_samples::{PAPER_ROUGHNESS, random_tunnel_spec, tunnel_samples};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use std::ops::RangeInclusive;
 use std::path::PathBuf;
 use tunnel_models::dataset::{DatasetWriter, encode_record};
 
@@ -23,9 +24,24 @@ pub struct DatasetArgs {
     /// Poses per tunnel (paper: several hundred).
     #[arg(long, default_value_t = 200)]
     pub per_tunnel: usize,
+    /// Smallest tunnel roughness (peak wall displacement over radius).
+    #[arg(long, default_value_t = *PAPER_ROUGHNESS.start())]
+    pub roughness_min: f64,
+    /// Largest tunnel roughness (the generator allows at most 0.5).
+    #[arg(long, default_value_t = *PAPER_ROUGHNESS.end())]
+    pub roughness_max: f64,
     /// Output folder (created; existing `*.tyaw` files in it are replaced).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// The roughness range of `--roughness-min`/`--roughness-max`, checked
+/// against what the tunnel generator accepts (0 ≤ min ≤ max ≤ 0.5).
+pub fn roughness_range(min: f64, max: f64) -> Result<RangeInclusive<f64>> {
+    if !(0.0 <= min && min <= max && max <= 0.5) {
+        bail!("--roughness-min {min} and --roughness-max {max} must satisfy 0 ≤ min ≤ max ≤ 0.5");
+    }
+    Ok(min..=max)
 }
 
 /// Generates the dataset.
@@ -33,6 +49,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
     if args.samples == 0 || args.per_tunnel == 0 {
         bail!("--samples and --per-tunnel must be positive");
     }
+    let roughness = roughness_range(args.roughness_min, args.roughness_max)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let tunnels = args.samples.div_ceil(args.per_tunnel);
@@ -52,7 +69,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
             .map(|t| {
                 let seed = args.seed.wrapping_mul(1_000_003).wrapping_add(t as u64);
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                let spec = random_tunnel_spec(&mut rng, seed);
+                let spec = random_tunnel_spec(&mut rng, seed, &roughness);
                 let want = args.per_tunnel.min(args.samples - t * args.per_tunnel);
                 let samples = tunnel_samples(&spec, want, seed ^ 0x5eed)?;
                 let mut buf = Vec::with_capacity(samples.len() * 3000);
@@ -82,4 +99,28 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         bytes as f64 / written.max(1) as f64
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::roughness_range;
+
+    #[test]
+    fn roughness_range_accepts_the_generator_range_only() {
+        assert_eq!(roughness_range(0.0, 0.4).ok(), Some(0.0..=0.4));
+        assert_eq!(roughness_range(0.3, 0.3).ok(), Some(0.3..=0.3));
+        for (lo, hi) in [
+            (0.3, 0.2),
+            (-0.1, 0.2),
+            (0.1, 0.6),
+            (f64::NAN, 0.4),
+            (0.0, f64::NAN),
+        ] {
+            let e = roughness_range(lo, hi).err().map(|e| e.to_string());
+            assert!(
+                e.as_deref().is_some_and(|m| m.contains("--roughness-min")),
+                "{lo}..{hi}: {e:?}"
+            );
+        }
+    }
 }
