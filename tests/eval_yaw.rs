@@ -7,7 +7,11 @@ use std::process::Command;
 fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     let dir = std::env::temp_dir().join(format!("tunnel-eval-yaw-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let (report, plot) = (dir.join("eval.json"), dir.join("eval.svg"));
+    let (report, plot, csv) = (
+        dir.join("eval.json"),
+        dir.join("eval.svg"),
+        dir.join("eval.csv"),
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .args([
             "eval-yaw",
@@ -20,6 +24,8 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
         .arg(&report)
         .arg("--plot")
         .arg(&plot)
+        .arg("--csv")
+        .arg(&csv)
         .output()
         .expect("run tunnel eval-yaw");
     assert!(
@@ -44,5 +50,41 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     assert_eq!(r["cnn"]["failures"], 0);
     let svg = std::fs::read_to_string(&plot).expect("plot");
     assert!(svg.contains("<svg") && svg.contains("CNN rmse"));
+    // The CSV holds every pose in order along the axis, and the report's CNN
+    // figures are computed from exactly those rows.
+    let text = std::fs::read_to_string(&csv).expect("csv");
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| {
+                    if v.is_empty() {
+                        f64::NAN
+                    } else {
+                        v.parse().expect("number")
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 60);
+    assert!(
+        rows.windows(2).all(|w| w[1][0] > w[0][0]),
+        "stations increase"
+    );
+    let sq: f64 = rows
+        .iter()
+        .map(|r| (r[5] - r[1]).to_degrees().powi(2))
+        .sum();
+    let rmse = (sq / 60.0).sqrt();
+    let reported = r["cnn"]["rmse_deg"].as_f64().expect("rmse");
+    assert!(
+        (rmse - reported).abs() < 1e-6,
+        "csv {rmse} vs report {reported}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

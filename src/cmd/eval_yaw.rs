@@ -44,6 +44,11 @@ pub struct EvalYawArgs {
     /// Plot ground truth and estimates against time (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Write every pose as a CSV row: `s_m` (distance along the axis),
+    /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
+    /// `geometric_rad` (empty where the geometric estimator gave none).
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
 }
 
 /// Error figures of one estimator.
@@ -146,9 +151,10 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
     let margin = 6.0f64.min(axis.length_m() / 4.0);
     let mut rows = Vec::with_capacity(args.samples);
+    let station = |u: f64| margin + u * (axis.length_m() - 2.0 * margin);
     for k in 0..args.samples {
         let u = k as f64 / (args.samples - 1) as f64;
-        let a = axis.at(margin + u * (axis.length_m() - 2.0 * margin));
+        let a = axis.at(station(u));
         let (psi, roll, pitch, lateral) = profile(u);
         let r = a.radius_m.or(radius).unwrap_or(2.0);
         let lateral = lateral.clamp(-0.5 * r, 0.5 * r);
@@ -200,7 +206,29 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         plot(p, &rows, &report)?;
     }
+    if let Some(p) = &args.csv {
+        write_csv(p, &rows, station).with_context(|| format!("writing {}", p.display()))?;
+    }
     Ok(())
+}
+
+fn write_csv(path: &PathBuf, rows: &[Row], station: impl Fn(f64) -> f64) -> std::io::Result<()> {
+    use std::fmt::Write as _;
+    let mut out =
+        String::from("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad\n");
+    for &(u, psi, roll, pitch, lateral, cnn, geo) in rows {
+        let geo = if geo.is_finite() {
+            geo.to_string()
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            out,
+            "{:.4},{psi},{roll},{pitch},{lateral},{cnn},{geo}",
+            station(u)
+        );
+    }
+    std::fs::write(path, out)
 }
 
 type Row = (f64, f64, f64, f64, f64, f64, f64);
