@@ -49,10 +49,79 @@ fn bad_arguments_are_clear_errors() {
         (&["noise", "--duration", "0"][..], "--duration"),
         (&["noise", "--busy-ms", "20"][..], "--busy-ms"),
         (&["noise", "--busy-ms", "nan"][..], "--busy-ms"),
+        (&["noise", "--trace-irqs"][..], "--cpu"),
     ] {
         let out = tunnel().args(args).output().expect("run tunnel noise");
         assert!(!out.status.success(), "{args:?} succeeded");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(message), "{args:?}: {err}");
     }
+}
+
+/// The one test that uses tracefs (`.ci/run` mounts it): the attribution covers the longest
+/// charged interruptions, and the kernel's tracing state is put back afterwards.
+#[test]
+fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
+    let tracefs = std::path::Path::new("/sys/kernel/tracing");
+    let read = |f: &str| std::fs::read_to_string(tracefs.join(f)).expect("tracefs readable");
+    let before = (
+        read("trace_clock"),
+        read("tracing_on"),
+        read("events/irq/enable"),
+    );
+    let path = std::env::temp_dir().join(format!("tunnel-noise-trace-{}.json", std::process::id()));
+    let out = tunnel()
+        .args([
+            "noise",
+            "--duration",
+            "1",
+            "--busy-ms",
+            "8",
+            "--cpu",
+            "0",
+            "--trace-irqs",
+            "--report",
+        ])
+        .arg(&path)
+        .output()
+        .expect("run tunnel noise");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
+    let _ = std::fs::remove_file(&path);
+    let att = r["attribution"].as_array().expect("attribution");
+    assert!(att.len() <= 32);
+    let mut last = u64::MAX;
+    for a in att {
+        let (wall, charged, guest) = (
+            a["wall_ns"].as_u64().expect("wall"),
+            a["charged_ns"].as_u64().expect("charged"),
+            a["guest_irq_ns"].as_u64().expect("guest"),
+        );
+        assert!(
+            charged > 20_000 && charged <= last,
+            "most charged first, over the threshold"
+        );
+        assert!(guest <= wall, "{a}");
+        let handlers = a["handlers"].as_array().expect("handlers");
+        assert!(
+            guest == 0 || !handlers.is_empty(),
+            "guest time needs a handler: {a}"
+        );
+        last = charged;
+    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("guest interrupt handlers ran"), "{stdout}");
+    assert_eq!(
+        (
+            read("trace_clock"),
+            read("tracing_on"),
+            read("events/irq/enable")
+        ),
+        before
+    );
 }

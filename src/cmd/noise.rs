@@ -3,6 +3,7 @@
 //! `tunnel_timing::noise`) — under the executive's real-time setup, to qualify a companion
 //! board or a bench VM before flights and certification runs.
 
+use super::noise_trace::{Attribution, IrqTrace, attribute};
 use anyhow::{Context, Result};
 use tunnel_timing::noise::{NoiseConfig, NoiseFigures, measure};
 use tunnel_timing::rt::RtConfig;
@@ -25,6 +26,10 @@ pub struct NoiseArgs {
     /// Write the figures as JSON here.
     #[arg(long)]
     pub report: Option<std::path::PathBuf>,
+    /// Record the guest kernel's interrupt handlers on `--cpu` (tracefs, root) and show how
+    /// much of each of the longest charged interruptions they account for.
+    #[arg(long, requires = "cpu")]
+    pub trace_irqs: bool,
 }
 
 /// Runs `tunnel noise`.
@@ -55,7 +60,16 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
     for w in &rt.warnings {
         tracing::warn!("real-time setup: {w}");
     }
-    let f = measure(&cfg).context("measuring platform noise")?.figures();
+    let trace = match (a.trace_irqs, a.cpu) {
+        (true, Some(cpu)) => Some(IrqTrace::start(cpu)?),
+        _ => None,
+    };
+    let report = measure(&cfg).context("measuring platform noise")?;
+    let attribution = match trace {
+        Some(t) => Some(attribute(report.longest.as_slice(), &t.finish()?)),
+        None => None,
+    };
+    let f = report.figures();
     println!(
         "platform noise on CPUs {:?} ({} priority {}), {:.1} s busy of {:.0} s, kernel {}:",
         rt.cpus, rt.policy, rt.priority, f.busy_s, a.duration, rt.kernel_release
@@ -74,6 +88,9 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         "longest interruption {:.0} µs; most charged to the thread at once {:.0} µs",
         f.max_interruption_us, f.max_charged_us
     );
+    if let Some(att) = &attribution {
+        print_attribution(att);
+    }
     if let Some(path) = &a.report {
         let json = NoiseFile {
             duration_s: a.duration,
@@ -82,6 +99,7 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
             priority: rt.priority,
             kernel: rt.kernel_release.clone(),
             figures: f,
+            attribution,
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -105,4 +123,45 @@ pub struct NoiseFile {
     /// What was measured.
     #[serde(flatten)]
     pub figures: NoiseFigures,
+    /// With `--trace-irqs`: the guest interrupt time inside each of the longest charged
+    /// interruptions, most charged first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attribution: Option<Vec<Attribution>>,
+}
+
+fn print_attribution(att: &[Attribution]) {
+    let charged: u64 = att.iter().map(|a| a.interruption.charged_ns).sum();
+    let guest: u64 = att
+        .iter()
+        .map(|a| a.guest_irq_ns.min(a.interruption.charged_ns))
+        .sum();
+    println!(
+        "the {} most charged interruptions: {:.0} µs charged, of which guest interrupt handlers ran {:.0} µs ({:.0} %)",
+        att.len(),
+        charged as f64 * 1e-3,
+        guest as f64 * 1e-3,
+        if charged > 0 {
+            100.0 * guest as f64 / charged as f64
+        } else {
+            0.0
+        }
+    );
+    println!(
+        "{:>10} {:>10} {:>12}  handlers inside",
+        "wall µs", "charged µs", "guest irq µs"
+    );
+    for a in att.iter().take(10) {
+        let i = &a.interruption;
+        println!(
+            "{:>10.0} {:>10.0} {:>12.0}  {}",
+            i.wall_ns as f64 * 1e-3,
+            i.charged_ns as f64 * 1e-3,
+            a.guest_irq_ns as f64 * 1e-3,
+            if a.handlers.is_empty() {
+                "none".to_string()
+            } else {
+                a.handlers.join(" ")
+            }
+        );
+    }
 }

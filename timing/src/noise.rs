@@ -49,6 +49,51 @@ pub enum NoiseError {
     Histogram(#[from] HistogramCreateError),
 }
 
+/// How many of the longest charged interruptions a [`NoiseReport`] keeps.
+pub const LONGEST: usize = 32;
+
+/// One interruption of the busy loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Interruption {
+    /// `CLOCK_MONOTONIC` at its start (the last read before it), ns.
+    pub start_ns: u64,
+    /// Wall length, ns.
+    pub wall_ns: u64,
+    /// CPU time charged to the thread over it, ns.
+    pub charged_ns: u64,
+}
+
+/// The [`LONGEST`] interruptions with the most charged time seen so far, longest first.
+/// Bounded: inserting never allocates and costs at most `LONGEST` comparisons.
+#[derive(Debug, Clone, Default)]
+pub struct Longest(heapless::Vec<Interruption, LONGEST>);
+
+impl Longest {
+    /// Offers one interruption; kept if it is among the `LONGEST` most charged.
+    pub fn offer(&mut self, i: Interruption) {
+        let v = &mut self.0;
+        if v.is_full() {
+            match v.last() {
+                Some(last) if last.charged_ns < i.charged_ns => {
+                    v.pop();
+                }
+                _ => return,
+            }
+        }
+        let at = v
+            .iter()
+            .position(|k| k.charged_ns < i.charged_ns)
+            .unwrap_or(v.len());
+        // Cannot fail: there is room after the pop above.
+        let _ = v.insert(at, i);
+    }
+
+    /// The kept interruptions, most charged first.
+    pub fn as_slice(&self) -> &[Interruption] {
+        &self.0
+    }
+}
+
 /// What was measured.
 #[derive(Debug, Clone)]
 pub struct NoiseReport {
@@ -59,6 +104,9 @@ pub struct NoiseReport {
     /// CPU time charged to the thread over each interruption, for those where it exceeded
     /// the threshold, ns.
     pub charged: LatencyHistogram,
+    /// The charged interruptions with the most charged time, with their start times (to match
+    /// against a kernel trace).
+    pub longest: Longest,
 }
 
 impl NoiseReport {
@@ -154,6 +202,7 @@ pub fn measure(cfg: &NoiseConfig) -> Result<NoiseReport, NoiseError> {
         busy_ns: 0,
         interruptions: LatencyHistogram::new(bounds)?,
         charged: LatencyHistogram::new(bounds)?,
+        longest: Longest::default(),
     };
     let start = now_ns();
     let mut release = start;
@@ -169,6 +218,11 @@ pub fn measure(cfg: &NoiseConfig) -> Result<NoiseReport, NoiseError> {
             }
             if let Some(v) = charged {
                 r.charged.record(v);
+                r.longest.offer(Interruption {
+                    start_ns: w0,
+                    wall_ns: w.saturating_sub(w0),
+                    charged_ns: v,
+                });
             }
             (w0, c0) = (w, c);
         }
@@ -183,6 +237,27 @@ pub fn measure(cfg: &NoiseConfig) -> Result<NoiseReport, NoiseError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn longest_keeps_the_most_charged_in_order() {
+        let mut l = super::Longest::default();
+        let mut all = Vec::new();
+        // A deterministic shuffle of 0..200 with repeats.
+        for k in 0..400u64 {
+            let charged = (k * 7919) % 200;
+            let i = super::Interruption {
+                start_ns: k,
+                wall_ns: charged + 5,
+                charged_ns: charged,
+            };
+            l.offer(i);
+            all.push(charged);
+        }
+        all.sort_unstable_by(|a, b| b.cmp(a));
+        let kept: Vec<u64> = l.as_slice().iter().map(|i| i.charged_ns).collect();
+        assert_eq!(kept, all[..super::LONGEST]);
+        assert!(l.as_slice().iter().all(|i| i.wall_ns == i.charged_ns + 5));
+    }
+
     use super::*;
 
     #[test]
