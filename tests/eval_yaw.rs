@@ -88,3 +88,57 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// On the rough tunnel the estimators follow the passage as built better than the
+/// generator's smooth axis; `--label passage` needs a generated tunnel.
+#[test]
+fn the_passage_label_is_closer_to_both_estimators_on_the_rough_tunnel() {
+    let dir = std::env::temp_dir().join(format!("tunnel-eval-passage-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let run = |label: &str| -> serde_json::Value {
+        let path = dir.join(format!("{label}.json"));
+        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .args([
+                "eval-yaw",
+                "--scenario",
+                "rough-triple-s",
+                "--samples",
+                "400",
+                "--label",
+                label,
+            ])
+            .arg("--report")
+            .arg(&path)
+            .output()
+            .expect("run tunnel eval-yaw");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json")
+    };
+    let (axis, passage) = (run("axis"), run("passage"));
+    assert_eq!(
+        (axis["label"].as_str(), passage["label"].as_str()),
+        (Some("axis"), Some("passage"))
+    );
+    for key in ["cnn", "geometric"] {
+        let (a, p) = (
+            axis[key]["rmse_deg"].as_f64().expect("rmse"),
+            passage[key]["rmse_deg"].as_f64().expect("rmse"),
+        );
+        assert!(p < a - 0.5, "{key}: passage {p}° vs axis {a}°");
+    }
+    // The estimates are the same; only the label moved.
+    assert_eq!(axis["cnn_vs_geometric"], passage["cnn_vs_geometric"]);
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args([
+            "eval-yaw", "--mesh", "a.obj", "--axis", "a.csv", "--label", "passage",
+        ])
+        .output()
+        .expect("run tunnel eval-yaw");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--label passage needs --scenario"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

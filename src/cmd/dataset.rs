@@ -2,7 +2,7 @@
 //! (random tunnels, random poses, both LiDARs with noise, the executive's own
 //! fusion and raster), written compactly as `*.tyaw` files.
 
-use crate::bench::yaw_samples::{PAPER_ROUGHNESS, random_tunnel_spec, tunnel_samples};
+use crate::bench::yaw_samples::{PAPER_ROUGHNESS, YawLabel, random_tunnel_spec, tunnel_samples};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
@@ -30,6 +30,9 @@ pub struct DatasetArgs {
     /// Largest tunnel roughness (the generator allows at most 0.5).
     #[arg(long, default_value_t = *PAPER_ROUGHNESS.end())]
     pub roughness_max: f64,
+    /// What the ψd label is measured against.
+    #[arg(long, value_enum, default_value_t = YawLabel::Axis)]
+    pub label: YawLabel,
     /// Output folder (created; existing `*.tyaw` files in it are replaced).
     #[arg(long)]
     pub out: PathBuf,
@@ -71,7 +74,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 let spec = random_tunnel_spec(&mut rng, seed, &roughness);
                 let want = args.per_tunnel.min(args.samples - t * args.per_tunnel);
-                let samples = tunnel_samples(&spec, want, seed ^ 0x5eed)?;
+                let samples = tunnel_samples(&spec, want, seed ^ 0x5eed, args.label)?;
                 let mut buf = Vec::with_capacity(samples.len() * 3000);
                 for s in &samples {
                     encode_record(&s.meta, &s.image[..], &mut buf)?;

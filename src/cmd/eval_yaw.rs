@@ -3,7 +3,7 @@
 //! varied sinusoidally, each starting at a different time; the CNN and the
 //! geometric estimator are compared with the ground truth.
 
-use crate::bench::yaw_samples::{Imager, pose_in_tunnel};
+use crate::bench::yaw_samples::{Imager, PASSAGE_WINDOW_M, YawLabel, pose_in_tunnel};
 use anyhow::{Context, Result, bail};
 use plotters::prelude::*;
 use rand::SeedableRng;
@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use tunnel_models::YawNet;
 use tunnel_models::geometric::{GeometricConfig, GeometricYaw};
 use tunnel_sim::scenario::Scenario;
+use tunnel_sim::tunnel::{Passage, wrap_pi};
 use tunnel_sim::world::World;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
@@ -29,6 +30,9 @@ pub struct EvalYawArgs {
     /// Axis CSV of the imported mesh.
     #[arg(long)]
     pub axis: Option<PathBuf>,
+    /// What the ground truth ψd is measured against (`passage` needs `--scenario`).
+    #[arg(long, value_enum, default_value_t = YawLabel::Axis)]
+    pub label: YawLabel,
     /// CNN weights (safetensors; manifest beside it).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/weights/yaw_cnn.safetensors"))]
     pub weights: PathBuf,
@@ -69,6 +73,8 @@ pub struct Errors {
 pub struct EvalReport {
     /// Tunnel used.
     pub tunnel: String,
+    /// What ψd was measured against: `axis` or `passage`.
+    pub label: String,
     /// Poses evaluated.
     pub samples: usize,
     /// The CNN.
@@ -121,24 +127,29 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     if args.samples < 10 {
         bail!("--samples must be at least 10");
     }
-    let (name, world, radius) = match (&args.mesh, &args.axis) {
+    let (name, world, radius, passage) = match (&args.mesh, &args.axis) {
         (Some(m), Some(a)) => {
+            if args.label == YawLabel::Passage {
+                bail!(
+                    "--label passage needs --scenario (the ring structure of a generated tunnel)"
+                );
+            }
             let mesh = tunnel_sim::mesh::read_mesh(m)?;
             let axis = tunnel_sim::mesh::read_axis_csv(a, false)?;
             (
                 m.display().to_string(),
                 World::new(&mesh, Some(axis))?,
                 None,
+                None,
             )
         }
         _ => {
             let sc = Scenario::by_name(args.scenario.as_deref().unwrap_or("bent"))?;
             let t = sc.generate()?;
-            (
-                sc.name.to_string(),
-                World::from_tunnel(&t)?,
-                Some(sc.spec.radius_m),
-            )
+            let world = World::from_tunnel(&t)?;
+            let passage =
+                (args.label == YawLabel::Passage).then(|| (Passage::new(&t, sc.spec.segments), t));
+            (sc.name.to_string(), world, Some(sc.spec.radius_m), passage)
         }
     };
     let axis = world
@@ -156,6 +167,9 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         let u = k as f64 / (args.samples - 1) as f64;
         let a = axis.at(station(u));
         let (psi, roll, pitch, lateral) = profile(u);
+        let truth = passage.as_ref().map_or(psi, |(p, t)| {
+            wrap_pi(psi - p.deviation_rad(t, station(u), PASSAGE_WINDOW_M))
+        });
         let r = a.radius_m.or(radius).unwrap_or(2.0);
         let lateral = lateral.clamp(-0.5 * r, 0.5 * r);
         let pose = pose_in_tunnel(&a, lateral, 0.0, psi, roll, pitch);
@@ -171,7 +185,7 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
             .estimate(cloud.top(), cloud.bottom())
             .map_or(f64::NAN, |e| f64::from(e.psi_d_rad));
         let c = f64::from(net.infer(&image));
-        rows.push((u, psi, roll, pitch, lateral, c, g));
+        rows.push((u, truth, roll, pitch, lateral, c, g));
     }
     let cnn = errors(&rows.iter().map(|r| (r.1, r.5)).collect::<Vec<_>>());
     let geometric = errors(&rows.iter().map(|r| (r.1, r.6)).collect::<Vec<_>>());
@@ -184,6 +198,7 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     );
     let report = EvalReport {
         tunnel: name,
+        label: format!("{:?}", args.label).to_lowercase(),
         samples: rows.len(),
         cnn,
         geometric,

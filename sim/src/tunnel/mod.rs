@@ -16,6 +16,7 @@
 mod axis;
 mod build;
 mod nodes;
+mod passage;
 mod roughness;
 mod shapes;
 mod spec;
@@ -24,6 +25,7 @@ mod spline;
 pub use axis::{Axis, AxisError, AxisQuery, AxisSample, left_unit, wrap_pi};
 pub(crate) use nodes::parse_number_lines;
 pub use nodes::{Node, NodeFileError, NodeList};
+pub use passage::Passage;
 pub use roughness::WallNoise;
 pub use shapes::eight_crossing_height_m;
 pub use spec::{Section, Shape, TunnelSpec};
