@@ -66,7 +66,17 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
     };
     let report = measure(&cfg).context("measuring platform noise")?;
     let attribution = match trace {
-        Some(t) => Some(attribute(report.longest.as_slice(), &t.finish()?)),
+        Some(t) => {
+            let (handlers, lost) = t.finish()?;
+            if lost > 0 {
+                tracing::warn!(
+                    "the trace buffer lost {lost} events: the earliest interruptions may show \
+                     less guest interrupt time than they had (raise {}/buffer_size_kb)",
+                    super::noise_trace::TRACEFS
+                );
+            }
+            Some(attribute(report.longest.as_slice(), &handlers))
+        }
         None => None,
     };
     let f = report.figures();

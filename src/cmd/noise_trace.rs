@@ -91,12 +91,16 @@ impl IrqTrace {
         Ok(t)
     }
 
-    /// Stops recording, restores the previous state and returns the handlers seen on the CPU.
-    pub fn finish(mut self) -> Result<Vec<Handler>> {
+    /// Stops recording, restores the previous state and returns the handlers seen on the CPU
+    /// and how many events the trace buffer lost (overwritten when it filled up: the handlers
+    /// of the earliest interruptions are then missing).
+    pub fn finish(mut self) -> Result<(Vec<Handler>, u64)> {
         write(&self.root, "tracing_on", "0")?;
-        let text = read(&self.root, &format!("per_cpu/cpu{}/trace", self.cpu))?;
+        let dir = format!("per_cpu/cpu{}", self.cpu);
+        let text = read(&self.root, &format!("{dir}/trace"))?;
+        let lost = lost_events(&read(&self.root, &format!("{dir}/stats"))?);
         self.restore()?;
-        Ok(parse(&text))
+        Ok((parse(&text), lost))
     }
 
     fn restore(&mut self) -> Result<()> {
@@ -117,6 +121,16 @@ impl Drop for IrqTrace {
             let _ = self.restore();
         }
     }
+}
+
+/// Events a per-CPU `stats` file says were overwritten or dropped.
+pub fn lost_events(stats: &str) -> u64 {
+    stats
+        .lines()
+        .filter_map(|l| l.split_once(':'))
+        .filter(|(k, _)| matches!(k.trim(), "overrun" | "dropped events"))
+        .filter_map(|(_, v)| v.trim().parse::<u64>().ok())
+        .sum()
 }
 
 /// One parsed trace line: stamp (ns), event name and its fields.
@@ -218,7 +232,7 @@ pub fn attribute(interruptions: &[Interruption], handlers: &[Handler]) -> Vec<At
 
 #[cfg(test)]
 mod tests {
-    use super::{Handler, attribute, parse};
+    use super::{Handler, attribute, lost_events, parse};
     use tunnel_timing::noise::Interruption;
 
     const TRACE: &str = "\
@@ -277,6 +291,13 @@ mod tests {
         for x in &a {
             assert!(x.guest_irq_ns <= x.interruption.wall_ns);
         }
+    }
+
+    #[test]
+    fn lost_events_count_overruns_and_drops() {
+        let stats = "entries: 12\noverrun: 3\ncommit overrun: 0\nbytes: 9\ndropped events: 2\nread events: 0\n";
+        assert_eq!(lost_events(stats), 5);
+        assert_eq!(lost_events("entries: 4\noverrun: 0\n"), 0);
     }
 
     #[test]
