@@ -1,7 +1,23 @@
 //! `tunnel eval-yaw` on the paper's bent tunnel, shortened: the report has
 //! every figure the issue names, with values that can only come from a run.
 
-use std::process::Command;
+use std::ffi::OsStr;
+use std::process::{Command, Output};
+
+/// Runs `tunnel eval-yaw` with `args` and asserts that it succeeded.
+fn eval_yaw<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .arg("eval-yaw")
+        .args(args)
+        .output()
+        .expect("run tunnel eval-yaw");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
 
 #[test]
 fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
@@ -12,27 +28,18 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
         dir.join("eval.svg"),
         dir.join("eval.csv"),
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-        .args([
-            "eval-yaw",
-            "--scenario",
-            "bent",
-            "--samples",
-            "60",
-            "--report",
-        ])
-        .arg(&report)
-        .arg("--plot")
-        .arg(&plot)
-        .arg("--csv")
-        .arg(&csv)
-        .output()
-        .expect("run tunnel eval-yaw");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    eval_yaw([
+        "--scenario".as_ref(),
+        "bent".as_ref(),
+        "--samples".as_ref(),
+        "60".as_ref(),
+        "--report".as_ref(),
+        report.as_os_str(),
+        "--plot".as_ref(),
+        plot.as_os_str(),
+        "--csv".as_ref(),
+        csv.as_os_str(),
+    ]);
     let r: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
     assert_eq!(r["samples"], 60);
@@ -97,25 +104,16 @@ fn the_passage_label_is_closer_to_both_estimators_on_the_rough_tunnel() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let run = |label: &str| -> serde_json::Value {
         let path = dir.join(format!("{label}.json"));
-        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-            .args([
-                "eval-yaw",
-                "--scenario",
-                "rough-triple-s",
-                "--samples",
-                "400",
-                "--label",
-                label,
-            ])
-            .arg("--report")
-            .arg(&path)
-            .output()
-            .expect("run tunnel eval-yaw");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        eval_yaw([
+            "--scenario".as_ref(),
+            "rough-triple-s".as_ref(),
+            "--samples".as_ref(),
+            "400".as_ref(),
+            "--label".as_ref(),
+            label.as_ref(),
+            "--report".as_ref(),
+            path.as_os_str(),
+        ]);
         serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json")
     };
     let (axis, passage) = (run("axis"), run("passage"));

@@ -6,11 +6,14 @@ fn tunnel() -> Command {
     Command::new(env!("CARGO_BIN_EXE_tunnel"))
 }
 
-#[test]
-fn a_short_run_reports_rates_that_shrink_with_the_threshold() {
-    let path = std::env::temp_dir().join(format!("tunnel-noise-{}.json", std::process::id()));
+/// Runs `tunnel noise` with `args` and a `--report` of its own, asserts that it succeeded,
+/// and returns its standard output and the report.
+fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
+    let path = std::env::temp_dir().join(format!("tunnel-{name}-{}.json", std::process::id()));
     let out = tunnel()
-        .args(["noise", "--duration", "0.5", "--busy-ms", "5", "--report"])
+        .arg("noise")
+        .args(args)
+        .arg("--report")
         .arg(&path)
         .output()
         .expect("run tunnel noise");
@@ -19,11 +22,15 @@ fn a_short_run_reports_rates_that_shrink_with_the_threshold() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("charged to the thread"), "{stdout}");
-    let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
+    let r = serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
     let _ = std::fs::remove_file(&path);
+    (String::from_utf8_lossy(&out.stdout).into_owned(), r)
+}
+
+#[test]
+fn a_short_run_reports_rates_that_shrink_with_the_threshold() {
+    let (stdout, r) = noise_report("noise", &["--duration", "0.5", "--busy-ms", "5"]);
+    assert!(stdout.contains("charged to the thread"), "{stdout}");
     // 30 frames of 5 ms in 0.5 s.
     let busy = r["busy_s"].as_f64().expect("busy_s");
     assert!((0.1..0.5).contains(&busy), "busy {busy} s");
@@ -69,10 +76,9 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
         read("tracing_on"),
         read("events/irq/enable"),
     );
-    let path = std::env::temp_dir().join(format!("tunnel-noise-trace-{}.json", std::process::id()));
-    let out = tunnel()
-        .args([
-            "noise",
+    let (stdout, r) = noise_report(
+        "noise-trace",
+        &[
             "--duration",
             "1",
             "--busy-ms",
@@ -80,19 +86,8 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
             "--cpu",
             "0",
             "--trace-irqs",
-            "--report",
-        ])
-        .arg(&path)
-        .output()
-        .expect("run tunnel noise");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
-    let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
-    let _ = std::fs::remove_file(&path);
     let att = r["attribution"].as_array().expect("attribution");
     assert!(att.len() <= 32);
     let mut last = u64::MAX;
@@ -114,7 +109,6 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
         );
         last = charged;
     }
-    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("guest interrupt handlers ran"), "{stdout}");
     assert_eq!(
         (
