@@ -12,7 +12,7 @@ use std::ops::RangeInclusive;
 use tunnel_ipc::ScanSample;
 use tunnel_models::dataset::SampleMeta;
 use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
-use tunnel_sim::tunnel::{Passage, Section, Shape, TunnelSpec, generate, left_unit, wrap_pi};
+use tunnel_sim::tunnel::{Passage, Section, Shape, TunnelSpec, generate, left_unit};
 use tunnel_sim::world::World;
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::Fusion;
@@ -141,7 +141,8 @@ pub fn pose_in_tunnel(
 }
 
 /// What ψd is measured against.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum YawLabel {
     /// The generator's smooth axis (the paper's label).
     #[default]
@@ -201,9 +202,10 @@ pub fn tunnel_samples(
         imager.view(&world, &pose, r_est, p_est, &mut rng, &mut image)?;
         out.push(YawSample {
             meta: SampleMeta {
-                psi_d_rad: passage.as_ref().map_or(psi, |p| {
-                    wrap_pi(psi - p.deviation_rad(&tunnel, s, PASSAGE_WINDOW_M))
-                }) as f32,
+                psi_d_rad: passage
+                    .as_ref()
+                    .map_or(psi, |p| p.psi_d_rad(psi, s, PASSAGE_WINDOW_M))
+                    as f32,
                 roll_rad: r_est,
                 pitch_rad: p_est,
             },
@@ -223,6 +225,8 @@ fn gauss(rng: &mut impl Rng) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::{PAPER_ROUGHNESS, YawLabel, random_tunnel_spec, tunnel_samples};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
     use tunnel_sim::tunnel::{Shape, TunnelSpec};
 
     /// Largest and RMS label difference (degrees) between the two labels of the same poses.
@@ -256,8 +260,6 @@ mod tests {
         let (_, rough_rms) = label_gap_deg(0.4);
         assert!(rough_rms > 0.5, "rough: {rough_rms}°");
     }
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
 
     #[test]
     fn roughness_range_changes_only_the_roughness() {

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use tunnel_models::YawNet;
 use tunnel_models::geometric::{GeometricConfig, GeometricYaw};
 use tunnel_sim::scenario::Scenario;
-use tunnel_sim::tunnel::{Passage, wrap_pi};
+use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::World;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
@@ -74,7 +74,7 @@ pub struct EvalReport {
     /// Tunnel used.
     pub tunnel: String,
     /// What ψd was measured against: `axis` or `passage`.
-    pub label: String,
+    pub label: YawLabel,
     /// Poses evaluated.
     pub samples: usize,
     /// The CNN.
@@ -148,7 +148,7 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
             let t = sc.generate()?;
             let world = World::from_tunnel(&t)?;
             let passage =
-                (args.label == YawLabel::Passage).then(|| (Passage::new(&t, sc.spec.segments), t));
+                (args.label == YawLabel::Passage).then(|| Passage::new(&t, sc.spec.segments));
             (sc.name.to_string(), world, Some(sc.spec.radius_m), passage)
         }
     };
@@ -167,9 +167,9 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         let u = k as f64 / (args.samples - 1) as f64;
         let a = axis.at(station(u));
         let (psi, roll, pitch, lateral) = profile(u);
-        let truth = passage.as_ref().map_or(psi, |(p, t)| {
-            wrap_pi(psi - p.deviation_rad(t, station(u), PASSAGE_WINDOW_M))
-        });
+        let truth = passage
+            .as_ref()
+            .map_or(psi, |p| p.psi_d_rad(psi, station(u), PASSAGE_WINDOW_M));
         let r = a.radius_m.or(radius).unwrap_or(2.0);
         let lateral = lateral.clamp(-0.5 * r, 0.5 * r);
         let pose = pose_in_tunnel(&a, lateral, 0.0, psi, roll, pitch);
@@ -198,7 +198,7 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     );
     let report = EvalReport {
         tunnel: name,
-        label: format!("{:?}", args.label).to_lowercase(),
+        label: args.label,
         samples: rows.len(),
         cnn,
         geometric,

@@ -176,11 +176,8 @@ pub fn parse(text: &str) -> Vec<Handler> {
                     .split_once("[action=")
                     .and_then(|(_, a)| a.strip_suffix(']'))
                     .unwrap_or("?");
-                (
-                    format!("softirq{action}"),
-                    format!("softirq:{action}"),
-                    event.ends_with("entry"),
-                )
+                let name = format!("softirq:{action}");
+                (name.clone(), name, event.ends_with("entry"))
             }
             e => match (e.strip_suffix("_entry"), e.strip_suffix("_exit")) {
                 (Some(v), _) => (v.to_string(), v.to_string(), true),

@@ -5,11 +5,12 @@
 
 use nalgebra::Point3;
 
-use super::Tunnel;
+use super::{Axis, Tunnel};
 
 /// Ring centroids of a swept tunnel, one per ring, equally spaced along the axis.
 #[derive(Debug, Clone)]
 pub struct Passage {
+    axis: Axis,
     centroids: Vec<Point3<f64>>,
     ring_step_m: f64,
     closed: bool,
@@ -40,6 +41,7 @@ impl Passage {
             rings.saturating_sub(1)
         };
         Passage {
+            axis: tunnel.axis.clone(),
             ring_step_m: tunnel.axis.length_m() / spans.max(1) as f64,
             centroids,
             closed,
@@ -71,12 +73,18 @@ impl Passage {
     /// How far the passage turns away from the axis around `s_m`, rad: the horizontal heading
     /// of the passage's chord over `window_m` centred on `s_m` minus that of the axis' chord
     /// over the same stretch (positive: the passage runs to the left of the axis).
-    pub fn deviation_rad(&self, tunnel: &Tunnel, s_m: f64, window_m: f64) -> f64 {
+    pub fn deviation_rad(&self, s_m: f64, window_m: f64) -> f64 {
         let (a, b) = (s_m - 0.5 * window_m, s_m + 0.5 * window_m);
         let heading = |p: Point3<f64>, q: Point3<f64>| (q.y - p.y).atan2(q.x - p.x);
         let passage = heading(self.at(a), self.at(b));
-        let axis = heading(tunnel.axis.at(a).position, tunnel.axis.at(b).position);
+        let axis = heading(self.axis.at(a).position, self.axis.at(b).position);
         super::wrap_pi(passage - axis)
+    }
+
+    /// The yaw relative to the passage of a UAV at `s_m` whose yaw relative to the axis is
+    /// `psi_d_axis_rad`, rad (the passage's direction taken over `window_m`).
+    pub fn psi_d_rad(&self, psi_d_axis_rad: f64, s_m: f64, window_m: f64) -> f64 {
+        super::wrap_pi(psi_d_axis_rad - self.deviation_rad(s_m, window_m))
     }
 }
 
@@ -96,7 +104,7 @@ mod tests {
         let sq: f64 = (0..n)
             .map(|k| {
                 let s = 5.0 + (len - 10.0) * k as f64 / (n - 1) as f64;
-                p.deviation_rad(&t, s, 4.0).to_degrees().powi(2)
+                p.deviation_rad(s, 4.0).to_degrees().powi(2)
             })
             .sum();
         (sq / n as f64).sqrt()
