@@ -12,8 +12,10 @@ bin=target/release/tunnel
 out=$(mktemp -d)
 run() {
   local name="$1"; shift
+  # A flight that did not complete exits non-zero but still writes its report.
   "$bin" fly "$@" "${cfg[@]}" --estimator "$est" --report "$out/$name.json" --plot "$out/$name.svg" >/dev/null 2>&1 \
-    || { echo "$name: FAILED"; return; }
+    || echo "$name: tunnel fly exited with status $?"
+  [[ -f "$out/$name.json" ]] || { echo "$name: FAILED, no report"; return; }
   python3 - "$name" "$out/$name.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[2]))

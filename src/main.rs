@@ -2,7 +2,7 @@
 //! plant alone, and generate tunnels.
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use tunnel::cmd;
 
 #[derive(Debug, Parser)]
@@ -46,7 +46,13 @@ fn main() -> Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .init();
-    match Cli::parse().command {
+    // Negative numbers are values, not flags (`--speed -1` is then refused by
+    // the command's own check, and `--start -50,0,1,0` is a start pose).
+    let matches = Cli::command()
+        .mut_subcommands(|c| c.allow_negative_numbers(true))
+        .get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match cli.command {
         Command::Fly(a) => cmd::fly::run(&a),
         Command::Exec(a) => cmd::exec::run(&a),
         Command::Sim(a) => cmd::sim::run(&a),

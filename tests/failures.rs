@@ -249,3 +249,148 @@ fn stopping_the_executive_makes_the_plant_hover_on_its_own_watchdog() {
         "the plant still moves at {speed_max} m/s while holding"
     );
 }
+
+/// Runs `tunnel sim` on the straight preset for `seconds` of simulated time
+/// against the executive on `prefix`; its flight record.
+fn sim_record(prefix: &str, name: &str, seconds: &str) -> serde_json::Value {
+    let record =
+        std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}.json", std::process::id()));
+    let status = tunnel()
+        .args([
+            "sim",
+            "--scenario",
+            "straight",
+            "--prefix",
+            prefix,
+            "--max-time",
+            seconds,
+            "--record",
+        ])
+        .arg(&record)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let v = serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    std::fs::remove_file(&record).ok();
+    v
+}
+
+#[test]
+fn a_running_executive_takes_up_a_restarted_plant() {
+    let p = prefix("restart");
+    let mut exec = exec(&p);
+    // Two plant runs one after the other: the second starts its clocks (scan
+    // and IMU stamps, sequence numbers) from the beginning again.
+    for run in ["first", "second"] {
+        let v = sim_record(&p, &format!("restart-{run}"), "4");
+        let r = &v["report"];
+        assert!(r["distance_m"].as_f64().unwrap() > 6.0, "{run}: {r:#}");
+        assert!(r["hover_frames"].as_u64().unwrap() < 10, "{run}: {r:#}");
+    }
+    assert!(exec.0.try_wait().unwrap().is_none(), "the executive died");
+}
+
+/// The pids of `pid`'s children whose command line contains `word`.
+fn children_running(pid: u32, word: &str) -> Vec<u32> {
+    let list =
+        std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children")).unwrap_or_default();
+    list.split_whitespace()
+        .filter_map(|c| c.parse().ok())
+        .filter(|c: &u32| {
+            std::fs::read(format!("/proc/{c}/cmdline"))
+                .is_ok_and(|b| b.split(|x| *x == 0).any(|a| a == word.as_bytes()))
+        })
+        .collect()
+}
+
+/// `tunnel fly` on the straight preset in real time (about 20 s, so the test
+/// acts mid-flight), with its executive and plant children's pids once both run.
+fn fly_with_children(report: &std::path::Path) -> (Proc, u32, u32) {
+    let fly = Proc(
+        tunnel()
+            .args([
+                "fly",
+                "--scenario",
+                "straight",
+                "--estimator",
+                "geometric",
+                "--realtime",
+                "--report",
+            ])
+            .arg(report)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let start = Instant::now();
+    loop {
+        let (e, s) = (
+            children_running(fly.0.id(), "exec"),
+            children_running(fly.0.id(), "sim"),
+        );
+        if let ([e], [s]) = (&e[..], &s[..]) {
+            // Let the flight get going.
+            std::thread::sleep(Duration::from_millis(500));
+            return (fly, *e, *s);
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "the children never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn alive(pid: u32) -> bool {
+    // A zombie (exited, not yet reaped) counts as gone.
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+        !s.rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z')
+    })
+}
+
+#[test]
+fn the_bench_ends_the_flight_when_its_executive_dies() {
+    let report =
+        std::env::temp_dir().join(format!("tunnel-e2e-{}-exec-dies.json", std::process::id()));
+    let (mut fly, exec, sim) = fly_with_children(&report);
+    // SAFETY: kill(2) on a pid this test found among its own grandchildren.
+    unsafe { libc::kill(exec as i32, libc::SIGKILL) };
+    let start = Instant::now();
+    let status = fly.0.wait().unwrap();
+    assert!(
+        start.elapsed() < Duration::from_secs(15),
+        "the bench flew on"
+    );
+    assert!(!status.success(), "a lost executive is a failed flight");
+    assert!(!alive(sim), "the plant was left running");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    std::fs::remove_file(&report).ok();
+    assert_eq!(r["completed"], false, "{r:#}");
+    assert!(
+        r["ended_by"].as_str().unwrap().contains("executive lost"),
+        "{r:#}"
+    );
+}
+
+#[test]
+fn a_signal_to_the_bench_stops_both_of_its_processes() {
+    let report =
+        std::env::temp_dir().join(format!("tunnel-e2e-{}-fly-term.json", std::process::id()));
+    let (mut fly, exec, sim) = fly_with_children(&report);
+    // SAFETY: kill(2) on this test's own child.
+    unsafe { libc::kill(fly.0.id() as i32, libc::SIGTERM) };
+    let status = fly.0.wait().unwrap();
+    assert!(!status.success());
+    let start = Instant::now();
+    while (alive(exec) || alive(sim)) && start.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(!alive(exec) && !alive(sim), "a child outlived the bench");
+}

@@ -35,6 +35,12 @@ fn a_straight_flight_completes_without_collision() {
     assert!(r["distance_m"].as_f64().unwrap() >= 50.0);
     assert!(r["min_clearance_m"].as_f64().unwrap() > 0.4, "{r:#}");
     assert!(r["avg_speed_mps"].as_f64().unwrap() > 2.0, "{r:#}");
+    // Lock-step frames come at the scan rate of simulated time, 60 Hz.
+    let rate = r["frames"].as_f64().unwrap() / r["duration_s"].as_f64().unwrap();
+    assert!(
+        (rate - 60.0).abs() < 0.2,
+        "{rate} frames per simulated second"
+    );
     // Overruns (CPU time) and stalls (wall time alone) are timing on a shared
     // machine: reported, not asserted here.
     assert!(r["overruns"].is_u64(), "{r:#}");
@@ -66,16 +72,32 @@ fn an_s_flight_completes_without_collision() {
 
 #[test]
 fn bad_course_arguments_are_clear_errors() {
-    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-        .args(["fly", "--scenario", "nine"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("unknown scenario") && err.contains("rough-triple-s"),
-        "{err}"
-    );
+    for (args, expect) in [
+        (&["--scenario", "nine"][..], "rough-triple-s"),
+        (
+            &["--scenario", "eight", "--laps", "0"],
+            "--laps must be at least 1",
+        ),
+        (&["--scenario", "straight", "--laps", "2"], "closed circuit"),
+        (
+            &["--scenario", "straight", "--speed", "-1"],
+            "--speed must be a positive",
+        ),
+        (
+            &["--scenario", "straight", "--max-time", "0"],
+            "--max-time must be",
+        ),
+        (&["--mesh", "none.obj", "--start", "1,2,3"], "x,y,z,yaw"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .arg("fly")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expect), "{args:?}: {err}");
+    }
 }
 
 #[test]
@@ -90,4 +112,87 @@ fn the_shipped_cnn_flies_a_fresh_clone_through_the_straight_tunnel() {
         r["heading_error_rad"]["max"].as_f64().unwrap() < 0.1,
         "{r:#}"
     );
+}
+
+/// A straight tunnel written by `tunnel gen` into a fresh folder: (mesh, axis).
+fn generated_straight(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mesh, axis) = (dir.join("t.obj"), dir.join("t.csv"));
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(["gen", "--shape", "straight", "--radius", "2", "--out"])
+        .arg(&mesh)
+        .arg("--axis")
+        .arg(&axis)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (mesh, axis)
+}
+
+#[test]
+fn an_imported_tunnel_flies_from_a_start_given_as_x_y_z_yaw() {
+    let (mesh, axis) = generated_straight("imported");
+    let (m, a) = (mesh.to_str().unwrap(), axis.to_str().unwrap());
+    // A negative number in the start (the yaw) is a value, not a flag.
+    let r = fly(
+        "imported",
+        &[
+            "--mesh",
+            m,
+            "--axis",
+            a,
+            "--start",
+            "5,0.3,-0.2,-0.1",
+            "--distance",
+            "20",
+            "--estimator",
+            "geometric",
+        ],
+    );
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert!(r["distance_m"].as_f64().unwrap() >= 20.0, "{r:#}");
+    // A start beside the tunnel is refused before anything flies.
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(["fly", "--mesh", m, "--axis", a, "--start", "5,8,0,0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not inside the tunnel"), "{err}");
+    std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
+}
+
+#[test]
+fn a_real_time_flight_reports_its_latency() {
+    let (mesh, axis) = generated_straight("realtime");
+    let r = fly(
+        "realtime",
+        &[
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--axis",
+            axis.to_str().unwrap(),
+            "--start",
+            "5,0,0,0",
+            "--distance",
+            "4",
+            "--estimator",
+            "geometric",
+            "--realtime",
+        ],
+    );
+    assert_eq!(r["completed"], true, "{r:#}");
+    // Scan stamp → command sent: the executive's frame time at least, at
+    // most the scan's wait for the next frame plus that frame (a generous
+    // bound for this shared machine).
+    let lat = &r["latency_us"];
+    let (p50, max) = (lat["p50"].as_f64().unwrap(), lat["max"].as_f64().unwrap());
+    assert!(p50 > 10.0 && p50 <= max && max < 100_000.0, "{lat:#}");
+    std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
 }

@@ -67,6 +67,9 @@ pub struct Frame {
     epsilon_m: f32,
     precision_m: f32,
     degraded_speed_mps: f32,
+    disagree_rad: f32,
+    fallback_frames: u32,
+    fallback_left: u32,
     period_s: f32,
     frame_budget_ns: u64,
 
@@ -183,6 +186,9 @@ impl Frame {
             epsilon_m: config.geometry.epsilon_m,
             precision_m: config.geometry.precision_m,
             degraded_speed_mps: config.health.degraded_speed_mps,
+            disagree_rad: config.health.disagree_rad,
+            fallback_frames: config.health.recovery_frames,
+            fallback_left: 0,
             period_s: (1.0 / config.frame.rate_hz) as f32,
             frame_budget_ns: u64::from(config.budgets.frame_us) * 1000,
             attitude: AttitudeFilter::new(config.attitude),
@@ -503,9 +509,26 @@ impl Frame {
         }
     }
 
+    /// Chooses the ψd this frame steers on. The CNN, cross-checked, gives way
+    /// to the geometric estimate while the two disagree by more than the
+    /// watchdog's `disagree_rad` and for `recovery_frames` perception frames
+    /// after (the watchdog flies Degraded meanwhile): a CNN can be confidently
+    /// wrong (weights that do not fit, a tunnel unlike its training set),
+    /// where the geometric fit of this very scan is checked by its residual.
     fn select_psi(&mut self, truth: Option<f32>) {
         let e = &mut self.estimate;
+        let disagree = wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs() > self.disagree_rad;
+        if disagree {
+            self.fallback_left = self.fallback_frames;
+        }
+        let fall_back = self.cross_check
+            && e.psi_geometric_rad.is_finite()
+            && (disagree || self.fallback_left > 0);
+        if !disagree {
+            self.fallback_left = self.fallback_left.saturating_sub(1);
+        }
         let (psi, source) = match self.estimator {
+            Estimator::Cnn if fall_back => (e.psi_geometric_rad, PsiSource::Geometric),
             Estimator::Cnn => (e.psi_cnn_rad, PsiSource::Cnn),
             Estimator::Geometric => (e.psi_geometric_rad, PsiSource::Geometric),
             Estimator::Truth => (truth.unwrap_or(f32::NAN), PsiSource::Truth),

@@ -32,6 +32,10 @@ pub use ray_fan::{RAY_FAN_CAPACITY, RayFan};
 /// Length of the origin nudge of a retried ray cast, m (see [`World::cast_ray_f32`]).
 pub const EDGE_NUDGE_M: f32 = 2e-4;
 
+/// How far [`World::encloses`] looks for a wall on every side, m (beyond the widest
+/// tunnel or mine gallery a UAV flies through).
+pub const ENCLOSURE_RANGE_M: f64 = 100.0;
+
 /// Why a world could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum WorldError {
@@ -142,6 +146,17 @@ impl World {
     /// the beams of one LiDAR scan: see [`RayFan`]. Allocation free.
     pub fn ray_fan(&self, origin: Vector) -> RayFan<'_> {
         RayFan::new(self, origin)
+    }
+
+    /// Whether `p` lies inside the tunnel: rays to the left, right, up and down of the
+    /// horizontal heading `heading_rad` (rad from +x toward +y) all meet the wall within
+    /// [`ENCLOSURE_RANGE_M`]. A point beside or above a tunnel sees open space on one side
+    /// at least; the open ends of a tunnel lie ahead and behind, which are not cast.
+    pub fn encloses(&self, p: &Point3<f64>, heading_rad: f64) -> bool {
+        let left = Vector3::new(-heading_rad.sin(), heading_rad.cos(), 0.0);
+        [left, -left, Vector3::z(), -Vector3::z()]
+            .iter()
+            .all(|d| self.cast_ray(p, d, ENCLOSURE_RANGE_M).is_some())
     }
 
     /// Distance from `p` to the nearest point of the wall, m (the wall is a surface: the

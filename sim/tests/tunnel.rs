@@ -59,6 +59,18 @@ fn every_shape_has_its_length_and_a_hollow_inside() {
                 "{name}: clearance {c} at s = {}",
                 s.s_m
             );
+            // Inside on the axis whatever the heading; beside the tunnel or
+            // above it, not.
+            let heading = s.tangent.y.atan2(s.tangent.x);
+            for h in [heading, heading + 1.0, heading - 2.0] {
+                assert!(world.encloses(&s.position, h), "{name}: s = {}", s.s_m);
+            }
+            let left = Vector3::new(-s.tangent.y, s.tangent.x, 0.0).normalize();
+            let beside = s.position + left * (2.5 * spec.radius_m);
+            let above = s.position + Vector3::z() * (2.5 * spec.radius_m);
+            for p in [beside, above] {
+                assert!(!world.encloses(&p, heading), "{name}: s = {}", s.s_m);
+            }
         }
         // Arc length is uniform and tangents are unit.
         let n = t.axis.samples().len();

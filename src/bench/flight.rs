@@ -2,7 +2,7 @@
 //! sensors are set up. Built from a scenario preset or an imported mesh.
 
 use anyhow::{Context, Result, bail};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use std::path::PathBuf;
 use tunnel_sim::lidar::LidarConfig;
 use tunnel_sim::scenario::{EndCondition, Scenario};
@@ -56,6 +56,9 @@ pub enum End {
 impl Flight {
     /// Builds the flight for `course`; `laps` overrides a circuit's lap count.
     pub fn new(course: &Course, laps: Option<u32>) -> Result<Flight> {
+        if laps == Some(0) {
+            bail!("--laps must be at least 1");
+        }
         match course {
             Course::Scenario(name) => {
                 let sc = Scenario::by_name(name)?;
@@ -65,6 +68,9 @@ impl Flight {
                 let start = sc.start_pose(&tunnel.axis);
                 let world = World::from_tunnel(&tunnel)?;
                 let end = match sc.end {
+                    EndCondition::DistanceAlongAxis { .. } if laps.is_some() => {
+                        bail!("--laps applies to a closed circuit (eight), not to {name}")
+                    }
                     EndCondition::DistanceAlongAxis { s_m } => End::Distance(s_m - sc.start_s_m),
                     EndCondition::Laps { laps: l } => End::Laps(laps.unwrap_or(l)),
                 };
@@ -86,6 +92,9 @@ impl Flight {
                 if !(distance_m.is_finite() && *distance_m > 0.0) {
                     bail!("--distance must be a positive number of metres");
                 }
+                if laps.is_some() {
+                    bail!("--laps applies to a closed circuit preset (eight), not to a mesh");
+                }
                 let m = tunnel_sim::mesh::read_mesh(mesh)?;
                 let axis = match axis {
                     Some(p) => Some(tunnel_sim::mesh::read_axis_csv(p, false)?),
@@ -97,6 +106,18 @@ impl Flight {
                     Translation3::new(start[0], start[1], start[2]),
                     UnitQuaternion::from_euler_angles(0.0, 0.0, start[3]),
                 );
+                let p = Point3::from(pose.translation.vector);
+                if !world.encloses(&p, start[3]) {
+                    bail!(
+                        "the start {},{},{} is not inside the tunnel of {}: no wall to the left, \
+                         right, above or below it within {} m",
+                        start[0],
+                        start[1],
+                        start[2],
+                        mesh.display(),
+                        tunnel_sim::world::ENCLOSURE_RANGE_M
+                    );
+                }
                 Ok(Flight {
                     name: mesh.display().to_string(),
                     world,

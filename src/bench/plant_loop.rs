@@ -114,7 +114,9 @@ pub struct FlightRecord {
     pub crash: Option<([f64; 3], f64)>,
     /// Laps completed (closed circuits).
     pub laps: u32,
-    /// Wall time of scan published → its command received, lock-step only.
+    /// Lock-step: wall time of scan published → its command received by the
+    /// plant. Real time: scan stamp → command sent (the command's stamp), so
+    /// it includes the scan's wait for the executive's next frame.
     pub latency: LatencyHistogram,
     /// Scans the executive did not answer in time.
     pub unanswered: u64,
@@ -149,6 +151,7 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
     let mut board: Option<OutputReader<ipc::Service>> = None;
     let mut last_command_seq = 0u64;
     let mut last_telemetry_seq = 0u64;
+    let mut last_latency_scan_seq = 0u64;
 
     let mut rng = ChaCha8Rng::seed_from_u64(opt.seed);
     let imu = if opt.noise {
@@ -276,6 +279,18 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
                 let c = b.command();
                 if c.seq > last_command_seq {
                     last_command_seq = c.seq;
+                    // Real time: a time-triggered executive stamps its command
+                    // as it sends it, on CLOCK_MONOTONIC like the scan's stamp:
+                    // scan stamp → command sent, for the first command that
+                    // answers each scan.
+                    if opt.realtime
+                        && c.scan_seq > last_latency_scan_seq
+                        && c.scan_stamp_ns > 0
+                        && c.stamp_ns >= c.scan_stamp_ns
+                    {
+                        last_latency_scan_seq = c.scan_seq;
+                        latency.record(c.stamp_ns - c.scan_stamp_ns);
+                    }
                     rec.commands += 1;
                     if plant.set_command(&c) {
                         mode = c.mode;
@@ -331,13 +346,17 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
                 _ => {}
             }
             rec.max_frame_time_us = rec.max_frame_time_us.max(t.frame_time_us);
+
             if t.scan_seq >= rc_by_seq.0 {
                 rc_by_seq = (t.scan_seq, t.radius_m, t.psi_d_rad);
             }
         }
 
-        // Integrate to the next scan, publishing the IMU samples due.
-        let next_ns = rel.map_or(t_ns + scan_period_ns, |r| {
+        // Integrate to the next scan, publishing the IMU samples due. Lock-step
+        // scans fall on the plant step nearest below k / rate: the rate holds
+        // on average although a frame is not a whole number of steps.
+        let lockstep_next_ns = (seq as f64 * 1e9 / opt.scan_rate_hz).round() as u64;
+        let next_ns = rel.map_or(lockstep_next_ns, |r| {
             (r.scheduled_ns + (r.missed + 1) * scan_period_ns).saturating_sub(base_ns)
         });
         let mut crash = None;

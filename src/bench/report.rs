@@ -81,8 +81,9 @@ pub struct FlightReport {
     /// budget the worst execution went).
     #[serde(default)]
     pub overrun_cpu_max_us: std::collections::BTreeMap<String, f64>,
-    /// Scan published → its command received by the plant (wall clock,
-    /// lock-step runs; null in real time), µs.
+    /// Lock-step: scan published → its command received by the plant (wall
+    /// clock). Real time: scan stamp → command sent (the command's stamp), so
+    /// it includes the scan's wait for the executive's next 60 Hz frame. µs.
     pub latency_us: LatencyUs,
     /// The ψd source the executive flew with.
     pub yaw_estimator: String,
@@ -163,7 +164,6 @@ impl FlightReport {
         let duration_s = rows.last().map_or(0.0, |r| r.t_s);
         let distance_m = rows.last().map_or(0.0, |r| r.progress_m);
         let flying = || rows.iter().filter(|r| r.t_s > 1.0);
-        // Lock-step only: in real time the plant does not wait for answers.
         let measured = rec.latency.count() > 0;
         let lat = |ns: f64| if measured { ns / 1000.0 } else { f64::NAN };
         FlightReport {

@@ -141,7 +141,17 @@ pub fn pose_in_tunnel(
 }
 
 /// What ψd is measured against.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum YawLabel {
     /// The generator's smooth axis (the paper's label).

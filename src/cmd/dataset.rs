@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::ops::RangeInclusive;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tunnel_models::dataset::{DatasetWriter, encode_record};
 
 /// Arguments of `tunnel dataset`.
@@ -36,6 +36,42 @@ pub struct DatasetArgs {
     /// Output folder (created; existing `*.tyaw` files in it are replaced).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// How a dataset folder was made, written beside its `*.tyaw` files as
+/// `dataset.json` (so `tunnel train` records the seed in the manifest).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DatasetInfo {
+    /// `--seed`.
+    pub seed: u64,
+    /// Samples written.
+    pub samples: usize,
+    /// `--per-tunnel`.
+    pub per_tunnel: usize,
+    /// `--roughness-min` and `--roughness-max`.
+    pub roughness: [f64; 2],
+    /// `--label`.
+    pub label: YawLabel,
+}
+
+impl DatasetInfo {
+    /// Where the description of dataset folder `dir` lies.
+    pub fn path(dir: &Path) -> PathBuf {
+        dir.join("dataset.json")
+    }
+
+    /// The description of `dir`, if it has one (datasets from before it
+    /// existed do not).
+    pub fn read(dir: &Path) -> Result<Option<DatasetInfo>> {
+        let path = Self::path(dir);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .with_context(|| format!("parsing {}", path.display())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
+        }
+    }
 }
 
 /// The roughness range of `--roughness-min`/`--roughness-max`, checked
@@ -95,6 +131,16 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         w.finish()?;
     }
     bar.finish_and_clear();
+    let info = DatasetInfo {
+        seed: args.seed,
+        samples: written,
+        per_tunnel: args.per_tunnel,
+        roughness: [args.roughness_min, args.roughness_max],
+        label: args.label,
+    };
+    let info_path = DatasetInfo::path(&args.out);
+    std::fs::write(&info_path, serde_json::to_string_pretty(&info)?)
+        .with_context(|| format!("writing {}", info_path.display()))?;
     println!(
         "wrote {written} samples from {tunnels} tunnels to {} ({:.1} MB, {:.0} B per sample)",
         args.out.display(),

@@ -104,6 +104,28 @@ fn errors(pairs: &[(f64, f64)]) -> Errors {
     }
 }
 
+/// Fails unless at least 90 % of 20 stations spread along the axis lie inside
+/// the tunnel ([`World::encloses`]; a scanned mesh may have a hole or two).
+fn check_axis_inside(world: &World) -> Result<()> {
+    let axis = world.require_axis()?;
+    const STATIONS: usize = 20;
+    let outside: Vec<f64> = (0..STATIONS)
+        .map(|k| (k as f64 + 0.5) / STATIONS as f64 * axis.length_m())
+        .filter(|&s| {
+            let a = axis.at(s);
+            !world.encloses(&a.position, a.tangent.y.atan2(a.tangent.x))
+        })
+        .collect();
+    if outside.len() * 10 > STATIONS {
+        bail!(
+            "{} of {STATIONS} stations are outside it (first at s = {:.1} m)",
+            outside.len(),
+            outside[0]
+        );
+    }
+    Ok(())
+}
+
 /// One pose of the profile at `u` ∈ [0, 1]: (ψd, roll, pitch, lateral), each
 /// starting at a different time as in the paper's figure.
 pub fn profile(u: f64) -> (f64, f64, f64, f64) {
@@ -136,12 +158,15 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
             }
             let mesh = tunnel_sim::mesh::read_mesh(m)?;
             let axis = tunnel_sim::mesh::read_axis_csv(a, false)?;
-            (
-                m.display().to_string(),
-                World::new(&mesh, Some(axis))?,
-                None,
-                None,
-            )
+            let world = World::new(&mesh, Some(axis))?;
+            check_axis_inside(&world).with_context(|| {
+                format!(
+                    "the axis {} does not run inside the mesh {}",
+                    a.display(),
+                    m.display()
+                )
+            })?;
+            (m.display().to_string(), world, None, None)
         }
         _ => {
             let sc = Scenario::by_name(args.scenario.as_deref().unwrap_or("bent"))?;

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 use tunnel_executive::config::{Config, Release};
+use tunnel_executive::signals;
 
 /// Arguments of `tunnel fly`.
 #[derive(Debug, clap::Args)]
@@ -78,8 +79,32 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
     Ok(cfg)
 }
 
+/// The bench's scratch directory (executive configuration, its summary, the
+/// flight record), removed however the run ends.
+struct RunDir(PathBuf);
+
+impl Drop for RunDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// How the two processes ended.
+enum Ended {
+    /// The plant ended the flight (its exit status).
+    Plant(std::process::ExitStatus),
+    /// The executive exited first (its status); the plant was then stopped.
+    ExecutiveLost(std::process::ExitStatus),
+}
+
 /// Runs the bench.
 pub fn run(args: &FlyArgs) -> Result<()> {
+    signals::install_termination_handler();
+    if let Some(t) = args.max_time
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--max-time must be a positive number of seconds");
+    }
     let course = args.course.course()?;
     let flight = crate::bench::flight::Flight::new(&course, args.course.laps)?;
     let lap_len = flight
@@ -88,13 +113,13 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         .filter(|a| a.is_closed())
         .map(|a| a.length_m());
     let prefix = unique_prefix("fly");
-    let dir = std::env::temp_dir().join(prefix.replace('/', "-"));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let dir = RunDir(std::env::temp_dir().join(prefix.replace('/', "-")));
+    std::fs::create_dir_all(&dir.0).with_context(|| format!("creating {}", dir.0.display()))?;
     let cfg = exec_config(args, &prefix, flight.speed_law)?;
-    let cfg_path = dir.join("exec.toml");
+    let cfg_path = dir.0.join("exec.toml");
     std::fs::write(&cfg_path, cfg.to_toml())?;
-    let summary_path = dir.join("exec-summary.json");
-    let record_path = dir.join("flight.json");
+    let summary_path = dir.0.join("exec-summary.json");
+    let record_path = dir.0.join("flight.json");
     let exe = std::env::current_exe().context("locating the tunnel executable")?;
 
     let mut exec = Reaped::new(
@@ -134,28 +159,60 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         sim_cmd.arg("--no-noise");
     }
     let mut sim = Reaped::new(sim_cmd.spawn().context("starting the plant process")?);
-    let status = sim.wait()?;
-    match exec.terminate(Duration::from_secs(10))? {
-        Some(s) if !s.success() => bail!("the executive exited with {s}"),
-        _ => {}
-    }
-    match status {
-        Some(s) if s.success() => {}
-        Some(s) => bail!("the plant process exited with {s}"),
-        None => bail!("the plant process was not started"),
-    }
+    let grace = Duration::from_secs(10);
+    // Watch both: a signal to the bench stops both children, and an
+    // executive that dies mid-flight ends the flight (the plant has been
+    // holding position on its own watchdog since).
+    let ended = loop {
+        if signals::termination_requested() {
+            sim.terminate(grace)?;
+            exec.terminate(grace)?;
+            bail!("stopped by a signal; the plant and the executive were stopped");
+        }
+        if let Some(s) = sim.try_wait()? {
+            break Ended::Plant(s);
+        }
+        if let Some(s) = exec.try_wait()? {
+            sim.terminate(grace)?;
+            break Ended::ExecutiveLost(s);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let lost = match ended {
+        Ended::Plant(status) => {
+            match exec.terminate(grace)? {
+                Some(s) if !s.success() => bail!("the executive exited with {s}"),
+                _ => {}
+            }
+            if !status.success() {
+                bail!("the plant process exited with {status}");
+            }
+            None
+        }
+        Ended::ExecutiveLost(s) => Some(s),
+    };
 
-    let (mut report, rows) = read_record(&record_path)?;
+    let (mut report, rows) = match (read_record(&record_path), lost) {
+        (Ok(record), _) => record,
+        (Err(_), Some(s)) => bail!("the executive exited with {s} before the flight began"),
+        (Err(e), None) => return Err(e),
+    };
     report.scenario = flight.name.clone();
     report.speed_mps = args.speed;
     report.yaw_estimator = cfg.estimator.primary.name().to_string();
+    if let Some(s) = lost {
+        if report.frames == 0 {
+            bail!("the executive exited with {s} before the flight began");
+        }
+        report.completed = false;
+        report.ended_by = format!("executive lost ({s})");
+    }
     if let Some(counts) = read_overruns(&summary_path) {
         report.overruns = Some(counts.overruns);
         report.overruns_by_task = counts.overruns_by_task;
         report.stalls = counts.stalls;
         report.overrun_cpu_max_us = counts.overrun_cpu_max_us;
     }
-    let _ = lap_len;
     println!("{}", report.table());
     if let Some(path) = &args.report {
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
@@ -164,7 +221,15 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         crate::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    if let Some(s) = lost {
+        bail!(
+            "the executive exited with {s} during the flight; the plant held position for {:.1} s",
+            report.plant_held_s
+        );
+    }
+    if !report.completed {
+        bail!("the flight did not complete: {}", report.ended_by);
+    }
     Ok(())
 }
 
@@ -180,13 +245,8 @@ fn course_args(c: &CourseArgs) -> Vec<String> {
         v.extend(["--axis".to_string(), a.display().to_string()]);
     }
     if let Some(s) = &c.start {
-        v.push("--start".to_string());
-        v.push(
-            s.iter()
-                .map(|x| x.to_string())
-                .collect::<Vec<_>>()
-                .join(","),
-        );
+        let xyzy = s.map(|x| x.to_string()).join(",");
+        v.push(format!("--start={xyzy}"));
     }
     v.extend(["--distance".to_string(), c.distance.to_string()]);
     if let Some(l) = c.laps {

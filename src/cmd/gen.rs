@@ -166,6 +166,16 @@ impl GenArgs {
 
 /// Generates the tunnel and writes the requested files.
 pub fn run(args: &GenArgs) -> Result<()> {
+    if !args
+        .out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+    {
+        bail!(
+            "--out {}: tunnel gen writes Wavefront OBJ, so the file must end in .obj",
+            args.out.display()
+        );
+    }
     let spec = args.spec()?;
     let tunnel = generate(&spec).context("cannot generate the tunnel")?;
     export_obj(&tunnel.mesh, &args.out)?;

@@ -20,9 +20,9 @@ pub struct CourseArgs {
     /// Axis of the imported mesh (CSV `x,y,z` per line).
     #[arg(long, requires = "mesh")]
     pub axis: Option<PathBuf>,
-    /// Start pose in the mesh frame: x,y,z,yaw (m, m, m, rad).
-    #[arg(long, value_delimiter = ',', num_args = 4)]
-    pub start: Option<Vec<f64>>,
+    /// Start pose in the mesh frame: x,y,z,yaw (m, m, m, rad), e.g. `-50,0,1.5,0`.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_start)]
+    pub start: Option<[f64; 4]>,
     /// Distance to fly in an imported mesh, m.
     #[arg(long, default_value_t = 50.0)]
     pub distance: f64,
@@ -37,19 +37,35 @@ impl CourseArgs {
         match (&self.scenario, &self.mesh) {
             (Some(s), None) => Ok(Course::Scenario(s.clone())),
             (None, Some(m)) => {
-                let start = self.start.clone().unwrap_or_default();
-                let [x, y, z, yaw] = start[..] else {
-                    bail!("--start needs four numbers: x,y,z,yaw");
+                let Some(start) = self.start else {
+                    bail!("--mesh needs --start x,y,z,yaw");
                 };
                 Ok(Course::Mesh {
                     mesh: m.clone(),
                     axis: self.axis.clone(),
-                    start: [x, y, z, yaw],
+                    start,
                     distance_m: self.distance,
                 })
             }
             _ => bail!("give --scenario NAME or --mesh FILE --start x,y,z,yaw"),
         }
+    }
+}
+
+/// Parses `x,y,z,yaw`: four finite numbers separated by commas.
+pub fn parse_start(text: &str) -> Result<[f64; 4], String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected x,y,z,yaw (four numbers): {e}"))?;
+    match <[f64; 4]>::try_from(values) {
+        Ok(v) if v.iter().all(|x| x.is_finite()) => Ok(v),
+        Ok(_) => Err("x, y, z and yaw must be finite".into()),
+        Err(v) => Err(format!(
+            "expected x,y,z,yaw (four numbers), got {} number(s)",
+            v.len()
+        )),
     }
 }
 

@@ -8,7 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use crate::cmd::dataset::DatasetInfo;
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use tunnel_models::dataset::{SparseDataset, YawSamples};
@@ -48,7 +49,8 @@ pub struct TrainArgs {
     /// Seed of the weight init, the 90/10 split and the shuffling.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Seed the dataset was generated with (recorded in the manifest).
+    /// Seed the dataset was generated with, recorded in the manifest (default:
+    /// the seed in the dataset's `dataset.json`).
     #[arg(long)]
     pub dataset_seed: Option<u64>,
     /// Training curves CSV (default: beside `--out`, `.csv`).
@@ -74,8 +76,19 @@ pub struct TrainArgs {
 
 /// Runs `tunnel train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
+    if args.epochs == 0 {
+        bail!("--epochs must be at least 1");
+    }
     let ds = SparseDataset::open_dir(&args.data)
         .with_context(|| format!("reading dataset {}", args.data.display()))?;
+    let dataset_seed = match (args.dataset_seed, DatasetInfo::read(&args.data)?) {
+        (Some(given), Some(info)) if given != info.seed => bail!(
+            "--dataset-seed {given} contradicts {}: made with seed {}",
+            DatasetInfo::path(&args.data).display(),
+            info.seed
+        ),
+        (given, info) => given.or(info.map(|i| i.seed)),
+    };
     let mut cfg = TrainConfig {
         epochs: args.epochs,
         batch_size: args.batch,
@@ -134,7 +147,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let info = report.training_info(&cfg, args.dataset_seed);
+    let info = report.training_info(&cfg, dataset_seed);
     save_weights(
         &report.varmap,
         &args.out,

@@ -27,6 +27,10 @@ use tunnel_ipc::ImuSample;
 /// Standard gravity, m/s².
 pub const GRAVITY_MPS2: f32 = 9.806_65;
 
+/// A sample stamped this much before the previous one means its source
+/// restarted (its clock began again), not a late sample, ns (1 s).
+pub const SOURCE_RESTART_NS: u64 = 1_000_000_000;
+
 /// Gains and guards of the [`AttitudeFilter`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -121,10 +125,18 @@ impl AttitudeFilter {
     /// Consumes one IMU sample and returns roll and pitch. Never panics: a
     /// sample with non-finite values, or a stamp not after the previous one,
     /// leaves the state untouched and returns the last estimate with
-    /// `valid = false`.
+    /// `valid = false`. A stamp more than [`SOURCE_RESTART_NS`] before the
+    /// previous one is a restarted source (a plant or IMU driver started
+    /// again, its clock with it): the filter starts over from that sample.
     pub fn update(&mut self, imu: &ImuSample) -> AttitudeEstimate {
         let gyro = Vector3::from(imu.gyro_radps);
         let accel = Vector3::from(imu.accel_mps2);
+        if self
+            .last_stamp_ns
+            .is_some_and(|t| imu.stamp_ns.saturating_add(SOURCE_RESTART_NS) < t)
+        {
+            *self = Self::new(self.config);
+        }
         let fresh = self.last_stamp_ns.is_none_or(|t| imu.stamp_ns > t);
         if !fresh {
             return self.invalid();
@@ -232,6 +244,33 @@ mod tests {
         let q = UnitQuaternion::from_euler_angles(roll, pitch, 0.3);
         let a = q.inverse_transform_vector(&Vector3::new(0.0, 0.0, GRAVITY_MPS2));
         [a.x, a.y, a.z]
+    }
+
+    #[test]
+    fn a_late_sample_is_rejected_and_a_restarted_source_is_taken_up_again() {
+        let mut f = AttitudeFilter::new(AttitudeConfig::default());
+        let tilt = rest_accel(0.1, 0.05);
+        for k in 0..=1000u64 {
+            assert!(
+                f.update(&imu(1_000_000_000 + k * 10_000_000, [0.0; 3], tilt))
+                    .valid
+                    || k == 0
+            );
+        }
+        // 11 s of stamps so far. A sample from 10 ms ago is late: rejected.
+        assert!(!f.update(&imu(10_990_000_000, [0.0; 3], tilt)).valid);
+        // Exactly the restart gap back is still a late sample.
+        assert!(
+            !f.update(&imu(11_000_000_000 - SOURCE_RESTART_NS, [0.0; 3], tilt))
+                .valid
+        );
+        // The source started again with its clock: taken up, and it goes on.
+        let level = [0.0, 0.0, GRAVITY_MPS2];
+        let first = f.update(&imu(1_000_000_000, [0.0; 3], level));
+        assert!(first.valid);
+        assert_eq!(first.source, AttitudeSource::AccelInit);
+        assert!(first.roll_rad.abs() < 1e-6 && first.pitch_rad.abs() < 1e-6);
+        assert!(f.update(&imu(1_010_000_000, [0.0; 3], level)).valid);
     }
 
     #[test]

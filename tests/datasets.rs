@@ -1,0 +1,94 @@
+//! `tunnel gen`, `tunnel dataset` and `tunnel train` from the command line:
+//! what they write, what they record, and what they refuse.
+
+use std::process::{Command, Output};
+
+fn tunnel(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(args)
+        .output()
+        .expect("run tunnel")
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn gen_writes_obj_and_refuses_another_format() {
+    let dir = scratch("gen-format");
+    let obj = dir.join("t.obj");
+    let out = tunnel(&["gen", "--shape", "curve", "--out", obj.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read_to_string(&obj).unwrap().contains("\nf "));
+    let stl = dir.join("t.stl");
+    let out = tunnel(&["gen", "--shape", "curve", "--out", stl.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains(".obj"));
+    assert!(!stl.exists(), "nothing written under the wrong name");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
+    let dir = scratch("dataset-seed");
+    let data = dir.join("ds");
+    let d = data.to_str().unwrap();
+    let out = tunnel(&[
+        "dataset",
+        "--samples",
+        "60",
+        "--per-tunnel",
+        "30",
+        "--seed",
+        "7",
+        "--out",
+        d,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("dataset.json")).unwrap()).unwrap();
+    assert_eq!(info["seed"], 7);
+    assert_eq!(info["samples"], 60);
+    assert_eq!(info["label"], "axis");
+
+    let weights = dir.join("w.safetensors");
+    let w = weights.to_str().unwrap();
+    let out = tunnel(&[
+        "train", "--data", d, "--epochs", "1", "--batch", "16", "--out", w,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("w.json")).unwrap()).unwrap();
+    assert_eq!(manifest["training"]["dataset_seed"], 7, "{manifest:#}");
+    assert_eq!(manifest["training"]["dataset_samples"], 60, "{manifest:#}");
+
+    for (args, expect) in [
+        (&["--dataset-seed", "8"][..], "contradicts"),
+        (&["--epochs", "0"], "--epochs must be at least 1"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .args(["train", "--data", d, "--out", w])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expect), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
