@@ -1,6 +1,9 @@
 //! `tunnel gen`, `tunnel dataset` and `tunnel train` from the command line:
 //! what they write, what they record, and what they refuse.
 
+mod common;
+
+use common::assert_refused;
 use std::process::{Command, Output};
 
 fn tunnel(args: &[&str]) -> Output {
@@ -28,9 +31,10 @@ fn gen_writes_obj_and_refuses_another_format() {
     );
     assert!(std::fs::read_to_string(&obj).unwrap().contains("\nf "));
     let stl = dir.join("t.stl");
-    let out = tunnel(&["gen", "--shape", "curve", "--out", stl.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains(".obj"));
+    assert_refused(
+        &["gen", "--shape", "curve", "--out", stl.to_str().unwrap()],
+        ".obj",
+    );
     assert!(!stl.exists(), "nothing written under the wrong name");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -77,18 +81,12 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
     assert_eq!(manifest["training"]["dataset_seed"], 7, "{manifest:#}");
     assert_eq!(manifest["training"]["dataset_samples"], 60, "{manifest:#}");
 
-    for (args, expect) in [
-        (&["--dataset-seed", "8"][..], "contradicts"),
-        (&["--epochs", "0"], "--epochs must be at least 1"),
+    for (extra, expect) in [
+        (["--dataset-seed", "8"], "contradicts"),
+        (["--epochs", "0"], "--epochs must be at least 1"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-            .args(["train", "--data", d, "--out", w])
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(expect), "{args:?}: {err}");
+        let args = [&["train", "--data", d, "--out", w][..], &extra[..]].concat();
+        assert_refused(&args, expect);
     }
     std::fs::remove_dir_all(&dir).ok();
 }

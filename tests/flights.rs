@@ -1,6 +1,9 @@
 //! Whole flights through `tunnel fly`: plant and executive as two processes
 //! over iceoryx2, lock-step, checked from the JSON report.
 
+mod common;
+
+use common::assert_refused;
 use std::process::Command;
 
 fn fly(name: &str, args: &[&str]) -> serde_json::Value {
@@ -89,15 +92,12 @@ fn bad_course_arguments_are_clear_errors() {
         ),
         (&["--mesh", "none.obj", "--start", "1,2,3"], "x,y,z,yaw"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-            .arg("fly")
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(expect), "{args:?}: {err}");
+        assert_refused(&[&["fly"][..], args].concat(), expect);
     }
+    assert_refused(
+        &["sim", "--scenario", "straight", "--max-time", "NaN"],
+        "--max-time must be",
+    );
 }
 
 #[test]
@@ -158,13 +158,10 @@ fn an_imported_tunnel_flies_from_a_start_given_as_x_y_z_yaw() {
     assert_eq!(r["collisions"], 0, "{r:#}");
     assert!(r["distance_m"].as_f64().unwrap() >= 20.0, "{r:#}");
     // A start beside the tunnel is refused before anything flies.
-    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-        .args(["fly", "--mesh", m, "--axis", a, "--start", "5,8,0,0"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("not inside the tunnel"), "{err}");
+    assert_refused(
+        &["fly", "--mesh", m, "--axis", a, "--start", "5,8,0,0"],
+        "not inside the tunnel",
+    );
     std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
 }
 

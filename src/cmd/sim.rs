@@ -114,6 +114,14 @@ pub fn plant_options(args: &SimArgs) -> PlantOptions {
 /// Runs the plant until the flight ends.
 pub fn run(args: &SimArgs) -> Result<()> {
     signals::install_termination_handler();
+    for (name, v) in [
+        ("--max-time", args.max_time),
+        ("--command-timeout", args.command_timeout),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a positive number of seconds");
+        }
+    }
     let flight = Flight::new(&args.course.course()?, args.course.laps)?;
     let lap_len = flight
         .world
