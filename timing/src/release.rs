@@ -12,7 +12,9 @@
 //! let mut rel = PeriodicRelease::new(period_ns, now_ns() + period_ns).unwrap();
 //! let first = rel.wait_next();
 //! let second = rel.wait_next();
-//! assert_eq!(second.scheduled_ns, first.scheduled_ns + (1 + second.missed) * period_ns);
+//! // The grid points the first release found already past are skipped.
+//! assert_eq!(second.scheduled_ns, first.scheduled_ns + (1 + first.missed) * period_ns);
+//! assert_eq!(second.index, first.index + first.missed + 1);
 //! assert!(second.actual_ns >= second.scheduled_ns);
 //! ```
 
