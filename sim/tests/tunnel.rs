@@ -372,3 +372,23 @@ fn nearest_and_psi_d_follow_the_tunnel_frame() {
             .relative_eq(&a.position.coords, 1e-9, 1e-9)
     );
 }
+
+#[test]
+fn an_open_axis_ends_at_its_full_length() {
+    for length_m in [60.0, 61.55, 50.01, 80.0] {
+        for shape in [Shape::Straight, Shape::Curve] {
+            let spec = TunnelSpec {
+                length_m,
+                ..coarse(shape.clone())
+            };
+            let axis = generate(&spec).unwrap().axis;
+            let len = axis.length_m();
+            assert!((len - length_m).abs() < 0.01, "{shape:?} {length_m}: {len}");
+            let steps = axis.samples().windows(2).map(|w| w[1].s_m - w[0].s_m);
+            assert!(
+                steps.clone().all(|d| d > 0.5 * spec.axis_step_m - 1e-9),
+                "{shape:?} {length_m}: a sliver step"
+            );
+        }
+    }
+}

@@ -101,13 +101,16 @@ pub fn resample(poly: &[(Point3<f64>, f64)], closed: bool, step_m: f64) -> Vec<(
         out.push((a.0 + (b.0 - a.0) * u, a.1 + (b.1 - a.1) * u));
     }
     // An open curve ends on its last node: a remainder under half a step replaces the last
-    // sample (no sliver segment with a noisy tangent), a longer one adds a sample.
+    // sample (no sliver segment with a noisy tangent), a longer one adds a sample; none
+    // (the length a whole number of steps, to rounding) means the last sample is the end.
     if !closed && let Some(last) = pts.last() {
         let remainder = total - (count - 1) as f64 * step;
-        if remainder < 0.5 * step && out.len() > 1 {
-            out.pop();
-        }
-        if remainder > 1e-9 || out.len() < 2 {
+        if remainder > 1e-9 {
+            if remainder < 0.5 * step && out.len() > 1 {
+                out.pop();
+            }
+            out.push(*last);
+        } else if out.len() < 2 {
             out.push(*last);
         }
     }
