@@ -140,3 +140,44 @@ fn the_passage_label_is_closer_to_both_estimators_on_the_rough_tunnel() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--label passage needs --scenario"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_axis_that_does_not_run_inside_the_mesh_is_refused() {
+    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-foreign-axis", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mesh, axis) = (dir.join("t.obj"), dir.join("t.csv"));
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(["gen", "--shape", "straight", "--radius", "2", "--out"])
+        .arg(&mesh)
+        .arg("--axis")
+        .arg(&axis)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (m, a) = (mesh.to_str().unwrap(), axis.to_str().unwrap());
+    // Its own axis is accepted.
+    eval_yaw(["--mesh", m, "--axis", a, "--samples", "20"]);
+    // The same axis 10 m to the side runs beside the tunnel, not in it.
+    let shifted = dir.join("beside.csv");
+    let text: String = std::fs::read_to_string(&axis)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            format!("{},{},{}\n", v[0], v[1] + 10.0, v[2])
+        })
+        .collect();
+    std::fs::write(&shifted, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(["eval-yaw", "--mesh", m, "--axis", shifted.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does not run inside the mesh"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
