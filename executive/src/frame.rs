@@ -8,6 +8,7 @@
 //! and the watchdog turns it into a safe command.
 
 use crate::config::{Config, Estimator, LidarMount};
+use crate::fallback::Fallback;
 use crate::health::{Decision, FrameObservation, Watchdog};
 use crate::table::{TABLE, Task};
 use tunnel_ipc::{
@@ -68,8 +69,7 @@ pub struct Frame {
     precision_m: f32,
     degraded_speed_mps: f32,
     disagree_rad: f32,
-    fallback_frames: u32,
-    fallback_left: u32,
+    fallback: Fallback,
     period_s: f32,
     frame_budget_ns: u64,
 
@@ -187,8 +187,7 @@ impl Frame {
             precision_m: config.geometry.precision_m,
             degraded_speed_mps: config.health.degraded_speed_mps,
             disagree_rad: config.health.disagree_rad,
-            fallback_frames: config.health.recovery_frames,
-            fallback_left: 0,
+            fallback: Fallback::new(config.health.recovery_frames),
             period_s: (1.0 / config.frame.rate_hz) as f32,
             frame_budget_ns: u64::from(config.budgets.frame_us) * 1000,
             attitude: AttitudeFilter::new(config.attitude),
@@ -518,15 +517,8 @@ impl Frame {
     fn select_psi(&mut self, truth: Option<f32>) {
         let e = &mut self.estimate;
         let disagree = wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs() > self.disagree_rad;
-        if disagree {
-            self.fallback_left = self.fallback_frames;
-        }
-        let fall_back = self.cross_check
-            && e.psi_geometric_rad.is_finite()
-            && (disagree || self.fallback_left > 0);
-        if !disagree {
-            self.fallback_left = self.fallback_left.saturating_sub(1);
-        }
+        let fall_back =
+            self.fallback.update(disagree) && self.cross_check && e.psi_geometric_rad.is_finite();
         let (psi, source) = match self.estimator {
             Estimator::Cnn if fall_back => (e.psi_geometric_rad, PsiSource::Geometric),
             Estimator::Cnn => (e.psi_cnn_rad, PsiSource::Cnn),

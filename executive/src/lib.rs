@@ -3,6 +3,7 @@
 //! falls back to hover, and the configuration that fixes both.
 
 pub mod config;
+pub mod fallback;
 pub mod frame;
 pub mod health;
 pub mod runner;
