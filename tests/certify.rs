@@ -29,15 +29,24 @@ fn scratch(test: &str) -> PathBuf {
     d
 }
 
-fn run_ok(cmd: &mut Command) -> Output {
+/// Runs a certification that writes its JSON to `report`; it must complete,
+/// and exit with success exactly when its verdict is a pass.
+fn run_certify(cmd: &mut Command, report: &Path) -> (Output, Value) {
     let out = cmd.output().unwrap();
-    assert!(
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(report.is_file(), "no report: {}\n{stderr}", out.status);
+    let r = read_json(report);
+    assert_eq!(
         out.status.success(),
-        "tunnel certify failed: {}\n{}",
+        r["pass"] == true,
+        "exit {} with verdict pass = {}\n{stderr}",
         out.status,
-        String::from_utf8_lossy(&out.stderr)
+        r["pass"]
     );
-    out
+    if !out.status.success() {
+        assert!(stderr.contains("FAILED its checks"), "{stderr}");
+    }
+    (out, r)
 }
 
 fn read_json(p: &Path) -> Value {
@@ -84,7 +93,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         d.join("hlog"),
         d.join("p.svg"),
     );
-    let out = run_ok(
+    let (out, r) = run_certify(
         tunnel()
             .args([
                 "certify",
@@ -107,8 +116,8 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
                 "--plot".as_ref(),
                 plot.as_os_str(),
             ]),
+        &report,
     );
-    let r = read_json(&report);
 
     // Frames: exactly duration × rate, and the measured duration agrees: one
     // period per frame and per slipped release, plus the one-time shift (less
@@ -357,7 +366,7 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
     )
     .unwrap();
     let report = d.join("r.json");
-    run_ok(
+    let (_, r) = run_certify(
         tunnel()
             .args([
                 "certify",
@@ -373,8 +382,8 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
             .arg(&cfg)
             .arg("--report")
             .arg(&report),
+        &report,
     );
-    let r = read_json(&report);
     assert_eq!(r["frames"], 120);
     assert_eq!(r["pass"], false);
     let fusion = r["tasks"]
@@ -466,5 +475,107 @@ fn bad_requests_are_clear_errors() {
         err.contains("/nonexistent/yaw_cnn.safetensors") && err.contains("--estimator geometric"),
         "{err}"
     );
+    // Outputs that cannot be written are refused before the run, in well under
+    // the run's duration.
+    let afile = d.join("afile");
+    std::fs::write(&afile, "x").unwrap();
+    let missing = d.join("missing/r.json");
+    for (flag, path, expect) in [
+        ("--hlog", &afile, "not a folder"),
+        ("--report", &missing, "does not exist"),
+        ("--markdown", &missing, "does not exist"),
+        ("--plot", &d, "is a folder"),
+    ] {
+        let start = std::time::Instant::now();
+        let out = tunnel()
+            .args([
+                "certify",
+                "--duration",
+                "30",
+                "--estimator",
+                "geometric",
+                flag,
+            ])
+            .arg(path)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag) && err.contains(expect), "{flag}: {err}");
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(10),
+            "{flag}: ran first"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The children of process `pid`, from /proc (parent pid in `stat`).
+fn children_of(pid: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|c| stat_field(*c, 1).is_some_and(|ppid| ppid == pid.to_string()))
+        .collect()
+}
+
+/// Field `k` after the command name of /proc/PID/stat (0: state, 1: parent pid).
+fn stat_field(pid: u32, k: usize) -> Option<String> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let rest = stat.rsplit_once(')')?.1;
+    rest.split_whitespace().nth(k).map(str::to_string)
+}
+
+/// Running (a zombie, exited and not yet reaped, is not).
+fn alive(pid: u32) -> bool {
+    stat_field(pid, 0).is_some_and(|s| s != "Z")
+}
+
+#[test]
+fn a_signal_stops_the_run_and_everything_it_started() {
+    let d = scratch("signal");
+    let report = d.join("r.json");
+    let run = tunnel()
+        .args([
+            "certify",
+            "--duration",
+            "30",
+            "--estimator",
+            "geometric",
+            "--load",
+            "cpu",
+        ])
+        .arg("--report")
+        .arg(&report)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the plant, the executive and the stressor run (three children).
+    let start = std::time::Instant::now();
+    let children = loop {
+        let c = children_of(run.id());
+        if c.len() >= 3 {
+            break c;
+        }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "children: {c:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    // SAFETY: kill(2) on this test's own child.
+    unsafe { libc::kill(run.id() as i32, libc::SIGINT) };
+    let out = run.wait_with_output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("stopped by a signal"));
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let left: Vec<u32> = children.into_iter().filter(|c| alive(*c)).collect();
+    assert!(
+        left.is_empty(),
+        "still running after the run stopped: {left:?}"
+    );
+    assert!(!report.exists(), "no report for a run that was stopped");
     let _ = std::fs::remove_dir_all(&d);
 }

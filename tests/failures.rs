@@ -393,4 +393,11 @@ fn a_signal_to_the_bench_stops_both_of_its_processes() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(!alive(exec) && !alive(sim), "a child outlived the bench");
+    // The report says how far the flight got.
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    std::fs::remove_file(&report).ok();
+    assert_eq!(r["completed"], false, "{r:#}");
+    assert_eq!(r["ended_by"], "signal", "{r:#}");
+    assert!(r["frames"].as_u64().unwrap() > 0, "{r:#}");
 }

@@ -193,3 +193,40 @@ fn a_real_time_flight_reports_its_latency() {
     assert!(p50 > 10.0 && p50 <= max && max < 100_000.0, "{lat:#}");
     std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
 }
+
+#[test]
+fn a_config_file_chooses_the_estimator_unless_the_command_line_does() {
+    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-fly-config", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("geo.toml");
+    std::fs::write(
+        &cfg,
+        "[estimator]\nprimary = \"geometric\"\ncross_check = false\n",
+    )
+    .unwrap();
+    let c = cfg.to_str().unwrap();
+    let common = ["--scenario", "straight", "--max-time", "3", "--config", c];
+    // A 3 s flight does not reach the end of the tunnel: it exits non-zero,
+    // with its report written.
+    for (extra, expect) in [
+        (&[][..], "geometric"),
+        (&["--estimator", "truth"][..], "truth"),
+    ] {
+        let report = dir.join(format!("{expect}.json"));
+        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .arg("fly")
+            .args(common)
+            .args(extra)
+            .arg("--report")
+            .arg(&report)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("did not complete"), "{err}");
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        assert_eq!(r["yaw_estimator"], expect, "{extra:?}");
+        assert_eq!(r["completed"], false);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -57,6 +57,8 @@ fn bad_arguments_are_clear_errors() {
         (&["noise", "--busy-ms", "20"][..], "--busy-ms"),
         (&["noise", "--busy-ms", "nan"][..], "--busy-ms"),
         (&["noise", "--trace-irqs"][..], "--cpu"),
+        (&["noise", "--cpu", "99"][..], "--cpu 99"),
+        (&["noise", "--priority", "0"][..], "--priority 0"),
     ] {
         let out = tunnel().args(args).output().expect("run tunnel noise");
         assert!(!out.status.success(), "{args:?} succeeded");
@@ -110,12 +112,33 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
         last = charged;
     }
     assert!(stdout.contains("guest interrupt handlers ran"), "{stdout}");
-    assert_eq!(
+    let now = || {
         (
             read("trace_clock"),
             read("tracing_on"),
-            read("events/irq/enable")
-        ),
-        before
+            read("events/irq/enable"),
+        )
+    };
+    assert_eq!(now(), before);
+
+    // Stopped by a signal midway: it stops at once and still restores tracing.
+    let run = tunnel()
+        .args(["noise", "--duration", "20", "--cpu", "0", "--trace-irqs"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run tunnel noise");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let start = std::time::Instant::now();
+    // SAFETY: kill(2) on this test's own child.
+    unsafe { libc::kill(run.id() as i32, libc::SIGINT) };
+    let out = run.wait_with_output().expect("wait for tunnel noise");
+    assert!(
+        start.elapsed() < std::time::Duration::from_secs(3),
+        "ran on"
     );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("stopped by a signal"), "{err}");
+    assert_eq!(now(), before, "tracing left as the interrupted run set it");
 }

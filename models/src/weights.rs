@@ -200,6 +200,17 @@ pub fn save_weights(
         m
     };
     candle_core::safetensors::save(&tensors, path).map_err(st_err)?;
+    // Readable by all like the manifest beside it (the writer makes its file
+    // owner-only), so an executive running as another user can load it.
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644)).map_err(
+            |source| WeightsError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        )?;
+    }
     let mpath = manifest_path(path);
     let json = serde_json::to_string_pretty(manifest).map_err(|source| WeightsError::Manifest {
         path: mpath.clone(),

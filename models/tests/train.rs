@@ -137,6 +137,9 @@ fn trains_reports_and_exports() {
         &Manifest::new(cfg.normalisation, info),
     )
     .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(&path).unwrap().permissions().mode();
+    assert_eq!(mode & 0o044, 0o044, "weights readable by all: {mode:o}");
     let mut net = YawNet::load(&path).unwrap();
     let mut sse = 0.0;
     for (img, label) in data.iter().take(64) {

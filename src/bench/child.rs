@@ -1,9 +1,10 @@
 //! Child processes of the bench (`fly`, `certify`): killed when dropped, so a
 //! failed run leaves nothing behind, and stopped with SIGTERM then SIGKILL.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
+use tunnel_executive::signals::termination_requested;
 
 /// A per-run service-name prefix: `"{what}/{pid}/{nanoseconds}"`.
 pub fn unique_prefix(what: &str) -> String {
@@ -61,6 +62,25 @@ impl Reaped {
         }
     }
 
+    /// Waits for the child to exit. When this process is asked to stop
+    /// (SIGINT or SIGTERM with `signals::install_termination_handler`), stops
+    /// the child first ([`Reaped::terminate`]) and fails.
+    pub fn wait_unless_stopped(&mut self, grace: Duration) -> Result<ExitStatus> {
+        loop {
+            if termination_requested() {
+                self.terminate(grace)?;
+                bail!("stopped by a signal");
+            }
+            if self.0.is_none() {
+                bail!("the child process was already reaped");
+            }
+            if let Some(s) = self.try_wait()? {
+                return Ok(s);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
     /// SIGTERM, then wait up to `grace` (SIGKILL after it).
     pub fn terminate(&mut self, grace: Duration) -> Result<Option<ExitStatus>> {
         let Some(c) = self.0.as_mut() else {
@@ -82,5 +102,30 @@ impl Reaped {
         let s = c.wait()?;
         self.0 = None;
         Ok(Some(s))
+    }
+}
+
+/// A scratch directory of one run (configuration, child outputs), removed
+/// however the run ends.
+pub struct ScratchDir(std::path::PathBuf);
+
+impl ScratchDir {
+    /// Creates `std::env::temp_dir()/name`.
+    pub fn create(name: &str) -> Result<Self> {
+        let dir = std::env::temp_dir().join(name);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+        Ok(Self(dir))
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
     }
 }

@@ -10,6 +10,7 @@
 //! JSON output (`--json`) gives min/avg/max and the latency histogram (1 µs
 //! bins, `-h`).
 
+use crate::bench::child::Reaped;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -96,7 +97,10 @@ impl CyclictestPlan {
         let hist = dir.join("cyclictest.hist");
         let args = self.args(&json, &hist);
         let mut cmd = Command::new(&self.program);
-        cmd.args(&args).stdout(Stdio::null()).stderr(Stdio::piped());
+        let errors = dir.join("cyclictest.err");
+        let stderr = std::fs::File::create(&errors)
+            .with_context(|| format!("creating {}", errors.display()))?;
+        cmd.args(&args).stdout(Stdio::null()).stderr(stderr);
         // SAFETY: prctl is async-signal-safe; the measurement thread inherits
         // the timer slack the executive runs with.
         unsafe {
@@ -108,13 +112,14 @@ impl CyclictestPlan {
                 Ok(())
             });
         }
-        let out = cmd.output().context("running cyclictest")?;
+        // A signal to certify stops cyclictest too.
+        let status = Reaped::new(cmd.spawn().context("running cyclictest")?)
+            .wait_unless_stopped(std::time::Duration::from_secs(5))?;
         let command = format!("cyclictest {}", args.join(" "));
-        if !out.status.success() {
+        if !status.success() {
             bail!(
-                "{command} exited with {}: {}",
-                out.status,
-                String::from_utf8_lossy(&out.stderr).trim()
+                "{command} exited with {status}: {}",
+                std::fs::read_to_string(&errors).unwrap_or_default().trim()
             );
         }
         let text = std::fs::read_to_string(&json)

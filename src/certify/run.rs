@@ -11,12 +11,13 @@ use super::load::{self, LoadKind, LoadTool, RunningLoad};
 use super::markdown;
 use super::plot::{self, Curve};
 use super::report::{CertifyReport, PlantReport};
-use crate::bench::child::Reaped;
+use crate::bench::child::{Reaped, ScratchDir};
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_executive::signals::termination_requested;
 use tunnel_timing::StepStatus;
 
 /// What to run and where to write it.
@@ -90,8 +91,8 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     cfg.frame.release = Release::Time;
     cfg.validate()?;
     let frames = (opt.duration_s as f64 * cfg.frame.rate_hz).round() as u64;
-    let dir = std::env::temp_dir().join(prefix.replace('/', "-"));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let scratch = ScratchDir::create(&prefix.replace('/', "-"))?;
+    let dir = scratch.path();
     let cfg_path = dir.join("exec.toml");
     std::fs::write(&cfg_path, cfg.to_toml())?;
     let exec_out = dir.join("exec.json");
@@ -100,7 +101,7 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     let online = std::thread::available_parallelism().map_or(1, |n| n.get());
     let cpus = load::load_cpus(cfg.rt.cpu, online);
     let bound = Duration::from_secs(3 * opt.duration_s + 120);
-    let load = RunningLoad::start(opt.load, opt.load_tool, &cpus, bound, &dir)?;
+    let load = RunningLoad::start(opt.load, opt.load_tool, &cpus, bound, dir)?;
 
     let consumer = Consumer::spawn(&prefix, frames as usize + 64, cfg.rt.priority)?;
     let mut sim_cmd = Command::new(&opt.exe);
@@ -155,6 +156,10 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     let start = Instant::now();
     let mut plant_status: Option<ExitStatus> = None;
     let exec_status = loop {
+        if termination_requested() {
+            // The load, the plant, the executive and the consumer stop as they drop.
+            bail!("stopped by a signal; the run's processes and load were stopped");
+        }
         if let Some(s) = exec.try_wait()? {
             break s;
         }
@@ -199,8 +204,9 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             interval_us: (exec_output.period_ns + 500) / 1000,
             duration_s: opt.duration_s,
         };
-        match plan.run(&dir) {
+        match plan.run(dir) {
             Ok(r) => (Some(r), None),
+            Err(_) if termination_requested() => bail!("stopped by a signal during cyclictest"),
             Err(e) => (None, Some(format!("cyclictest failed: {e:#}"))),
         }
     } else {
@@ -211,8 +217,9 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     };
     // The platform's noise under the same conditions, for the record.
     let noise_s = opt.duration_s.clamp(1, 10);
-    let (platform_noise, platform_noise_note) = match platform_noise(&opt.exe, &rt, noise_s, &dir) {
+    let (platform_noise, platform_noise_note) = match platform_noise(&opt.exe, &rt, noise_s, dir) {
         Ok(n) => (Some(n), None),
+        Err(_) if termination_requested() => bail!("stopped by a signal during tunnel noise"),
         Err(e) => (None, Some(format!("tunnel noise failed: {e:#}"))),
     };
     let load_report = load.stop();
@@ -245,7 +252,6 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     };
     let mut report = analysis::analyse(&exec_output, &consumer_out, &series, ctx)?;
     write_files(opt, &mut report, &series, &exec_output)?;
-    let _ = std::fs::remove_dir_all(&dir);
     Ok(report)
 }
 
@@ -347,7 +353,8 @@ fn platform_noise(
     if let (StepStatus::Applied, [c]) = (&rt.affinity, rt.cpus.as_slice()) {
         cmd.arg("--cpu").arg(c.to_string());
     }
-    let status = cmd.status().context("starting tunnel noise")?;
+    let status = Reaped::new(cmd.spawn().context("starting tunnel noise")?)
+        .wait_unless_stopped(Duration::from_secs(5))?;
     if !status.success() {
         bail!("tunnel noise exited with {status}");
     }

@@ -10,9 +10,10 @@ use crate::certify::exec_child::run_exec_child;
 use crate::certify::load::{LoadKind, LoadTool};
 use crate::certify::run::{CertifyOptions, certify};
 use crate::cmd::exec::EstimatorArg;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use tunnel_executive::config::Config;
+use tunnel_executive::signals;
 
 /// Arguments of `tunnel certify`.
 #[derive(Debug, clap::Args)]
@@ -81,6 +82,24 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
             .context("--exec-child needs --config")?;
         return run_exec_child(cfg, args.frames, out, args.drop_privileges);
     }
+    super::outputs::check_files(&[
+        ("--report", args.report.as_deref()),
+        ("--markdown", args.markdown.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
+    if let Some(d) = &args.hlog {
+        super::outputs::check_dir("--hlog", d)?;
+    }
+    for (flag, v) in [
+        ("--max-frame-time-p999-us", args.max_frame_time_p999_us),
+        ("--max-processing-p999-us", args.max_processing_p999_us),
+        ("--max-jitter-ratio", args.max_jitter_ratio),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{flag} must be a positive number");
+        }
+    }
+    signals::install_termination_handler();
     let mut config = match &args.config {
         Some(p) => Config::from_file(p)?,
         None => Config::default(),
@@ -110,5 +129,8 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
     };
     let report = certify(&opt)?;
     print!("{}", crate::certify::markdown::render(&report));
+    if !report.pass {
+        bail!("the certification run FAILED its checks (the report says which)");
+    }
     Ok(())
 }

@@ -149,6 +149,11 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     if args.samples < 10 {
         bail!("--samples must be at least 10");
     }
+    super::outputs::check_files(&[
+        ("--report", args.report.as_deref()),
+        ("--plot", args.plot.as_deref()),
+        ("--csv", args.csv.as_deref()),
+    ])?;
     let (name, world, radius, passage) = match (&args.mesh, &args.axis) {
         (Some(m), Some(a)) => {
             if args.label == YawLabel::Passage {

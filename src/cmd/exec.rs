@@ -95,6 +95,7 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
+    super::outputs::check_files(&[("--summary", args.summary.as_deref())])?;
     let bus = Bus::<ipc::Service>::open("tunnel-exec", &cfg.ipc.prefix)?;
     let mut exec =
         Executive::new(cfg.clone(), &bus).with_context(|| "building the executive".to_string())?;

@@ -2,7 +2,7 @@
 //! executive as two separate processes that talk only through iceoryx2
 //! shared memory, flies the course, stops both and reports.
 
-use crate::bench::child::{Reaped, unique_prefix};
+use crate::bench::child::{Reaped, ScratchDir, unique_prefix};
 use crate::bench::plant_loop::Row;
 use crate::bench::report::FlightReport;
 use crate::cmd::exec::EstimatorArg;
@@ -24,13 +24,16 @@ pub struct FlyArgs {
     /// still slow it). Without it the preset's speed law applies.
     #[arg(long)]
     pub speed: Option<f64>,
-    /// Where ψd comes from.
-    #[arg(long, value_enum, default_value = "cnn")]
-    pub estimator: EstimatorArg,
+    /// Where ψd comes from (default: the `--config` file's `[estimator]`, else
+    /// the CNN cross-checked by the geometric estimator).
+    #[arg(long, value_enum)]
+    pub estimator: Option<EstimatorArg>,
     /// Run at 60 Hz wall clock (time-triggered executive) instead of lock-step.
     #[arg(long)]
     pub realtime: bool,
-    /// Executive configuration to start from (TOML).
+    /// Executive configuration to start from (TOML). The bench sets its
+    /// `ipc.prefix`, `frame.release` and `control` vmax/vmin (from `--speed`
+    /// or the course's speed law); the rest is the file's.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Seed of sensor noise.
@@ -62,7 +65,9 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
     } else {
         Release::Data
     };
-    cfg.set_estimator(args.estimator.estimator());
+    if let Some(e) = args.estimator {
+        cfg.set_estimator(e.estimator());
+    }
     let (vmax, vmin) = match args.speed {
         Some(v) => {
             if !(v.is_finite() && v > 0.0) {
@@ -79,27 +84,24 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
     Ok(cfg)
 }
 
-/// The bench's scratch directory (executive configuration, its summary, the
-/// flight record), removed however the run ends.
-struct RunDir(PathBuf);
-
-impl Drop for RunDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// How the two processes ended.
+#[derive(Clone, Copy)]
 enum Ended {
     /// The plant ended the flight (its exit status).
     Plant(std::process::ExitStatus),
     /// The executive exited first (its status); the plant was then stopped.
     ExecutiveLost(std::process::ExitStatus),
+    /// A signal to the bench stopped both.
+    Signal,
 }
 
 /// Runs the bench.
 pub fn run(args: &FlyArgs) -> Result<()> {
     signals::install_termination_handler();
+    super::outputs::check_files(&[
+        ("--report", args.report.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
     if let Some(t) = args.max_time
         && !(t.is_finite() && t > 0.0)
     {
@@ -113,13 +115,12 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         .filter(|a| a.is_closed())
         .map(|a| a.length_m());
     let prefix = unique_prefix("fly");
-    let dir = RunDir(std::env::temp_dir().join(prefix.replace('/', "-")));
-    std::fs::create_dir_all(&dir.0).with_context(|| format!("creating {}", dir.0.display()))?;
+    let dir = ScratchDir::create(&prefix.replace('/', "-"))?;
     let cfg = exec_config(args, &prefix, flight.speed_law)?;
-    let cfg_path = dir.0.join("exec.toml");
+    let cfg_path = dir.path().join("exec.toml");
     std::fs::write(&cfg_path, cfg.to_toml())?;
-    let summary_path = dir.0.join("exec-summary.json");
-    let record_path = dir.0.join("flight.json");
+    let summary_path = dir.path().join("exec-summary.json");
+    let record_path = dir.path().join("flight.json");
     let exe = std::env::current_exe().context("locating the tunnel executable")?;
 
     let mut exec = Reaped::new(
@@ -165,9 +166,10 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     // holding position on its own watchdog since).
     let ended = loop {
         if signals::termination_requested() {
+            // The plant writes its record on SIGTERM: the report says how far it got.
             sim.terminate(grace)?;
             exec.terminate(grace)?;
-            bail!("stopped by a signal; the plant and the executive were stopped");
+            break Ended::Signal;
         }
         if let Some(s) = sim.try_wait()? {
             break Ended::Plant(s);
@@ -189,23 +191,27 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             }
             None
         }
-        Ended::ExecutiveLost(s) => Some(s),
+        Ended::ExecutiveLost(s) => Some(format!("the executive exited with {s}")),
+        Ended::Signal => Some("stopped by a signal".to_string()),
     };
 
-    let (mut report, rows) = match (read_record(&record_path), lost) {
+    let (mut report, rows) = match (read_record(&record_path), &lost) {
         (Ok(record), _) => record,
-        (Err(_), Some(s)) => bail!("the executive exited with {s} before the flight began"),
+        (Err(_), Some(why)) => bail!("{why} before the flight began"),
         (Err(e), None) => return Err(e),
     };
     report.scenario = flight.name.clone();
     report.speed_mps = args.speed;
     report.yaw_estimator = cfg.estimator.primary.name().to_string();
-    if let Some(s) = lost {
+    if let Some(why) = &lost {
         if report.frames == 0 {
-            bail!("the executive exited with {s} before the flight began");
+            bail!("{why} before the flight began");
         }
         report.completed = false;
-        report.ended_by = format!("executive lost ({s})");
+        report.ended_by = match ended {
+            Ended::Signal => "signal".to_string(),
+            _ => format!("executive lost ({why})"),
+        };
     }
     if let Some(counts) = read_overruns(&summary_path) {
         report.overruns = Some(counts.overruns);
@@ -221,9 +227,9 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         crate::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
     }
-    if let Some(s) = lost {
+    if let Some(why) = lost {
         bail!(
-            "the executive exited with {s} during the flight; the plant held position for {:.1} s",
+            "{why} during the flight; the plant held position for {:.1} s",
             report.plant_held_s
         );
     }

@@ -8,5 +8,6 @@ pub mod fly;
 pub mod r#gen;
 pub mod noise;
 pub mod noise_trace;
+pub mod outputs;
 pub mod sim;
 pub mod train;

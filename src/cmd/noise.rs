@@ -5,7 +5,8 @@
 
 use super::noise_trace::{Attribution, IrqTrace, attribute};
 use anyhow::{Context, Result};
-use tunnel_timing::noise::{NoiseConfig, NoiseFigures, measure};
+use tunnel_executive::signals;
+use tunnel_timing::noise::{NoiseConfig, NoiseFigures, measure_until};
 use tunnel_timing::rt::RtConfig;
 
 /// Arguments of `tunnel noise`.
@@ -51,6 +52,20 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         cfg.busy_ns <= cfg.period_ns,
         "--busy-ms must be at most one 60 Hz frame (16.7 ms)"
     );
+    // A measurement under other conditions than asked would mislead: the
+    // asked priority and CPU must exist (privilege is still only warned of).
+    if let Some(p) = a.priority {
+        anyhow::ensure!(
+            (1..=99).contains(&p),
+            "--priority {p}: SCHED_FIFO priorities are 1..=99"
+        );
+    }
+    if let Some(c) = a.cpu {
+        let online = std::thread::available_parallelism().map_or(1, |n| n.get());
+        anyhow::ensure!(c < online, "--cpu {c}: this machine has CPUs 0..{online}");
+    }
+    super::outputs::check_files(&[("--report", a.report.as_deref())])?;
+    signals::install_termination_handler();
     let rt = tunnel_timing::rt::apply(&RtConfig {
         priority: a.priority,
         cpu: a.cpu,
@@ -64,7 +79,8 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         (true, Some(cpu)) => Some(IrqTrace::start(cpu)?),
         _ => None,
     };
-    let report = measure(&cfg).context("measuring platform noise")?;
+    let report =
+        measure_until(&cfg, signals::termination_requested).context("measuring platform noise")?;
     let attribution = match trace {
         Some(t) => {
             let (handlers, lost) = t.finish()?;
@@ -79,6 +95,11 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         }
         None => None,
     };
+    // Tracing is restored by now; a signal ends the run without figures.
+    anyhow::ensure!(
+        !signals::termination_requested(),
+        "stopped by a signal before the end of the run"
+    );
     let f = report.figures();
     println!(
         "platform noise on CPUs {:?} ({} priority {}), {:.1} s busy of {:.0} s, kernel {}:",

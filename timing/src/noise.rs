@@ -190,6 +190,15 @@ pub fn classify(wall_ns: u64, cpu_ns: u64, threshold_ns: u64) -> (Option<u64>, O
 
 /// Runs the busy loop on the calling thread (set its priority and CPU first).
 pub fn measure(cfg: &NoiseConfig) -> Result<NoiseReport, NoiseError> {
+    measure_until(cfg, || false)
+}
+
+/// [`measure`], ending early at the first frame where `stop()` is true (a
+/// signal, say); the report covers the frames run.
+pub fn measure_until(
+    cfg: &NoiseConfig,
+    mut stop: impl FnMut() -> bool,
+) -> Result<NoiseReport, NoiseError> {
     if cfg.duration_ns == 0
         || cfg.busy_ns == 0
         || cfg.busy_ns > cfg.period_ns
@@ -206,7 +215,7 @@ pub fn measure(cfg: &NoiseConfig) -> Result<NoiseReport, NoiseError> {
     };
     let start = now_ns();
     let mut release = start;
-    while release < start.saturating_add(cfg.duration_ns) {
+    while release < start.saturating_add(cfg.duration_ns) && !stop() {
         let (mut w0, mut c0) = (now_ns(), thread_cpu_ns());
         let frame_start = w0;
         while w0.saturating_sub(frame_start) < cfg.busy_ns {
