@@ -401,3 +401,45 @@ fn a_signal_to_the_bench_stops_both_of_its_processes() {
     assert_eq!(r["ended_by"], "signal", "{r:#}");
     assert!(r["frames"].as_u64().unwrap() > 0, "{r:#}");
 }
+
+#[test]
+fn an_executive_started_after_the_plant_gets_its_first_scan() {
+    let p = prefix("late-exec");
+    let record =
+        std::env::temp_dir().join(format!("tunnel-e2e-{}-late-exec.json", std::process::id()));
+    let start = Instant::now();
+    let mut plant = Proc(
+        tunnel()
+            .args([
+                "sim",
+                "--scenario",
+                "straight",
+                "--prefix",
+                &p,
+                "--max-time",
+                "3",
+                "--record",
+            ])
+            .arg(&record)
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    // The plant has published its first scan (and waits for the answer)
+    // before the executive subscribes.
+    std::thread::sleep(Duration::from_millis(2000));
+    let _exec = exec(&p);
+    assert!(plant.0.wait().unwrap().success());
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "the plant waited out its start-up timeout"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    std::fs::remove_file(&record).ok();
+    assert!(
+        v["report"]["distance_m"].as_f64().unwrap() > 3.0,
+        "{:#}",
+        v["report"]
+    );
+}

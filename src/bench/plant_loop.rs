@@ -12,6 +12,7 @@
 use super::flight::{End, Flight};
 use anyhow::{Result, anyhow};
 use core::time::Duration;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use nalgebra::Point3;
 use rand::SeedableRng;
@@ -317,7 +318,11 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
             let slice = Duration::from_secs_f64((limit_s - waited_s).min(0.1));
             command_listener.timed_wait(|_| {}, slice)?;
             if !answered_once {
-                // Wake an executive that started after the first notify.
+                // An executive that subscribed after the first scan was sent
+                // gets it only when the publisher delivers its history
+                // (lazily, on the next send or this call); then wake it.
+                scan_pub.update_connections()?;
+                truth_pub.update_connections()?;
                 scan_notifier.notify()?;
             }
         }
