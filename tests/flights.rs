@@ -230,3 +230,86 @@ fn a_config_file_chooses_the_estimator_unless_the_command_line_does() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn an_imported_axis_must_lead_from_the_start_and_a_circuit_flies_laps() {
+    let (mesh, axis) = generated_straight("axis-checks");
+    let dir = mesh.parent().unwrap().to_path_buf();
+    let (m, a) = (mesh.to_str().unwrap(), axis.to_str().unwrap());
+    // The same axis written from the far end.
+    let reversed = dir.join("reversed.csv");
+    let mut lines: Vec<String> = std::fs::read_to_string(&axis)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    lines.reverse();
+    std::fs::write(&reversed, lines.join("\n")).unwrap();
+    let r = reversed.to_str().unwrap();
+    assert_refused(
+        &["fly", "--mesh", m, "--axis", r, "--start", "5,0,0,0"],
+        "points against the axis",
+    );
+    assert_refused(
+        &[
+            "fly",
+            "--mesh",
+            m,
+            "--axis",
+            a,
+            "--start",
+            "5,0,0,0",
+            "--distance",
+            "100",
+        ],
+        "runs past the end of the axis",
+    );
+    assert_refused(
+        &[
+            "fly", "--mesh", m, "--axis", a, "--start", "5,0,0,0", "--laps", "1",
+        ],
+        "closed circuit",
+    );
+
+    // A square circuit from a node list: its axis file comes back to its start,
+    // so it is a circuit and flies laps.
+    let nodes = dir.join("loop.toml");
+    let square = [(0, 0), (40, 0), (40, 40), (0, 40)]
+        .map(|(x, y)| format!("[[node]]\nx = {x}.0\ny = {y}.0\nz = 0.0\n"))
+        .concat();
+    std::fs::write(&nodes, format!("closed = true\n{square}")).unwrap();
+    let (loop_mesh, loop_axis) = (dir.join("loop.obj"), dir.join("loop.csv"));
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(["gen", "--shape", "nodes", "--nodes"])
+        .arg(&nodes)
+        .arg("--out")
+        .arg(&loop_mesh)
+        .arg("--axis")
+        .arg(&loop_axis)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = fly(
+        "loop-laps",
+        &[
+            "--mesh",
+            loop_mesh.to_str().unwrap(),
+            "--axis",
+            loop_axis.to_str().unwrap(),
+            "--start",
+            "0,0,0,0",
+            "--laps",
+            "1",
+            "--estimator",
+            "geometric",
+        ],
+    );
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["laps"], 1, "{r:#}");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    std::fs::remove_dir_all(&dir).ok();
+}

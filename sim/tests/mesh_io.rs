@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use rand::SeedableRng;
 use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
 use tunnel_sim::mesh::{
-    MeshImportError, export_axis_csv, export_obj, read_axis_csv, read_mesh, read_obj, read_stl,
+    MeshImportError, export_axis_csv, export_obj, read_axis_csv, read_axis_csv_detect, read_mesh,
+    read_obj, read_stl,
 };
 use tunnel_sim::tunnel::{Shape, Tunnel, TunnelSpec, generate};
 use tunnel_sim::world::World;
@@ -122,6 +123,24 @@ fn stl_import_casts_the_same_ranges() {
     drop(file);
     let mesh = read_mesh(&path).unwrap();
     assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
+    // A binary file cut short, or whose header counts fewer triangles than it
+    // holds, is refused instead of read in part.
+    let bytes = std::fs::read(&path).unwrap();
+    let n = tunnel.mesh.triangles.len();
+    let bad = dir.file("bad.stl");
+    let mut fewer = bytes.clone();
+    fewer[80..84].copy_from_slice(&((n / 2) as u32).to_le_bytes());
+    for (what, b) in [
+        ("truncated", &bytes[..bytes.len() - 23]),
+        ("undercounted", &fewer[..]),
+    ] {
+        std::fs::write(&bad, b).unwrap();
+        let e = read_mesh(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("bad.stl") && e.contains("header says"),
+            "{what}: {e}"
+        );
+    }
     // STL stores f32: ranges agree to f32 rounding. Without an axis file the world has no axis.
     let world = World::new(&mesh, None).unwrap();
     assert!(world.axis().is_none());
@@ -234,4 +253,30 @@ fn imported_axis_without_radius_and_with_coarse_points() {
             && (q.lateral_m + 0.5).abs() < 1e-9
             && (q.vertical_m - 0.25).abs() < 1e-9
     );
+}
+
+#[test]
+fn an_axis_file_that_comes_back_to_its_start_is_a_circuit() {
+    let dir = TempDir::new("axis-detect");
+    let path = dir.file("axis.csv");
+    // A square circuit of 40 m sides, a point every metre, not repeating the first.
+    let mut ring = String::new();
+    for (x0, y0, dx, dy) in [(0, 0, 1, 0), (40, 0, 0, 1), (40, 40, -1, 0), (0, 40, 0, -1)] {
+        for k in 0..40 {
+            ring += &format!("{},{},0\n", x0 + k * dx, y0 + k * dy);
+        }
+    }
+    std::fs::write(&path, &ring).unwrap();
+    let axis = read_axis_csv_detect(&path).unwrap();
+    assert!(axis.is_closed());
+    assert!((axis.length_m() - 160.0).abs() < 1.0, "{}", axis.length_m());
+    // The first point written again at the end: the same circuit.
+    std::fs::write(&path, format!("{ring}0,0,0\n")).unwrap();
+    let again = read_axis_csv_detect(&path).unwrap();
+    assert!(again.is_closed());
+    assert!((again.length_m() - axis.length_m()).abs() < 1e-9);
+    // An open line is open; a byte-order mark before the header is skipped.
+    std::fs::write(&path, "\u{feff}x,y,z\n0,0,0\n10,0,0\n20,0,0\n30,0,0\n").unwrap();
+    assert!(!read_axis_csv_detect(&path).unwrap().is_closed());
+    assert!(!read_axis_csv(&path, false).unwrap().is_closed());
 }

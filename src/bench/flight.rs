@@ -92,16 +92,25 @@ impl Flight {
                 if !(distance_m.is_finite() && *distance_m > 0.0) {
                     bail!("--distance must be a positive number of metres");
                 }
-                if laps.is_some() {
-                    bail!("--laps applies to a closed circuit preset (eight), not to a mesh");
-                }
                 let m = tunnel_sim::mesh::read_mesh(mesh)?;
                 let axis = match axis {
-                    Some(p) => Some(tunnel_sim::mesh::read_axis_csv(p, false)?),
+                    Some(p) => Some(tunnel_sim::mesh::read_axis_csv_detect(p)?),
                     None => None,
                 };
+                let closed = axis.as_ref().is_some_and(|a| a.is_closed());
+                if laps.is_some() && !closed {
+                    bail!(
+                        "--laps needs a closed circuit: an axis file whose last point comes \
+                         back to its first"
+                    );
+                }
                 let has_axis = axis.is_some();
                 let world = World::new(&m, axis)?;
+                if has_axis {
+                    check_axis_inside(&world).with_context(|| {
+                        format!("the axis does not run inside {}", mesh.display())
+                    })?;
+                }
                 let pose = Isometry3::from_parts(
                     Translation3::new(start[0], start[1], start[2]),
                     UnitQuaternion::from_euler_angles(0.0, 0.0, start[3]),
@@ -118,14 +127,17 @@ impl Flight {
                         tunnel_sim::world::ENCLOSURE_RANGE_M
                     );
                 }
+                if let Some(a) = world.axis() {
+                    check_start_on_axis(a, &pose, start[3], *distance_m)?;
+                }
                 Ok(Flight {
                     name: mesh.display().to_string(),
                     world,
                     start: pose,
-                    end: if has_axis {
-                        End::Distance(*distance_m)
-                    } else {
-                        End::Flown(*distance_m)
+                    end: match (has_axis, laps) {
+                        (true, Some(l)) => End::Laps(l),
+                        (true, None) => End::Distance(*distance_m),
+                        (false, _) => End::Flown(*distance_m),
                     },
                     speed_law: (3.0, 1.0),
                     lidars: (LidarConfig::default_top(), LidarConfig::default_bottom()),
@@ -133,4 +145,53 @@ impl Flight {
             }
         }
     }
+}
+
+/// Fails unless at least 90 % of 20 stations spread along the axis lie inside
+/// the tunnel ([`World::encloses`]; a scanned mesh may have a hole or two).
+pub fn check_axis_inside(world: &World) -> Result<()> {
+    let axis = world.require_axis()?;
+    const STATIONS: usize = 20;
+    let outside: Vec<f64> = (0..STATIONS)
+        .map(|k| (k as f64 + 0.5) / STATIONS as f64 * axis.length_m())
+        .filter(|&s| {
+            let a = axis.at(s);
+            !world.encloses(&a.position, a.tangent.y.atan2(a.tangent.x))
+        })
+        .collect();
+    if outside.len() * 10 > STATIONS {
+        bail!(
+            "{} of {STATIONS} stations are outside it (first at s = {:.1} m)",
+            outside.len(),
+            outside[0]
+        );
+    }
+    Ok(())
+}
+
+/// The start must head along the axis (its direction defines progress and ψd)
+/// and, on an open axis, leave `distance_m` of it ahead.
+fn check_start_on_axis(
+    axis: &tunnel_sim::tunnel::Axis,
+    pose: &Isometry3<f64>,
+    yaw_rad: f64,
+    distance_m: f64,
+) -> Result<()> {
+    let q = axis.nearest(&Point3::from(pose.translation.vector));
+    let t = axis.at(q.s_m).tangent;
+    if t.x * yaw_rad.cos() + t.y * yaw_rad.sin() < 0.0 {
+        bail!(
+            "the start heading (yaw {yaw_rad} rad) points against the axis, which runs \
+             toward {:.0}° there: turn the start by π or reverse the axis file",
+            t.y.atan2(t.x).to_degrees()
+        );
+    }
+    let ahead = axis.length_m() - q.s_m;
+    if !axis.is_closed() && distance_m > ahead {
+        bail!(
+            "--distance {distance_m} m runs past the end of the axis: {ahead:.1} m of it lie \
+             ahead of the start"
+        );
+    }
+    Ok(())
 }

@@ -316,7 +316,13 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
                 break;
             }
             let slice = Duration::from_secs_f64((limit_s - waited_s).min(0.1));
-            command_listener.timed_wait(|_| {}, slice)?;
+            if let Err(e) = command_listener.timed_wait(|_| {}, slice) {
+                // A signal cuts the wait short: the loop's next turn ends the flight.
+                if termination_requested() {
+                    break;
+                }
+                return Err(e.into());
+            }
             if !answered_once {
                 // An executive that subscribed after the first scan was sent
                 // gets it only when the publisher delivers its history
@@ -325,6 +331,10 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
                 truth_pub.update_connections()?;
                 scan_notifier.notify()?;
             }
+        }
+        if !answered && termination_requested() {
+            rec.ended_by = "signal";
+            break;
         }
         if answered {
             latency.record(now_ns().saturating_sub(sent_ns));

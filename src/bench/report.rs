@@ -232,19 +232,24 @@ impl FlightReport {
             format!("{:.1} m in {:.1} s", self.distance_m, self.duration_s),
         );
         row("average speed", format!("{:.2} m/s", self.avg_speed_mps));
+        // Without an axis there is no ψd or lateral ground truth to report.
+        let unavailable = || "unavailable (no axis, or nothing flown after take-off)".to_string();
+        let (h, l) = (self.heading_error_rad, self.lateral_error_m);
         row(
             "heading error",
-            format!(
-                "max {:.3} rad, rms {:.3} rad",
-                self.heading_error_rad.max, self.heading_error_rad.rms
-            ),
+            if h.max.is_finite() {
+                format!("max {:.3} rad, rms {:.3} rad", h.max, h.rms)
+            } else {
+                unavailable()
+            },
         );
         row(
             "lateral error",
-            format!(
-                "max {:.2} m, rms {:.2} m",
-                self.lateral_error_m.max, self.lateral_error_m.rms
-            ),
+            if l.max.is_finite() {
+                format!("max {:.2} m, rms {:.2} m", l.max, l.rms)
+            } else {
+                unavailable()
+            },
         );
         row("min clearance", format!("{:.2} m", self.min_clearance_m));
         if self.laps > 0 {
@@ -284,12 +289,17 @@ impl FlightReport {
                 format!("{v} (wall time over budget, CPU time within)")
             }),
         );
+        let lat = self.latency_us;
         row(
             "latency",
-            format!(
-                "p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
-                self.latency_us.p50, self.latency_us.p99, self.latency_us.max
-            ),
+            if lat.p50.is_finite() {
+                format!(
+                    "p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs",
+                    lat.p50, lat.p99, lat.max
+                )
+            } else {
+                "n/a (no command answered a scan)".to_string()
+            },
         );
         row("speed-up", format!("{:.1}× real time", self.speedup));
         s

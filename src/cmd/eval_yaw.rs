@@ -28,7 +28,7 @@ pub struct EvalYawArgs {
     #[arg(long, requires = "axis")]
     pub mesh: Option<PathBuf>,
     /// Axis CSV of the imported mesh.
-    #[arg(long)]
+    #[arg(long, requires = "mesh")]
     pub axis: Option<PathBuf>,
     /// What the ground truth ψd is measured against (`passage` needs `--scenario`).
     #[arg(long, value_enum, default_value_t = YawLabel::Axis)]
@@ -104,28 +104,6 @@ fn errors(pairs: &[(f64, f64)]) -> Errors {
     }
 }
 
-/// Fails unless at least 90 % of 20 stations spread along the axis lie inside
-/// the tunnel ([`World::encloses`]; a scanned mesh may have a hole or two).
-fn check_axis_inside(world: &World) -> Result<()> {
-    let axis = world.require_axis()?;
-    const STATIONS: usize = 20;
-    let outside: Vec<f64> = (0..STATIONS)
-        .map(|k| (k as f64 + 0.5) / STATIONS as f64 * axis.length_m())
-        .filter(|&s| {
-            let a = axis.at(s);
-            !world.encloses(&a.position, a.tangent.y.atan2(a.tangent.x))
-        })
-        .collect();
-    if outside.len() * 10 > STATIONS {
-        bail!(
-            "{} of {STATIONS} stations are outside it (first at s = {:.1} m)",
-            outside.len(),
-            outside[0]
-        );
-    }
-    Ok(())
-}
-
 /// One pose of the profile at `u` ∈ [0, 1]: (ψd, roll, pitch, lateral), each
 /// starting at a different time as in the paper's figure.
 pub fn profile(u: f64) -> (f64, f64, f64, f64) {
@@ -162,9 +140,9 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
                 );
             }
             let mesh = tunnel_sim::mesh::read_mesh(m)?;
-            let axis = tunnel_sim::mesh::read_axis_csv(a, false)?;
+            let axis = tunnel_sim::mesh::read_axis_csv_detect(a)?;
             let world = World::new(&mesh, Some(axis))?;
-            check_axis_inside(&world).with_context(|| {
+            crate::bench::flight::check_axis_inside(&world).with_context(|| {
                 format!(
                     "the axis {} does not run inside the mesh {}",
                     a.display(),

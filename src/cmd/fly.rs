@@ -254,7 +254,9 @@ fn course_args(c: &CourseArgs) -> Vec<String> {
         let xyzy = s.map(|x| x.to_string()).join(",");
         v.push(format!("--start={xyzy}"));
     }
-    v.extend(["--distance".to_string(), c.distance.to_string()]);
+    if let Some(d) = c.distance {
+        v.extend(["--distance".to_string(), d.to_string()]);
+    }
     if let Some(l) = c.laps {
         v.extend(["--laps".to_string(), l.to_string()]);
     }

@@ -103,6 +103,9 @@ pub struct GenArgs {
 impl GenArgs {
     /// The tunnel spec these arguments describe.
     pub fn spec(&self) -> Result<TunnelSpec> {
+        if self.nodes.is_some() && !matches!(self.shape, Some(ShapeArg::Nodes)) {
+            bail!("--nodes is for --shape nodes");
+        }
         let mut spec = if let Some(name) = &self.scenario {
             Scenario::by_name(name)?.spec
         } else {

@@ -21,11 +21,11 @@ pub struct CourseArgs {
     #[arg(long, requires = "mesh")]
     pub axis: Option<PathBuf>,
     /// Start pose in the mesh frame: x,y,z,yaw (m, m, m, rad), e.g. `-50,0,1.5,0`.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_start)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_start, conflicts_with = "scenario")]
     pub start: Option<[f64; 4]>,
-    /// Distance to fly in an imported mesh, m.
-    #[arg(long, default_value_t = 50.0)]
-    pub distance: f64,
+    /// Distance to fly in an imported mesh, m (default 50; a preset has its own end).
+    #[arg(long, conflicts_with = "scenario")]
+    pub distance: Option<f64>,
     /// Laps of a closed circuit (overrides the preset).
     #[arg(long)]
     pub laps: Option<u32>,
@@ -44,13 +44,16 @@ impl CourseArgs {
                     mesh: m.clone(),
                     axis: self.axis.clone(),
                     start,
-                    distance_m: self.distance,
+                    distance_m: self.distance.unwrap_or(DEFAULT_MESH_DISTANCE_M),
                 })
             }
             _ => bail!("give --scenario NAME or --mesh FILE --start x,y,z,yaw"),
         }
     }
 }
+
+/// How far a flight through an imported mesh goes without `--distance`, m.
+pub const DEFAULT_MESH_DISTANCE_M: f64 = 50.0;
 
 /// Parses `x,y,z,yaw`: four finite numbers separated by commas.
 pub fn parse_start(text: &str) -> Result<[f64; 4], String> {

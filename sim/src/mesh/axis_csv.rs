@@ -55,23 +55,63 @@ pub enum AxisExportError {
 
 /// Reads an axis file; `closed` says whether the points form a circuit.
 pub fn read_axis_csv(path: &Path, closed: bool) -> Result<Axis, AxisImportError> {
+    let (points, radii) = read_points(path)?;
+    build(path, &points, radii.as_deref(), closed)
+}
+
+/// Reads an axis file that does not say whether it is a circuit: it is one when
+/// its last point lies within 1.5 mean point spacings of its first (a last point
+/// repeating the first is dropped). So the axis `tunnel gen` writes for a closed
+/// shape comes back closed.
+pub fn read_axis_csv_detect(path: &Path) -> Result<Axis, AxisImportError> {
+    let (mut points, mut radii) = read_points(path)?;
+    let n = points.len();
+    let mut closed = false;
+    if n >= 4 {
+        let length: f64 = points.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        let gap = (points[n - 1] - points[0]).norm();
+        if gap <= 1e-9 {
+            points.pop();
+            if let Some(r) = radii.as_mut() {
+                r.pop();
+            }
+            closed = true;
+        } else {
+            closed = gap < 1.5 * length / (n - 1) as f64;
+        }
+    }
+    build(path, &points, radii.as_deref(), closed)
+}
+
+type Points = (Vec<Point3<f64>>, Option<Vec<f64>>);
+
+fn read_points(path: &Path) -> Result<Points, AxisImportError> {
     let text = std::fs::read_to_string(path).map_err(|source| AxisImportError::Missing {
         path: path.to_path_buf(),
         source,
     })?;
+    // A byte-order mark, as spreadsheet programs write one, is not part of the header.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let rows =
-        parse_number_lines(&text, 3, 4).map_err(|(line, text)| AxisImportError::Malformed {
+        parse_number_lines(text, 3, 4).map_err(|(line, text)| AxisImportError::Malformed {
             path: path.to_path_buf(),
             line,
             text,
         })?;
-    let points: Vec<_> = rows.iter().map(|r| Point3::new(r[0], r[1], r[2])).collect();
+    let points = rows.iter().map(|r| Point3::new(r[0], r[1], r[2])).collect();
     let radii: Option<Vec<f64>> = rows.iter().map(|r| r.get(3).copied()).collect();
-    Axis::from_points(&points, radii.as_deref(), closed).map_err(|source| {
-        AxisImportError::Invalid {
-            path: path.to_path_buf(),
-            source,
-        }
+    Ok((points, radii))
+}
+
+fn build(
+    path: &Path,
+    points: &[Point3<f64>],
+    radii: Option<&[f64]>,
+    closed: bool,
+) -> Result<Axis, AxisImportError> {
+    Axis::from_points(points, radii, closed).map_err(|source| AxisImportError::Invalid {
+        path: path.to_path_buf(),
+        source,
     })
 }
 

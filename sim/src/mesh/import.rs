@@ -1,8 +1,7 @@
 //! Import of tunnel meshes from OBJ (via `tobj`) and STL (via `stl_io`), ASCII or binary.
 //! Every error names the file.
 
-use std::fs::File;
-use std::io::{BufReader, Cursor};
+use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use super::{Mesh, MeshError};
@@ -115,12 +114,18 @@ pub fn read_obj(path: &Path) -> Result<Mesh, MeshImportError> {
 
 /// Imports an STL file (ASCII or binary); vertices shared by position are merged.
 pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
-    let file = File::open(path).map_err(|source| MeshImportError::Missing {
+    let bytes = std::fs::read(path).map_err(|source| MeshImportError::Missing {
         path: path.to_path_buf(),
         source,
     })?;
+    if let Some(reason) = binary_stl_size_error(&bytes) {
+        return Err(MeshImportError::Malformed {
+            path: path.to_path_buf(),
+            reason,
+        });
+    }
     let indexed =
-        stl_io::read_stl(&mut BufReader::new(file)).map_err(|e| MeshImportError::Malformed {
+        stl_io::read_stl(&mut Cursor::new(&bytes)).map_err(|e| MeshImportError::Malformed {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
@@ -141,6 +146,32 @@ pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
         },
         path,
     )
+}
+
+/// A binary STL is an 80-byte header, a triangle count n and n records of 50
+/// bytes: a file of any other size is truncated or padded, and reading it
+/// would lose triangles silently. ASCII STL (starting `solid`, and not of the
+/// binary size) is left to the parser.
+fn binary_stl_size_error(bytes: &[u8]) -> Option<String> {
+    let ascii = bytes.starts_with(b"solid");
+    let Some(count) = bytes.get(80..84) else {
+        return (!ascii).then(|| {
+            format!(
+                "{} bytes: shorter than a binary STL header (84)",
+                bytes.len()
+            )
+        });
+    };
+    let n = u32::from_le_bytes([count[0], count[1], count[2], count[3]]);
+    let expected = 84 + 50 * u64::from(n);
+    let len = bytes.len() as u64;
+    (len != expected && !ascii).then(|| {
+        format!(
+            "binary STL header says {n} triangles ({expected} bytes) but the file has {len} bytes \
+             ({} whole triangle records)",
+            (len.saturating_sub(84)) / 50
+        )
+    })
 }
 
 fn checked(mesh: Mesh, path: &Path) -> Result<Mesh, MeshImportError> {

@@ -18,7 +18,8 @@ mod import;
 mod obj;
 
 pub use axis_csv::{
-    AxisExportError, AxisImportError, export_axis_csv, read_axis_csv, write_axis_csv,
+    AxisExportError, AxisImportError, export_axis_csv, read_axis_csv, read_axis_csv_detect,
+    write_axis_csv,
 };
 pub use import::{MeshImportError, read_mesh, read_obj, read_stl};
 pub use obj::{MeshExportError, export_obj, write_obj};
