@@ -92,11 +92,27 @@ impl Flight {
                 if !(distance_m.is_finite() && *distance_m > 0.0) {
                     bail!("--distance must be a positive number of metres");
                 }
-                let m = tunnel_sim::mesh::read_mesh(mesh)?;
-                let axis = match axis {
+                let mut m = tunnel_sim::mesh::read_mesh(mesh)?;
+                let mut axis = match axis {
                     Some(p) => Some(tunnel_sim::mesh::read_axis_csv_detect(p)?),
                     None => None,
                 };
+                let mut start = *start;
+                if let Some(o) = super::local_frame::local_origin(&m) {
+                    axis = super::local_frame::shift(&mut m, axis, &o)?;
+                    for k in 0..3 {
+                        start[k] -= o[k];
+                    }
+                    tracing::warn!(
+                        "{} lies {:.0} km from its origin: flown in a frame shifted by {},{},{} \
+                         m (positions in the report are in that frame)",
+                        mesh.display(),
+                        o.norm() * 1e-3,
+                        o.x,
+                        o.y,
+                        o.z
+                    );
+                }
                 let closed = axis.as_ref().is_some_and(|a| a.is_closed());
                 if laps.is_some() && !closed {
                     bail!(

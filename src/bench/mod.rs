@@ -4,6 +4,7 @@
 
 pub mod child;
 pub mod flight;
+pub mod local_frame;
 pub mod nan;
 pub mod plant_loop;
 pub mod report;

@@ -139,9 +139,12 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
                     "--label passage needs --scenario (the ring structure of a generated tunnel)"
                 );
             }
-            let mesh = tunnel_sim::mesh::read_mesh(m)?;
-            let axis = tunnel_sim::mesh::read_axis_csv_detect(a)?;
-            let world = World::new(&mesh, Some(axis))?;
+            let mut mesh = tunnel_sim::mesh::read_mesh(m)?;
+            let mut axis = Some(tunnel_sim::mesh::read_axis_csv_detect(a)?);
+            if let Some(o) = crate::bench::local_frame::local_origin(&mesh) {
+                axis = crate::bench::local_frame::shift(&mut mesh, axis, &o)?;
+            }
+            let world = World::new(&mesh, axis)?;
             crate::bench::flight::check_axis_inside(&world).with_context(|| {
                 format!(
                     "the axis {} does not run inside the mesh {}",
