@@ -202,6 +202,12 @@ fn bad_files_are_clear_errors() {
         "{err}"
     );
     assert!(err.to_string().contains("nan.obj"));
+    // Finite in f64, infinite in the f32 the ray caster holds.
+    std::fs::write(&nan, "v 0 0 0\nv 1 1e39 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    assert!(matches!(
+        read_obj(&nan),
+        Err(MeshImportError::NonFiniteVertex { index: 1, .. })
+    ));
 
     let garbage = dir.file("garbage.stl");
     std::fs::write(

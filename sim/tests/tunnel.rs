@@ -270,6 +270,10 @@ fn node_lists_from_toml_and_csv() {
     std::fs::write(&csv_path, "0,0,0\n1,2\n").unwrap();
     let err = NodeList::read(&csv_path).unwrap_err().to_string();
     assert!(err.contains("nodes.csv") && err.contains("line 2"), "{err}");
+    // A misspelt key is an error, not a node with its radius left out.
+    std::fs::write(&toml_path, "[[node]]\nx = 0.0\ny = 0.0\nz = 0.0\nr = 3.0\n").unwrap();
+    let err = NodeList::read(&toml_path).unwrap_err().to_string();
+    assert!(err.contains("nodes.toml") && err.contains('r'), "{err}");
     std::fs::write(&toml_path, "[[node]]\nx = 'a'\n").unwrap();
     assert!(
         NodeList::read(&toml_path)

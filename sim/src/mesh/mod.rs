@@ -42,7 +42,7 @@ pub enum MeshError {
     /// The mesh has no triangles.
     #[error("mesh has no triangles")]
     NoTriangles,
-    /// A vertex coordinate is NaN or infinite.
+    /// A vertex coordinate is NaN or infinite (in f64, or once rounded to f32).
     #[error("vertex {index} is not finite: {value:?}")]
     NonFiniteVertex {
         /// Index of the vertex.
@@ -72,7 +72,8 @@ impl Mesh {
             .vertices
             .iter()
             .enumerate()
-            .find(|(_, v)| v.iter().any(|c| !c.is_finite()))
+            // parry3d holds vertices in f32: finite there too.
+            .find(|(_, v)| v.iter().any(|c| !(*c as f32).is_finite()))
         {
             return Err(MeshError::NonFiniteVertex { index, value: *v });
         }

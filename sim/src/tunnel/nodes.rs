@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 
 /// One node the axis passes through.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Node {
     /// East-ish coordinate, m.
     pub x: f64,
@@ -34,6 +35,7 @@ pub struct Node {
 
 /// Nodes of a user-defined axis, in order.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NodeList {
     /// Whether the axis closes into a circuit (last node back to the first).
     #[serde(default)]
