@@ -1,6 +1,9 @@
 //! `tunnel eval-yaw` on the paper's bent tunnel, shortened: the report has
 //! every figure the issue names, with values that can only come from a run.
 
+mod common;
+
+use common::generated_straight;
 use std::ffi::OsStr;
 use std::process::{Command, Output};
 
@@ -143,21 +146,8 @@ fn the_passage_label_is_closer_to_both_estimators_on_the_rough_tunnel() {
 
 #[test]
 fn an_axis_that_does_not_run_inside_the_mesh_is_refused() {
-    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-foreign-axis", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (mesh, axis) = (dir.join("t.obj"), dir.join("t.csv"));
-    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-        .args(["gen", "--shape", "straight", "--radius", "2", "--out"])
-        .arg(&mesh)
-        .arg("--axis")
-        .arg(&axis)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (mesh, axis) = generated_straight("foreign-axis");
+    let dir = mesh.parent().unwrap().to_path_buf();
     let (m, a) = (mesh.to_str().unwrap(), axis.to_str().unwrap());
     // Its own axis is accepted.
     eval_yaw(["--mesh", m, "--axis", a, "--samples", "20"]);

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::assert_refused;
+use common::{assert_refused, gen_tunnel, generated_straight};
 use std::process::Command;
 
 fn fly(name: &str, args: &[&str]) -> serde_json::Value {
@@ -112,26 +112,6 @@ fn the_shipped_cnn_flies_a_fresh_clone_through_the_straight_tunnel() {
         r["heading_error_rad"]["max"].as_f64().unwrap() < 0.1,
         "{r:#}"
     );
-}
-
-/// A straight tunnel written by `tunnel gen` into a fresh folder: (mesh, axis).
-fn generated_straight(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
-    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (mesh, axis) = (dir.join("t.obj"), dir.join("t.csv"));
-    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-        .args(["gen", "--shape", "straight", "--radius", "2", "--out"])
-        .arg(&mesh)
-        .arg("--axis")
-        .arg(&axis)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    (mesh, axis)
 }
 
 #[test]
@@ -279,19 +259,10 @@ fn an_imported_axis_must_lead_from_the_start_and_a_circuit_flies_laps() {
         .concat();
     std::fs::write(&nodes, format!("closed = true\n{square}")).unwrap();
     let (loop_mesh, loop_axis) = (dir.join("loop.obj"), dir.join("loop.csv"));
-    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
-        .args(["gen", "--shape", "nodes", "--nodes"])
-        .arg(&nodes)
-        .arg("--out")
-        .arg(&loop_mesh)
-        .arg("--axis")
-        .arg(&loop_axis)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    gen_tunnel(
+        &["--shape", "nodes", "--nodes", nodes.to_str().unwrap()],
+        &loop_mesh,
+        &loop_axis,
     );
     let r = fly(
         "loop-laps",

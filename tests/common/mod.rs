@@ -1,5 +1,7 @@
 //! Helpers shared by the end-to-end tests of the `tunnel` command line.
 
+#![allow(dead_code)]
+
 /// Runs `tunnel ARGS` and checks it fails with `expect` in its error output.
 pub fn assert_refused(args: &[&str], expect: &str) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
@@ -9,4 +11,32 @@ pub fn assert_refused(args: &[&str], expect: &str) {
     assert!(!out.status.success(), "{args:?} succeeded");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(expect), "{args:?}: {err}");
+}
+
+/// `tunnel gen ARGS --out MESH --axis AXIS`, which must succeed.
+pub fn gen_tunnel(args: &[&str], mesh: &std::path::Path, axis: &std::path::Path) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .arg("gen")
+        .args(args)
+        .arg("--out")
+        .arg(mesh)
+        .arg("--axis")
+        .arg(axis)
+        .output()
+        .expect("run tunnel gen");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A straight 2 m tunnel written by `tunnel gen` into a fresh folder named
+/// after `name`: (mesh, axis).
+pub fn generated_straight(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mesh, axis) = (dir.join("t.obj"), dir.join("t.csv"));
+    gen_tunnel(&["--shape", "straight", "--radius", "2"], &mesh, &axis);
+    (mesh, axis)
 }
