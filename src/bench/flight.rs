@@ -97,7 +97,8 @@ impl Flight {
                     Some(p) => Some(tunnel_sim::mesh::read_axis_csv_detect(p)?),
                     None => None,
                 };
-                let mut start = *start;
+                let given = *start;
+                let mut start = given;
                 if let Some(o) = super::local_frame::local_origin(&m) {
                     axis = super::local_frame::shift(&mut m, axis, &o)?;
                     for k in 0..3 {
@@ -136,9 +137,9 @@ impl Flight {
                     bail!(
                         "the start {},{},{} is not inside the tunnel of {}: no wall to the left, \
                          right, above or below it within {} m",
-                        start[0],
-                        start[1],
-                        start[2],
+                        given[0],
+                        given[1],
+                        given[2],
                         mesh.display(),
                         tunnel_sim::world::ENCLOSURE_RANGE_M
                     );

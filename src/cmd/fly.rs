@@ -85,7 +85,6 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
 }
 
 /// How the two processes ended.
-#[derive(Clone, Copy)]
 enum Ended {
     /// The plant ended the flight (its exit status).
     Plant(std::process::ExitStatus),
@@ -191,27 +190,28 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             }
             None
         }
-        Ended::ExecutiveLost(s) => Some(format!("the executive exited with {s}")),
-        Ended::Signal => Some("stopped by a signal".to_string()),
+        // Why the flight was cut short, and the report's `ended_by` for it.
+        Ended::ExecutiveLost(s) => Some((
+            format!("the executive exited with {s}"),
+            format!("executive lost ({s})"),
+        )),
+        Ended::Signal => Some(("stopped by a signal".to_string(), "signal".to_string())),
     };
 
     let (mut report, rows) = match (read_record(&record_path), &lost) {
         (Ok(record), _) => record,
-        (Err(_), Some(why)) => bail!("{why} before the flight began"),
+        (Err(_), Some((why, _))) => bail!("{why} before the flight began"),
         (Err(e), None) => return Err(e),
     };
     report.scenario = flight.name.clone();
     report.speed_mps = args.speed;
     report.yaw_estimator = cfg.estimator.primary.name().to_string();
-    if let Some(why) = &lost {
+    if let Some((why, ended_by)) = &lost {
         if report.frames == 0 {
             bail!("{why} before the flight began");
         }
         report.completed = false;
-        report.ended_by = match ended {
-            Ended::Signal => "signal".to_string(),
-            _ => format!("executive lost ({why})"),
-        };
+        report.ended_by = ended_by.clone();
     }
     if let Some(counts) = read_overruns(&summary_path) {
         report.overruns = Some(counts.overruns);
@@ -227,7 +227,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         crate::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
     }
-    if let Some(why) = lost {
+    if let Some((why, _)) = lost {
         bail!(
             "{why} during the flight; the plant held position for {:.1} s",
             report.plant_held_s
