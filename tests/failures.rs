@@ -43,6 +43,26 @@ fn exec(prefix: &str) -> Proc {
     )
 }
 
+/// `tunnel sim` on the straight preset against the executive on `prefix`, for
+/// `max_time` simulated seconds, recording to `record` if given.
+fn straight_plant(prefix: &str, max_time: &str, record: Option<&std::path::Path>) -> Command {
+    let mut c = tunnel();
+    c.args([
+        "sim",
+        "--scenario",
+        "straight",
+        "--prefix",
+        prefix,
+        "--max-time",
+        max_time,
+    ])
+    .stdout(Stdio::null());
+    if let Some(r) = record {
+        c.arg("--record").arg(r);
+    }
+    c
+}
+
 fn open_board(bus: &Bus<ipc::Service>) -> OutputReader<ipc::Service> {
     let start = Instant::now();
     loop {
@@ -84,21 +104,7 @@ fn killing_the_plant_makes_the_executive_hover_within_two_frames() {
     let _exec = exec(&p);
     let bus = Bus::<ipc::Service>::open("observer", &p).unwrap();
     let board = open_board(&bus);
-    let mut plant = Proc(
-        tunnel()
-            .args([
-                "sim",
-                "--scenario",
-                "straight",
-                "--prefix",
-                &p,
-                "--max-time",
-                "60",
-            ])
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let mut plant = Proc(straight_plant(&p, "60", None).spawn().unwrap());
     // Fly until the executive is Nominal, then kill the plant outright.
     let seen = watch(&board, Duration::from_secs(20), |c| {
         c.mode() == Some(Mode::Nominal) && c.scan_seq > 60
@@ -200,23 +206,7 @@ fn stopping_the_executive_makes_the_plant_hover_on_its_own_watchdog() {
         std::env::temp_dir().join(format!("tunnel-e2e-{}-kill-exec.json", std::process::id()));
     let bus = Bus::<ipc::Service>::open("observer", &p).unwrap();
     let board = open_board(&bus);
-    let mut plant = Proc(
-        tunnel()
-            .args([
-                "sim",
-                "--scenario",
-                "straight",
-                "--prefix",
-                &p,
-                "--max-time",
-                "12",
-                "--record",
-            ])
-            .arg(&record)
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let mut plant = Proc(straight_plant(&p, "12", Some(&record)).spawn().unwrap());
     let seen = watch(&board, Duration::from_secs(20), |c| {
         c.mode() == Some(Mode::Nominal) && c.scan_seq > 120
     });
@@ -255,19 +245,7 @@ fn stopping_the_executive_makes_the_plant_hover_on_its_own_watchdog() {
 fn sim_record(prefix: &str, name: &str, seconds: &str) -> serde_json::Value {
     let record =
         std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}.json", std::process::id()));
-    let status = tunnel()
-        .args([
-            "sim",
-            "--scenario",
-            "straight",
-            "--prefix",
-            prefix,
-            "--max-time",
-            seconds,
-            "--record",
-        ])
-        .arg(&record)
-        .stdout(Stdio::null())
+    let status = straight_plant(prefix, seconds, Some(&record))
         .status()
         .unwrap();
     assert!(status.success());
@@ -408,23 +386,7 @@ fn an_executive_started_after_the_plant_gets_its_first_scan() {
     let record =
         std::env::temp_dir().join(format!("tunnel-e2e-{}-late-exec.json", std::process::id()));
     let start = Instant::now();
-    let mut plant = Proc(
-        tunnel()
-            .args([
-                "sim",
-                "--scenario",
-                "straight",
-                "--prefix",
-                &p,
-                "--max-time",
-                "3",
-                "--record",
-            ])
-            .arg(&record)
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
+    let mut plant = Proc(straight_plant(&p, "3", Some(&record)).spawn().unwrap());
     // The plant has published its first scan (and waits for the answer)
     // before the executive subscribes.
     std::thread::sleep(Duration::from_millis(2000));
