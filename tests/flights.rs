@@ -46,8 +46,12 @@ fn a_straight_flight_completes_without_collision() {
     );
     // Overruns (CPU time) and stalls (wall time alone) are timing on a shared
     // machine: reported, not asserted here.
-    assert!(r["overruns"].is_u64(), "{r:#}");
+    let overruns = r["overruns"].as_u64().expect("overruns");
     assert!(r["stalls"].is_u64(), "{r:#}");
+    // The longest run of one task's overruns is counted among them.
+    let in_a_row = r["max_consecutive_overruns"].as_u64().expect("in a row");
+    assert!(in_a_row <= overruns, "{r:#}");
+    assert_eq!(in_a_row == 0, overruns == 0, "{r:#}");
 }
 
 #[test]

@@ -81,6 +81,10 @@ pub struct FlightReport {
     /// budget the worst execution went).
     #[serde(default)]
     pub overrun_cpu_max_us: std::collections::BTreeMap<String, f64>,
+    /// The longest run of consecutive overruns of any one task: what the
+    /// watchdog compares with its K (1 means every overrun was isolated).
+    #[serde(default)]
+    pub max_consecutive_overruns: Option<u32>,
     /// Lock-step: scan published → its command received by the plant (wall
     /// clock). Real time: scan stamp → command sent (the command's stamp), so
     /// it includes the scan's wait for the executive's next 60 Hz frame. µs.
@@ -197,6 +201,7 @@ impl FlightReport {
             overruns_by_task: Default::default(),
             stalls: None,
             overrun_cpu_max_us: Default::default(),
+            max_consecutive_overruns: None,
             latency_us: LatencyUs {
                 p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
                 p99: lat(rec.latency.value_at_quantile_ns(0.99) as f64),
@@ -280,7 +285,10 @@ impl FlightReport {
             match (self.overruns, by_task.is_empty()) {
                 (None, _) => "n/a".into(),
                 (Some(v), true) => v.to_string(),
-                (Some(v), false) => format!("{v} ({})", by_task.join(", ")),
+                (Some(v), false) => match self.max_consecutive_overruns {
+                    Some(k) => format!("{v} ({}), at most {k} in a row", by_task.join(", ")),
+                    None => format!("{v} ({})", by_task.join(", ")),
+                },
             },
         );
         row(

@@ -218,6 +218,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         report.overruns_by_task = counts.overruns_by_task;
         report.stalls = counts.stalls;
         report.overrun_cpu_max_us = counts.overrun_cpu_max_us;
+        report.max_consecutive_overruns = counts.max_consecutive_overruns;
     }
     println!("{}", report.table());
     if let Some(path) = &args.report {
@@ -287,6 +288,8 @@ struct ExecCounts {
     stalls: Option<u64>,
     /// The longest CPU time of each task that overran, µs.
     overrun_cpu_max_us: std::collections::BTreeMap<String, f64>,
+    /// The longest run of consecutive overruns of any task (`None`: not in the summary).
+    max_consecutive_overruns: Option<u32>,
 }
 
 /// Total task overruns, the tasks that overran and total stalls, from the
@@ -308,8 +311,16 @@ fn read_overruns(path: &Path) -> Option<ExecCounts> {
         .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["cpu_max_us"].as_f64()?)))
         .filter(|(name, _)| overruns_by_task.contains_key(name))
         .collect();
+    let max_consecutive_overruns = v["summary"]["tasks"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|t| t["max_consecutive_overruns"].as_u64())
+        .max()
+        .and_then(|k| u32::try_from(k).ok());
     Some(ExecCounts {
         overrun_cpu_max_us,
+        max_consecutive_overruns,
         overruns: v["summary"]["overruns"].as_u64()?,
         overruns_by_task,
         stalls: v["summary"]["stalls"].as_u64(),
@@ -327,11 +338,14 @@ mod tests {
         let path = dir.join("summary.json");
         let json = r#"{"summary": {"overruns": 3, "stalls": 4, "tasks": [
             {"name": "attitude", "overruns": 0, "stalls": 4},
-            {"name": "raster", "overruns": 1, "stalls": 0, "cpu_max_us": 250.5},
-            {"name": "cnn", "overruns": 2, "stalls": 0, "cpu_max_us": 1600.0}]}}"#;
+            {"name": "raster", "overruns": 1, "stalls": 0, "cpu_max_us": 250.5,
+             "max_consecutive_overruns": 1},
+            {"name": "cnn", "overruns": 2, "stalls": 0, "cpu_max_us": 1600.0,
+             "max_consecutive_overruns": 2}]}}"#;
         std::fs::write(&path, json).unwrap();
         let c = read_overruns(&path).unwrap();
         assert_eq!((c.overruns, c.stalls), (3, Some(4)));
+        assert_eq!(c.max_consecutive_overruns, Some(2));
         assert_eq!(
             c.overruns_by_task.into_iter().collect::<Vec<_>>(),
             [("cnn".to_string(), 2), ("raster".to_string(), 1)]
@@ -344,6 +358,7 @@ mod tests {
         std::fs::write(&path, r#"{"summary": {"overruns": 0, "tasks": []}}"#).unwrap();
         let c = read_overruns(&path).unwrap();
         assert_eq!((c.overruns, c.stalls), (0, None));
+        assert_eq!(c.max_consecutive_overruns, None);
         assert!(c.overruns_by_task.is_empty());
         std::fs::write(&path, "not json").unwrap();
         assert!(read_overruns(&path).is_none());
