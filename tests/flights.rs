@@ -52,6 +52,7 @@ fn a_straight_flight_completes_without_collision() {
     let in_a_row = r["max_consecutive_overruns"].as_u64().expect("in a row");
     assert!(in_a_row <= overruns, "{r:#}");
     assert_eq!(in_a_row == 0, overruns == 0, "{r:#}");
+    assert!(r["data_timeouts"].is_u64(), "{r:#}");
 }
 
 #[test]

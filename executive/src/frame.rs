@@ -12,8 +12,8 @@ use crate::fallback::Fallback;
 use crate::health::{Decision, FrameObservation, Watchdog};
 use crate::table::{TABLE, Task};
 use tunnel_ipc::{
-    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, PsiSource, ScanSample, TelemetrySample,
-    Zeroed,
+    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, PsiSource, Reason, ScanSample,
+    TelemetrySample, Zeroed,
 };
 use tunnel_models::{GeometricYaw, YawNet};
 use tunnel_tasks::PointCloud;
@@ -90,6 +90,9 @@ pub struct Frame {
     task_ids: [TaskId; TABLE.len()],
 
     seq: u64,
+    outputs: u64,
+    published: Decision,
+    scanned: bool,
     scan_seq: u64,
     scan_stamp_ns: u64,
     scan_received_ns: u64,
@@ -206,6 +209,13 @@ impl Frame {
             budgets,
             task_ids,
             seq: 0,
+            outputs: 0,
+            published: Decision {
+                mode: Mode::Hover,
+                reason: Reason::STARTUP,
+                changed: false,
+            },
+            scanned: false,
             scan_seq: 0,
             scan_stamp_ns: 0,
             scan_received_ns: 0,
@@ -241,9 +251,10 @@ impl Frame {
         &self.budgets
     }
 
-    /// The watchdog's last decision.
+    /// The decision of the last command written (a frame's, or a [`Frame::hold`]'s);
+    /// `changed` says whether its mode or reason differ from the one before.
     pub fn last_decision(&self) -> Decision {
-        self.watchdog.last()
+        self.published
     }
 
     /// Frames run so far.
@@ -294,6 +305,7 @@ impl Frame {
                         && (scan.seq != self.scan_seq || self.seq == 0)
                     {
                         scan_fresh = true;
+                        self.scanned = true;
                         self.scan_seq = scan.seq;
                         self.scan_stamp_ns = scan.stamp_ns;
                         self.scan_received_ns = input.scan_received_ns;
@@ -399,7 +411,8 @@ impl Frame {
             disagreement_rad: wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs(),
             radius_m: e.circle.map_or(f32::NAN, |c| c.radius_m),
         };
-        let decision = self.watchdog.update(&observation);
+        let watched = self.watchdog.update(&observation);
+        let decision = self.publish(watched);
         let sent = match decision.mode {
             Mode::Hover => [0.0; 4],
             Mode::Degraded => [cmd[0].min(self.degraded_speed_mps), cmd[1], cmd[2], cmd[3]],
@@ -411,17 +424,71 @@ impl Frame {
         }
 
         self.seq += 1;
-        let c = command;
-        c.seq = self.seq;
-        c.stamp_ns = input.now_ns;
+        let frame_time_us = now_ns().saturating_sub(frame_start) as f32 * 1e-3;
+        self.write_command(input.now_ns, decision, sent, command);
+        self.write_telemetry(input, decision, sent, times_us, frame_time_us, telemetry);
+        decision
+    }
+
+    /// Lock-step, when no scan came within the data timeout: writes a Hover
+    /// command (reason STARTUP before the first scan, then
+    /// STALE_SCAN) for a plant that may be dead, and runs no task, so the
+    /// frame's state — filters, estimates, controller, watchdog — stays as it
+    /// was and a plant that was only slow gets the same flight, frame for
+    /// frame. `now_ns` is the frame clock of the last frame (simulated time
+    /// has not moved).
+    pub fn hold(&mut self, now_ns: u64, command: &mut CommandSample) -> Decision {
+        let reason = if self.scanned {
+            Reason::STALE_SCAN
+        } else {
+            Reason::STARTUP
+        };
+        let decision = self.publish(Decision {
+            mode: Mode::Hover,
+            reason,
+            changed: false,
+        });
+        self.write_command(now_ns, decision, [0.0; 4], command);
+        decision
+    }
+
+    /// Marks `d` as the decision of the next command, `changed` against the last one.
+    fn publish(&mut self, d: Decision) -> Decision {
+        let changed = (d.mode, d.reason) != (self.published.mode, self.published.reason);
+        self.published = Decision { changed, ..d };
+        self.outputs += 1;
+        self.published
+    }
+
+    /// Writes one command in place (overwritten entirely), numbered by output.
+    fn write_command(
+        &self,
+        now_ns: u64,
+        decision: Decision,
+        sent: [f32; 4],
+        c: &mut CommandSample,
+    ) {
+        c.seq = self.outputs;
+        c.stamp_ns = now_ns;
         c.scan_seq = self.scan_seq;
         c.scan_stamp_ns = self.scan_stamp_ns;
         [c.vx_mps, c.vy_mps, c.vz_mps, c.yaw_rate_radps] = sent;
         c.reason = decision.reason.0;
         c.mode = decision.mode as u8;
         c._pad = [0; 3];
+    }
 
-        let t = telemetry;
+    /// Writes one frame's telemetry in place (overwritten entirely), numbered by frame.
+    fn write_telemetry(
+        &self,
+        input: &FrameInput<'_>,
+        decision: Decision,
+        sent: [f32; 4],
+        times_us: [f32; MAX_TASKS],
+        frame_time_us: f32,
+        t: &mut TelemetrySample,
+    ) {
+        let e = self.estimate;
         *t = TelemetrySample::zeroed();
         t.seq = self.seq;
         t.stamp_ns = input.now_ns;
@@ -445,7 +512,7 @@ impl Frame {
             t.radius_m = f32::NAN;
         }
         [t.vx_mps, t.vy_mps, t.vz_mps, t.yaw_rate_radps] = sent;
-        t.frame_time_us = now_ns().saturating_sub(frame_start) as f32 * 1e-3;
+        t.frame_time_us = frame_time_us;
         t.task_time_us = times_us;
         t.task_count = TABLE.len() as u32;
         t.valid_points = e.valid_points;
@@ -454,7 +521,6 @@ impl Frame {
         t.reason = decision.reason.0;
         t.mode = decision.mode as u8;
         t.psi_source = e.psi_source as u8;
-        decision
     }
 
     fn start_perception(&mut self) {

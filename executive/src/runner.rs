@@ -102,6 +102,9 @@ pub struct RunSummary {
     pub transitions: u64,
     /// Receives, waits or notifications that failed.
     pub ipc_errors: u64,
+    /// Lock-step waits that ended without a scan: each published a Hover
+    /// command and ran no frame ([`Frame::hold`]).
+    pub data_timeouts: u64,
     /// Actual start − scheduled release, µs.
     pub release_jitter_us: PercentilesUs,
     /// Whole frame including publishing, µs.
@@ -174,6 +177,7 @@ struct Stats {
     deadline_misses: u64,
     transitions: u64,
     ipc_errors: u64,
+    data_timeouts: u64,
 }
 
 /// The cyclic executive: configuration, frame, ports and statistics.
@@ -232,6 +236,7 @@ impl<S: Service> Executive<S> {
             deadline_misses: 0,
             transitions: 0,
             ipc_errors: 0,
+            data_timeouts: 0,
         };
         Ok(Self {
             config,
@@ -316,22 +321,31 @@ impl<S: Service> Executive<S> {
     }
 
     /// Lock-step: waits for a scan (at most `data_timeout_periods`), then runs
-    /// one frame. Returns the decision of that frame.
+    /// one frame; without one, publishes a Hover command and runs no frame
+    /// ([`Frame::hold`]): the plant may be dead, or only slow, and a slow plant
+    /// then resumes the same flight. Returns the decision of what was published.
     pub fn step_data_triggered(&mut self) -> Decision {
         let period = self.config.frame.period_ns();
         let timeout =
             Duration::from_nanos((period as f64 * self.config.frame.data_timeout_periods) as u64);
-        if !self.ports.scan.has_samples().unwrap_or(false)
-            && self
+        let mut arrived = self.ports.scan.has_samples().unwrap_or(false);
+        if !arrived {
+            if self
                 .ports
                 .scan_listener
                 .timed_wait(|_| {}, timeout)
                 .is_err()
-        {
-            self.stats.ipc_errors += 1;
+            {
+                self.stats.ipc_errors += 1;
+            }
+            arrived = self.ports.scan.has_samples().unwrap_or(false);
         }
         // Consume any further wake-ups so the next wait really waits.
         let _ = self.ports.scan_listener.try_wait(|_| {});
+        if !arrived {
+            self.hold();
+            return self.frame.last_decision();
+        }
         let start = now_ns();
         let info = ReleaseInfo {
             scheduled_ns: start,
@@ -341,6 +355,26 @@ impl<S: Service> Executive<S> {
         };
         self.step(info, true);
         self.frame.last_decision()
+    }
+
+    /// Lock-step without a scan: publishes the Hover of [`Frame::hold`].
+    fn hold(&mut self) {
+        let Some(mut loan) = self.ports.outputs.loan() else {
+            self.stats.ipc_errors += 1;
+            return;
+        };
+        let (command, _) = loan.payloads();
+        let decision = self.frame.hold(self.clock_ns, command);
+        // Not a frame: the telemetry entry keeps the last frame's.
+        self.ports.outputs.publish_command(loan);
+        if self.ports.command_notifier.notify().is_err() {
+            self.stats.ipc_errors += 1;
+        }
+        self.stats.data_timeouts += 1;
+        if decision.changed {
+            self.stats.transitions += 1;
+            crate::transition_log::log(self.frame.frames(), &decision);
+        }
     }
 
     /// One frame; returns the stamp of the scan it used, if a new one.
@@ -505,6 +539,7 @@ impl<S: Service> Executive<S> {
             stalls: budgets.total_stalls(),
             transitions: s.transitions,
             ipc_errors: s.ipc_errors,
+            data_timeouts: s.data_timeouts,
             release_jitter_us: s.release_jitter.summary(),
             frame_time_us: s.frame_time.summary(),
             scan_age_us: s.scan_age.summary(),

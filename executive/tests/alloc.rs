@@ -56,12 +56,23 @@ fn ten_thousand_frames_allocate_nothing() {
         exec.step_data_triggered();
         plant.assert_answered();
     }
+    // And a wait without a scan (the Hover of a stalled plant).
+    exec.step_data_triggered();
     let mut frames = 0;
+    let mut holds = 0;
     let mut modes = [0u32; 3];
     for k in 0..10_000u32 {
         // Every 1000 frames: a burst of bad scans, so Hover, Degraded and
         // Nominal frames are all counted.
         let scan = if k % 1000 < 5 { nan } else { good };
+        if k % 1000 == 500 {
+            // The plant stalls once: the executive hovers meanwhile.
+            ARMED.store(true, Ordering::SeqCst);
+            let d = exec.step_data_triggered();
+            ARMED.store(false, Ordering::SeqCst);
+            assert_eq!(d.mode, Mode::Hover);
+            holds += 1;
+        }
         plant.publish(scan, 0.05);
         ARMED.store(true, Ordering::SeqCst);
         let d = exec.step_data_triggered();
@@ -71,6 +82,7 @@ fn ten_thousand_frames_allocate_nothing() {
         frames += 1;
     }
     assert_eq!(frames, 10_000);
+    assert_eq!(exec.summary().data_timeouts, 1 + holds);
     assert!(
         modes.iter().all(|m| *m > 0),
         "every mode was exercised: {modes:?}"
@@ -78,7 +90,7 @@ fn ten_thousand_frames_allocate_nothing() {
     assert_eq!(
         ALLOCATIONS.load(Ordering::SeqCst),
         0,
-        "heap allocations in 10 000 frames"
+        "heap allocations in 10 000 frames and {holds} waits without a scan"
     );
     assert_eq!(
         exec.frame_records().len(),

@@ -89,34 +89,120 @@ fn all_nan_scans_give_hover_and_never_panic() {
 }
 
 #[test]
-fn a_silent_plant_makes_the_executive_hover_within_two_frames() {
+fn a_silent_plant_makes_the_executive_hover_at_the_first_timeout() {
     let p = prefix("silent");
     let (_bus, mut exec, plant) = flying_nominal(&p);
-    // No more scans: each step times out after one period and runs a frame.
-    exec.step_data_triggered();
-    exec.step_data_triggered();
+    let before = plant.newest_command().unwrap();
+    // No more scans: the first wait that times out publishes Hover, for the
+    // last scan, and runs no frame.
+    let d = exec.step_data_triggered();
+    assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::STALE_SCAN));
+    assert!(d.changed);
     let c = plant.newest_command().unwrap();
     assert_eq!(c.mode(), Some(Mode::Hover));
     assert!(c.reason().contains(Reason::STALE_SCAN));
+    assert_eq!([c.vx_mps, c.vy_mps, c.vz_mps, c.yaw_rate_radps], [0.0; 4]);
+    assert_eq!((c.seq, c.scan_seq), (before.seq + 1, before.scan_seq));
+    let s = exec.summary();
+    assert_eq!((s.frames, s.data_timeouts), (60, 1));
+    // It keeps saying so, without logging it again.
+    assert!(!exec.step_data_triggered().changed);
+    assert_eq!(plant.newest_command().unwrap().seq, before.seq + 2);
 }
 
 #[test]
-fn a_lidar_slower_than_the_frame_does_not_trip_the_watchdog() {
-    // A 40 Hz LiDAR under 60 Hz frames: every third frame has no new scan.
-    let p = prefix("slow");
+fn before_the_first_scan_the_executive_hovers_for_startup() {
+    let p = prefix("startup");
     let bus = Bus::<local::Service>::open("exec", &p).unwrap();
     let mut cfg = truth_config(&p);
     cfg.frame.data_timeout_periods = 0.5;
     let mut exec = Executive::new(cfg, &bus).unwrap();
-    let mut plant = FakePlant::new(&bus);
-    for k in 0..180 {
-        if k % 3 != 2 {
-            plant.publish(offset_scan(), 0.0);
+    let plant = FakePlant::new(&bus);
+    let d = exec.step_data_triggered();
+    assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::STARTUP));
+    let c = plant.newest_command().unwrap();
+    assert_eq!((c.mode(), c.reason()), (Some(Mode::Hover), Reason::STARTUP));
+    assert_eq!(exec.summary().frames, 0);
+}
+
+/// The commands that answered scans, as (scan seq, mode, reason, velocities).
+fn answers(
+    exec: &mut Executive<local::Service>,
+    plant: &mut FakePlant<local::Service>,
+    stall_before: &[u64],
+) -> Vec<(u64, u8, u32, [f32; 4])> {
+    let mut out = Vec::new();
+    for k in 0..150u64 {
+        // The plant is held up here: the executive waits in vain first.
+        for _ in 0..stall_before.iter().filter(|&&s| s == k).count() {
+            let d = exec.step_data_triggered();
+            assert_eq!(d.mode, Mode::Hover, "a wait without a scan hovers");
         }
+        let psi = 0.2 * (k as f32 * 0.05).sin();
+        plant.publish(offset_scan(), psi);
         exec.step_data_triggered();
+        let c = plant.newest_command().unwrap();
+        assert_eq!(c.scan_seq, plant.seq);
+        out.push((
+            c.scan_seq,
+            c.mode,
+            c.reason,
+            [c.vx_mps, c.vy_mps, c.vz_mps, c.yaw_rate_radps],
+        ));
+    }
+    out
+}
+
+#[test]
+fn a_plant_that_stalls_resumes_the_same_flight() {
+    // Two executives fly the same scans; one plant stalls three times (once
+    // for three timeouts in a row, longer than the watchdog's stale-scan N):
+    // every command that answers a scan is the same, bit for bit.
+    let flights: Vec<_> = [&[][..], &[40, 80, 80, 80, 120][..]]
+        .iter()
+        .enumerate()
+        .map(|(i, stalls)| {
+            let p = prefix(&format!("stall-{i}"));
+            let bus = Bus::<local::Service>::open("exec", &p).unwrap();
+            let mut cfg = truth_config(&p);
+            cfg.frame.data_timeout_periods = 0.5;
+            let mut exec = Executive::new(cfg, &bus).unwrap();
+            let mut plant = FakePlant::new(&bus);
+            let a = answers(&mut exec, &mut plant, stalls);
+            let s = exec.summary();
+            assert_eq!(s.frames, 150);
+            assert_eq!(s.data_timeouts, stalls.len() as u64);
+            a
+        })
+        .collect();
+    assert_eq!(flights[0], flights[1]);
+    let last = flights[1].last().unwrap();
+    assert_eq!(last.1, Mode::Nominal as u8, "reason {}", Reason(last.2));
+    assert!(last.3[0] > 2.0, "still flying: {:?}", last.3);
+}
+
+#[test]
+fn a_lidar_slower_than_the_frame_does_not_trip_the_watchdog() {
+    // A 40 Hz LiDAR in lock-step: a frame per scan, 25 ms of the plant's
+    // clock apart; none is stale.
+    let p = prefix("slow");
+    let bus = Bus::<local::Service>::open("exec", &p).unwrap();
+    let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
+    let mut plant = FakePlant::new(&bus);
+    plant.period_ns = 25_000_000;
+    let mut last_stamp = None;
+    for k in 0..120 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+        let c = plant.newest_command().unwrap();
+        assert_eq!(c.scan_seq, plant.seq);
+        if let Some(t) = last_stamp {
+            assert_eq!(c.stamp_ns - t, 25_000_000, "frame {k}");
+        }
+        last_stamp = Some(c.stamp_ns);
         if k > 30 {
-            let c = plant.newest_command().unwrap();
             assert_eq!(c.mode(), Some(Mode::Nominal), "frame {k}: {}", c.reason());
         }
     }
+    assert_eq!(exec.summary().data_timeouts, 0);
 }

@@ -76,6 +76,18 @@ impl<S: Service> OutputWriter<S> {
             self.command = Some(loan.command.assume_init_and_update());
         }
     }
+
+    /// Makes only the loaned command visible; the telemetry entry keeps the
+    /// last frame's (for an output that is not a frame, such as a lock-step
+    /// wait without a scan).
+    pub fn publish_command(&mut self, loan: OutputLoan<S>) {
+        self.telemetry = Some(loan.telemetry.discard());
+        // SAFETY: `loan` zeroed the command, so it is initialised whether or
+        // not the caller wrote it.
+        unsafe {
+            self.command = Some(loan.command.assume_init_and_update());
+        }
+    }
 }
 
 /// A consumer's side of the board.

@@ -75,3 +75,25 @@ pub struct TelemetrySample {
     /// Reserved, zero.
     pub _pad: [u8; 5],
 }
+
+impl TelemetrySample {
+    /// The command this frame sent, as a [`crate::CommandSample`] with the
+    /// frame's `seq` and stamps: what a lock-step plant flies, since it answers
+    /// its scan even when a later Hover (a wait without a scan) has replaced
+    /// the board's command.
+    pub fn command(&self) -> crate::CommandSample {
+        crate::CommandSample {
+            seq: self.seq,
+            stamp_ns: self.stamp_ns,
+            scan_seq: self.scan_seq,
+            scan_stamp_ns: self.scan_stamp_ns,
+            vx_mps: self.vx_mps,
+            vy_mps: self.vy_mps,
+            vz_mps: self.vz_mps,
+            yaw_rate_radps: self.yaw_rate_radps,
+            reason: self.reason,
+            mode: self.mode,
+            _pad: [0; 3],
+        }
+    }
+}

@@ -181,3 +181,36 @@ fn the_output_board_carries_the_newest_command_and_telemetry() {
     let t = reader.telemetry();
     assert_eq!((t.seq, t.radius_m), (3, 1.5));
 }
+
+#[test]
+fn a_command_published_alone_leaves_the_frame_telemetry() {
+    let bus = Bus::<ipc::Service>::open("board", &unique_prefix("command-alone")).unwrap();
+    let mut board = bus.create_output_board().unwrap();
+    let reader = bus.open_output_board().unwrap();
+    let write = |board: &mut OutputWriter<ipc::Service>, seq: u64, alone: bool| {
+        let mut loan = board.loan().expect("a loan after every publish");
+        let (c, t) = loan.payloads();
+        (c.seq, c.scan_seq, c.vx_mps, c.mode) = (seq, 7, 0.0, Mode::Hover as u8);
+        (t.seq, t.scan_seq, t.vx_mps, t.yaw_rate_radps) = (seq, 7, 2.5, -0.25);
+        (t.mode, t.reason) = (Mode::Degraded as u8, Reason::RECOVERING.0);
+        if alone {
+            board.publish_command(loan);
+        } else {
+            board.publish(loan);
+        }
+    };
+    write(&mut board, 1, false);
+    write(&mut board, 2, true);
+    assert_eq!(reader.command().seq, 2);
+    let t = reader.telemetry();
+    assert_eq!(t.seq, 1, "the telemetry is still the frame's");
+    // The frame's own command, as a lock-step plant flies it.
+    let answer = t.command();
+    assert_eq!((answer.seq, answer.scan_seq), (1, 7));
+    assert_eq!((answer.vx_mps, answer.yaw_rate_radps), (2.5, -0.25));
+    assert_eq!(answer.mode(), Some(Mode::Degraded));
+    assert_eq!(answer.reason(), Reason::RECOVERING);
+    // Both entries are back for the next frame.
+    write(&mut board, 3, false);
+    assert_eq!((reader.command().seq, reader.telemetry().seq), (3, 3));
+}

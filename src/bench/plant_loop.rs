@@ -293,11 +293,20 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
                         latency.record(c.stamp_ns - c.scan_stamp_ns);
                     }
                     rec.commands += 1;
-                    if plant.set_command(&c) {
+                    if opt.realtime && plant.set_command(&c) {
                         mode = c.mode;
                     }
                 }
-                if c.seq > 0 && c.scan_seq >= seq {
+                // Lock-step: the answer is what the frame that ran on this
+                // scan sent, kept in its telemetry: a Hover the executive
+                // published since, while it waited in vain for this scan (the
+                // plant was late), must not replace it.
+                let t = b.telemetry();
+                if !opt.realtime && t.seq > 0 && t.scan_seq >= seq {
+                    let answer = t.command();
+                    if plant.set_command(&answer) {
+                        mode = answer.mode;
+                    }
                     answered = true;
                 }
             }

@@ -85,6 +85,11 @@ pub struct FlightReport {
     /// watchdog compares with its K (1 means every overrun was isolated).
     #[serde(default)]
     pub max_consecutive_overruns: Option<u32>,
+    /// Lock-step waits of the executive that ended without a scan (the plant
+    /// was late, or gone): each published Hover and left the flight's state
+    /// as it was (from the executive's summary).
+    #[serde(default)]
+    pub data_timeouts: Option<u64>,
     /// Lock-step: scan published → its command received by the plant (wall
     /// clock). Real time: scan stamp → command sent (the command's stamp), so
     /// it includes the scan's wait for the executive's next 60 Hz frame. µs.
@@ -202,6 +207,7 @@ impl FlightReport {
             stalls: None,
             overrun_cpu_max_us: Default::default(),
             max_consecutive_overruns: None,
+            data_timeouts: None,
             latency_us: LatencyUs {
                 p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
                 p99: lat(rec.latency.value_at_quantile_ns(0.99) as f64),
@@ -295,6 +301,12 @@ impl FlightReport {
             "stalls",
             self.stalls.map_or("n/a".into(), |v| {
                 format!("{v} (wall time over budget, CPU time within)")
+            }),
+        );
+        row(
+            "data timeouts",
+            self.data_timeouts.map_or("n/a".into(), |v| {
+                format!("{v} (waits without a scan, answered with Hover)")
             }),
         );
         let lat = self.latency_us;

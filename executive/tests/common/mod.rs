@@ -36,6 +36,8 @@ pub struct FakePlant<S: Service> {
     pub seq: u64,
     pub imu_seq: u64,
     pub stamp_ns: u64,
+    /// Scan period of the plant's clock, ns (60 Hz unless a test sets it).
+    pub period_ns: u64,
 }
 
 impl<S: Service> FakePlant<S> {
@@ -50,13 +52,14 @@ impl<S: Service> FakePlant<S> {
             seq: 0,
             imu_seq: 0,
             stamp_ns: 1_000_000_000,
+            period_ns: 16_666_667,
         }
     }
 
-    /// Advances 1/60 s, publishes 4 level IMU samples, then `scan` (with its
-    /// seq and stamp set) and its truth ψd.
+    /// Advances one scan period, publishes 4 level IMU samples, then `scan`
+    /// (with its seq and stamp set) and its truth ψd.
     pub fn publish(&mut self, mut scan: ScanSample, psi_d: f32) {
-        let frame_ns = 16_666_667;
+        let frame_ns = self.period_ns;
         for k in 1..=4u64 {
             self.imu_seq += 1;
             let mut s = ImuSample::zeroed();
