@@ -53,6 +53,22 @@ fn a_straight_flight_completes_without_collision() {
     assert!(in_a_row <= overruns, "{r:#}");
     assert_eq!(in_a_row == 0, overruns == 0, "{r:#}");
     assert!(r["data_timeouts"].is_u64(), "{r:#}");
+    // Frames in a row with any overrun count at least one task's run.
+    let frames_in_a_row = r["max_consecutive_overrun_frames"]
+        .as_u64()
+        .expect("frames");
+    assert!(frames_in_a_row >= in_a_row, "{r:#}");
+    // The watchdog only ever said: waiting for data, then recovering — unless
+    // the platform made three frames in a row overrun.
+    let reasons: Vec<&str> = r["watchdog_reasons"]
+        .as_array()
+        .expect("reasons")
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    if frames_in_a_row < 3 {
+        assert_eq!(reasons, ["recovering", "startup"], "{r:#}");
+    }
 }
 
 #[test]

@@ -257,6 +257,12 @@ impl Frame {
         self.published
     }
 
+    /// The longest run of consecutive frames with an overrun (the watchdog's
+    /// count, compared with its `overrun_frames`).
+    pub fn max_consecutive_overrun_frames(&self) -> u32 {
+        self.watchdog.max_consecutive_overrun_frames()
+    }
+
     /// Frames run so far.
     pub fn frames(&self) -> u64 {
         self.seq

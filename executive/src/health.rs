@@ -150,6 +150,7 @@ pub struct Watchdog {
     frames_without_scan: u32,
     frames_without_imu: u32,
     consecutive_overruns: u32,
+    max_consecutive_overruns: u32,
     good_frames: u32,
     seen_scan: bool,
     seen_imu: bool,
@@ -164,6 +165,7 @@ impl Watchdog {
             frames_without_scan: 0,
             frames_without_imu: 0,
             consecutive_overruns: 0,
+            max_consecutive_overruns: 0,
             good_frames: 0,
             seen_scan: false,
             seen_imu: false,
@@ -178,6 +180,13 @@ impl Watchdog {
     /// The configuration in use.
     pub fn config(&self) -> &HealthConfig {
         &self.config
+    }
+
+    /// The longest run of consecutive frames with an overrun (any task over
+    /// its budget, or the frame over its own) so far: what is compared with
+    /// `overrun_frames`.
+    pub fn max_consecutive_overrun_frames(&self) -> u32 {
+        self.max_consecutive_overruns
     }
 
     /// The previous frame's decision.
@@ -205,6 +214,8 @@ impl Watchdog {
         } else {
             0
         };
+        self.max_consecutive_overruns =
+            self.max_consecutive_overruns.max(self.consecutive_overruns);
 
         let mut hover = Reason::NONE;
         if !self.seen_scan || !self.seen_imu {
@@ -366,8 +377,10 @@ mod tests {
             assert_eq!(w.update(&over).mode, Mode::Nominal);
             assert_eq!(w.update(&FrameObservation::good()).mode, Mode::Nominal);
         }
+        assert_eq!(w.max_consecutive_overrun_frames(), 1);
         let d = run(&mut w, over, 3);
         assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::OVERRUN));
+        assert_eq!(w.max_consecutive_overrun_frames(), 3);
     }
 
     #[test]

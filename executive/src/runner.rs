@@ -105,6 +105,10 @@ pub struct RunSummary {
     /// Lock-step waits that ended without a scan: each published a Hover
     /// command and ran no frame ([`Frame::hold`]).
     pub data_timeouts: u64,
+    /// The longest run of consecutive frames with an overrun (any task over
+    /// its CPU budget, or the frame over its wall budget): the watchdog
+    /// hovers when it reaches `health.overrun_frames`.
+    pub max_consecutive_overrun_frames: u32,
     /// Actual start − scheduled release, µs.
     pub release_jitter_us: PercentilesUs,
     /// Whole frame including publishing, µs.
@@ -540,6 +544,7 @@ impl<S: Service> Executive<S> {
             transitions: s.transitions,
             ipc_errors: s.ipc_errors,
             data_timeouts: s.data_timeouts,
+            max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),
             frame_time_us: s.frame_time.summary(),
             scan_age_us: s.scan_age.summary(),

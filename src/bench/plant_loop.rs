@@ -131,6 +131,8 @@ pub struct FlightRecord {
     pub hover_frames: u64,
     /// Telemetry frames in Degraded.
     pub degraded_frames: u64,
+    /// Every health reason in the telemetry read (a `Reason` bit set).
+    pub reasons: u32,
     /// Largest frame time the executive reported, µs.
     pub max_frame_time_us: f32,
     /// The plant's watchdog held position for this long, s.
@@ -218,6 +220,7 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
         telemetry: 0,
         hover_frames: 0,
         degraded_frames: 0,
+        reasons: 0,
         max_frame_time_us: 0.0,
         plant_held_s: 0.0,
         ended_by: "time limit",
@@ -364,6 +367,7 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
         {
             last_telemetry_seq = t.seq;
             rec.telemetry += 1;
+            rec.reasons |= t.reason;
             match Mode::from_code(t.mode) {
                 Some(Mode::Hover) => rec.hover_frames += 1,
                 Some(Mode::Degraded) => rec.degraded_frames += 1,

@@ -85,6 +85,14 @@ pub struct FlightReport {
     /// watchdog compares with its K (1 means every overrun was isolated).
     #[serde(default)]
     pub max_consecutive_overruns: Option<u32>,
+    /// The longest run of consecutive frames with any overrun (any task, or
+    /// the frame's wall budget): the watchdog hovers when it reaches its K.
+    #[serde(default)]
+    pub max_consecutive_overrun_frames: Option<u32>,
+    /// Every health reason the executive's telemetry gave (start-up and
+    /// recovery included), by name.
+    #[serde(default)]
+    pub watchdog_reasons: Vec<String>,
     /// Lock-step waits of the executive that ended without a scan (the plant
     /// was late, or gone): each published Hover and left the flight's state
     /// as it was (from the executive's summary).
@@ -207,6 +215,11 @@ impl FlightReport {
             stalls: None,
             overrun_cpu_max_us: Default::default(),
             max_consecutive_overruns: None,
+            max_consecutive_overrun_frames: None,
+            watchdog_reasons: tunnel_ipc::Reason(rec.reasons)
+                .names()
+                .map(str::to_string)
+                .collect(),
             data_timeouts: None,
             latency_us: LatencyUs {
                 p50: lat(rec.latency.value_at_quantile_ns(0.5) as f64),
@@ -292,7 +305,12 @@ impl FlightReport {
                 (None, _) => "n/a".into(),
                 (Some(v), true) => v.to_string(),
                 (Some(v), false) => match self.max_consecutive_overruns {
-                    Some(k) => format!("{v} ({}), at most {k} in a row", by_task.join(", ")),
+                    Some(k) => format!(
+                        "{v} ({}), at most {k} in a row, {} frames in a row",
+                        by_task.join(", "),
+                        self.max_consecutive_overrun_frames
+                            .map_or("n/a".to_string(), |f| f.to_string())
+                    ),
                     None => format!("{v} ({})", by_task.join(", ")),
                 },
             },
@@ -302,6 +320,14 @@ impl FlightReport {
             self.stalls.map_or("n/a".into(), |v| {
                 format!("{v} (wall time over budget, CPU time within)")
             }),
+        );
+        row(
+            "watchdog reasons",
+            if self.watchdog_reasons.is_empty() {
+                "none".to_string()
+            } else {
+                self.watchdog_reasons.join(", ")
+            },
         );
         row(
             "data timeouts",

@@ -220,6 +220,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         report.overrun_cpu_max_us = counts.overrun_cpu_max_us;
         report.max_consecutive_overruns = counts.max_consecutive_overruns;
         report.data_timeouts = counts.data_timeouts;
+        report.max_consecutive_overrun_frames = counts.max_consecutive_overrun_frames;
     }
     println!("{}", report.table());
     if let Some(path) = &args.report {
@@ -293,6 +294,8 @@ struct ExecCounts {
     max_consecutive_overruns: Option<u32>,
     /// Lock-step waits without a scan (`None`: not in the summary).
     data_timeouts: Option<u64>,
+    /// The longest run of frames with an overrun (`None`: not in the summary).
+    max_consecutive_overrun_frames: Option<u32>,
 }
 
 /// Total task overruns, the tasks that overran and total stalls, from the
@@ -325,6 +328,9 @@ fn read_overruns(path: &Path) -> Option<ExecCounts> {
         overrun_cpu_max_us,
         max_consecutive_overruns,
         data_timeouts: v["summary"]["data_timeouts"].as_u64(),
+        max_consecutive_overrun_frames: v["summary"]["max_consecutive_overrun_frames"]
+            .as_u64()
+            .and_then(|k| u32::try_from(k).ok()),
         overruns: v["summary"]["overruns"].as_u64()?,
         overruns_by_task,
         stalls: v["summary"]["stalls"].as_u64(),
@@ -340,7 +346,8 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("fly-overruns-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("summary.json");
-        let json = r#"{"summary": {"overruns": 3, "stalls": 4, "data_timeouts": 5, "tasks": [
+        let json = r#"{"summary": {"overruns": 3, "stalls": 4, "data_timeouts": 5,
+            "max_consecutive_overrun_frames": 3, "tasks": [
             {"name": "attitude", "overruns": 0, "stalls": 4},
             {"name": "raster", "overruns": 1, "stalls": 0, "cpu_max_us": 250.5,
              "max_consecutive_overruns": 1},
@@ -351,6 +358,7 @@ mod tests {
         assert_eq!((c.overruns, c.stalls), (3, Some(4)));
         assert_eq!(c.max_consecutive_overruns, Some(2));
         assert_eq!(c.data_timeouts, Some(5));
+        assert_eq!(c.max_consecutive_overrun_frames, Some(3));
         assert_eq!(
             c.overruns_by_task.into_iter().collect::<Vec<_>>(),
             [("cnn".to_string(), 2), ("raster".to_string(), 1)]
