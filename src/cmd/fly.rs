@@ -301,36 +301,33 @@ struct ExecCounts {
 /// Total task overruns, the tasks that overran and total stalls, from the
 /// executive's `--summary` JSON (`None` if it is missing or unreadable).
 fn read_overruns(path: &Path) -> Option<ExecCounts> {
+    use std::collections::BTreeMap;
     let text = std::fs::read_to_string(path).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let overruns_by_task = v["summary"]["tasks"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["overruns"].as_u64()?)))
-        .filter(|(_, n)| *n > 0)
-        .collect::<std::collections::BTreeMap<String, u64>>();
-    let overrun_cpu_max_us = v["summary"]["tasks"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|t| Some((t["name"].as_str()?.to_string(), t["cpu_max_us"].as_f64()?)))
-        .filter(|(name, _)| overruns_by_task.contains_key(name))
-        .collect();
-    let max_consecutive_overruns = v["summary"]["tasks"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|t| t["max_consecutive_overruns"].as_u64())
-        .max()
-        .and_then(|k| u32::try_from(k).ok());
+    let as_u32 = |x: &serde_json::Value| x.as_u64().and_then(|k| u32::try_from(k).ok());
+    let (mut overruns_by_task, mut overrun_cpu_max_us) = (BTreeMap::new(), BTreeMap::new());
+    let mut max_consecutive_overruns = None;
+    // One pass over the tasks: the ones that overran, their largest CPU time,
+    // and the longest run of any one task's overruns.
+    for t in v["summary"]["tasks"].as_array().into_iter().flatten() {
+        max_consecutive_overruns =
+            max_consecutive_overruns.max(as_u32(&t["max_consecutive_overruns"]));
+        let (Some(name), Some(n)) = (t["name"].as_str(), t["overruns"].as_u64()) else {
+            continue;
+        };
+        if n == 0 {
+            continue;
+        }
+        overruns_by_task.insert(name.to_string(), n);
+        if let Some(cpu) = t["cpu_max_us"].as_f64() {
+            overrun_cpu_max_us.insert(name.to_string(), cpu);
+        }
+    }
     Some(ExecCounts {
         overrun_cpu_max_us,
         max_consecutive_overruns,
         data_timeouts: v["summary"]["data_timeouts"].as_u64(),
-        max_consecutive_overrun_frames: v["summary"]["max_consecutive_overrun_frames"]
-            .as_u64()
-            .and_then(|k| u32::try_from(k).ok()),
+        max_consecutive_overrun_frames: as_u32(&v["summary"]["max_consecutive_overrun_frames"]),
         overruns: v["summary"]["overruns"].as_u64()?,
         overruns_by_task,
         stalls: v["summary"]["stalls"].as_u64(),
