@@ -3,6 +3,10 @@
 //! real-time setup could not apply instead of failing. No assertion depends on
 //! how fast this machine is: only on counts, orderings and exact arithmetic.
 
+mod common;
+
+use common::json::{bool_at, f64_at, str_at};
+use common::noise::assert_noise_figures;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -38,7 +42,7 @@ fn run_certify(cmd: &mut Command, report: &Path) -> (Output, Value) {
     let r = read_json(report);
     assert_eq!(
         out.status.success(),
-        r["pass"] == true,
+        bool_at(&r, "pass"),
         "exit {} with verdict pass = {}\n{stderr}",
         out.status,
         r["pass"]
@@ -47,6 +51,22 @@ fn run_certify(cmd: &mut Command, report: &Path) -> (Output, Value) {
         assert!(stderr.contains("FAILED its checks"), "{stderr}");
     }
     (out, r)
+}
+
+/// The status of real-time setup step `step` ("applied", "failed" or "not_requested").
+fn step_status<'a>(rt: &'a Value, step: &str) -> &'a str {
+    let status = str_at(&rt[step], "status");
+    assert!(
+        ["applied", "failed", "not_requested"].contains(&status),
+        "rt.{step}: {status}"
+    );
+    status
+}
+
+/// Whether `tool` is an executable on PATH.
+fn on_path(tool: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(tool).is_file()))
 }
 
 fn read_json(p: &Path) -> Value {
@@ -79,6 +99,14 @@ fn assert_monotone(what: &str, p: &Value) {
 
 #[test]
 fn a_short_run_writes_every_file_with_consistent_numbers() {
+    // The OS floor and the stressor are part of what this run proves: their absence is a
+    // failure to set up the machine (scripts/test installs both), not a reason to skip.
+    for (tool, package) in [("cyclictest", "rt-tests"), ("stress-ng", "stress-ng")] {
+        assert!(
+            on_path(tool),
+            "{tool} is not installed: install {package} (scripts/test does)"
+        );
+    }
     let d = scratch("short");
     let cfg = d.join("certify.toml");
     // Frame phase aligned 4 ms after each scan; the RT setup is best effort.
@@ -103,6 +131,8 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
                 "geometric",
                 "--load",
                 "cpu",
+                "--load-tool",
+                "stress-ng",
             ])
             .args([
                 "--config".as_ref(),
@@ -202,13 +232,13 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         assert!(!rt[k].is_null(), "rt.{k} missing: {rt}");
     }
     assert_eq!(
-        rt["scheduling"]["status"] == "applied",
-        rt["policy"] == "SCHED_FIFO",
+        step_status(rt, "scheduling") == "applied",
+        str_at(rt, "policy") == "SCHED_FIFO",
         "{rt}"
     );
     assert_eq!(
-        rt["memory_lock"]["status"] == "applied",
-        rt["mlockall"] == true,
+        step_status(rt, "memory_lock") == "applied",
+        bool_at(rt, "mlockall"),
         "{rt}"
     );
 
@@ -223,51 +253,40 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
 
     // The load ran for the whole run and was stopped.
     assert_eq!(r["load"]["kind"], "cpu");
+    assert_eq!(r["load"]["tool"], "stress-ng");
     assert_eq!(r["load"]["ran_to_end"], true);
 
-    // cyclictest: run under the same conditions when installed (CI installs it).
-    let installed = std::env::split_paths(&std::env::var_os("PATH").unwrap())
-        .any(|d| d.join("cyclictest").is_file());
-    if installed {
-        let c = &r["cyclictest"];
-        let (min, avg, max) = (
-            c["min_us"].as_f64().unwrap(),
-            c["avg_us"].as_f64().unwrap(),
-            c["max_us"].as_f64().unwrap(),
-        );
-        assert!(min <= avg && avg <= max, "{c}");
-        assert_eq!(c["interval_us"], 16_667);
-        assert_eq!(c["duration_s"], 3);
-        assert_eq!(
-            c["policy"] == "SCHED_FIFO",
-            rt["policy"] == "SCHED_FIFO",
-            "same policy as the executive"
-        );
-        let cycles = c["cycles"].as_f64().unwrap();
-        assert!((cycles - 180.0).abs() <= 18.0, "cyclictest loops {cycles}");
-        let q = &r["jitter_vs_cyclictest"];
-        let ratio = r["release_jitter_us"]["mean"].as_f64().unwrap() / avg.max(1.0);
-        assert!(
-            (q["avg_ratio"].as_f64().unwrap() - ratio).abs() < 1e-9,
-            "{q}"
-        );
-        assert!(hlog.join("cyclictest.hlog").is_file());
-        assert!(
-            r["checks"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|c| c["name"] == "release jitter max / cyclictest max")
-        );
-    } else {
-        assert!(r["cyclictest"].is_null());
-        assert!(
-            r["cyclictest_note"]
-                .as_str()
-                .unwrap()
-                .contains("not installed")
-        );
-    }
+    // cyclictest: run under the same conditions (scripts/test installs it).
+    let c = &r["cyclictest"];
+    let (min, avg, max) = (
+        c["min_us"].as_f64().unwrap(),
+        c["avg_us"].as_f64().unwrap(),
+        c["max_us"].as_f64().unwrap(),
+    );
+    assert!(min <= avg && avg <= max, "{c}");
+    assert_eq!(c["interval_us"], 16_667);
+    assert_eq!(c["duration_s"], 3);
+    assert_eq!(
+        str_at(c, "policy"),
+        str_at(rt, "policy"),
+        "same policy as the executive"
+    );
+    let cycles = c["cycles"].as_f64().unwrap();
+    assert!((cycles - 180.0).abs() <= 18.0, "cyclictest loops {cycles}");
+    let q = &r["jitter_vs_cyclictest"];
+    let ratio = r["release_jitter_us"]["mean"].as_f64().unwrap() / avg.max(1.0);
+    assert!(
+        (q["avg_ratio"].as_f64().unwrap() - ratio).abs() < 1e-9,
+        "{q}"
+    );
+    assert!(hlog.join("cyclictest.hlog").is_file());
+    assert!(
+        r["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["name"] == "release jitter max / cyclictest max")
+    );
 
     // pass is the conjunction of the checks.
     let checks = r["checks"].as_array().unwrap();
@@ -318,19 +337,9 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
     // shrink with the threshold, charged ones never above all.
     let noise = &r["platform_noise"];
     assert!(noise.is_object(), "{}", r["platform_noise_note"]);
-    let busy = noise["busy_s"].as_f64().unwrap();
+    let busy = f64_at(noise, "busy_s");
     assert!(busy > 0.2 && busy < 3.0, "busy {busy} s of 3 s");
-    let rates = noise["rates"].as_array().unwrap();
-    assert_eq!(rates.len(), 5);
-    for q in rates {
-        assert!(q["charged_per_busy_s"].as_f64() <= q["interruptions_per_busy_s"].as_f64());
-    }
-    for pair in rates.windows(2) {
-        assert!(
-            pair[1]["interruptions_per_busy_s"].as_f64()
-                <= pair[0]["interruptions_per_busy_s"].as_f64()
-        );
-    }
+    assert_noise_figures(noise);
 
     // Markdown and plot for the reviewer.
     let text = std::fs::read_to_string(&md).unwrap();
@@ -338,7 +347,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         text.contains("## Platform noise") && text.contains("| 200 µs |"),
         "{text}"
     );
-    let verdict = if r["pass"] == true { "PASS" } else { "FAIL" };
+    let verdict = if bool_at(&r, "pass") { "PASS" } else { "FAIL" };
     assert!(
         text.starts_with(&format!("# Jitter and latency certification: {verdict}")),
         "{text}"
@@ -420,16 +429,16 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
     );
     assert_eq!(rt["affinity"]["status"], "failed");
     // Whatever the limits allow without the capabilities, the report is consistent.
-    let fifo = rt["scheduling"]["status"] == "applied";
-    assert_eq!(fifo, rt["policy"] == "SCHED_FIFO", "{rt}");
+    let fifo = step_status(rt, "scheduling") == "applied";
+    assert_eq!(fifo, str_at(rt, "policy") == "SCHED_FIFO", "{rt}");
     assert_eq!(
         !fifo,
         not_applied.iter().any(|n| n["step"] == "scheduling"),
         "{rt}"
     );
     assert_eq!(rt["requested_priority"], 80);
-    let locked = rt["memory_lock"]["status"] == "applied";
-    assert_eq!(locked, rt["mlockall"] == true, "{rt}");
+    let locked = step_status(rt, "memory_lock") == "applied";
+    assert_eq!(locked, bool_at(rt, "mlockall"), "{rt}");
     assert_eq!(
         !locked,
         not_applied.iter().any(|n| n["step"] == "memory_lock"),

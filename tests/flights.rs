@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::json::{f64_at, u64_at};
 use common::{assert_refused, gen_tunnel, generated_straight};
 use std::process::Command;
 
@@ -44,6 +45,7 @@ fn a_straight_flight_completes_without_collision() {
         (rate - 60.0).abs() < 0.2,
         "{rate} frames per simulated second"
     );
+    assert_lock_step_latency(&r);
     // Overruns (CPU time) and stalls (wall time alone) are timing on a shared
     // machine: reported, not asserted here.
     let overruns = r["overruns"].as_u64().expect("overruns");
@@ -91,7 +93,23 @@ fn an_s_flight_completes_without_collision() {
         "{r:#}"
     );
     assert!(r["frames"].as_u64().unwrap() > 1000);
-    assert!(r["latency_us"]["p99"].as_f64().unwrap() > 0.0);
+    assert_lock_step_latency(&r);
+}
+
+/// Lock-step latency (scan published → its command received by the plant, wall clock):
+/// measured on every frame, and each answered scan was answered within the plant's command
+/// timeout (1 s) or it would count as unanswered. The first answer may wait for the
+/// executive to start (up to 30 s), so only the percentiles are bounded by the timeout. A
+/// round trip is two iceoryx2 deliveries, two wake-ups and one frame: more than 10 µs.
+fn assert_lock_step_latency(r: &serde_json::Value) {
+    assert_eq!(u64_at(r, "unanswered_scans"), 0, "{r:#}");
+    let lat = &r["latency_us"];
+    let (p50, p99, max) = (f64_at(lat, "p50"), f64_at(lat, "p99"), f64_at(lat, "max"));
+    assert!(
+        10.0 < p50 && p50 <= p99 && p99 <= max,
+        "latency percentiles: {lat}"
+    );
+    assert!(p99 < 1e6, "p99 {p99} µs beyond the 1 s command timeout");
 }
 
 #[test]

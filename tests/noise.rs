@@ -1,6 +1,14 @@
 //! `tunnel noise`: a short run writes consistent figures, bad arguments are clear errors.
 
+mod common;
+
+use common::json::{array_at, f64_at, u64_at};
+use common::noise::assert_noise_figures;
+use std::path::Path;
 use std::process::Command;
+
+/// Where the traced test finds tracefs.
+const TRACEFS: &str = "/sys/kernel/tracing";
 
 fn tunnel() -> Command {
     Command::new(env!("CARGO_BIN_EXE_tunnel"))
@@ -32,22 +40,9 @@ fn a_short_run_reports_rates_that_shrink_with_the_threshold() {
     let (stdout, r) = noise_report("noise", &["--duration", "0.5", "--busy-ms", "5"]);
     assert!(stdout.contains("charged to the thread"), "{stdout}");
     // 30 frames of 5 ms in 0.5 s.
-    let busy = r["busy_s"].as_f64().expect("busy_s");
+    let busy = f64_at(&r, "busy_s");
     assert!((0.1..0.5).contains(&busy), "busy {busy} s");
-    let rates = r["rates"].as_array().expect("rates");
-    assert_eq!(rates.len(), 5);
-    for pair in rates.windows(2) {
-        for key in ["interruptions_per_busy_s", "charged_per_busy_s"] {
-            assert!(
-                pair[1][key].as_f64() <= pair[0][key].as_f64(),
-                "{key} grows with the threshold"
-            );
-        }
-    }
-    for row in rates {
-        assert!(row["charged_per_busy_s"].as_f64() <= row["interruptions_per_busy_s"].as_f64());
-    }
-    assert!(r["max_charged_us"].as_f64() <= r["max_interruption_us"].as_f64());
+    assert_noise_figures(&r);
 }
 
 #[test]
@@ -67,12 +62,37 @@ fn bad_arguments_are_clear_errors() {
     }
 }
 
-/// The one test that uses tracefs (`.ci/run` mounts it): the attribution covers the longest
-/// charged interruptions, and the kernel's tracing state is put back afterwards.
+/// tracefs, mounted and writable by this process; otherwise the test fails saying what to
+/// set up (`scripts/test` does it). Never a skip: a skipped test proves nothing.
+fn usable_tracefs() -> &'static Path {
+    let root = Path::new(TRACEFS);
+    assert!(
+        root.join("trace_clock").exists(),
+        "tracefs is not mounted at {TRACEFS}; this test records interrupt handlers through it: \
+         mount it as root (mount -t tracefs nodev {TRACEFS}) or run the suite with scripts/test"
+    );
+    let file = std::ffi::CString::new(format!("{TRACEFS}/tracing_on")).expect("no NUL");
+    // SAFETY: access(2) on a NUL-terminated path that outlives the call.
+    let writable = unsafe { libc::access(file.as_ptr(), libc::W_OK) } == 0;
+    assert!(
+        writable,
+        "{TRACEFS} is not writable by uid {}: tracing interrupt handlers needs root \
+         (or tracefs mounted with this uid, as scripts/test does when it mounts it)",
+        // SAFETY: getuid(2) cannot fail.
+        unsafe { libc::getuid() }
+    );
+    root
+}
+
+/// The one test that uses tracefs (`scripts/test` mounts it): the attribution covers the
+/// longest charged interruptions, and the kernel's tracing state is put back afterwards.
 #[test]
 fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
-    let tracefs = std::path::Path::new("/sys/kernel/tracing");
-    let read = |f: &str| std::fs::read_to_string(tracefs.join(f)).expect("tracefs readable");
+    let tracefs = usable_tracefs();
+    let read = |f: &str| {
+        std::fs::read_to_string(tracefs.join(f))
+            .unwrap_or_else(|e| panic!("reading {TRACEFS}/{f}: {e}"))
+    };
     let before = (
         read("trace_clock"),
         read("tracing_on"),
@@ -90,21 +110,22 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
             "--trace-irqs",
         ],
     );
-    let att = r["attribution"].as_array().expect("attribution");
+    assert_noise_figures(&r);
+    let att = array_at(&r, "attribution");
     assert!(att.len() <= 32);
     let mut last = u64::MAX;
     for a in att {
         let (wall, charged, guest) = (
-            a["wall_ns"].as_u64().expect("wall"),
-            a["charged_ns"].as_u64().expect("charged"),
-            a["guest_irq_ns"].as_u64().expect("guest"),
+            u64_at(a, "wall_ns"),
+            u64_at(a, "charged_ns"),
+            u64_at(a, "guest_irq_ns"),
         );
         assert!(
             charged > 20_000 && charged <= last,
             "most charged first, over the threshold"
         );
         assert!(guest <= wall, "{a}");
-        let handlers = a["handlers"].as_array().expect("handlers");
+        let handlers = array_at(a, "handlers");
         assert!(
             guest == 0 || !handlers.is_empty(),
             "guest time needs a handler: {a}"

@@ -2,6 +2,9 @@
 
 #![allow(dead_code)]
 
+pub mod json;
+pub mod noise;
+
 /// Runs `tunnel ARGS` and checks it fails with `expect` in its error output.
 pub fn assert_refused(args: &[&str], expect: &str) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
