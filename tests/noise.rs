@@ -15,9 +15,10 @@ fn tunnel() -> Command {
 }
 
 /// Runs `tunnel noise` with `args` and a `--report` of its own, asserts that it succeeded,
-/// and returns its standard output and the report.
-fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
+/// and returns its standard output, the report and how long it ran (wall time, s).
+fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value, f64) {
     let path = std::env::temp_dir().join(format!("tunnel-{name}-{}.json", std::process::id()));
+    let start = std::time::Instant::now();
     let out = tunnel()
         .arg("noise")
         .args(args)
@@ -25,6 +26,7 @@ fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
         .arg(&path)
         .output()
         .expect("run tunnel noise");
+    let ran_s = start.elapsed().as_secs_f64();
     assert!(
         out.status.success(),
         "{}",
@@ -32,16 +34,21 @@ fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
     );
     let r = serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
     let _ = std::fs::remove_file(&path);
-    (String::from_utf8_lossy(&out.stdout).into_owned(), r)
+    (String::from_utf8_lossy(&out.stdout).into_owned(), r, ran_s)
 }
 
 #[test]
 fn a_short_run_reports_rates_that_shrink_with_the_threshold() {
-    let (stdout, r) = noise_report("noise", &["--duration", "0.5", "--busy-ms", "5"]);
+    let (stdout, r, ran_s) = noise_report("noise", &["--duration", "0.5", "--busy-ms", "5"]);
     assert!(stdout.contains("charged to the thread"), "{stdout}");
-    // 30 frames of 5 ms in 0.5 s.
+    // 30 frames are released in 0.5 s at 60 Hz; each spins until its first clock read at or
+    // past 5 ms. Spinning is wall time, so a preempted frame spins longer, but never longer
+    // than the process ran.
     let busy = f64_at(&r, "busy_s");
-    assert!((0.1..0.5).contains(&busy), "busy {busy} s");
+    assert!(
+        busy >= 30.0 * 5e-3 - 1e-9 && busy < ran_s,
+        "busy {busy} s in a run of {ran_s} s"
+    );
     assert_noise_figures(&r);
 }
 
@@ -98,7 +105,7 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
         read("tracing_on"),
         read("events/irq/enable"),
     );
-    let (stdout, r) = noise_report(
+    let (stdout, r, _) = noise_report(
         "noise-trace",
         &[
             "--duration",
