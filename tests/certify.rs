@@ -333,12 +333,16 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         );
     }
 
-    // The platform's noise measured after cyclictest (3 s here): rates that
-    // shrink with the threshold, charged ones never above all.
+    // The platform's noise measured after cyclictest (3 s here): 180 frames released,
+    // each spinning at least tunnel noise's default 2 ms of wall time; certify gives the
+    // whole run 5 s beyond its duration. Then every relation its figures must satisfy.
     let noise = &r["platform_noise"];
     assert!(noise.is_object(), "{}", r["platform_noise_note"]);
     let busy = f64_at(noise, "busy_s");
-    assert!(busy > 0.2 && busy < 3.0, "busy {busy} s of 3 s");
+    assert!(
+        busy >= 180.0 * 2e-3 - 1e-9 && busy < 3.0 + 5.0,
+        "busy {busy} s of 3 s"
+    );
     assert_noise_figures(noise);
 
     // Markdown and plot for the reviewer.

@@ -73,20 +73,24 @@ fn bad_arguments_are_clear_errors() {
 /// set up (`scripts/test` does it). Never a skip: a skipped test proves nothing.
 fn usable_tracefs() -> &'static Path {
     let root = Path::new(TRACEFS);
-    assert!(
-        root.join("trace_clock").exists(),
-        "tracefs is not mounted at {TRACEFS}; this test records interrupt handlers through it: \
-         mount it as root (mount -t tracefs nodev {TRACEFS}) or run the suite with scripts/test"
-    );
+    // SAFETY: getuid(2) cannot fail.
+    let uid = unsafe { libc::getuid() };
+    let needs_root = "tracing interrupt handlers needs root, or tracefs mounted with this uid \
+                      (scripts/test mounts it so when it mounts it through sudo)";
+    match std::fs::metadata(root.join("trace_clock")) {
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => panic!(
+            "tracefs is not mounted at {TRACEFS}; this test records interrupt handlers through \
+             it: mount it as root (mount -t tracefs nodev {TRACEFS}) or run scripts/test"
+        ),
+        Err(e) => panic!("{TRACEFS} is not readable by uid {uid} ({e}): {needs_root}"),
+    }
     let file = std::ffi::CString::new(format!("{TRACEFS}/tracing_on")).expect("no NUL");
     // SAFETY: access(2) on a NUL-terminated path that outlives the call.
     let writable = unsafe { libc::access(file.as_ptr(), libc::W_OK) } == 0;
     assert!(
         writable,
-        "{TRACEFS} is not writable by uid {}: tracing interrupt handlers needs root \
-         (or tracefs mounted with this uid, as scripts/test does when it mounts it)",
-        // SAFETY: getuid(2) cannot fail.
-        unsafe { libc::getuid() }
+        "{TRACEFS} is not writable by uid {uid}: {needs_root}"
     );
     root
 }
