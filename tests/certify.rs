@@ -340,7 +340,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
     assert!(noise.is_object(), "{}", r["platform_noise_note"]);
     let busy = f64_at(noise, "busy_s");
     assert!(
-        busy >= 180.0 * 2e-3 - 1e-9 && busy < 3.0 + 5.0,
+        (180.0 * 2e-3 - 1e-9..3.0 + 5.0).contains(&busy),
         "busy {busy} s of 3 s"
     );
     assert_noise_figures(noise);
