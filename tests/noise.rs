@@ -1,15 +1,24 @@
 //! `tunnel noise`: a short run writes consistent figures, bad arguments are clear errors.
 
+mod common;
+
+use common::json::{array_at, f64_at, u64_at};
+use common::noise::assert_noise_figures;
+use std::path::Path;
 use std::process::Command;
+
+/// Where the traced test finds tracefs.
+const TRACEFS: &str = "/sys/kernel/tracing";
 
 fn tunnel() -> Command {
     Command::new(env!("CARGO_BIN_EXE_tunnel"))
 }
 
 /// Runs `tunnel noise` with `args` and a `--report` of its own, asserts that it succeeded,
-/// and returns its standard output and the report.
-fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
+/// and returns its standard output, the report and how long it ran (wall time, s).
+fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value, f64) {
     let path = std::env::temp_dir().join(format!("tunnel-{name}-{}.json", std::process::id()));
+    let start = std::time::Instant::now();
     let out = tunnel()
         .arg("noise")
         .args(args)
@@ -17,6 +26,7 @@ fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
         .arg(&path)
         .output()
         .expect("run tunnel noise");
+    let ran_s = start.elapsed().as_secs_f64();
     assert!(
         out.status.success(),
         "{}",
@@ -24,30 +34,22 @@ fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value) {
     );
     let r = serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
     let _ = std::fs::remove_file(&path);
-    (String::from_utf8_lossy(&out.stdout).into_owned(), r)
+    (String::from_utf8_lossy(&out.stdout).into_owned(), r, ran_s)
 }
 
 #[test]
 fn a_short_run_reports_rates_that_shrink_with_the_threshold() {
-    let (stdout, r) = noise_report("noise", &["--duration", "0.5", "--busy-ms", "5"]);
+    let (stdout, r, ran_s) = noise_report("noise", &["--duration", "0.5", "--busy-ms", "5"]);
     assert!(stdout.contains("charged to the thread"), "{stdout}");
-    // 30 frames of 5 ms in 0.5 s.
-    let busy = r["busy_s"].as_f64().expect("busy_s");
-    assert!((0.1..0.5).contains(&busy), "busy {busy} s");
-    let rates = r["rates"].as_array().expect("rates");
-    assert_eq!(rates.len(), 5);
-    for pair in rates.windows(2) {
-        for key in ["interruptions_per_busy_s", "charged_per_busy_s"] {
-            assert!(
-                pair[1][key].as_f64() <= pair[0][key].as_f64(),
-                "{key} grows with the threshold"
-            );
-        }
-    }
-    for row in rates {
-        assert!(row["charged_per_busy_s"].as_f64() <= row["interruptions_per_busy_s"].as_f64());
-    }
-    assert!(r["max_charged_us"].as_f64() <= r["max_interruption_us"].as_f64());
+    // 30 frames are released in 0.5 s at 60 Hz; each spins until its first clock read at or
+    // past 5 ms. Spinning is wall time, so a preempted frame spins longer, but never longer
+    // than the process ran.
+    let busy = f64_at(&r, "busy_s");
+    assert!(
+        busy >= 30.0 * 5e-3 - 1e-9 && busy < ran_s,
+        "busy {busy} s in a run of {ran_s} s"
+    );
+    assert_noise_figures(&r);
 }
 
 #[test]
@@ -67,18 +69,47 @@ fn bad_arguments_are_clear_errors() {
     }
 }
 
-/// The one test that uses tracefs (`.ci/run` mounts it): the attribution covers the longest
-/// charged interruptions, and the kernel's tracing state is put back afterwards.
+/// tracefs, mounted and writable by this process; otherwise the test fails saying what to
+/// set up (`scripts/test` does it). Never a skip: a skipped test proves nothing.
+fn usable_tracefs() -> &'static Path {
+    let root = Path::new(TRACEFS);
+    // SAFETY: getuid(2) cannot fail.
+    let uid = unsafe { libc::getuid() };
+    let needs_root = "tracing interrupt handlers needs root, or tracefs mounted with this uid \
+                      (scripts/test mounts it so when it mounts it through sudo)";
+    match std::fs::metadata(root.join("trace_clock")) {
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => panic!(
+            "tracefs is not mounted at {TRACEFS}; this test records interrupt handlers through \
+             it: mount it as root (mount -t tracefs nodev {TRACEFS}) or run scripts/test"
+        ),
+        Err(e) => panic!("{TRACEFS} is not readable by uid {uid} ({e}): {needs_root}"),
+    }
+    let file = std::ffi::CString::new(format!("{TRACEFS}/tracing_on")).expect("no NUL");
+    // SAFETY: access(2) on a NUL-terminated path that outlives the call.
+    let writable = unsafe { libc::access(file.as_ptr(), libc::W_OK) } == 0;
+    assert!(
+        writable,
+        "{TRACEFS} is not writable by uid {uid}: {needs_root}"
+    );
+    root
+}
+
+/// The one test that uses tracefs (`scripts/test` mounts it): the attribution covers the
+/// longest charged interruptions, and the kernel's tracing state is put back afterwards.
 #[test]
 fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
-    let tracefs = std::path::Path::new("/sys/kernel/tracing");
-    let read = |f: &str| std::fs::read_to_string(tracefs.join(f)).expect("tracefs readable");
+    let tracefs = usable_tracefs();
+    let read = |f: &str| {
+        std::fs::read_to_string(tracefs.join(f))
+            .unwrap_or_else(|e| panic!("reading {TRACEFS}/{f}: {e}"))
+    };
     let before = (
         read("trace_clock"),
         read("tracing_on"),
         read("events/irq/enable"),
     );
-    let (stdout, r) = noise_report(
+    let (stdout, r, _) = noise_report(
         "noise-trace",
         &[
             "--duration",
@@ -90,21 +121,22 @@ fn traced_run_attributes_guest_interrupt_time_and_restores_tracing() {
             "--trace-irqs",
         ],
     );
-    let att = r["attribution"].as_array().expect("attribution");
+    assert_noise_figures(&r);
+    let att = array_at(&r, "attribution");
     assert!(att.len() <= 32);
     let mut last = u64::MAX;
     for a in att {
         let (wall, charged, guest) = (
-            a["wall_ns"].as_u64().expect("wall"),
-            a["charged_ns"].as_u64().expect("charged"),
-            a["guest_irq_ns"].as_u64().expect("guest"),
+            u64_at(a, "wall_ns"),
+            u64_at(a, "charged_ns"),
+            u64_at(a, "guest_irq_ns"),
         );
         assert!(
             charged > 20_000 && charged <= last,
             "most charged first, over the threshold"
         );
         assert!(guest <= wall, "{a}");
-        let handlers = a["handlers"].as_array().expect("handlers");
+        let handlers = array_at(a, "handlers");
         assert!(
             guest == 0 || !handlers.is_empty(),
             "guest time needs a handler: {a}"
