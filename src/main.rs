@@ -1,5 +1,6 @@
 //! `tunnel`: fly the paper's tunnels in closed loop, run the executive or the
-//! plant alone, and generate tunnels.
+//! plant alone, and generate tunnels; with the `training` feature (default),
+//! make the CNN's dataset, train it and evaluate it.
 
 use anyhow::Result;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
@@ -26,10 +27,13 @@ enum Command {
     Sim(cmd::sim::SimArgs),
     /// Generate a tunnel: mesh (OBJ), axis (CSV) and a top-view plot (SVG).
     Gen(cmd::r#gen::GenArgs),
+    #[cfg(feature = "training")]
     /// Make the yaw CNN's training set in the simulator.
     Dataset(cmd::dataset::DatasetArgs),
+    #[cfg(feature = "training")]
     /// Train the yaw CNN on a dataset and save its weights.
     Train(cmd::train::TrainArgs),
+    #[cfg(feature = "training")]
     /// Evaluate the CNN and geometric yaw estimators on a held-out tunnel.
     EvalYaw(cmd::eval_yaw::EvalYawArgs),
     /// Jitter and latency certification run: executive against the real-time plant, evidence files.
@@ -57,8 +61,11 @@ fn main() -> Result<()> {
         Command::Exec(a) => cmd::exec::run(&a),
         Command::Sim(a) => cmd::sim::run(&a),
         Command::Gen(a) => cmd::r#gen::run(&a),
+        #[cfg(feature = "training")]
         Command::Dataset(a) => cmd::dataset::run(&a),
+        #[cfg(feature = "training")]
         Command::Train(a) => cmd::train::run(&a),
+        #[cfg(feature = "training")]
         Command::EvalYaw(a) => cmd::eval_yaw::run(&a),
         Command::Certify(a) => cmd::certify::run(&a),
         Command::Noise(a) => cmd::noise::run(&a),

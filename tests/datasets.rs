@@ -39,6 +39,7 @@ fn gen_writes_obj_and_refuses_another_format() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+#[cfg(feature = "training")]
 #[test]
 fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
     let dir = scratch("dataset-seed");

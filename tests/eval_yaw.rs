@@ -1,5 +1,8 @@
 //! `tunnel eval-yaw` on the paper's bent tunnel, shortened: the report has
 //! every figure the issue names, with values that can only come from a run.
+//! (Needs the `training` feature, which the subcommand comes with.)
+
+#![cfg(feature = "training")]
 
 mod common;
 

@@ -19,9 +19,9 @@ fn biased_cnn(config: &Config, bias_deg: f32) -> YawNet {
     let mut w = load_weights(&config.estimator.weights).unwrap();
     let unit = w.manifest.normalisation.output_scale_rad;
     let b = w.tensors.get_mut("l4.bias").unwrap();
-    *b = b
-        .affine(1.0, f64::from(bias_deg.to_radians() / unit))
-        .unwrap();
+    for v in &mut b.values {
+        *v += bias_deg.to_radians() / unit;
+    }
     YawNet::new(&w).unwrap()
 }
 

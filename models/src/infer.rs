@@ -1,6 +1,6 @@
 //! [`YawNet`]: the allocation-free forward pass for the 60 Hz frame path.
 //!
-//! Same network and weights as the candle models ([`crate::net`]), computed
+//! Same network and weights as the candle models of the training crate, computed
 //! channels-last over buffers allocated once in [`YawNet::new`]:
 //! - conv1 exploits the sparse input: output pixels start at the bias and each
 //!   lit input pixel scatters its 3 channels into its 3×3 neighbourhood;

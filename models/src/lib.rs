@@ -1,29 +1,31 @@
-//! Yaw estimation for the tunnel executive (paper: "Proposal Details",
-//! "Training of the Network"): the CNN that reads the 3×60×80 raster image
-//! and outputs ψd, its training in candle, its weights on disk, an
-//! allocation-free forward pass for the frame path, and a geometric estimator
-//! as cross-check and fallback.
+//! Yaw estimation on the flight path (paper: "Proposal Details"): the CNN
+//! that reads the 3×60×80 raster image and outputs ψd, as an allocation-free
+//! forward pass over weights read from disk, and a geometric estimator as
+//! cross-check and fallback. No training stack is linked: the candle models,
+//! their training and the dataset format are the `tunnel-training` crate.
 //!
 //! - [`arch`]: layer sizes, variable names, [`arch::ARCH_VERSION`], normalisation.
-//! - [`net`]: the candle models (the fast training model of fused custom ops
-//!   — sparse conv1, im2col convolutions with their pooling — and the
-//!   built-in-conv2d reference).
-//! - [`init`], [`rmsprop`], [`train`]: seeded init, RMSProp, the training loop.
-//! - [`dataset`]: the sparse on-disk training-set format.
 //! - [`weights`]: safetensors + JSON manifest, checked loading.
 //! - [`infer`]: [`YawNet`], allocation-free inference.
 //! - [`geometric`]: [`GeometricYaw`], the geometric ψd estimator.
+//!
+//! ```
+//! use tunnel_models::YawNet;
+//! use tunnel_tasks::raster::{IMAGE_LEN, Image};
+//!
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/weights/yaw_cnn.safetensors");
+//! let mut net = YawNet::load(path)?;
+//! let image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
+//! let psi_d_rad = net.infer(&image);
+//! assert!(psi_d_rad.is_finite());
+//! # Ok::<(), tunnel_models::weights::WeightsError>(())
+//! ```
 
 pub mod arch;
-pub mod dataset;
 pub mod geometric;
 pub mod infer;
-pub mod init;
-pub mod net;
-pub mod rmsprop;
 #[doc(hidden)]
 pub mod testutil;
-pub mod train;
 pub mod weights;
 
 pub use geometric::{GeometricYaw, YawEstimate};

@@ -1,9 +1,17 @@
 //! Raster images (random sparse ones and real rasters of analytic scans) and
-//! seeded weights for tests, benches and examples.
+//! seeded weights on disk, for the tests and benches of this crate and of the
+//! training crate.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use safetensors::Dtype;
 use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH};
+
+use crate::arch::{Normalisation, var_shapes};
+use crate::weights::{Manifest, TrainingInfo, WeightTensor, manifest_path};
 
 /// A CHW image with `nonzero` random pixels (of 60×80) set in all three
 /// channels: channel 0 in (0, 1], channels 1 and 2 one random value each (as
@@ -31,22 +39,55 @@ pub fn temp_dir(tag: &str) -> std::path::PathBuf {
     d
 }
 
-/// Saves seeded (untrained) weights with a default manifest to
+/// Every variable of the network drawn from a ChaCha8 generator seeded with
+/// `seed`, as the training crate's seeded init draws them (PyTorch's default
+/// `U(−1/√fan_in, 1/√fan_in)`, weights and biases alike).
+pub fn seeded_tensors(seed: u64) -> HashMap<String, WeightTensor> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = HashMap::new();
+    // The fan-in of a bias is the fan-in of the weight just before it.
+    let mut fan_in = 1usize;
+    for (name, shape) in var_shapes() {
+        if name.ends_with(".weight") {
+            fan_in = shape[1..].iter().product();
+        }
+        let bound = 1.0 / (fan_in as f32).sqrt();
+        let n: usize = shape.iter().product();
+        let values = (0..n).map(|_| rng.random_range(-bound..bound)).collect();
+        out.insert(name, WeightTensor { shape, values });
+    }
+    out
+}
+
+/// Writes `tensors` (f32) as a safetensors file at `path`.
+pub fn write_tensors(path: &Path, tensors: &HashMap<String, WeightTensor>) {
+    let bytes: Vec<(&String, &[usize], Vec<u8>)> = tensors
+        .iter()
+        .map(|(name, t)| {
+            let le = t.values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            (name, t.shape.as_slice(), le)
+        })
+        .collect();
+    let views = bytes.iter().map(|(name, shape, le)| {
+        let view = safetensors::tensor::TensorView::new(Dtype::F32, shape.to_vec(), le)
+            .expect("tensor view");
+        (name.as_str(), view)
+    });
+    safetensors::serialize_to_file(views, None, path).expect("write safetensors");
+}
+
+/// Saves seeded (untrained) weights ([`seeded_tensors`]) with a manifest to
 /// `dir/yaw_cnn.safetensors` and returns that path.
-pub fn save_seeded_weights(
-    dir: &std::path::Path,
-    seed: u64,
-    norm: crate::arch::Normalisation,
-) -> std::path::PathBuf {
-    let vm = crate::init::init_varmap(seed).expect("init");
+pub fn save_seeded_weights(dir: &Path, seed: u64, norm: Normalisation) -> PathBuf {
     let path = dir.join("yaw_cnn.safetensors");
-    let info = crate::weights::TrainingInfo {
+    write_tensors(&path, &seeded_tensors(seed));
+    let info = TrainingInfo {
         init_seed: seed,
         method: "seeded init, untrained (test)".into(),
         ..Default::default()
     };
-    crate::weights::save_weights(&vm, &path, &crate::weights::Manifest::new(norm, info))
-        .expect("save");
+    let json = serde_json::to_string_pretty(&Manifest::new(norm, info)).expect("manifest");
+    std::fs::write(manifest_path(&path), json).expect("write manifest");
     path
 }
 

@@ -4,13 +4,23 @@
 //!
 //! Loading checks both files exist, the manifest's architecture version, and
 //! that every tensor is present with its expected shape; each failure is a
-//! [`WeightsError`] naming the file.
+//! [`WeightsError`] naming the file. The values are read as they are stored
+//! (little-endian f32), bit for bit.
+//!
+//! ```
+//! use tunnel_models::weights::load_weights;
+//!
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/weights/yaw_cnn.safetensors");
+//! let w = load_weights(path)?;
+//! assert_eq!(w.tensors["c1.weight"].shape, [8, 3, 3, 3]);
+//! assert_eq!(w.values("l4.bias")?.len(), 1);
+//! # Ok::<(), tunnel_models::weights::WeightsError>(())
+//! ```
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use candle_core::{DType, Device, Tensor, Var};
-use candle_nn::VarMap;
+use safetensors::{Dtype, SafeTensors};
 use serde::{Deserialize, Serialize};
 
 use crate::arch::{ARCH_VERSION, Normalisation, PARAM_COUNT, var_shapes};
@@ -63,13 +73,13 @@ impl Manifest {
     }
 }
 
-/// Errors of saving and loading weights.
+/// Errors of loading weights.
 #[derive(Debug, thiserror::Error)]
 pub enum WeightsError {
     /// A weights or manifest file does not exist.
     #[error("weights file {0} is missing")]
     Missing(PathBuf),
-    /// A file could not be read or written.
+    /// A file could not be read.
     #[error("weights file {path}: {source}")]
     Io {
         /// The file.
@@ -93,13 +103,13 @@ pub enum WeightsError {
         /// Version in the manifest.
         found: u32,
     },
-    /// The safetensors file cannot be parsed, or writing it failed.
+    /// The safetensors file cannot be parsed.
     #[error("safetensors {path}: {source}")]
     Safetensors {
         /// The safetensors file.
         path: PathBuf,
-        /// candle's error.
-        source: candle_core::Error,
+        /// The parser's error.
+        source: safetensors::SafeTensorError,
     },
     /// A variable of the network is not in the file.
     #[error("{path}: tensor `{name}` is missing")]
@@ -130,10 +140,19 @@ pub fn manifest_path(weights: &Path) -> PathBuf {
     weights.with_extension("json")
 }
 
+/// One variable of the network: its shape and its values, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightTensor {
+    /// Conv weights `(out, in, 3, 3)`, linear weights `(out, in)`, biases `(out,)`.
+    pub shape: Vec<usize>,
+    /// `shape.iter().product()` values, row-major.
+    pub values: Vec<f32>,
+}
+
 /// Weights read and checked from disk.
 pub struct LoadedWeights {
-    /// Every variable, by name, f32 on the CPU, shapes checked.
-    pub tensors: HashMap<String, Tensor>,
+    /// Every variable, by name, shapes checked.
+    pub tensors: HashMap<String, WeightTensor>,
     /// The manifest.
     pub manifest: Manifest,
     /// The safetensors file it came from.
@@ -143,83 +162,14 @@ pub struct LoadedWeights {
 impl LoadedWeights {
     /// The values of one variable, flattened (row-major).
     pub fn values(&self, name: &str) -> Result<Vec<f32>, WeightsError> {
-        let t = self
-            .tensors
+        self.tensors
             .get(name)
+            .map(|t| t.values.clone())
             .ok_or_else(|| WeightsError::MissingTensor {
                 path: self.path.clone(),
                 name: name.to_string(),
-            })?;
-        t.flatten_all()
-            .and_then(|t| t.to_vec1())
-            .map_err(|source| WeightsError::Safetensors {
-                path: self.path.clone(),
-                source,
             })
     }
-
-    /// A fresh `VarMap` holding copies of the weights (for the candle models).
-    pub fn to_varmap(&self) -> Result<VarMap, WeightsError> {
-        let vm = VarMap::new();
-        {
-            let mut data = vm.data().lock().unwrap_or_else(|e| e.into_inner());
-            for (name, t) in &self.tensors {
-                let var = Var::from_tensor(t).map_err(|source| WeightsError::Safetensors {
-                    path: self.path.clone(),
-                    source,
-                })?;
-                data.insert(name.clone(), var);
-            }
-        }
-        Ok(vm)
-    }
-}
-
-/// Saves the network variables of `vm` to `path` (safetensors) and the
-/// manifest beside it.
-pub fn save_weights(
-    vm: &VarMap,
-    path: impl AsRef<Path>,
-    manifest: &Manifest,
-) -> Result<(), WeightsError> {
-    let path = path.as_ref();
-    let st_err = |source| WeightsError::Safetensors {
-        path: path.to_path_buf(),
-        source,
-    };
-    let tensors: HashMap<String, Tensor> = {
-        let data = vm.data().lock().unwrap_or_else(|e| e.into_inner());
-        let mut m = HashMap::new();
-        for (name, _) in var_shapes() {
-            let v = data.get(&name).ok_or_else(|| WeightsError::MissingTensor {
-                path: path.to_path_buf(),
-                name: name.clone(),
-            })?;
-            m.insert(name, v.as_tensor().to_dtype(DType::F32).map_err(st_err)?);
-        }
-        m
-    };
-    candle_core::safetensors::save(&tensors, path).map_err(st_err)?;
-    // Readable by all like the manifest beside it (the writer makes its file
-    // owner-only), so an executive running as another user can load it.
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644)).map_err(
-            |source| WeightsError::Io {
-                path: path.to_path_buf(),
-                source,
-            },
-        )?;
-    }
-    let mpath = manifest_path(path);
-    let json = serde_json::to_string_pretty(manifest).map_err(|source| WeightsError::Manifest {
-        path: mpath.clone(),
-        source,
-    })?;
-    std::fs::write(&mpath, json).map_err(|source| WeightsError::Io {
-        path: mpath.clone(),
-        source,
-    })
 }
 
 /// Reads `path` and its manifest and checks version and shapes.
@@ -231,49 +181,82 @@ pub fn load_weights(path: impl AsRef<Path>) -> Result<LoadedWeights, WeightsErro
             return Err(WeightsError::Missing(p.clone()));
         }
     }
-    let text = std::fs::read_to_string(&mpath).map_err(|source| WeightsError::Io {
-        path: mpath.clone(),
+    let manifest = read_manifest(&mpath)?;
+    let bytes = std::fs::read(&path).map_err(|source| WeightsError::Io {
+        path: path.clone(),
         source,
     })?;
-    let manifest: Manifest =
-        serde_json::from_str(&text).map_err(|source| WeightsError::Manifest {
-            path: mpath.clone(),
-            source,
-        })?;
-    if manifest.arch_version != ARCH_VERSION {
-        return Err(WeightsError::Version {
-            path: mpath,
-            found: manifest.arch_version,
-        });
-    }
-    let mut raw = candle_core::safetensors::load(&path, &Device::Cpu).map_err(|source| {
-        WeightsError::Safetensors {
-            path: path.clone(),
-            source,
-        }
-    })?;
-    let mut tensors = HashMap::new();
-    for (name, expected) in var_shapes() {
-        let t = raw
-            .remove(&name)
-            .ok_or_else(|| WeightsError::MissingTensor {
-                path: path.clone(),
-                name: name.clone(),
-            })?;
-        if t.dims() != expected.as_slice() || t.dtype() != DType::F32 {
-            return Err(WeightsError::Shape {
-                path: path.clone(),
-                name,
-                found: t.dims().to_vec(),
-                dtype: format!("{:?}", t.dtype()),
-                expected,
-            });
-        }
-        tensors.insert(name, t);
-    }
+    let tensors = read_tensors(&path, &bytes)?;
     Ok(LoadedWeights {
         tensors,
         manifest,
         path,
     })
+}
+
+/// Parses the manifest `mpath` and checks its architecture version.
+fn read_manifest(mpath: &Path) -> Result<Manifest, WeightsError> {
+    let text = std::fs::read_to_string(mpath).map_err(|source| WeightsError::Io {
+        path: mpath.to_path_buf(),
+        source,
+    })?;
+    let manifest: Manifest =
+        serde_json::from_str(&text).map_err(|source| WeightsError::Manifest {
+            path: mpath.to_path_buf(),
+            source,
+        })?;
+    if manifest.arch_version != ARCH_VERSION {
+        return Err(WeightsError::Version {
+            path: mpath.to_path_buf(),
+            found: manifest.arch_version,
+        });
+    }
+    Ok(manifest)
+}
+
+/// Every variable of [`var_shapes`] from the safetensors bytes of `path`,
+/// checked to be f32 of the expected shape.
+fn read_tensors(path: &Path, bytes: &[u8]) -> Result<HashMap<String, WeightTensor>, WeightsError> {
+    let file = SafeTensors::deserialize(bytes).map_err(|source| WeightsError::Safetensors {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut tensors = HashMap::new();
+    for (name, expected) in var_shapes() {
+        let view = file
+            .tensor(&name)
+            .map_err(|_| WeightsError::MissingTensor {
+                path: path.to_path_buf(),
+                name: name.clone(),
+            })?;
+        if view.shape() != expected.as_slice() || view.dtype() != Dtype::F32 {
+            return Err(WeightsError::Shape {
+                path: path.to_path_buf(),
+                name,
+                found: view.shape().to_vec(),
+                dtype: format!("{:?}", view.dtype()),
+                expected,
+            });
+        }
+        let values = f32_from_le_bytes(view.data());
+        tensors.insert(
+            name,
+            WeightTensor {
+                shape: expected,
+                values,
+            },
+        );
+    }
+    Ok(tensors)
+}
+
+/// Little-endian f32 values, bit for bit (safetensors stores little-endian).
+fn f32_from_le_bytes(data: &[u8]) -> Vec<f32> {
+    data.chunks_exact(4)
+        .map(|b| {
+            let mut le = [0u8; 4];
+            le.copy_from_slice(b);
+            f32::from_le_bytes(le)
+        })
+        .collect()
 }

@@ -1,13 +1,12 @@
-//! `YawNet` (allocation-free forward) against the candle reference model on
-//! the same saved weights.
+//! `YawNet` (allocation-free forward): computing only what the lit pixels
+//! reach is exact, and non-finite pixels reach the output. Its agreement with
+//! the candle models is tested in the training crate.
 
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
-use tunnel_models::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
 use tunnel_models::testutil::{
     analytic_raster, random_sparse_image, save_seeded_weights, temp_dir,
 };
-use tunnel_models::weights::load_weights;
 use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, Image};
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
@@ -67,17 +66,13 @@ fn single_pixels() -> Vec<Vec<f32>> {
 }
 
 #[test]
-fn yawnet_matches_candle_on_many_images() {
-    let dir = temp_dir("infer-match");
+fn partial_inference_equals_dense_bit_for_bit() {
+    let dir = temp_dir("infer-partial");
     let norm = Normalisation {
         input_scale: [0.8, 1.5, 0.6],
         output_scale_rad: 0.7,
     };
     let path = save_seeded_weights(&dir, 11, norm);
-    let loaded = load_weights(&path).unwrap();
-    let vm = loaded.to_varmap().unwrap();
-    let reference = ReferenceCnn::new(&vm).unwrap();
-    let fast = YawCnn::new(&vm).unwrap();
     let mut net = YawNet::load(&path).unwrap();
 
     // Sparse like a raster image, plus an empty and a dense image, then the
@@ -91,31 +86,9 @@ fn yawnet_matches_candle_on_many_images() {
     imgs.push(random_sparse_image(999, 100_000));
     imgs.extend(analytic_rasters());
     imgs.extend(single_pixels());
-    let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
-    let want: Vec<f32> = reference
-        .forward(&batch_nchw(&refs, &norm).unwrap())
-        .unwrap()
-        .to_vec1()
-        .unwrap();
-    let gather: Vec<f32> = fast
-        .forward(&batch_chwn(&refs, &norm).unwrap())
-        .unwrap()
-        .to_vec1()
-        .unwrap();
     let mut spread = (f32::MAX, f32::MIN);
-    for (i, img) in imgs.iter().enumerate() {
+    for img in &imgs {
         let got = net.infer(&to_image(img));
-        let want_rad = want[i] * norm.output_scale_rad;
-        assert!(
-            (got - want_rad).abs() < 1e-4,
-            "image {i}: ours {got} vs candle {want_rad}"
-        );
-        assert!(
-            (gather[i] - want[i]).abs() < 1e-4,
-            "image {i}: gather model {} vs {}",
-            gather[i],
-            want[i]
-        );
         spread = (spread.0.min(got), spread.1.max(got));
     }
     // Computing only the pixels the lit ones reach is exact, bit for bit,

@@ -2,11 +2,10 @@
 
 use std::collections::HashMap;
 
-use candle_core::{Device, Tensor};
 use tunnel_models::YawNet;
 use tunnel_models::arch::{ARCH_VERSION, Normalisation, var_shapes};
-use tunnel_models::testutil::{save_seeded_weights, temp_dir};
-use tunnel_models::weights::{WeightsError, load_weights, manifest_path};
+use tunnel_models::testutil::{save_seeded_weights, seeded_tensors, temp_dir, write_tensors};
+use tunnel_models::weights::{WeightTensor, WeightsError, load_weights, manifest_path};
 
 #[test]
 fn round_trip_keeps_values_and_manifest() {
@@ -22,23 +21,25 @@ fn round_trip_keeps_values_and_manifest() {
     assert_eq!(w.manifest.arch_version, ARCH_VERSION);
     assert_eq!(w.manifest.normalisation, norm);
     assert_eq!(w.manifest.training.init_seed, 21);
-    let vm = tunnel_models::init::init_varmap(21).unwrap();
-    let data = vm.data().lock().unwrap();
+    let want = seeded_tensors(21);
     for (name, _) in var_shapes() {
-        let want: Vec<f32> = data[&name]
-            .as_tensor()
-            .flatten_all()
-            .unwrap()
-            .to_vec1()
-            .unwrap();
-        assert_eq!(w.values(&name).unwrap(), want, "{name}");
+        assert_eq!(w.values(&name).unwrap(), want[&name].values, "{name}");
     }
 }
 
-fn rewrite_tensors(path: &std::path::Path, edit: impl FnOnce(&mut HashMap<String, Tensor>)) {
-    let mut t = candle_core::safetensors::load(path, &Device::Cpu).unwrap();
+/// Rewrites `path` with the variables of `save_seeded_weights(.., 1, ..)`
+/// as `edit` leaves them.
+fn rewrite_tensors(path: &std::path::Path, edit: impl FnOnce(&mut HashMap<String, WeightTensor>)) {
+    let mut t = seeded_tensors(1);
     edit(&mut t);
-    candle_core::safetensors::save(&t, path).unwrap();
+    write_tensors(path, &t);
+}
+
+fn zeros(shape: &[usize]) -> WeightTensor {
+    WeightTensor {
+        shape: shape.to_vec(),
+        values: vec![0.0; shape.iter().product()],
+    }
 }
 
 #[test]
@@ -83,10 +84,7 @@ fn wrong_or_missing_tensors_are_named() {
     let dir = temp_dir("w-shapes");
     let path = save_seeded_weights(&dir, 1, Normalisation::default());
     rewrite_tensors(&path, |t| {
-        t.insert(
-            "c2.weight".into(),
-            Tensor::zeros((16, 8, 5, 5), candle_core::DType::F32, &Device::Cpu).unwrap(),
-        );
+        t.insert("c2.weight".into(), zeros(&[16, 8, 5, 5]));
     });
     let e = load_weights(&path).err().unwrap();
     match &e {
@@ -104,10 +102,7 @@ fn wrong_or_missing_tensors_are_named() {
     }
     assert!(e.to_string().contains("yaw_cnn.safetensors"));
     rewrite_tensors(&path, |t| {
-        t.insert(
-            "c2.weight".into(),
-            Tensor::zeros((16, 8, 3, 3), candle_core::DType::F32, &Device::Cpu).unwrap(),
-        );
+        t.insert("c2.weight".into(), zeros(&[16, 8, 3, 3]));
         t.remove("l3.bias");
     });
     let e = load_weights(&path).err().unwrap();

@@ -8,4 +8,3 @@ pub mod local_frame;
 pub mod nan;
 pub mod plant_loop;
 pub mod report;
-pub mod yaw_samples;

@@ -1,7 +1,9 @@
 //! One module per `tunnel` subcommand.
 
 pub mod certify;
+#[cfg(feature = "training")]
 pub mod dataset;
+#[cfg(feature = "training")]
 pub mod eval_yaw;
 pub mod exec;
 pub mod fly;
@@ -10,4 +12,5 @@ pub mod noise;
 pub mod noise_trace;
 pub mod outputs;
 pub mod sim;
+#[cfg(feature = "training")]
 pub mod train;

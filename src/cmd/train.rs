@@ -6,15 +6,16 @@
 //! tunnel train --data ds/ --epochs 30 --out models/weights/yaw_cnn.safetensors
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use crate::cmd::dataset::DatasetInfo;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use plotters::prelude::*;
-use tunnel_models::dataset::{SparseDataset, YawSamples};
-use tunnel_models::train::{Backend, EpochRow, TrainConfig, TrainEvent, train, write_csv};
-use tunnel_models::weights::{Manifest, save_weights};
+use tunnel_models::weights::Manifest;
+use tunnel_training::curves::plot_curves;
+use tunnel_training::dataset::{SparseDataset, YawSamples};
+use tunnel_training::generate::DatasetInfo;
+use tunnel_training::save::save_weights;
+use tunnel_training::train::{Backend, TrainConfig, TrainEvent, train, write_csv};
 
 /// Model implementation of `--backend`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -178,61 +179,5 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         csv.display(),
         svg.display()
     );
-    Ok(())
-}
-
-/// Training and validation loss (log scale) against epoch.
-fn plot_curves(path: &Path, rows: &[EpochRow]) -> Result<()> {
-    let root = SVGBackend::new(path, (800, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (lo, hi) = rows
-        .iter()
-        .flat_map(|r| [r.train_loss, r.val_loss])
-        .filter(|v| v.is_finite() && *v > 0.0)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    let (lo, hi) = if lo.is_finite() {
-        (lo * 0.8, hi * 1.25)
-    } else {
-        (1e-4, 1.0)
-    };
-    let mut chart = ChartBuilder::on(&root)
-        .caption("yaw CNN training (MSE, normalised ψd)", ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(1usize..rows.len().max(2), (lo..hi).log_scale())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("epoch")
-        .y_desc("loss")
-        .draw()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    for (name, color, pick) in [
-        (
-            "train",
-            BLUE,
-            (|r: &EpochRow| r.train_loss) as fn(&EpochRow) -> f64,
-        ),
-        ("validation", RED, |r: &EpochRow| r.val_loss),
-    ] {
-        chart
-            .draw_series(LineSeries::new(
-                rows.iter().map(|r| (r.epoch, pick(r))),
-                color.stroke_width(2),
-            ))
-            .map_err(|e| anyhow::anyhow!("{e}"))?
-            .label(name)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(())
 }

@@ -4,19 +4,36 @@
 //! executive calls (`tunnel_tasks::fusion`, `tunnel_tasks::raster`), ψd as the
 //! label.
 
-use anyhow::Result;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::ops::RangeInclusive;
 use tunnel_ipc::ScanSample;
-use tunnel_models::dataset::SampleMeta;
-use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
-use tunnel_sim::tunnel::{Passage, Section, Shape, TunnelSpec, generate, left_unit};
-use tunnel_sim::world::World;
+use tunnel_sim::lidar::{LidarConfig, LidarConfigError, LidarPair, empty_scan_sample};
+use tunnel_sim::tunnel::{GenerateError, Passage, Section, Shape, TunnelSpec, generate, left_unit};
+use tunnel_sim::world::{World, WorldError};
 use tunnel_tasks::PointCloud;
-use tunnel_tasks::fusion::Fusion;
+use tunnel_tasks::fusion::{Fusion, FusionError};
+
+use crate::dataset::SampleMeta;
 use tunnel_tasks::raster::{IMAGE_LEN, Image, raster};
+
+/// Errors of making samples: the simulator's and the fusion's, as they come.
+#[derive(Debug, thiserror::Error)]
+pub enum YawSamplesError {
+    /// The LiDAR configuration is refused.
+    #[error(transparent)]
+    Lidar(#[from] LidarConfigError),
+    /// The tunnel cannot be generated.
+    #[error(transparent)]
+    Generate(#[from] GenerateError),
+    /// The tunnel cannot be made a world to cast into.
+    #[error(transparent)]
+    World(#[from] WorldError),
+    /// The scans cannot be fused.
+    #[error(transparent)]
+    Fusion(#[from] FusionError),
+}
 
 /// Largest |ψd| of a sample, rad (paper: 40°).
 pub const MAX_PSI_RAD: f64 = 40.0 * core::f64::consts::PI / 180.0;
@@ -87,7 +104,7 @@ pub struct Imager {
 
 impl Imager {
     /// The paper's LiDAR pair with its default noise and 1 % dropouts.
-    pub fn new() -> Result<Self> {
+    pub fn new() -> Result<Self, YawSamplesError> {
         let mut top = LidarConfig::default_top();
         let mut bottom = LidarConfig::default_bottom();
         for c in [&mut top, &mut bottom] {
@@ -111,7 +128,7 @@ impl Imager {
         pitch_rad: f32,
         rng: &mut impl Rng,
         image: &mut Image,
-    ) -> Result<&PointCloud> {
+    ) -> Result<&PointCloud, YawSamplesError> {
         self.lidars.cast(world, pose, 0, 0, rng, &mut self.scan);
         let f = self.fusion.get_or_insert_with(|| Fusion::new(&self.scan));
         f.step(&self.scan, roll_rad, pitch_rad, &mut self.cloud)?;
@@ -174,7 +191,7 @@ pub fn tunnel_samples(
     count: usize,
     seed: u64,
     label: YawLabel,
-) -> Result<Vec<YawSample>> {
+) -> Result<Vec<YawSample>, YawSamplesError> {
     let tunnel = generate(spec)?;
     let passage = (label == YawLabel::Passage).then(|| Passage::new(&tunnel, spec.segments));
     let world = World::from_tunnel(&tunnel)?;

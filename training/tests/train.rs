@@ -3,14 +3,15 @@
 
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
-use tunnel_models::dataset::{DatasetWriter, SampleMeta, SparseDataset};
 use tunnel_models::testutil::temp_dir;
-use tunnel_models::train::{EpochRow, TrainConfig, TrainError, TrainEvent, train, write_csv};
-use tunnel_models::weights::{Manifest, save_weights};
+use tunnel_models::weights::Manifest;
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::Fusion;
 use tunnel_tasks::raster::{IMAGE_LEN, raster};
 use tunnel_tasks::synthetic::SyntheticTunnel;
+use tunnel_training::dataset::{DatasetWriter, SampleMeta, SparseDataset};
+use tunnel_training::save::save_weights;
+use tunnel_training::train::{EpochRow, TrainConfig, TrainError, TrainEvent, train, write_csv};
 
 /// `n` samples: ψd spread over ±40°, roll/pitch and offsets varied.
 fn samples(n: usize) -> Vec<(Vec<f32>, f32)> {
@@ -223,7 +224,7 @@ fn early_stopping_and_bad_settings() {
 /// (−ψd, −roll, −lateral offset): the augmentation is valid.
 #[test]
 fn mirrored_image_is_the_mirrored_pose() {
-    use tunnel_models::train::mirror_image;
+    use tunnel_training::train::mirror_image;
     let raster_of = |yaw: f64, roll: f64, oy: f64| {
         let pitch = 0.12;
         let t = SyntheticTunnel::horseshoe(2.5, 1.4)

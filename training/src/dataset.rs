@@ -18,7 +18,7 @@
 //! floats (relative error ≤ 2⁻¹¹); every other pixel is zero.
 //!
 //! ```
-//! use tunnel_models::dataset::{DatasetWriter, SampleMeta, SparseDataset, YawSamples};
+//! use tunnel_training::dataset::{DatasetWriter, SampleMeta, SparseDataset, YawSamples};
 //! use tunnel_tasks::raster::IMAGE_LEN;
 //! let dir = std::env::temp_dir().join(format!("tyaw-doc-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir).unwrap();

@@ -1,11 +1,11 @@
 //! The sparse dataset format: round trip, size, and clear errors.
 
-use tunnel_models::dataset::{
+use tunnel_models::testutil::{random_sparse_image, temp_dir};
+use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, raster};
+use tunnel_training::dataset::{
     DatasetError, DatasetWriter, FORMAT_VERSION, SampleMeta, SparseDataset, YawSamples,
     encode_record,
 };
-use tunnel_models::testutil::{random_sparse_image, temp_dir};
-use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, raster};
 
 const PLANE: usize = IMAGE_HEIGHT * IMAGE_WIDTH;
 

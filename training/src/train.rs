@@ -14,12 +14,12 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use tunnel_tasks::raster::{IMAGE_CHANNELS, IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH};
 
-use crate::arch::Normalisation;
 use crate::dataset::{DatasetError, YawSamples};
 use crate::init::init_varmap;
 use crate::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
 use crate::rmsprop::{RmsProp, RmsPropConfig};
-use crate::weights::TrainingInfo;
+use tunnel_models::arch::Normalisation;
+use tunnel_models::weights::TrainingInfo;
 
 /// Makes glibc keep freed memory instead of returning it to the kernel
 /// (mmap threshold 32 MB, no trimming). Training allocates and frees tens of
@@ -217,7 +217,7 @@ pub enum TrainError {
     Config(&'static str),
     /// The initial weights could not be loaded.
     #[error(transparent)]
-    InitWeights(Box<crate::weights::WeightsError>),
+    InitWeights(Box<tunnel_models::weights::WeightsError>),
     /// The initial weights were trained with another normalisation.
     #[error("initial weights {0} were trained with another normalisation")]
     InitNormalisation(std::path::PathBuf),
@@ -336,7 +336,7 @@ pub fn train(
         None => (init_varmap(cfg.seed)?, None),
         Some(path) => {
             let boxed = |e| TrainError::InitWeights(Box::new(e));
-            let loaded = crate::weights::load_weights(path).map_err(boxed)?;
+            let loaded = tunnel_models::weights::load_weights(path).map_err(boxed)?;
             if loaded.manifest.normalisation != cfg.normalisation {
                 return Err(TrainError::InitNormalisation(path.clone()));
             }
@@ -346,7 +346,7 @@ pub fn train(
                 loaded.manifest.training.method,
                 loaded.manifest.training.epochs_run
             );
-            (loaded.to_varmap().map_err(boxed)?, Some(note))
+            (crate::save::to_varmap(&loaded)?, Some(note))
         }
     };
     let model = match cfg.backend {

@@ -8,7 +8,7 @@
 //! every pixel reached), and densely (`infer_dense`, every pixel computed:
 //! the worst case whatever the image).
 //!
-//! `cargo bench -p tunnel-models --bench inference`
+//! `cargo bench -p tunnel-training --bench inference`
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -16,20 +16,20 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
-use tunnel_models::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
 use tunnel_models::testutil::{
     analytic_raster, random_sparse_image, save_seeded_weights, temp_dir,
 };
 use tunnel_models::weights::load_weights;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 use tunnel_tasks::synthetic::SyntheticTunnel;
+use tunnel_training::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
 
 fn bench(c: &mut Criterion) {
     let dir = temp_dir("bench-inference");
     let norm = Normalisation::default();
     let path = save_seeded_weights(&dir, 1, norm);
     let loaded = load_weights(&path).expect("load");
-    let vm = loaded.to_varmap().expect("varmap");
+    let vm = tunnel_training::save::to_varmap(&loaded).expect("varmap");
     let reference = ReferenceCnn::new(&vm).expect("reference");
     let gather = YawCnn::new(&vm).expect("gather");
     let mut net = YawNet::new(&loaded).expect("yawnet");

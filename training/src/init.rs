@@ -6,7 +6,7 @@ use candle_nn::VarMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::arch::var_shapes;
+use tunnel_models::arch::var_shapes;
 
 /// Builds a `VarMap` holding every variable of the network, drawn from a
 /// ChaCha8 generator seeded with `seed`: PyTorch's default

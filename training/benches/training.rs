@@ -4,7 +4,7 @@
 //! candle's built-in conv2d model over the same variables.
 //! Samples/s = 64 / median step time.
 //!
-//! `cargo bench -p tunnel-models --bench training`
+//! `cargo bench -p tunnel-training --bench training`
 
 use std::time::Duration;
 
@@ -12,17 +12,17 @@ use candle_core::{Device, Tensor};
 use candle_nn::Optimizer;
 use criterion::{Criterion, criterion_group, criterion_main};
 use tunnel_models::arch::Normalisation;
-use tunnel_models::init::init_varmap;
-use tunnel_models::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
-use tunnel_models::rmsprop::{RmsProp, RmsPropConfig};
 use tunnel_models::testutil::random_sparse_image;
-use tunnel_models::train::train_step;
+use tunnel_training::init::init_varmap;
+use tunnel_training::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
+use tunnel_training::rmsprop::{RmsProp, RmsPropConfig};
+use tunnel_training::train::train_step;
 
 const BATCH: usize = 64;
 
 fn bench(c: &mut Criterion) {
     // As `train` does (both models benefit).
-    tunnel_models::train::tune_allocator_for_training();
+    tunnel_training::train::tune_allocator_for_training();
     let norm = Normalisation::default();
     let imgs: Vec<Vec<f32>> = (0..BATCH as u64)
         .map(|s| random_sparse_image(s, 720))

@@ -13,7 +13,7 @@
 //!   `max_pool2d` on NCHW input, kept as the reference (and the "before"
 //!   training speed).
 //!
-//! Both read the variables named in [`crate::arch`] from a `VarMap`, and both
+//! Both read the variables named in [`tunnel_models::arch`] from a `VarMap`, and both
 //! return the normalised output (ψd / `output_scale_rad`), one per image.
 
 use std::sync::Arc;
@@ -31,7 +31,7 @@ mod pool_relu;
 use conv_gather::{ConvGather, Epilogue};
 use conv1_pool::Conv1PoolRelu;
 
-use crate::arch::{
+use tunnel_models::arch::{
     CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation,
 };
 
@@ -342,7 +342,7 @@ impl ReferenceCnn {
 mod tests {
     use super::*;
     use crate::init::init_varmap;
-    use crate::testutil::random_sparse_image;
+    use tunnel_models::testutil::random_sparse_image;
 
     #[test]
     fn fast_and_reference_forward_agree() {

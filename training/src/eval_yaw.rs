@@ -1,0 +1,266 @@
+//! The paper's CNN evaluation: the UAV is moved along a tunnel never used in
+//! training with ψd, roll, pitch and lateral offset varied sinusoidally
+//! ([`profile`]), each starting at a different time; the CNN and the
+//! geometric estimator are compared with the ground truth.
+//!
+//! ```no_run
+//! use tunnel_models::YawNet;
+//! use tunnel_sim::scenario::Scenario;
+//! use tunnel_sim::world::World;
+//! use tunnel_training::eval_yaw::{EvalTunnel, evaluate};
+//! use tunnel_training::yaw_samples::YawLabel;
+//!
+//! let sc = Scenario::by_name("bent")?;
+//! let tunnel = EvalTunnel {
+//!     name: sc.name.to_string(),
+//!     world: World::from_tunnel(&sc.generate()?)?,
+//!     radius_m: Some(sc.spec.radius_m),
+//!     passage: None,
+//! };
+//! let mut net = YawNet::load("models/weights/yaw_cnn.safetensors")?;
+//! let eval = evaluate(&tunnel, YawLabel::Axis, &mut net, 1500, 11)?;
+//! println!("CNN RMSE {:.2}°", eval.report.cnn.rmse_deg);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod plot;
+
+use std::f64::consts::TAU;
+use std::path::Path;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use tunnel_models::YawNet;
+use tunnel_models::geometric::{GeometricConfig, GeometricYaw};
+use tunnel_sim::tunnel::Passage;
+use tunnel_sim::world::{AxisUnavailable, World};
+use tunnel_tasks::raster::{IMAGE_LEN, Image};
+
+pub use plot::{PlotError, plot};
+
+use crate::yaw_samples::{Imager, PASSAGE_WINDOW_M, YawLabel, YawSamplesError, pose_in_tunnel};
+
+/// The tunnel the evaluation flies through.
+pub struct EvalTunnel {
+    /// Its name in the report (scenario name or mesh path).
+    pub name: String,
+    /// The world to cast the LiDARs into; it must have an axis.
+    pub world: World,
+    /// Radius of a generated tunnel, m, where the axis does not say it.
+    pub radius_m: Option<f64>,
+    /// The passage as built, for [`YawLabel::Passage`] (generated tunnels).
+    pub passage: Option<Passage>,
+}
+
+/// Error figures of one estimator.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Errors {
+    /// Root mean square error, degrees.
+    pub rmse_deg: f64,
+    /// Largest absolute error, degrees.
+    pub max_abs_deg: f64,
+    /// Mean error (estimate − truth), degrees.
+    pub bias_deg: f64,
+    /// Poses where the estimator gave no estimate.
+    pub failures: usize,
+}
+
+/// The JSON report.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    /// Tunnel used.
+    pub tunnel: String,
+    /// What ψd was measured against: `axis` or `passage`.
+    pub label: YawLabel,
+    /// Poses evaluated.
+    pub samples: usize,
+    /// The CNN.
+    pub cnn: Errors,
+    /// The geometric estimator.
+    pub geometric: Errors,
+    /// The CNN measured against the geometric estimate instead of the label
+    /// (poses where both gave one): how far the two independent estimators
+    /// disagree. Much smaller than either one's error means both read the
+    /// walls alike and the label (the generator's smooth axis) is what they
+    /// miss.
+    pub cnn_vs_geometric: Errors,
+}
+
+/// One evaluated pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalRow {
+    /// Time as a fraction of the run, 0..=1.
+    pub u: f64,
+    /// Distance along the axis, m.
+    pub s_m: f64,
+    /// Ground truth ψd, rad.
+    pub truth_rad: f64,
+    /// Roll, rad.
+    pub roll_rad: f64,
+    /// Pitch, rad.
+    pub pitch_rad: f64,
+    /// Lateral offset from the axis, m.
+    pub lateral_m: f64,
+    /// The CNN's ψd, rad.
+    pub cnn_rad: f64,
+    /// The geometric ψd, rad (NaN where it gave none).
+    pub geometric_rad: f64,
+}
+
+/// The evaluation: every pose and the report.
+pub struct Evaluation {
+    /// One row per pose, in time order.
+    pub rows: Vec<EvalRow>,
+    /// The error figures.
+    pub report: EvalReport,
+}
+
+/// Errors of [`evaluate`].
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// Fewer than 10 poses asked for.
+    #[error("--samples must be at least 10")]
+    TooFewSamples,
+    /// The world has no axis to move along.
+    #[error("eval-yaw needs the tunnel's axis")]
+    NoAxis(#[source] AxisUnavailable),
+    /// An image could not be made.
+    #[error(transparent)]
+    Samples(#[from] YawSamplesError),
+}
+
+/// Errors of the estimates against the truth, from (truth, estimate) pairs
+/// in radians; non-finite estimates count as failures.
+fn errors(pairs: &[(f64, f64)]) -> Errors {
+    let ok: Vec<f64> = pairs
+        .iter()
+        .filter(|(_, e)| e.is_finite())
+        .map(|(t, e)| (e - t).to_degrees())
+        .collect();
+    let n = ok.len().max(1) as f64;
+    Errors {
+        rmse_deg: (ok.iter().map(|d| d * d).sum::<f64>() / n).sqrt(),
+        max_abs_deg: ok.iter().fold(0.0, |m, d| m.max(d.abs())),
+        bias_deg: ok.iter().sum::<f64>() / n,
+        failures: pairs.len() - ok.len(),
+    }
+}
+
+/// One pose of the profile at `u` ∈ [0, 1]: (ψd, roll, pitch, lateral), each
+/// starting at a different time as in the paper's figure.
+pub fn profile(u: f64) -> (f64, f64, f64, f64) {
+    let on = |start: f64, cycles: f64, amp: f64| {
+        if u < start {
+            0.0
+        } else {
+            amp * (TAU * cycles * (u - start)).sin()
+        }
+    };
+    (
+        on(0.0, 4.0, 30f64.to_radians()),
+        on(0.25, 3.0, 15f64.to_radians()),
+        on(0.5, 2.5, 15f64.to_radians()),
+        on(0.7, 2.0, 0.8),
+    )
+}
+
+/// Flies `samples` poses of the [`profile`] along `tunnel` with sensor noise
+/// seeded by `seed`, and measures the CNN `net` and the geometric estimator
+/// against the ground truth of `label`.
+pub fn evaluate(
+    tunnel: &EvalTunnel,
+    label: YawLabel,
+    net: &mut YawNet,
+    samples: usize,
+    seed: u64,
+) -> Result<Evaluation, EvalError> {
+    if samples < 10 {
+        return Err(EvalError::TooFewSamples);
+    }
+    let axis = tunnel.world.require_axis().map_err(EvalError::NoAxis)?;
+    let mut geo = GeometricYaw::new(GeometricConfig::default());
+    let mut imager = Imager::new()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
+    let margin = 6.0f64.min(axis.length_m() / 4.0);
+    let mut rows = Vec::with_capacity(samples);
+    let station = |u: f64| margin + u * (axis.length_m() - 2.0 * margin);
+    for k in 0..samples {
+        let u = k as f64 / (samples - 1) as f64;
+        let a = axis.at(station(u));
+        let (psi, roll, pitch, lateral) = profile(u);
+        let truth = tunnel
+            .passage
+            .as_ref()
+            .map_or(psi, |p| p.psi_d_rad(psi, station(u), PASSAGE_WINDOW_M));
+        let r = a.radius_m.or(tunnel.radius_m).unwrap_or(2.0);
+        let lateral = lateral.clamp(-0.5 * r, 0.5 * r);
+        let pose = pose_in_tunnel(&a, lateral, 0.0, psi, roll, pitch);
+        let cloud = imager.view(
+            &tunnel.world,
+            &pose,
+            roll as f32,
+            pitch as f32,
+            &mut rng,
+            &mut image,
+        )?;
+        let g = geo
+            .estimate(cloud.top(), cloud.bottom())
+            .map_or(f64::NAN, |e| f64::from(e.psi_d_rad));
+        let c = f64::from(net.infer(&image));
+        rows.push(EvalRow {
+            u,
+            s_m: station(u),
+            truth_rad: truth,
+            roll_rad: roll,
+            pitch_rad: pitch,
+            lateral_m: lateral,
+            cnn_rad: c,
+            geometric_rad: g,
+        });
+    }
+    let report = report(&tunnel.name, label, &rows);
+    Ok(Evaluation { rows, report })
+}
+
+/// The error figures of `rows`.
+fn report(tunnel: &str, label: YawLabel, rows: &[EvalRow]) -> EvalReport {
+    let pairs = |f: fn(&EvalRow) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
+    EvalReport {
+        tunnel: tunnel.to_string(),
+        label,
+        samples: rows.len(),
+        cnn: errors(&pairs(|r| (r.truth_rad, r.cnn_rad))),
+        geometric: errors(&pairs(|r| (r.truth_rad, r.geometric_rad))),
+        cnn_vs_geometric: errors(
+            &rows
+                .iter()
+                .filter(|r| r.geometric_rad.is_finite())
+                .map(|r| (r.geometric_rad, r.cnn_rad))
+                .collect::<Vec<_>>(),
+        ),
+    }
+}
+
+/// Writes every pose as a CSV row: `s_m` (distance along the axis),
+/// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
+/// `geometric_rad` (empty where the geometric estimator gave none).
+pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
+    use std::fmt::Write as _;
+    let mut out =
+        String::from("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad\n");
+    for r in rows {
+        let geo = if r.geometric_rad.is_finite() {
+            r.geometric_rad.to_string()
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            out,
+            "{:.4},{},{},{},{},{},{geo}",
+            r.s_m, r.truth_rad, r.roll_rad, r.pitch_rad, r.lateral_m, r.cnn_rad
+        );
+    }
+    std::fs::write(path, out)
+}

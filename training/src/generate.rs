@@ -1,0 +1,248 @@
+//! The CNN's training set made in the simulator: random tunnels
+//! ([`crate::yaw_samples::random_tunnel_spec`]), random poses in each, both
+//! LiDARs with noise, the executive's own fusion and raster, written as
+//! `*.tyaw` files ([`crate::dataset`]) with a [`DatasetInfo`] beside them.
+//!
+//! ```no_run
+//! use tunnel_training::generate::{DatasetSpec, generate_dataset, roughness_range};
+//! use tunnel_training::yaw_samples::YawLabel;
+//!
+//! let spec = DatasetSpec {
+//!     samples: 1000,
+//!     seed: 1,
+//!     per_tunnel: 200,
+//!     roughness: roughness_range(0.0, 0.4)?,
+//!     label: YawLabel::Axis,
+//! };
+//! let written = generate_dataset(&spec, "ds".as_ref(), &|_| {})?;
+//! assert_eq!(written.samples, 1000);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::ops::RangeInclusive;
+use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::dataset::{DatasetError, DatasetWriter, encode_record};
+use crate::yaw_samples::{YawLabel, YawSamplesError, random_tunnel_spec, tunnel_samples};
+
+/// Tunnels per `*.tyaw` file: files are written in order, so the result does
+/// not depend on thread scheduling.
+const TUNNELS_PER_FILE: usize = 50;
+
+/// What to generate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetSpec {
+    /// Number of samples.
+    pub samples: usize,
+    /// Seed of tunnels, poses and noise (the same seed gives the same files).
+    pub seed: u64,
+    /// Poses per tunnel.
+    pub per_tunnel: usize,
+    /// Tunnel roughness range ([`roughness_range`]).
+    pub roughness: RangeInclusive<f64>,
+    /// What the ψd label is measured against.
+    pub label: YawLabel,
+}
+
+/// What [`generate_dataset`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Written {
+    /// Samples written.
+    pub samples: usize,
+    /// Tunnels they were taken in.
+    pub tunnels: usize,
+    /// Bytes of records.
+    pub bytes: u64,
+}
+
+/// Errors of generating a dataset and of its description.
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateDatasetError {
+    /// The roughness range is not one the tunnel generator accepts.
+    #[error("--roughness-min {min} and --roughness-max {max} must satisfy 0 ≤ min ≤ max ≤ 0.5")]
+    Roughness {
+        /// Smallest roughness asked for.
+        min: f64,
+        /// Largest roughness asked for.
+        max: f64,
+    },
+    /// Samples or poses per tunnel is zero.
+    #[error("--samples and --per-tunnel must be positive")]
+    Empty,
+    /// A sample could not be made.
+    #[error(transparent)]
+    Samples(#[from] YawSamplesError),
+    /// A record or file could not be written.
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    /// `dataset.json` could not be read or written.
+    #[error("{action} {}", path.display())]
+    Io {
+        /// `reading` or `writing`.
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// `dataset.json` is not a description of this form.
+    #[error("parsing {}", path.display())]
+    Info {
+        /// The file.
+        path: PathBuf,
+        /// The parse error.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+/// The roughness range of `--roughness-min`/`--roughness-max`, checked
+/// against what the tunnel generator accepts (0 ≤ min ≤ max ≤ 0.5).
+pub fn roughness_range(min: f64, max: f64) -> Result<RangeInclusive<f64>, GenerateDatasetError> {
+    if !(0.0 <= min && min <= max && max <= 0.5) {
+        return Err(GenerateDatasetError::Roughness { min, max });
+    }
+    Ok(min..=max)
+}
+
+/// Writes `spec.samples` samples into the folder `out` (which must exist) as
+/// `part-NNNN.tyaw` files; `progress` is called with the number of samples
+/// each tunnel added (from the worker threads).
+pub fn generate_dataset(
+    spec: &DatasetSpec,
+    out: &Path,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Written, GenerateDatasetError> {
+    if spec.samples == 0 || spec.per_tunnel == 0 {
+        return Err(GenerateDatasetError::Empty);
+    }
+    let tunnels = spec.samples.div_ceil(spec.per_tunnel);
+    let mut written = Written {
+        samples: 0,
+        tunnels,
+        bytes: 0,
+    };
+    for (file_index, first) in (0..tunnels).step_by(TUNNELS_PER_FILE).enumerate() {
+        let last = (first + TUNNELS_PER_FILE).min(tunnels);
+        let records: Vec<Result<(usize, Vec<u8>), GenerateDatasetError>> = (first..last)
+            .into_par_iter()
+            .map(|t| {
+                let r = tunnel_records(spec, t);
+                if let Ok((n, _)) = &r {
+                    progress(*n as u64);
+                }
+                r
+            })
+            .collect();
+        let path = out.join(format!("part-{file_index:04}.tyaw"));
+        let mut w = DatasetWriter::create(&path)?;
+        for r in records {
+            let (n, buf) = r?;
+            // Records are self-delimiting: one write per tunnel, counted as n.
+            w.write_record(&buf)?;
+            written.samples += n;
+            written.bytes += buf.len() as u64;
+        }
+        w.finish()?;
+    }
+    Ok(written)
+}
+
+/// The encoded records of tunnel `t` of `spec`, and how many they are.
+fn tunnel_records(spec: &DatasetSpec, t: usize) -> Result<(usize, Vec<u8>), GenerateDatasetError> {
+    let seed = spec.seed.wrapping_mul(1_000_003).wrapping_add(t as u64);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let tunnel = random_tunnel_spec(&mut rng, seed, &spec.roughness);
+    let want = spec.per_tunnel.min(spec.samples - t * spec.per_tunnel);
+    let samples = tunnel_samples(&tunnel, want, seed ^ 0x5eed, spec.label)?;
+    let mut buf = Vec::with_capacity(samples.len() * 3000);
+    for s in &samples {
+        encode_record(&s.meta, &s.image[..], &mut buf)?;
+    }
+    Ok((samples.len(), buf))
+}
+
+/// How a dataset folder was made, written beside its `*.tyaw` files as
+/// `dataset.json` (so training records the seed in the manifest).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DatasetInfo {
+    /// `--seed`.
+    pub seed: u64,
+    /// Samples written.
+    pub samples: usize,
+    /// `--per-tunnel`.
+    pub per_tunnel: usize,
+    /// `--roughness-min` and `--roughness-max`.
+    pub roughness: [f64; 2],
+    /// `--label`.
+    pub label: YawLabel,
+}
+
+impl DatasetInfo {
+    /// Where the description of dataset folder `dir` lies.
+    pub fn path(dir: &Path) -> PathBuf {
+        dir.join("dataset.json")
+    }
+
+    /// The description of `dir`, if it has one (datasets from before it
+    /// existed do not).
+    pub fn read(dir: &Path) -> Result<Option<DatasetInfo>, GenerateDatasetError> {
+        let path = Self::path(dir);
+        match std::fs::read_to_string(&path) {
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .map_err(|source| GenerateDatasetError::Info { path, source }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(source) => Err(GenerateDatasetError::Io {
+                action: "reading",
+                path,
+                source,
+            }),
+        }
+    }
+
+    /// Writes the description into `dir` and returns its path.
+    pub fn write(&self, dir: &Path) -> Result<PathBuf, GenerateDatasetError> {
+        let path = Self::path(dir);
+        let json =
+            serde_json::to_string_pretty(self).map_err(|source| GenerateDatasetError::Info {
+                path: path.clone(),
+                source,
+            })?;
+        std::fs::write(&path, json).map_err(|source| GenerateDatasetError::Io {
+            action: "writing",
+            path: path.clone(),
+            source,
+        })?;
+        Ok(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::roughness_range;
+
+    #[test]
+    fn roughness_range_accepts_the_generator_range_only() {
+        assert_eq!(roughness_range(0.0, 0.4).ok(), Some(0.0..=0.4));
+        assert_eq!(roughness_range(0.3, 0.3).ok(), Some(0.3..=0.3));
+        for (lo, hi) in [
+            (0.3, 0.2),
+            (-0.1, 0.2),
+            (0.1, 0.6),
+            (f64::NAN, 0.4),
+            (0.0, f64::NAN),
+        ] {
+            let e = roughness_range(lo, hi).err().map(|e| e.to_string());
+            assert!(
+                e.as_deref().is_some_and(|m| m.contains("--roughness-min")),
+                "{lo}..{hi}: {e:?}"
+            );
+        }
+    }
+}

@@ -1,0 +1,217 @@
+//! `YawNet` (the flight inference of tunnel-models) against the candle
+//! models on the same saved weights, and the flight loader against candle's
+//! on the shipped weights.
+
+use tunnel_models::YawNet;
+use tunnel_models::arch::Normalisation;
+use tunnel_models::testutil::{
+    analytic_raster, random_sparse_image, save_seeded_weights, temp_dir,
+};
+use tunnel_models::weights::load_weights;
+use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, Image};
+use tunnel_tasks::synthetic::SyntheticTunnel;
+use tunnel_training::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
+use tunnel_training::save::to_varmap;
+
+fn to_image(v: &[f32]) -> Box<Image> {
+    let mut b: Box<Image> = Box::new([0.0; IMAGE_LEN]);
+    b.copy_from_slice(v);
+    b
+}
+
+/// Rasters of analytic two-LiDAR scans, as the executive makes them.
+fn analytic_rasters() -> Vec<Vec<f32>> {
+    let tunnels = [
+        SyntheticTunnel::circle(1.0),
+        SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4),
+        SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1),
+        SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0),
+        SyntheticTunnel::circle(1.5)
+            .with_offset(0.0, 0.6)
+            .with_noise(0.02, 7),
+    ];
+    tunnels
+        .iter()
+        .map(|t| {
+            let img = analytic_raster(t);
+            let lit = img.iter().filter(|v| **v != 0.0).count();
+            assert!(lit > 60, "{lit} lit values");
+            img
+        })
+        .collect()
+}
+
+/// One lit pixel (all three channels) at corners, edges and the centre.
+fn single_pixels() -> Vec<Vec<f32>> {
+    let (h, w) = (IMAGE_HEIGHT - 1, IMAGE_WIDTH - 1);
+    [
+        (0, 0),
+        (0, w),
+        (h, 0),
+        (h, w),
+        (1, 1),
+        (h - 1, w - 1),
+        (0, 40),
+        (h, 41),
+        (30, 0),
+        (29, w),
+        (30, 40),
+    ]
+    .iter()
+    .map(|&(y, x)| {
+        let mut img = vec![0.0f32; IMAGE_LEN];
+        for c in 0..3 {
+            img[c * IMAGE_HEIGHT * IMAGE_WIDTH + y * IMAGE_WIDTH + x] = 0.3 + 0.2 * c as f32;
+        }
+        img
+    })
+    .collect()
+}
+
+#[test]
+fn yawnet_matches_candle_on_many_images() {
+    let dir = temp_dir("infer-match");
+    let norm = Normalisation {
+        input_scale: [0.8, 1.5, 0.6],
+        output_scale_rad: 0.7,
+    };
+    let path = save_seeded_weights(&dir, 11, norm);
+    let loaded = load_weights(&path).unwrap();
+    let vm = to_varmap(&loaded).unwrap();
+    let reference = ReferenceCnn::new(&vm).unwrap();
+    let fast = YawCnn::new(&vm).unwrap();
+    let mut net = YawNet::load(&path).unwrap();
+
+    // Sparse like a raster image, plus an empty and a dense image, then the
+    // images YawNet computes only partly: real rasters of analytic scans
+    // (small to large tunnels, off-centre) and single lit pixels on the
+    // corners and edges, where the zero border meets the lit region.
+    let mut imgs: Vec<Vec<f32>> = (0..60u64)
+        .map(|s| random_sparse_image(s, 300 + 20 * s as usize))
+        .collect();
+    imgs.push(vec![0.0; IMAGE_LEN]);
+    imgs.push(random_sparse_image(999, 100_000));
+    imgs.extend(analytic_rasters());
+    imgs.extend(single_pixels());
+    let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
+    let want: Vec<f32> = reference
+        .forward(&batch_nchw(&refs, &norm).unwrap())
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    let gather: Vec<f32> = fast
+        .forward(&batch_chwn(&refs, &norm).unwrap())
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    let mut spread = (f32::MAX, f32::MIN);
+    for (i, img) in imgs.iter().enumerate() {
+        let got = net.infer(&to_image(img));
+        let want_rad = want[i] * norm.output_scale_rad;
+        assert!(
+            (got - want_rad).abs() < 1e-4,
+            "image {i}: ours {got} vs candle {want_rad}"
+        );
+        assert!(
+            (gather[i] - want[i]).abs() < 1e-4,
+            "image {i}: gather model {} vs {}",
+            gather[i],
+            want[i]
+        );
+        spread = (spread.0.min(got), spread.1.max(got));
+    }
+    // Computing only the pixels the lit ones reach is exact, bit for bit,
+    // also image after image (each partial pass restores what the previous
+    // one changed), in both orders and after a dense pass.
+    let dense: Vec<u32> = imgs
+        .iter()
+        .map(|img| net.infer_dense(&to_image(img)).to_bits())
+        .collect();
+    let order: Vec<usize> = (0..imgs.len()).chain((0..imgs.len()).rev()).collect();
+    for &i in &order {
+        assert_eq!(
+            net.infer(&to_image(&imgs[i])).to_bits(),
+            dense[i],
+            "image {i}: partial vs dense"
+        );
+    }
+    // The outputs really depend on the image.
+    assert!(spread.1 - spread.0 > 1e-4, "{spread:?}");
+    // Same input twice: same answer (no state leaks between calls).
+    let a = net.infer(&to_image(&imgs[3]));
+    let _ = net.infer(&to_image(&imgs[61]));
+    assert_eq!(a, net.infer(&to_image(&imgs[3])));
+}
+
+const SHIPPED: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../models/weights/yaw_cnn.safetensors"
+);
+
+/// The flight loader (the `safetensors` crate) reads the shipped weights bit
+/// for bit as candle's loader does.
+#[test]
+fn the_flight_loader_reads_the_shipped_weights_as_candle_does() {
+    let ours = load_weights(SHIPPED).unwrap();
+    let candle = candle_core::safetensors::load(SHIPPED, &candle_core::Device::Cpu).unwrap();
+    for (name, shape) in tunnel_models::arch::var_shapes() {
+        let t = &candle[&name];
+        assert_eq!(t.dims(), shape.as_slice(), "{name}");
+        let want: Vec<u32> = t
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        let got: Vec<u32> = ours.tensors[&name]
+            .values
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        assert_eq!(got, want, "{name}");
+    }
+}
+
+/// The shipped CNN on the flight loader: the same outputs, bit for bit, as
+/// when its weights were loaded through candle, and the candle reference
+/// model's within rounding.
+#[test]
+fn the_shipped_cnn_gives_its_outputs_bit_for_bit() {
+    let loaded = load_weights(SHIPPED).unwrap();
+    let norm = loaded.manifest.normalisation;
+    let mut net = YawNet::new(&loaded).unwrap();
+    let reference = ReferenceCnn::new(&to_varmap(&loaded).unwrap()).unwrap();
+    let imgs: Vec<Vec<f32>> = vec![
+        analytic_raster(&SyntheticTunnel::circle(1.0)),
+        analytic_raster(&SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4)),
+        analytic_raster(&SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1)),
+        analytic_raster(&SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0)),
+        random_sparse_image(42, 720),
+    ];
+    // YawNet's outputs on these images with the weights loaded through candle.
+    let before: [u32; 5] = [
+        0xbc23_8f52,
+        0x3c00_24af,
+        0x3ef5_dfcf,
+        0x3c72_2c03,
+        0x3aed_e154,
+    ];
+    let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
+    let want: Vec<f32> = reference
+        .forward(&batch_nchw(&refs, &norm).unwrap())
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    for (i, img) in imgs.iter().enumerate() {
+        let got = net.infer(&to_image(img));
+        assert_eq!(got.to_bits(), before[i], "image {i}: {got}");
+        assert_eq!(net.infer_dense(&to_image(img)).to_bits(), before[i]);
+        let want_rad = want[i] * norm.output_scale_rad;
+        assert!(
+            (got - want_rad).abs() < 1e-4,
+            "image {i}: {got} vs {want_rad}"
+        );
+    }
+}
