@@ -6,40 +6,16 @@ mod common;
 
 use common::*;
 use iceoryx2::prelude::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tunnel_executive::Executive;
 use tunnel_ipc::*;
-
-struct Counting;
-
-static ARMED: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use tunnel_test_support::{Allocations, CountingAllocator, assert_counting, count_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn ten_thousand_frames_allocate_nothing() {
+    assert_counting();
     let p = prefix("alloc");
     let bus = Bus::<ipc::Service>::open("exec", &p).unwrap();
     let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
@@ -61,22 +37,21 @@ fn ten_thousand_frames_allocate_nothing() {
     let mut frames = 0;
     let mut holds = 0;
     let mut modes = [0u32; 3];
+    let mut seen = Allocations::default();
     for k in 0..10_000u32 {
         // Every 1000 frames: a burst of bad scans, so Hover, Degraded and
         // Nominal frames are all counted.
         let scan = if k % 1000 < 5 { nan } else { good };
         if k % 1000 == 500 {
             // The plant stalls once: the executive hovers meanwhile.
-            ARMED.store(true, Ordering::SeqCst);
-            let d = exec.step_data_triggered();
-            ARMED.store(false, Ordering::SeqCst);
+            let (d, n) = count_allocations(|| exec.step_data_triggered());
+            seen += n;
             assert_eq!(d.mode, Mode::Hover);
             holds += 1;
         }
         plant.publish(scan, 0.05);
-        ARMED.store(true, Ordering::SeqCst);
-        let d = exec.step_data_triggered();
-        ARMED.store(false, Ordering::SeqCst);
+        let (d, n) = count_allocations(|| exec.step_data_triggered());
+        seen += n;
         modes[d.mode as usize] += 1;
         plant.assert_answered();
         frames += 1;
@@ -88,9 +63,8 @@ fn ten_thousand_frames_allocate_nothing() {
         "every mode was exercised: {modes:?}"
     );
     assert_eq!(
-        ALLOCATIONS.load(Ordering::SeqCst),
-        0,
-        "heap allocations in 10 000 frames and {holds} waits without a scan"
+        seen.process, 0,
+        "heap allocations (any thread) in 10 000 frames and {holds} waits without a scan"
     );
     assert_eq!(
         exec.frame_records().len(),

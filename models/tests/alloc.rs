@@ -1,45 +1,11 @@
 //! Proves `YawNet::infer` and `GeometricYaw::estimate` make no heap
-//! allocation (a counting global allocator; its own test binary).
+//! allocation (the counting global allocator of `tunnel-test-support`, per
+//! thread; its own test binary).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-
-static ALLOCS_ALL: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Allocations made by this thread (the test harness's other threads
-    /// allocate at any time, so a process-wide count would be noisy).
-    static THREAD_ALLOCS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
-fn count() {
-    ALLOCS_ALL.fetch_add(1, Ordering::Relaxed);
-    let _ = THREAD_ALLOCS.try_with(|c| c.set(c.get() + 1));
-}
-
-/// Allocations made so far by the calling thread.
-fn allocs() -> usize {
-    THREAD_ALLOCS.with(|c| c.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use tunnel_test_support::{CountingAllocator, assert_counting, thread_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
@@ -48,6 +14,7 @@ use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
 #[test]
 fn inference_makes_no_allocation() {
+    assert_counting();
     let dir = temp_dir("alloc");
     let path = save_seeded_weights(&dir, 5, Normalisation::default());
     let mut net = YawNet::load(&path).unwrap();
@@ -59,11 +26,11 @@ fn inference_makes_no_allocation() {
         })
         .collect();
     let mut sum = 0.0;
-    let before = allocs();
+    let before = thread_allocations();
     for img in &images {
         sum += net.infer(img);
     }
-    let after = allocs();
+    let after = thread_allocations();
     assert!(sum.is_finite());
     assert_eq!(
         after - before,
@@ -71,10 +38,6 @@ fn inference_makes_no_allocation() {
         "{} allocations in 20 inferences",
         after - before
     );
-    // The counter works: an allocation is seen.
-    let v = std::hint::black_box(vec![1u8; 10]);
-    assert!(allocs() > after && ALLOCS_ALL.load(Ordering::Relaxed) > 0);
-    drop(v);
 }
 
 #[test]
@@ -92,7 +55,7 @@ fn geometric_estimate_makes_no_allocation() {
         .step(&scan, -0.1, 0.2, &mut cloud)
         .unwrap();
     let mut est = GeometricYaw::new(GeometricConfig::default());
-    let before = allocs();
+    let before = thread_allocations();
     let mut psi = 0.0;
     for _ in 0..5 {
         psi += est
@@ -101,7 +64,7 @@ fn geometric_estimate_makes_no_allocation() {
             .unwrap_or(f32::NAN);
         let _ = est.estimate(&[], &[]);
     }
-    let after = allocs();
+    let after = thread_allocations();
     assert!((psi / 5.0 - 0.3).abs() < 0.01);
     assert_eq!(after - before, 0);
 }
@@ -116,9 +79,9 @@ fn inference_on_another_thread_makes_no_allocation() {
     let mut img: Box<Image> = Box::new([0.0; IMAGE_LEN]);
     img.copy_from_slice(&random_sparse_image(3, 720));
     let handle = std::thread::spawn(move || {
-        let before = allocs();
+        let before = thread_allocations();
         let y = net.infer(&img);
-        let after = allocs();
+        let after = thread_allocations();
         (y, after - before)
     });
     let (y, allocs) = handle.join().unwrap();

@@ -7,31 +7,13 @@ use parry3d::math::Vector;
 use parry3d::shape::TriMesh;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use tunnel_ipc::{CommandSample, Mode};
 use tunnel_sim::vehicle::{GustParams, Imu, Plant, PlantConfig};
 
-struct Counting;
-
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use tunnel_test_support::{CountingAllocator, assert_counting, count_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// A square tube along x (side 4 m), 2 triangles per face per metre.
 fn tube() -> TriMesh {
@@ -56,6 +38,7 @@ fn tube() -> TriMesh {
 
 #[test]
 fn plant_steps_do_not_allocate() {
+    assert_counting();
     let mesh = tube();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut config = PlantConfig::default();
@@ -70,17 +53,17 @@ fn plant_steps_do_not_allocate() {
     cmd.mode = Mode::Nominal as u8;
     cmd.vx_mps = 1.0;
     cmd.yaw_rate_radps = 0.1;
-    let before = ALLOCS.load(Ordering::Relaxed);
-    for k in 1..=600u64 {
-        if k % 3 == 0 {
-            cmd.seq = k;
-            plant.set_command(&cmd);
+    let ((), seen) = count_allocations(|| {
+        for k in 1..=600u64 {
+            if k % 3 == 0 {
+                cmd.seq = k;
+                plant.set_command(&cmd);
+            }
+            plant.advance_to(k * plant.imu_period_ns(), Some(&mesh));
+            plant.imu_sample(&mut rng, &mut imu);
         }
-        plant.advance_to(k * plant.imu_period_ns(), Some(&mesh));
-        plant.imu_sample(&mut rng, &mut imu);
-    }
-    let after = ALLOCS.load(Ordering::Relaxed);
-    assert_eq!(after - before, 0, "allocations on the plant path");
+    });
+    assert_eq!(seen.process, 0, "allocations on the plant path");
     assert!(plant.crash().is_none());
     assert!(plant.state().pose.translation.x > 6.0, "did not fly");
 }

@@ -2,60 +2,19 @@
 //! watches 1000 frames of the whole chain (attitude → fusion → raster →
 //! section → simplify → polylabel → control), everything built beforehand.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use tunnel_ipc::ImuSample;
 use tunnel_tasks::attitude::{AttitudeConfig, AttitudeFilter};
 use tunnel_tasks::chain::{Chain, ChainConfig};
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
-struct Counting;
-
-thread_local! {
-    /// Counting is per thread: the test harness's own threads may allocate
-    /// at any time; only the thread running the frames is watched.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    /// Allocations (and reallocations) seen on this thread while counting.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn record() {
-    let on = COUNTING.try_with(|c| c.get()).unwrap_or(false);
-    if on {
-        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-    }
-}
-
-/// Runs `f` with counting on; returns the allocations it made.
-fn count_allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(|n| n.get());
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.with(|n| n.get()) - before
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        record();
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        record();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use tunnel_test_support::{CountingAllocator, assert_counting, count_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn thousand_frames_of_the_chain_allocate_nothing() {
+    assert_counting();
     // Varied scans (circle and horseshoe, off-axis, tilted, yawed, noisy),
     // plus one with a NaN-laden LiDAR so the error paths run too.
     let mut scans = Vec::new();
@@ -94,7 +53,7 @@ fn thousand_frames_of_the_chain_allocate_nothing() {
     let mut chain = Box::new(Chain::new(&scans[0], ChainConfig::default()).unwrap());
     let (mut ok, mut failed) = (0usize, 0usize);
 
-    let allocations = count_allocations(|| {
+    let ((), allocations) = count_allocations(|| {
         for frame in 0..1000u64 {
             let sample = ImuSample {
                 seq: frame,
@@ -111,17 +70,10 @@ fn thousand_frames_of_the_chain_allocate_nothing() {
         }
     });
 
-    assert_eq!(allocations, 0, "heap allocations on the frame path");
+    assert_eq!(
+        allocations.thread, 0,
+        "heap allocations on the frame path (this thread)"
+    );
     assert_eq!(ok + failed, 1000);
     assert!(ok >= 800 && failed >= 100, "ok {ok}, failed {failed}");
-}
-
-/// The counter is live: a deliberate allocation is seen.
-#[test]
-fn the_counter_sees_allocations() {
-    let n = count_allocations(|| {
-        let v: Vec<u64> = std::hint::black_box(vec![1, 2, 3]);
-        std::hint::black_box(&v);
-    });
-    assert!(n >= 1);
 }

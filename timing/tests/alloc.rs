@@ -1,47 +1,21 @@
 //! Proves that the frame-path operations of tunnel-timing never allocate: a counting global
-//! allocator wraps the system one, and every frame-path call runs between two readings.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+//! allocator (`tunnel-test-support`) wraps the system one, and every frame-path call runs
+//! between two readings of its process-wide count.
 
 use tunnel_timing::{
     BudgetTable, ExecutionTime, ExecutionTimer, HistogramBounds, IntervalSeries, LatencyHistogram,
     NS_PER_MS, NS_PER_S, PeriodicRelease, Stopwatch, now_ns, thread_cpu_ns,
 };
 
-struct Counting;
-
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator, only counting calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use tunnel_test_support::{CountingAllocator, assert_counting, process_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// One test only, so no other test thread allocates while we count.
 #[test]
 fn frame_path_never_allocates() {
+    assert_counting();
     // Setup (allocates).
     let bounds = HistogramBounds::default();
     let mut hist = LatencyHistogram::new(bounds).unwrap();
@@ -60,7 +34,7 @@ fn frame_path_never_allocates() {
     let mut series = IntervalSeries::new(bounds, start, NS_PER_MS, 4).unwrap();
     let mut release = PeriodicRelease::new(NS_PER_MS / 4, now_ns()).unwrap();
 
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = process_allocations();
     let mut x: u64 = 1;
     let mut slips = 0;
     let (mut cpu_sum, mut last_cpu) = (0u64, 0u64);
@@ -102,7 +76,7 @@ fn frame_path_never_allocates() {
     let _ = (table.total_overruns(), table.total_stalls());
     hist.add(&other);
     hist.reset();
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = process_allocations();
 
     assert_eq!(
         after - before,
