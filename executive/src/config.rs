@@ -16,6 +16,7 @@
 use crate::health::HealthConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use tunnel_ipc::LidarGeometry;
 use tunnel_tasks::attitude::AttitudeConfig;
 use tunnel_tasks::control::{ControlConfig, ControlConfigError};
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, MAX_PROBED_CELLS};
@@ -186,7 +187,9 @@ impl Default for Budgets {
     }
 }
 
-/// `[lidar.top]` / `[lidar.bottom]`: the geometry a LiDAR must declare.
+/// `[lidar.top]` / `[lidar.bottom]`: the geometry a LiDAR must declare, in
+/// the file's units (degrees); [`LidarMount::geometry`] gives it as the
+/// [`LidarGeometry`] the scans carry. [`Config::validate`] checks it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LidarMount {
@@ -204,6 +207,23 @@ pub struct LidarMount {
     pub range_min_m: f32,
     /// Longest valid range, m.
     pub range_max_m: f32,
+}
+
+impl LidarMount {
+    /// The mount as the geometry a scan declares: angles converted to radians
+    /// in `f32` (the file's precision), then widened exactly.
+    pub fn geometry(&self) -> LidarGeometry {
+        LidarGeometry {
+            beam_count: self.beams,
+            angle_min_rad: f64::from(self.angle_min_deg.to_radians()),
+            angle_increment_rad: f64::from(self.angle_increment_deg.to_radians()),
+            tilt_rad: f64::from(self.tilt_deg.to_radians()),
+            mount_offset_m: self.mount_offset_m.map(f64::from),
+            range_min_m: f64::from(self.range_min_m),
+            range_max_m: f64::from(self.range_max_m),
+            ..LidarGeometry::ZERO
+        }
+    }
 }
 
 /// `[lidar]`: both LiDARs.

@@ -7,13 +7,13 @@
 //! A failing task never stops the frame: it becomes a health observation,
 //! and the watchdog turns it into a safe command.
 
-use crate::config::{Config, Estimator, LidarMount};
+use crate::config::{Config, Estimator};
 use crate::fallback::Fallback;
 use crate::health::{Decision, FrameObservation, Watchdog};
 use crate::table::{TABLE, Task};
 use tunnel_ipc::{
-    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, PsiSource, Reason, ScanSample,
-    TelemetrySample, Zeroed,
+    CommandSample, ImuSample, LidarGeometry, LidarScan, MAX_TASKS, Mode, PsiSource, Reason,
+    ScanSample, TelemetrySample, Zeroed,
 };
 use tunnel_models::{GeometricYaw, YawNet};
 use tunnel_tasks::PointCloud;
@@ -23,7 +23,7 @@ use tunnel_tasks::fusion::Fusion;
 use tunnel_tasks::polylabel::{InscribedCircle, Polylabel};
 use tunnel_tasks::raster::{IMAGE_LEN, Image, raster};
 use tunnel_tasks::rdp::Rdp;
-use tunnel_tasks::section::{Section, SectionPolygon};
+use tunnel_tasks::section::{SectionExtractor, SectionPolygon};
 use tunnel_timing::{BudgetTable, HistogramBounds, TaskId, now_ns};
 
 /// Why a [`Frame`] could not be built.
@@ -64,7 +64,7 @@ pub struct Frame {
     estimator: Estimator,
     cross_check: bool,
     strict_lidar: bool,
-    expected: [LidarMount; 2],
+    expected: [LidarGeometry; 2],
     epsilon_m: f32,
     precision_m: f32,
     degraded_speed_mps: f32,
@@ -79,7 +79,7 @@ pub struct Frame {
     image: Box<Image>,
     cnn: Option<YawNet>,
     geometric: GeometricYaw,
-    section: Section,
+    section: SectionExtractor,
     polygon: SectionPolygon,
     rdp: Rdp,
     simplified: SectionPolygon,
@@ -116,26 +116,23 @@ struct Estimate {
     valid: bool,
 }
 
-/// The scan geometry a LiDAR mount of the configuration declares.
-pub fn lidar_scan_of(m: &LidarMount) -> LidarScan {
+/// An empty scan (no ranges) declaring `geometry`.
+pub fn lidar_scan_of(geometry: LidarGeometry) -> LidarScan {
     let mut s = LidarScan::zeroed();
-    s.beam_count = m.beams;
-    s.angle_min_rad = m.angle_min_deg.to_radians();
-    s.angle_increment_rad = m.angle_increment_deg.to_radians();
-    s.tilt_rad = m.tilt_deg.to_radians();
-    s.mount_offset_m = m.mount_offset_m;
-    s.range_min_m = m.range_min_m;
-    s.range_max_m = m.range_max_m;
+    s.geometry = geometry;
     s
 }
 
-fn geometry_matches(m: &LidarMount, s: &LidarScan) -> bool {
-    let close = |a: f32, b: f32| (a - b).abs() <= 1e-4;
-    s.beam_count == m.beams
-        && close(s.angle_min_rad, m.angle_min_deg.to_radians())
-        && close(s.angle_increment_rad, m.angle_increment_deg.to_radians())
-        && close(s.tilt_rad, m.tilt_deg.to_radians())
-        && (0..3).all(|k| close(s.mount_offset_m[k], m.mount_offset_m[k]))
+/// Whether a scan declares the expected beams, angles and mount (within
+/// 1e-4 rad or m, in the frame path's `f32`); range limits may differ.
+fn geometry_matches(expected: &LidarGeometry, s: &LidarScan) -> bool {
+    let close = |a: f64, b: f64| ((a as f32) - (b as f32)).abs() <= 1e-4;
+    let g = &s.geometry;
+    g.beam_count == expected.beam_count
+        && close(g.angle_min_rad, expected.angle_min_rad)
+        && close(g.angle_increment_rad, expected.angle_increment_rad)
+        && close(g.tilt_rad, expected.tilt_rad)
+        && (0..3).all(|k| close(g.mount_offset_m[k], expected.mount_offset_m[k]))
 }
 
 /// Wraps an angle to (−π, π], rad.
@@ -168,8 +165,8 @@ impl Frame {
     pub fn with_cnn(config: &Config, cnn: Option<YawNet>) -> Result<Self, FrameError> {
         config.validate()?;
         let mut scan = ScanSample::zeroed();
-        scan.top = lidar_scan_of(&config.lidar.top);
-        scan.bottom = lidar_scan_of(&config.lidar.bottom);
+        scan.top = lidar_scan_of(config.lidar.top.geometry());
+        scan.bottom = lidar_scan_of(config.lidar.bottom.geometry());
         let mut budgets = BudgetTable::new(HistogramBounds::default());
         let mut task_ids = [None; TABLE.len()];
         for t in TABLE {
@@ -185,7 +182,7 @@ impl Frame {
             estimator: config.estimator.primary,
             cross_check: config.estimator.cross_check,
             strict_lidar: config.lidar.strict,
-            expected: [config.lidar.top, config.lidar.bottom],
+            expected: [config.lidar.top.geometry(), config.lidar.bottom.geometry()],
             epsilon_m: config.geometry.epsilon_m,
             precision_m: config.geometry.precision_m,
             degraded_speed_mps: config.health.degraded_speed_mps,
@@ -199,7 +196,7 @@ impl Frame {
             image: Box::new([0.0; IMAGE_LEN]),
             cnn,
             geometric: GeometricYaw::new(tunnel_models::geometric::GeometricConfig::default()),
-            section: Section::new(config.section),
+            section: SectionExtractor::new(config.section),
             polygon: SectionPolygon::new(),
             rdp: Rdp::new(),
             simplified: SectionPolygon::new(),

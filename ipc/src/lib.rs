@@ -18,6 +18,7 @@
 pub mod board;
 mod bus;
 mod command;
+mod geometry;
 mod imu;
 mod mode;
 mod names;
@@ -30,6 +31,7 @@ mod zeroed;
 pub use board::{COMMAND_KEY, OUTPUT_BOARD, OutputLoan, OutputReader, OutputWriter, TELEMETRY_KEY};
 pub use bus::{Bus, BusError};
 pub use command::CommandSample;
+pub use geometry::{LidarGeometry, LidarGeometryError};
 pub use imu::ImuSample;
 pub use mode::{Mode, PsiSource, Reason};
 pub use names::{COMMAND, IMU, SCAN, ServiceNameError, TELEMETRY, TRUTH, service_name};

@@ -3,37 +3,27 @@
 
 use iceoryx2::prelude::*;
 
+use crate::LidarGeometry;
+
 /// Beam capacity per LiDAR: room for a Hokuyo UST-10LX (1081 beams over 270°
 /// at 0.25°), rounded up to a multiple of 16.
 pub const MAX_BEAMS: usize = 1088;
 
-/// One LiDAR's sweep and its mounting geometry (DESIGN.md, "LiDAR mounts").
+/// One LiDAR's sweep and the geometry it was taken with (DESIGN.md, "LiDAR
+/// mounts").
 ///
-/// Beam `i` points at angle `angle_min_rad + i·angle_increment_rad` in the
-/// LiDAR's tilted scan plane (β = 0 along the tilted forward direction,
-/// β > 0 toward +y). A range that is NaN, infinite, below `range_min_m` or
-/// above `range_max_m` is "no return".
+/// Beam `i` of `ranges_m` points along [`LidarGeometry::beam_direction`]`(i)`.
+/// A range that is NaN, infinite, below `range_min_m` or above `range_max_m`
+/// is "no return".
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("tunnel::LidarScan/v1")]
+#[type_name("tunnel::LidarScan/v2")]
 pub struct LidarScan {
     /// Time of the sweep, CLOCK_MONOTONIC nanoseconds.
     pub stamp_ns: u64,
-    /// Number of beams used in `ranges_m` (≤ [`MAX_BEAMS`]).
-    pub beam_count: u32,
-    /// Angle β of beam 0 in the scan plane, rad.
-    pub angle_min_rad: f32,
-    /// Angle between consecutive beams, rad.
-    pub angle_increment_rad: f32,
-    /// Tilt τ of the scan plane about the body y axis, rad (+ looks up ahead).
-    pub tilt_rad: f32,
-    /// Position of the LiDAR's optical centre in the body frame (FLU), m.
-    pub mount_offset_m: [f32; 3],
-    /// Shortest valid range, m.
-    pub range_min_m: f32,
-    /// Longest valid range, m.
-    pub range_max_m: f32,
-    /// Measured ranges, m; only the first `beam_count` are meaningful.
+    /// Beams, mount and range limits of the LiDAR that took the sweep.
+    pub geometry: LidarGeometry,
+    /// Measured ranges, m; only the first `geometry.beam_count` are meaningful.
     pub ranges_m: [f32; MAX_BEAMS],
 }
 
@@ -41,20 +31,21 @@ impl LidarScan {
     /// The used part of `ranges_m` (never longer than [`MAX_BEAMS`], even if
     /// `beam_count` is corrupt).
     pub fn ranges(&self) -> &[f32] {
-        let n = (self.beam_count as usize).min(MAX_BEAMS);
-        &self.ranges_m[..n]
+        &self.ranges_m[..self.geometry.beams()]
     }
 
-    /// Whether range `r` counts as a return under this LiDAR's limits.
+    /// Whether range `r` counts as a return under this LiDAR's limits (taken
+    /// in `f32`, the precision of the ranges).
     pub fn is_return(&self, r: f32) -> bool {
-        r.is_finite() && r >= self.range_min_m && r <= self.range_max_m
+        let g = &self.geometry;
+        r.is_finite() && r >= g.range_min_m as f32 && r <= g.range_max_m as f32
     }
 }
 
 /// Both LiDARs of one frame, as published by the driver (or the plant).
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("tunnel::ScanSample/v1")]
+#[type_name("tunnel::ScanSample/v2")]
 pub struct ScanSample {
     /// Sequence number, +1 per sample.
     pub seq: u64,

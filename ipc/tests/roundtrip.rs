@@ -30,8 +30,9 @@ where
 }
 
 fn bytes<T>(v: &T) -> &[u8] {
-    // SAFETY: reading the initialised bytes of a repr(C) POD value; the
-    // samples have explicit padding fields, zeroed before filling.
+    // SAFETY: reading the initialised bytes of a repr(C) POD value. Every
+    // byte belongs to a field (`layout.rs` checks that no sample has implicit
+    // padding), and the `_pad` fields are zeroed before filling.
     unsafe { core::slice::from_raw_parts((v as *const T).cast::<u8>(), size_of::<T>()) }
 }
 
@@ -41,13 +42,14 @@ fn scan_sample_round_trips() {
         s.seq = 42;
         s.stamp_ns = 1_234_567;
         for (k, l) in [&mut s.top, &mut s.bottom].into_iter().enumerate() {
-            l.beam_count = 1081;
-            l.tilt_rad = if k == 0 { 0.785 } else { -0.785 };
-            l.angle_min_rad = -2.356;
-            l.angle_increment_rad = 0.004363;
-            l.mount_offset_m = [0.0, 0.0, if k == 0 { 0.1 } else { -0.1 }];
-            l.range_min_m = 0.06;
-            l.range_max_m = 30.0;
+            let g = &mut l.geometry;
+            g.beam_count = 1081;
+            g.tilt_rad = if k == 0 { 0.785 } else { -0.785 };
+            g.angle_min_rad = -2.356;
+            g.angle_increment_rad = 0.004363;
+            g.mount_offset_m = [0.0, 0.0, if k == 0 { 0.1 } else { -0.1 }];
+            g.range_min_m = 0.06;
+            g.range_max_m = 30.0;
             for (i, r) in l.ranges_m.iter_mut().enumerate() {
                 *r = i as f32 * 0.01 + k as f32;
             }

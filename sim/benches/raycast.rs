@@ -29,13 +29,13 @@ fn reference_scan(
     rng: &mut ChaCha8Rng,
     out: &mut [f32],
 ) {
-    let c = lidar.config();
-    let o = to_parry(&(pose * nalgebra::Point3::from(c.mount_offset_m)).coords);
+    let c = lidar.model();
+    let o = to_parry(&(pose * nalgebra::Point3::from(c.geometry.mount_offset_m)).coords);
     let rot = pose.rotation.to_rotation_matrix();
-    let (min, max) = (c.range_min_m as f32, c.range_max_m as f32);
+    let (min, max) = (c.geometry.range_min_m as f32, c.geometry.range_max_m as f32);
     let sigma = c.range_noise_sigma_m as f32;
-    for (i, r_out) in out.iter_mut().enumerate().take(c.beams) {
-        let dir = to_parry(&(rot * nalgebra::Vector3::from(c.beam_direction(i))));
+    for (i, r_out) in out.iter_mut().enumerate().take(c.geometry.beams()) {
+        let dir = to_parry(&(rot * nalgebra::Vector3::from(c.geometry.beam_direction(i))));
         let mut r = world.cast_ray_f32(o, dir, max).unwrap_or(f32::NAN);
         if sigma > 0.0 {
             r += sigma * rng.sample::<f32, _>(StandardNormal);
@@ -51,8 +51,8 @@ fn reference_pair(
     rng: &mut ChaCha8Rng,
     scan: &mut ScanSample,
 ) {
-    scan.top.beam_count = lidars.top.config().beams as u32;
-    scan.bottom.beam_count = lidars.bottom.config().beams as u32;
+    scan.top.geometry.beam_count = lidars.top.model().geometry.beam_count;
+    scan.bottom.geometry.beam_count = lidars.bottom.model().geometry.beam_count;
     reference_scan(&lidars.top, world, pose, rng, &mut scan.top.ranges_m);
     reference_scan(&lidars.bottom, world, pose, rng, &mut scan.bottom.ranges_m);
 }

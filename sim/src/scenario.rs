@@ -18,7 +18,7 @@
 
 use nalgebra::Isometry3;
 
-use crate::tunnel::{Axis, GenerateError, Section, Shape, Tunnel, TunnelSpec, generate};
+use crate::tunnel::{Axis, GenerateError, SectionShape, Shape, Tunnel, TunnelSpec, generate};
 
 /// When a run is over.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,7 +105,7 @@ impl Scenario {
             }
             "double-s" => {
                 let mut s = spec(Shape::DoubleS, 2.0, 0.0, 2);
-                s.section = Section::Horseshoe { floor_depth_m: 1.4 };
+                s.section = SectionShape::Horseshoe { floor_depth_m: 1.4 };
                 (
                     "paper Fig. short-plain: smooth double-S, horseshoe section, r = 2 m",
                     open_end(&s),

@@ -3,7 +3,7 @@
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
+use tunnel_sim::lidar::{LidarModel, LidarPair, empty_scan_sample};
 use tunnel_sim::tunnel::{Shape, TunnelSpec, generate};
 use tunnel_sim::world::World;
 
@@ -49,10 +49,10 @@ fn errors(lidars: &LidarPair, world: &World, n: usize, seed: u64) -> Vec<f64> {
         let pose = random_pose(&mut rng);
         lidars.cast(world, &pose, k as u64, k as u64, &mut rng, &mut scan);
         for (lidar, ls) in [(&lidars.top, &scan.top), (&lidars.bottom, &scan.bottom)] {
-            let c = lidar.config();
-            let o = pose * Point3::from(c.mount_offset_m);
+            let c = lidar.model();
+            let o = pose * Point3::from(c.geometry.mount_offset_m);
             for (i, &r) in ls.ranges().iter().enumerate() {
-                let d = pose.rotation * Vector3::from(c.beam_direction(i));
+                let d = pose.rotation * Vector3::from(c.geometry.beam_direction(i));
                 let expect = analytic(&o, &d);
                 assert!(
                     r.is_finite(),
@@ -68,8 +68,8 @@ fn errors(lidars: &LidarPair, world: &World, n: usize, seed: u64) -> Vec<f64> {
 #[test]
 fn noiseless_ranges_match_the_cylinder() {
     let world = straight_world(96);
-    let mut top = LidarConfig::default_top();
-    let mut bottom = LidarConfig::default_bottom();
+    let mut top = LidarModel::default_top();
+    let mut bottom = LidarModel::default_bottom();
     top.range_noise_sigma_m = 0.0;
     bottom.range_noise_sigma_m = 0.0;
     let lidars = LidarPair::new(top, bottom).unwrap();
@@ -90,9 +90,9 @@ fn poses_placed_exactly_on_vertex_rings_get_every_return() {
     // Level, aligned poses on the axis at ring positions: the lateral beams lie in the
     // ring's plane, where a coplanar ring would put shared edges under every beam.
     let world = straight_world(48);
-    let mut top = LidarConfig::default_top();
+    let mut top = LidarModel::default_top();
     top.range_noise_sigma_m = 0.0;
-    let mut bottom = LidarConfig::default_bottom();
+    let mut bottom = LidarModel::default_bottom();
     bottom.range_noise_sigma_m = 0.0;
     let lidars = LidarPair::new(top, bottom).unwrap();
     let mut scan = empty_scan_sample();
@@ -101,9 +101,9 @@ fn poses_placed_exactly_on_vertex_rings_get_every_return() {
         let pose = Isometry3::translation(k as f64, 0.0, 0.0);
         lidars.cast(&world, &pose, 0, 0, &mut rng, &mut scan);
         for (lidar, ls) in [(&lidars.top, &scan.top), (&lidars.bottom, &scan.bottom)] {
-            let o = pose * Point3::from(lidar.config().mount_offset_m);
+            let o = pose * Point3::from(lidar.model().geometry.mount_offset_m);
             for (i, &r) in ls.ranges().iter().enumerate() {
-                let expect = analytic(&o, &Vector3::from(lidar.config().beam_direction(i)));
+                let expect = analytic(&o, &Vector3::from(lidar.model().geometry.beam_direction(i)));
                 assert!(
                     (f64::from(r) - expect).abs() < 0.02,
                     "x = {k}, beam {i}: {r} vs {expect}"
@@ -117,9 +117,9 @@ fn poses_placed_exactly_on_vertex_rings_get_every_return() {
 fn noisy_ranges_have_the_configured_sigma() {
     let world = straight_world(96);
     let sigma = 0.02;
-    let mut top = LidarConfig::default_top();
+    let mut top = LidarModel::default_top();
     top.range_noise_sigma_m = sigma;
-    let mut bottom = LidarConfig::default_bottom();
+    let mut bottom = LidarModel::default_bottom();
     bottom.range_noise_sigma_m = sigma;
     let lidars = LidarPair::new(top, bottom).unwrap();
     let errs = errors(&lidars, &world, 20, 2);
@@ -137,17 +137,17 @@ fn noisy_ranges_have_the_configured_sigma() {
 #[test]
 fn hokuyo_geometry_and_dropouts() {
     let world = straight_world(64);
-    let mut top = LidarConfig::hokuyo_ust10lx_top();
+    let mut top = LidarModel::hokuyo_ust10lx_top();
     top.dropout_probability = 0.2;
-    let lidars = LidarPair::new(top, LidarConfig::hokuyo_ust10lx_bottom()).unwrap();
+    let lidars = LidarPair::new(top, LidarModel::hokuyo_ust10lx_bottom()).unwrap();
     let mut scan = empty_scan_sample();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let pose = Isometry3::translation(40.0, 0.0, 0.0);
     lidars.cast(&world, &pose, 77, 5, &mut rng, &mut scan);
     assert_eq!((scan.seq, scan.stamp_ns, scan.top.stamp_ns), (5, 77, 77));
     assert_eq!(scan.top.ranges().len(), 1081);
-    assert!((f64::from(scan.top.angle_increment_rad) - 0.25f64.to_radians()).abs() < 1e-7);
-    assert_eq!(scan.bottom.tilt_rad, -45f32.to_radians());
+    assert_eq!(scan.top.geometry.angle_increment_rad, 0.25f64.to_radians());
+    assert_eq!(scan.bottom.geometry.tilt_rad, -45f64.to_radians());
     let dropped = scan.top.ranges().iter().filter(|r| r.is_nan()).count() as f64 / 1081.0;
     assert!(
         (0.15..0.25).contains(&dropped),
@@ -164,9 +164,9 @@ fn hokuyo_geometry_and_dropouts() {
 #[test]
 fn beyond_max_range_is_no_return() {
     let world = straight_world(48);
-    let mut top = LidarConfig::default_top();
-    top.range_max_m = 1.0;
-    let lidars = LidarPair::new(top, LidarConfig::default_bottom()).unwrap();
+    let mut top = LidarModel::default_top();
+    top.geometry.range_max_m = 1.0;
+    let lidars = LidarPair::new(top, LidarModel::default_bottom()).unwrap();
     let mut scan = empty_scan_sample();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     lidars.cast(
@@ -188,27 +188,27 @@ fn beyond_max_range_is_no_return() {
 
 #[test]
 fn invalid_configs_are_rejected() {
-    let mut c = LidarConfig::default_top();
-    c.beams = 5000;
-    assert!(LidarPair::new(c, LidarConfig::default_bottom()).is_err());
-    let mut c = LidarConfig::default_top();
-    c.range_min_m = 40.0;
+    let mut c = LidarModel::default_top();
+    c.geometry.beam_count = 5000;
+    assert!(LidarPair::new(c, LidarModel::default_bottom()).is_err());
+    let mut c = LidarModel::default_top();
+    c.geometry.range_min_m = 40.0;
     assert!(c.validate().is_err());
-    let mut c = LidarConfig::default_top();
+    let mut c = LidarModel::default_top();
     c.dropout_probability = 1.5;
     assert!(c.validate().is_err());
-    let mut c = LidarConfig::default_top();
-    c.tilt_rad = f64::NAN;
+    let mut c = LidarModel::default_top();
+    c.geometry.tilt_rad = f64::NAN;
     assert!(c.validate().is_err());
 }
 
 #[test]
 fn beam_geometry_follows_design() {
-    let c = LidarConfig::default_top();
-    let d0 = c.beam_direction(180); // β = 0
+    let c = LidarModel::default_top();
+    let d0 = c.geometry.beam_direction(180); // β = 0
     let s = 0.5f64.sqrt();
     assert!((d0[0] - s).abs() < 1e-12 && d0[1].abs() < 1e-12 && (d0[2] - s).abs() < 1e-12);
-    let d90 = c.beam_direction(270); // β = +90°: body +y
+    let d90 = c.geometry.beam_direction(270); // β = +90°: body +y
     assert!((d90[1] - 1.0).abs() < 1e-12);
-    assert!((c.beam_angle_rad(0) + std::f64::consts::PI).abs() < 1e-12);
+    assert!((c.geometry.beam_angle_rad(0) + std::f64::consts::PI).abs() < 1e-12);
 }

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use rand::SeedableRng;
-use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
+use tunnel_sim::lidar::{LidarModel, LidarPair, empty_scan_sample};
 use tunnel_sim::mesh::{
     MeshImportError, export_axis_csv, export_obj, read_axis_csv, read_axis_csv_detect, read_mesh,
     read_obj, read_stl,
@@ -41,9 +41,9 @@ fn rough_tunnel() -> Tunnel {
 
 /// Noise-free ranges of both LiDARs at poses along the axis.
 fn ranges(world: &World, tunnel: &Tunnel) -> Vec<f32> {
-    let mut top = LidarConfig::default_top();
+    let mut top = LidarModel::default_top();
     top.range_noise_sigma_m = 0.0;
-    let mut bottom = LidarConfig::default_bottom();
+    let mut bottom = LidarModel::default_bottom();
     bottom.range_noise_sigma_m = 0.0;
     let lidars = LidarPair::new(top, bottom).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);

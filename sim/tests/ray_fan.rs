@@ -7,9 +7,9 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::query::{Ray, RayCast};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
+use tunnel_sim::lidar::{LidarModel, LidarPair, empty_scan_sample};
 use tunnel_sim::mesh::Mesh;
-use tunnel_sim::tunnel::{Section, Shape, Tunnel, TunnelSpec, generate};
+use tunnel_sim::tunnel::{SectionShape, Shape, Tunnel, TunnelSpec, generate};
 use tunnel_sim::world::{World, to_parry};
 
 fn rough_tunnel(cap_ends: bool) -> Tunnel {
@@ -34,13 +34,13 @@ struct Tally {
 }
 
 fn compare(world: &World, pose: &Isometry3<f64>, k: usize, tally: &mut Tally) {
-    for c in [LidarConfig::default_top(), LidarConfig::default_bottom()] {
-        let o = to_parry(&(pose * Point3::from(c.mount_offset_m)).coords);
+    for c in [LidarModel::default_top(), LidarModel::default_bottom()] {
+        let o = to_parry(&(pose * Point3::from(c.geometry.mount_offset_m)).coords);
         let fan = world.ray_fan(o);
         assert!(fan.is_complete(), "cut overflow at pose {k}");
-        let max = c.range_max_m as f32;
-        for i in 0..c.beams {
-            let d = to_parry(&(pose.rotation * Vector3::from(c.beam_direction(i))));
+        let max = c.geometry.range_max_m as f32;
+        for i in 0..c.geometry.beams() {
+            let d = to_parry(&(pose.rotation * Vector3::from(c.geometry.beam_direction(i))));
             let (got, want) = (fan.cast(d, max), world.cast_ray_f32(o, d, max));
             if got.map(f32::to_bits) != want.map(f32::to_bits) {
                 tally.mismatches.push((k, i, got, want));
@@ -194,11 +194,11 @@ fn fan_retries_edge_slips_like_the_reference() {
 fn lidar_scan_equals_per_beam_reference_cast() {
     let tunnel = rough_tunnel(true);
     let world = World::from_tunnel(&tunnel).unwrap();
-    let mut top = LidarConfig::hokuyo_ust10lx_top();
-    let mut bottom = LidarConfig::default_bottom();
+    let mut top = LidarModel::hokuyo_ust10lx_top();
+    let mut bottom = LidarModel::default_bottom();
     for c in [&mut top, &mut bottom] {
         c.range_noise_sigma_m = 0.0;
-        c.range_min_m = 0.5;
+        c.geometry.range_min_m = 0.5;
     }
     let lidars = LidarPair::new(top, bottom).unwrap();
     let mut scan = empty_scan_sample();
@@ -207,13 +207,13 @@ fn lidar_scan_equals_per_beam_reference_cast() {
     for (k, pose) in flight(&tunnel, 300).iter().enumerate().step_by(7) {
         lidars.cast(&world, pose, 0, k as u64, &mut rng, &mut scan);
         for (c, ranges) in [(top, scan.top.ranges()), (bottom, scan.bottom.ranges())] {
-            let o = to_parry(&(pose * Point3::from(c.mount_offset_m)).coords);
-            assert_eq!(ranges.len(), c.beams);
+            let o = to_parry(&(pose * Point3::from(c.geometry.mount_offset_m)).coords);
+            assert_eq!(ranges.len(), c.geometry.beams());
             for (i, &got) in ranges.iter().enumerate() {
-                let d = to_parry(&(pose.rotation * Vector3::from(c.beam_direction(i))));
+                let d = to_parry(&(pose.rotation * Vector3::from(c.geometry.beam_direction(i))));
                 let want = world
-                    .cast_ray_f32(o, d, c.range_max_m as f32)
-                    .filter(|&r| r >= c.range_min_m as f32)
+                    .cast_ray_f32(o, d, c.geometry.range_max_m as f32)
+                    .filter(|&r| r >= c.geometry.range_min_m as f32)
                     .unwrap_or(f32::NAN);
                 assert!(
                     got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
@@ -236,7 +236,7 @@ fn fan_matches_reference_on_tiny_meshes() {
     };
     let mut spec = TunnelSpec::new(Shape::Straight);
     spec.length_m = 3.0;
-    spec.section = Section::Horseshoe { floor_depth_m: 1.2 };
+    spec.section = SectionShape::Horseshoe { floor_depth_m: 1.2 };
     let small = generate(&spec).unwrap().mesh;
     for mesh in [one, small] {
         let world = World::new(&mesh, None).unwrap();

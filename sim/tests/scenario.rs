@@ -1,9 +1,9 @@
 //! Scenario presets: they generate, start on the axis aligned, and match the paper's setup.
 
 use rand::SeedableRng;
-use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
+use tunnel_sim::lidar::{LidarModel, LidarPair, empty_scan_sample};
 use tunnel_sim::scenario::{EndCondition, Progress, Scenario};
-use tunnel_sim::tunnel::{Section, Shape};
+use tunnel_sim::tunnel::{SectionShape, Shape};
 use tunnel_sim::world::World;
 
 #[test]
@@ -42,7 +42,7 @@ fn paper_parameters() {
     let d = Scenario::by_name("double-s").unwrap();
     assert_eq!(d.spec.shape, Shape::DoubleS);
     assert_eq!((d.spec.radius_m, d.spec.roughness), (2.0, 0.0));
-    assert!(matches!(d.spec.section, Section::Horseshoe { .. }));
+    assert!(matches!(d.spec.section, SectionShape::Horseshoe { .. }));
     let e = Scenario::by_name("eight").unwrap();
     assert_eq!(e.spec.radius_m, 1.0);
     assert_eq!(e.end, EndCondition::Laps { laps: 10 });
@@ -77,9 +77,9 @@ fn rough_triple_s_is_narrow_but_flyable() {
     // ...but an 80 cm-span UAV on the axis keeps at least 0.5 m to the wall everywhere.
     assert!(min > 0.4 + 0.5, "min clearance {min}");
     // The mesh is closed: every beam from the axis returns (noise-free, no dropouts).
-    let mut top = LidarConfig::default_top();
+    let mut top = LidarModel::default_top();
     top.range_noise_sigma_m = 0.0;
-    let mut bottom = LidarConfig::default_bottom();
+    let mut bottom = LidarModel::default_bottom();
     bottom.range_noise_sigma_m = 0.0;
     let lidars = LidarPair::new(top, bottom).unwrap();
     let mut scan = empty_scan_sample();

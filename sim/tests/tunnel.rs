@@ -2,7 +2,8 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use tunnel_sim::tunnel::{
-    GenerateError, Node, NodeList, Section, Shape, TunnelSpec, eight_crossing_height_m, generate,
+    GenerateError, Node, NodeList, SectionShape, Shape, TunnelSpec, eight_crossing_height_m,
+    generate,
 };
 use tunnel_sim::world::World;
 
@@ -167,7 +168,7 @@ fn eight_passes_over_itself_at_the_crossing() {
 #[test]
 fn horseshoe_floor_is_flat_at_its_depth() {
     let mut spec = coarse(Shape::Straight);
-    spec.section = Section::Horseshoe { floor_depth_m: 1.2 };
+    spec.section = SectionShape::Horseshoe { floor_depth_m: 1.2 };
     spec.segments = 64;
     let t = generate(&spec).unwrap();
     let world = World::from_tunnel(&t).unwrap();

@@ -4,7 +4,7 @@
 use anyhow::{Context, Result, bail};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use std::path::PathBuf;
-use tunnel_sim::lidar::LidarConfig;
+use tunnel_sim::lidar::LidarModel;
 use tunnel_sim::scenario::{EndCondition, Scenario};
 use tunnel_sim::world::World;
 
@@ -39,7 +39,7 @@ pub struct Flight {
     /// Speed law defaults of the preset, m/s (vmax, vmin).
     pub speed_law: (f64, f64),
     /// The LiDARs (top, bottom).
-    pub lidars: (LidarConfig, LidarConfig),
+    pub lidars: (LidarModel, LidarModel),
 }
 
 /// When a flight is over.
@@ -80,7 +80,7 @@ impl Flight {
                     start,
                     end,
                     speed_law: (sc.speed.vmax_mps, sc.speed.vmin_mps),
-                    lidars: (LidarConfig::default_top(), LidarConfig::default_bottom()),
+                    lidars: (LidarModel::default_top(), LidarModel::default_bottom()),
                 })
             }
             Course::Mesh {
@@ -157,7 +157,7 @@ impl Flight {
                         (false, _) => End::Flown(*distance_m),
                     },
                     speed_law: (3.0, 1.0),
-                    lidars: (LidarConfig::default_top(), LidarConfig::default_bottom()),
+                    lidars: (LidarModel::default_top(), LidarModel::default_bottom()),
                 })
             }
         }

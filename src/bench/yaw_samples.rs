@@ -11,8 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use std::ops::RangeInclusive;
 use tunnel_ipc::ScanSample;
 use tunnel_models::dataset::SampleMeta;
-use tunnel_sim::lidar::{LidarConfig, LidarPair, empty_scan_sample};
-use tunnel_sim::tunnel::{Passage, Section, Shape, TunnelSpec, generate, left_unit};
+use tunnel_sim::lidar::{LidarModel, LidarPair, empty_scan_sample};
+use tunnel_sim::tunnel::{Passage, SectionShape, Shape, TunnelSpec, generate, left_unit};
 use tunnel_sim::world::World;
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::Fusion;
@@ -61,7 +61,7 @@ pub fn random_tunnel_spec(
     spec.ring_step_m = (spec.radius_m / 8.0).clamp(0.15, 0.4);
     spec.segments = 48;
     if rng.random_bool(0.5) {
-        spec.section = Section::Horseshoe {
+        spec.section = SectionShape::Horseshoe {
             floor_depth_m: spec.radius_m * rng.random_range(0.5..0.85),
         };
     }
@@ -88,8 +88,8 @@ pub struct Imager {
 impl Imager {
     /// The paper's LiDAR pair with its default noise and 1 % dropouts.
     pub fn new() -> Result<Self> {
-        let mut top = LidarConfig::default_top();
-        let mut bottom = LidarConfig::default_bottom();
+        let mut top = LidarModel::default_top();
+        let mut bottom = LidarModel::default_bottom();
         for c in [&mut top, &mut bottom] {
             c.dropout_probability = 0.01;
         }

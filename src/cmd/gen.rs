@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use tunnel_sim::mesh::{export_axis_csv, export_obj};
 use tunnel_sim::scenario::Scenario;
-use tunnel_sim::tunnel::{NodeList, Section, Shape, TunnelSpec, generate};
+use tunnel_sim::tunnel::{NodeList, SectionShape, Shape, TunnelSpec, generate};
 use tunnel_sim::world::World;
 
 use crate::plot::{TopView, write_top_view_svg};
@@ -131,14 +131,15 @@ impl GenArgs {
             spec.radius_m = r;
         }
         match self.section {
-            Some(SectionArg::Circular) => spec.section = Section::Circular,
+            Some(SectionArg::Circular) => spec.section = SectionShape::Circular,
             Some(SectionArg::Horseshoe) => {
                 let floor_depth_m = self.floor_depth.unwrap_or(0.7 * spec.radius_m);
-                spec.section = Section::Horseshoe { floor_depth_m };
+                spec.section = SectionShape::Horseshoe { floor_depth_m };
             }
             None => {
-                if let (Some(d), Section::Horseshoe { .. }) = (self.floor_depth, spec.section) {
-                    spec.section = Section::Horseshoe { floor_depth_m: d };
+                if let (Some(d), SectionShape::Horseshoe { .. }) = (self.floor_depth, spec.section)
+                {
+                    spec.section = SectionShape::Horseshoe { floor_depth_m: d };
                 }
             }
         }

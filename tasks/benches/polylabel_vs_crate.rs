@@ -13,7 +13,7 @@ use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::Fusion;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, Polylabel};
 use tunnel_tasks::rdp::{DEFAULT_EPSILON_M, Rdp};
-use tunnel_tasks::section::{Section, SectionConfig, SectionPolygon};
+use tunnel_tasks::section::{SectionConfig, SectionExtractor, SectionPolygon};
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
 /// (name, section polygon) pairs: simplified unless the name says raw.
@@ -58,7 +58,7 @@ fn polygons() -> Vec<(&'static str, SectionPolygon)> {
             )
             .expect("fusion");
         let mut poly = SectionPolygon::new();
-        Section::new(SectionConfig::default())
+        SectionExtractor::new(SectionConfig::default())
             .step(cloud.points(), tunnel.yaw_rad as f32, &mut poly)
             .expect("section");
         if simplify {

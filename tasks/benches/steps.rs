@@ -15,7 +15,7 @@ use tunnel_tasks::fusion::Fusion;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, Polylabel};
 use tunnel_tasks::raster::{IMAGE_LEN, raster};
 use tunnel_tasks::rdp::{DEFAULT_EPSILON_M, Rdp};
-use tunnel_tasks::section::{Section, SectionConfig, SectionPolygon};
+use tunnel_tasks::section::{SectionConfig, SectionExtractor, SectionPolygon};
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
 const ROLL: f32 = 0.05;
@@ -50,7 +50,7 @@ fn benches(c: &mut Criterion) {
     let mut fusion = Fusion::new(&scan);
     let mut cloud = PointCloud::new();
     fusion.step(&scan, ROLL, PITCH, &mut cloud).expect("fusion");
-    let mut section = Section::new(SectionConfig::default());
+    let mut section = SectionExtractor::new(SectionConfig::default());
     let mut poly = SectionPolygon::new();
     section
         .step(cloud.points(), PSI_D, &mut poly)

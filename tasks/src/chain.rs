@@ -23,7 +23,9 @@ use crate::points::PointCloud;
 use crate::polylabel::{DEFAULT_PRECISION_M, InscribedCircle, Polylabel, PolylabelError};
 use crate::raster::{IMAGE_LEN, Image, raster};
 use crate::rdp::{DEFAULT_EPSILON_M, Rdp, RdpError, RdpReport};
-use crate::section::{Section, SectionConfig, SectionError, SectionPolygon, SectionReport};
+use crate::section::{
+    SectionConfig, SectionError, SectionExtractor, SectionPolygon, SectionReport,
+};
 use thiserror::Error;
 use tunnel_ipc::ScanSample;
 
@@ -94,7 +96,7 @@ pub struct Chain {
     fusion: Fusion,
     cloud: PointCloud,
     image: Image,
-    section: Section,
+    section: SectionExtractor,
     section_polygon: SectionPolygon,
     rdp: Rdp,
     simplified: SectionPolygon,
@@ -110,7 +112,7 @@ impl Chain {
             fusion: Fusion::new(scan),
             cloud: PointCloud::new(),
             image: [0.0; IMAGE_LEN],
-            section: Section::new(config.section),
+            section: SectionExtractor::new(config.section),
             section_polygon: SectionPolygon::new(),
             rdp: Rdp::new(),
             simplified: SectionPolygon::new(),

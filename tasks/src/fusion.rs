@@ -24,73 +24,27 @@
 use crate::points::PointCloud;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use thiserror::Error;
-use tunnel_ipc::{LidarScan, MAX_BEAMS, ScanSample};
+use tunnel_ipc::{LidarGeometry, MAX_BEAMS, ScanSample};
 
-/// Mounting and sweep geometry of one LiDAR (the fields of [`LidarScan`]
-/// that are not ranges).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LidarGeometry {
-    /// Beams used (clamped to [`MAX_BEAMS`]).
-    pub beam_count: usize,
-    /// Angle β of beam 0, rad.
-    pub angle_min_rad: f32,
-    /// Angle between beams, rad.
-    pub angle_increment_rad: f32,
-    /// Tilt τ of the scan plane about body y, rad.
-    pub tilt_rad: f32,
-    /// Optical centre in the body frame, m.
-    pub mount_offset_m: [f32; 3],
-    /// Shortest valid range, m.
-    pub range_min_m: f32,
-    /// Longest valid range, m.
-    pub range_max_m: f32,
-}
-
-impl LidarGeometry {
-    /// The geometry a scan declares.
-    pub fn of(scan: &LidarScan) -> Self {
-        Self {
-            beam_count: (scan.beam_count as usize).min(MAX_BEAMS),
-            angle_min_rad: scan.angle_min_rad,
-            angle_increment_rad: scan.angle_increment_rad,
-            tilt_rad: scan.tilt_rad,
-            mount_offset_m: scan.mount_offset_m,
-            range_min_m: scan.range_min_m,
-            range_max_m: scan.range_max_m,
-        }
-    }
-
-    /// Bitwise equality (so a NaN field compares equal to itself and does not
-    /// trigger a rebuild every frame).
-    fn same_as(&self, other: &Self) -> bool {
-        let a = self.floats();
-        let b = other.floats();
-        self.beam_count == other.beam_count
-            && a.iter()
-                .zip(b.iter())
-                .all(|(x, y)| x.to_bits() == y.to_bits())
-    }
-
-    fn floats(&self) -> [f32; 8] {
-        let [ox, oy, oz] = self.mount_offset_m;
-        [
-            self.angle_min_rad,
-            self.angle_increment_rad,
-            self.tilt_rad,
-            ox,
-            oy,
-            oz,
-            self.range_min_m,
-            self.range_max_m,
-        ]
-    }
-
-    /// Whether every field is finite and the range limits are ordered.
-    pub fn is_valid(&self) -> bool {
-        self.floats().iter().all(|v| v.is_finite())
-            && self.range_min_m >= 0.0
-            && self.range_min_m <= self.range_max_m
-    }
+/// Whether the frame path can compute with `g`: every field finite in `f32`
+/// (the precision it works in) and the range limits ordered.
+fn usable(g: &LidarGeometry) -> bool {
+    let [ox, oy, oz] = g.mount_offset_m;
+    let (min, max) = (g.range_min_m as f32, g.range_max_m as f32);
+    [
+        g.angle_min_rad,
+        g.angle_increment_rad,
+        g.tilt_rad,
+        ox,
+        oy,
+        oz,
+    ]
+    .iter()
+    .all(|&v| (v as f32).is_finite())
+        && min.is_finite()
+        && max.is_finite()
+        && min >= 0.0
+        && min <= max
 }
 
 /// Per-beam unit directions in the body frame for one LiDAR geometry.
@@ -114,15 +68,17 @@ impl BeamTable {
 
     fn rebuild(&mut self, geometry: LidarGeometry) {
         self.geometry = geometry;
-        self.valid = geometry.is_valid();
+        self.valid = usable(&geometry);
         if !self.valid {
             return;
         }
-        let (sin_t, cos_t) = geometry.tilt_rad.sin_cos();
-        for (i, d) in self.dirs.iter_mut().take(geometry.beam_count).enumerate() {
-            // Angle in f64 so a 1081-beam table has no accumulated f32 error.
-            let beta =
-                geometry.angle_min_rad as f64 + i as f64 * geometry.angle_increment_rad as f64;
+        let (sin_t, cos_t) = (geometry.tilt_rad as f32).sin_cos();
+        let angle_min_rad = f64::from(geometry.angle_min_rad as f32);
+        let angle_increment_rad = f64::from(geometry.angle_increment_rad as f32);
+        for (i, d) in self.dirs.iter_mut().take(geometry.beams()).enumerate() {
+            // The f32 angles of the frame path, summed in f64 so a 1081-beam
+            // table has no accumulated f32 error.
+            let beta = angle_min_rad + i as f64 * angle_increment_rad;
             let (sin_b, cos_b) = beta.sin_cos();
             let (sin_b, cos_b) = (sin_b as f32, cos_b as f32);
             *d = [cos_b * cos_t, sin_b, cos_b * sin_t];
@@ -165,8 +121,8 @@ impl Fusion {
     pub fn new(scan: &ScanSample) -> Self {
         Self {
             tables: [
-                BeamTable::new(LidarGeometry::of(&scan.top)),
-                BeamTable::new(LidarGeometry::of(&scan.bottom)),
+                BeamTable::new(scan.top.geometry),
+                BeamTable::new(scan.bottom.geometry),
             ],
         }
     }
@@ -201,18 +157,18 @@ impl Fusion {
         let mut report = FusionReport::default();
         for (k, lidar) in scan.lidars().into_iter().enumerate() {
             let table = &mut self.tables[k];
-            let geometry = LidarGeometry::of(lidar);
-            if !geometry.same_as(&table.geometry) {
+            let geometry = lidar.geometry;
+            if !geometry.same_bits(&table.geometry) {
                 table.rebuild(geometry);
                 report.tables_rebuilt += 1;
             }
             if !table.valid {
                 report.invalid_geometry += 1;
-                report.dropped += geometry.beam_count;
+                report.dropped += geometry.beams();
             } else {
-                let offset = Vector3::from(geometry.mount_offset_m);
+                let offset = Vector3::from(geometry.mount_offset_m.map(|v| v as f32));
                 for (&r, d) in lidar.ranges().iter().zip(table.dirs.iter()) {
-                    if !(r.is_finite() && r >= geometry.range_min_m && r <= geometry.range_max_m) {
+                    if !lidar.is_return(r) {
                         report.dropped += 1;
                         continue;
                     }
@@ -245,11 +201,11 @@ mod tests {
         let g = f.geometry()[0];
         // Beam whose β is 0 points along (cos τ, 0, sin τ); β = +90° along +y.
         let i0 = ((0.0 - g.angle_min_rad) / g.angle_increment_rad).round() as usize;
-        let i90 = ((core::f32::consts::FRAC_PI_2 - g.angle_min_rad) / g.angle_increment_rad).round()
+        let i90 = ((core::f64::consts::FRAC_PI_2 - g.angle_min_rad) / g.angle_increment_rad).round()
             as usize;
         let d0 = f.tables[0].dirs[i0];
         let d90 = f.tables[0].dirs[i90];
-        let (s, c) = g.tilt_rad.sin_cos();
+        let (s, c) = (g.tilt_rad as f32).sin_cos();
         assert!((d0[0] - c).abs() < 1e-6 && d0[1].abs() < 1e-6 && (d0[2] - s).abs() < 1e-6);
         assert!(d90[0].abs() < 1e-6 && (d90[1] - 1.0).abs() < 1e-6 && d90[2].abs() < 1e-6);
     }
@@ -264,8 +220,8 @@ mod tests {
         assert_eq!(full.dropped, 0);
         scan.top.ranges_m[0] = f32::NAN;
         scan.top.ranges_m[1] = f32::INFINITY;
-        scan.top.ranges_m[2] = scan.top.range_min_m * 0.5;
-        scan.bottom.ranges_m[3] = scan.bottom.range_max_m * 1.5;
+        scan.top.ranges_m[2] = scan.top.geometry.range_min_m as f32 * 0.5;
+        scan.bottom.ranges_m[3] = scan.bottom.geometry.range_max_m as f32 * 1.5;
         let r = f.step(&scan, 0.0, 0.0, &mut cloud).unwrap();
         assert_eq!(r.dropped, 4);
         assert_eq!(r.points, full.points - 4);
@@ -277,11 +233,11 @@ mod tests {
                 .iter()
                 .all(|p| p.iter().all(|v| v.is_finite()))
         );
-        scan.bottom.tilt_rad = -0.5;
+        scan.bottom.geometry.tilt_rad = -0.5;
         let r = f.step(&scan, 0.0, 0.0, &mut cloud).unwrap();
         assert_eq!(r.tables_rebuilt, 1);
         assert_eq!(f.geometry()[1].tilt_rad, -0.5);
-        scan.top.angle_min_rad = f32::NAN;
+        scan.top.geometry.angle_min_rad = f64::NAN;
         let r = f.step(&scan, 0.0, 0.0, &mut cloud).unwrap();
         assert_eq!((r.invalid_geometry, r.top_points), (1, 0));
         let r = f.step(&scan, 0.0, 0.0, &mut cloud).unwrap();

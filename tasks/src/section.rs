@@ -25,7 +25,7 @@
 //! let scan = SyntheticTunnel::circle(2.0).with_offset(0.5, 0.0).scan();
 //! let mut cloud = PointCloud::new();
 //! Fusion::new(&scan).step(&scan, 0.0, 0.0, &mut cloud).unwrap();
-//! let mut section = Section::new(SectionConfig::default());
+//! let mut section = SectionExtractor::new(SectionConfig::default());
 //! let mut polygon = SectionPolygon::new();
 //! let report = section.step(cloud.points(), 0.0, &mut polygon).unwrap();
 //! assert_eq!(polygon.len(), SECTION_BINS);
@@ -48,7 +48,7 @@ pub type SectionPolygon = heapless::Vec<[f32; 2], SECTION_BINS>;
 /// ignored, m².
 const MIN_RANGE2_M2: f32 = 1e-6;
 
-/// Tuning of the [`Section`] task.
+/// Tuning of the [`SectionExtractor`] task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SectionConfig {
@@ -67,7 +67,7 @@ impl Default for SectionConfig {
     }
 }
 
-/// Errors of [`Section::step`].
+/// Errors of [`SectionExtractor::step`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 pub enum SectionError {
     /// ψd is NaN or infinite.
@@ -94,7 +94,7 @@ pub struct SectionReport {
 
 /// The section task: per-bin nearest point, preallocated.
 #[derive(Debug, Clone)]
-pub struct Section {
+pub struct SectionExtractor {
     config: SectionConfig,
     range2: [f32; SECTION_BINS],
     nearest: [[f32; 2]; SECTION_BINS],
@@ -102,7 +102,7 @@ pub struct Section {
     centre_dir: [[f32; 2]; SECTION_BINS],
 }
 
-impl Section {
+impl SectionExtractor {
     /// A section task with the given tuning.
     pub fn new(config: SectionConfig) -> Self {
         Self {
@@ -293,7 +293,7 @@ mod tests {
             1.0 * (-PI + 0.5f32.to_radians()).cos(),
             1.0 * (-PI + 0.5f32.to_radians()).sin(),
         ]);
-        let mut s = Section::new(SectionConfig::default());
+        let mut s = SectionExtractor::new(SectionConfig::default());
         let mut out = SectionPolygon::new();
         let rep = s.step(&pts, 0.0, &mut out).unwrap();
         assert_eq!((rep.filled_bins, rep.longest_gap_bins), (360, 0));
@@ -306,7 +306,7 @@ mod tests {
     fn filled_gaps_never_widen_the_section() {
         // A 60° hole in the ceiling: no returns between 60° and 120°.
         let pts = ring(2.0, 360, |i| (240..300).contains(&i));
-        let mut s = Section::new(SectionConfig::default());
+        let mut s = SectionExtractor::new(SectionConfig::default());
         let mut out = SectionPolygon::new();
         let rep = s.step(&pts, 0.0, &mut out).unwrap();
         assert_eq!(rep.longest_gap_bins, 60);
@@ -321,7 +321,7 @@ mod tests {
 
     #[test]
     fn psi_rotation_and_errors() {
-        let mut s = Section::new(SectionConfig::default());
+        let mut s = SectionExtractor::new(SectionConfig::default());
         let mut out = SectionPolygon::new();
         assert_eq!(
             s.step(&[], f32::NAN, &mut out),

@@ -12,12 +12,12 @@
 //! ```
 //! use tunnel_tasks::synthetic::SyntheticTunnel;
 //! let scan = SyntheticTunnel::horseshoe(2.0, 1.2).with_offset(0.3, -0.2).scan();
-//! assert_eq!(scan.top.beam_count, 360);
+//! assert_eq!(scan.top.geometry.beam_count, 360);
 //! assert!(scan.top.ranges().iter().all(|r| r.is_finite() && *r < 4.0));
 //! ```
 
 use nalgebra::{Rotation3, Vector3};
-use tunnel_ipc::{LidarScan, MAX_BEAMS, ScanSample};
+use tunnel_ipc::{LidarGeometry, LidarScan, MAX_BEAMS, ScanSample};
 
 /// Cross-section of the synthetic tunnel.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -138,15 +138,20 @@ impl SyntheticTunnel {
         let beams = (self.beams as usize).min(MAX_BEAMS);
         let increment = core::f64::consts::TAU / beams.max(1) as f64;
         let angle_min = -core::f64::consts::PI;
+        // The f32 values a driver would declare, widened exactly.
+        let geometry = LidarGeometry {
+            beam_count: beams as u32,
+            angle_min_rad: f64::from(angle_min as f32),
+            angle_increment_rad: f64::from(increment as f32),
+            tilt_rad: f64::from(tilt_rad),
+            mount_offset_m: [0.0, 0.0, f64::from(mount_z_m)],
+            range_min_m: f64::from(DEFAULT_RANGE_M.0),
+            range_max_m: f64::from(DEFAULT_RANGE_M.1),
+            ..LidarGeometry::ZERO
+        };
         let mut scan = LidarScan {
             stamp_ns: 0,
-            beam_count: beams as u32,
-            angle_min_rad: angle_min as f32,
-            angle_increment_rad: increment as f32,
-            tilt_rad,
-            mount_offset_m: [0.0, 0.0, mount_z_m],
-            range_min_m: DEFAULT_RANGE_M.0,
-            range_max_m: DEFAULT_RANGE_M.1,
+            geometry,
             ranges_m: [f32::NAN; MAX_BEAMS],
         };
         let rot = Rotation3::from_euler_angles(self.roll_rad, self.pitch_rad, self.yaw_rad);
@@ -155,7 +160,7 @@ impl SyntheticTunnel {
         let (sin_t, cos_t) = (tilt_rad as f64).sin_cos();
         for (i, r) in scan.ranges_m.iter_mut().take(beams).enumerate() {
             // Same f32 angles as the driver declares, evaluated in f64.
-            let beta = scan.angle_min_rad as f64 + i as f64 * scan.angle_increment_rad as f64;
+            let beta = geometry.beam_angle_rad(i);
             let (sin_b, cos_b) = beta.sin_cos();
             let dir = rot * Vector3::new(cos_b * cos_t, sin_b, cos_b * sin_t);
             let range = self.exit_distance(&origin, &dir);
@@ -225,7 +230,7 @@ mod tests {
         // On the axis, level: a beam at β hits where its y–z part has length r.
         let scan = SyntheticTunnel::circle(2.0).scan();
         let top = &scan.top;
-        let i = (top.beam_count / 2) as usize; // β = 0: direction (cos τ, 0, sin τ)
+        let i = (top.geometry.beam_count / 2) as usize; // β = 0: direction (cos τ, 0, sin τ)
         let expected = (2.0 - DEFAULT_MOUNT_Z_M as f64) / (DEFAULT_TILT_RAD as f64).sin();
         assert!((top.ranges_m[i] as f64 - expected).abs() < 1e-5);
     }
@@ -234,7 +239,7 @@ mod tests {
     fn horseshoe_floor_is_hit_by_downward_beams() {
         let scan = SyntheticTunnel::horseshoe(2.0, 1.0).scan();
         let b = &scan.bottom;
-        let i = (b.beam_count / 2) as usize; // β = 0 of the bottom LiDAR looks down-forward
+        let i = (b.geometry.beam_count / 2) as usize; // β = 0 of the bottom LiDAR looks down-forward
         let expected = (1.0 - DEFAULT_MOUNT_Z_M as f64) / (DEFAULT_TILT_RAD as f64).sin();
         assert!((b.ranges_m[i] as f64 - expected).abs() < 1e-5);
     }

@@ -8,7 +8,7 @@ use tunnel_tasks::chain::{Chain, ChainConfig};
 use tunnel_tasks::fusion::Fusion;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, Polylabel};
 use tunnel_tasks::rdp::{DEFAULT_EPSILON_M, Rdp};
-use tunnel_tasks::section::{Section, SectionConfig, SectionPolygon};
+use tunnel_tasks::section::{SectionConfig, SectionExtractor, SectionPolygon};
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
 const DEG: f64 = core::f64::consts::PI / 180.0;
@@ -54,7 +54,7 @@ proptest! {
         let scan = SyntheticTunnel::circle(radius).with_offset(oy, oz).with_attitude(yaw * DEG, roll * DEG, pitch * DEG).scan();
         let mut cloud = PointCloud::new();
         Fusion::new(&scan).step(&scan, (roll * DEG) as f32, (pitch * DEG) as f32, &mut cloud).unwrap();
-        let mut section = Section::new(SectionConfig::default());
+        let mut section = SectionExtractor::new(SectionConfig::default());
         let mut poly = SectionPolygon::new();
         section.step(cloud.points(), (yaw * DEG) as f32, &mut poly).unwrap();
         // No vertex outside the wall (filled gaps are conservative).
@@ -94,7 +94,7 @@ fn rdp_cuts_tunnel_sections_tenfold() {
             )
             .unwrap();
         let mut poly = SectionPolygon::new();
-        Section::new(SectionConfig::default())
+        SectionExtractor::new(SectionConfig::default())
             .step(cloud.points(), tunnel.yaw_rad as f32, &mut poly)
             .unwrap();
         assert_eq!(poly.len(), 360);

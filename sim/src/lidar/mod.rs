@@ -1,4 +1,4 @@
-//! The two tilted 2D LiDARs: beam geometry from [`LidarConfig`], ray casting against the
+//! The two tilted 2D LiDARs: beam geometry and error model from [`LidarModel`], ray casting against the
 //! [`World`] (parry3d BVH; all beams of a scan share one [`crate::world::RayFan`]),
 //! Gaussian range noise and random dropouts,
 //! written straight into a [`tunnel_ipc::ScanSample`].
@@ -23,37 +23,34 @@
 //! assert!(scan.top.ranges().iter().all(|r| r.is_finite()));
 //! ```
 
-mod config;
+mod model;
 
-pub use config::{LidarConfig, LidarConfigError};
+pub use model::{LidarModel, LidarModelError};
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::Rng;
 use rand_distr::StandardNormal;
-use tunnel_ipc::{LidarScan, ScanSample};
+use tunnel_ipc::{LidarGeometry, LidarScan, ScanSample};
 
 use crate::world::{World, to_parry};
 
 /// One LiDAR with its beam directions precomputed (body frame).
 #[derive(Debug, Clone)]
 pub struct Lidar {
-    config: LidarConfig,
+    model: LidarModel,
     directions: Vec<Vector3<f64>>,
 }
 
 impl Lidar {
-    /// Validates `config` and precomputes the beam directions.
-    pub fn new(config: LidarConfig) -> Result<Lidar, LidarConfigError> {
-        config.validate()?;
-        let directions = (0..config.beams)
-            .map(|i| Vector3::from(config.beam_direction(i)))
-            .collect();
-        Ok(Lidar { config, directions })
+    /// Validates `model` and precomputes the beam directions.
+    pub fn new(model: LidarModel) -> Result<Lidar, LidarModelError> {
+        model.validate()?;
+        Ok(Lidar::from_valid(model))
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &LidarConfig {
-        &self.config
+    /// The model: geometry, rate and error model.
+    pub fn model(&self) -> &LidarModel {
+        &self.model
     }
 
     /// Casts every beam from `pose` (world←body) and writes ranges and geometry into `scan`.
@@ -66,21 +63,16 @@ impl Lidar {
         rng: &mut R,
         scan: &mut LidarScan,
     ) {
-        let c = &self.config;
+        let m = &self.model;
+        let g = &m.geometry;
         scan.stamp_ns = stamp_ns;
-        scan.beam_count = self.directions.len() as u32;
-        scan.angle_min_rad = c.angle_min_rad as f32;
-        scan.angle_increment_rad = c.angle_increment_rad as f32;
-        scan.tilt_rad = c.tilt_rad as f32;
-        scan.mount_offset_m = c.mount_offset_m.map(|v| v as f32);
-        scan.range_min_m = c.range_min_m as f32;
-        scan.range_max_m = c.range_max_m as f32;
-        let origin = pose * Point3::from(c.mount_offset_m);
+        scan.geometry = *g;
+        let origin = pose * Point3::from(g.mount_offset_m);
         let o = to_parry(&origin.coords);
         let rot = pose.rotation.to_rotation_matrix();
-        let (min, max) = (c.range_min_m as f32, c.range_max_m as f32);
-        let sigma = c.range_noise_sigma_m as f32;
-        let dropout = c.dropout_probability;
+        let (min, max) = (g.range_min_m as f32, g.range_max_m as f32);
+        let sigma = m.range_noise_sigma_m as f32;
+        let dropout = m.dropout_probability;
         let fan = world.ray_fan(o);
         for (d, out) in self.directions.iter().zip(scan.ranges_m.iter_mut()) {
             let dir = to_parry(&(rot * d));
@@ -106,28 +98,28 @@ pub struct LidarPair {
 }
 
 impl LidarPair {
-    /// Two LiDARs from their configurations.
-    pub fn new(top: LidarConfig, bottom: LidarConfig) -> Result<LidarPair, LidarConfigError> {
+    /// Two LiDARs from their models.
+    pub fn new(top: LidarModel, bottom: LidarModel) -> Result<LidarPair, LidarModelError> {
         Ok(LidarPair {
             top: Lidar::new(top)?,
             bottom: Lidar::new(bottom)?,
         })
     }
 
-    /// The paper's pair: 360 beams at 1°, ±45°, 60 Hz ([`LidarConfig::default_top`] and
-    /// [`LidarConfig::default_bottom`]).
+    /// The paper's pair: 360 beams at 1°, ±45°, 60 Hz ([`LidarModel::default_top`] and
+    /// [`LidarModel::default_bottom`]).
     pub fn paper_default() -> LidarPair {
         LidarPair {
-            top: Lidar::from_valid(LidarConfig::default_top()),
-            bottom: Lidar::from_valid(LidarConfig::default_bottom()),
+            top: Lidar::from_valid(LidarModel::default_top()),
+            bottom: Lidar::from_valid(LidarModel::default_bottom()),
         }
     }
 
     /// Two Hokuyo UST-10LX (1081 beams over 270° at 0.25°, 40 Hz), tilted ±45°.
     pub fn hokuyo_ust10lx() -> LidarPair {
         LidarPair {
-            top: Lidar::from_valid(LidarConfig::hokuyo_ust10lx_top()),
-            bottom: Lidar::from_valid(LidarConfig::hokuyo_ust10lx_bottom()),
+            top: Lidar::from_valid(LidarModel::hokuyo_ust10lx_top()),
+            bottom: Lidar::from_valid(LidarModel::hokuyo_ust10lx_bottom()),
         }
     }
 
@@ -152,12 +144,13 @@ impl LidarPair {
 }
 
 impl Lidar {
-    /// For the built-in configurations, which are valid by construction.
-    fn from_valid(config: LidarConfig) -> Lidar {
-        let directions = (0..config.beams)
-            .map(|i| Vector3::from(config.beam_direction(i)))
+    /// For a validated model or a built-in one, which is valid by construction.
+    fn from_valid(model: LidarModel) -> Lidar {
+        let g = &model.geometry;
+        let directions = (0..g.beams())
+            .map(|i| Vector3::from(g.beam_direction(i)))
             .collect();
-        Lidar { config, directions }
+        Lidar { model, directions }
     }
 }
 
@@ -165,13 +158,7 @@ impl Lidar {
 pub fn empty_lidar_scan() -> LidarScan {
     LidarScan {
         stamp_ns: 0,
-        beam_count: 0,
-        angle_min_rad: 0.0,
-        angle_increment_rad: 0.0,
-        tilt_rad: 0.0,
-        mount_offset_m: [0.0; 3],
-        range_min_m: 0.0,
-        range_max_m: 0.0,
+        geometry: LidarGeometry::ZERO,
         ranges_m: [0.0; tunnel_ipc::MAX_BEAMS],
     }
 }

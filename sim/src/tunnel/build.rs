@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 
 use super::axis::{Axis, left_unit};
 use super::roughness::WallNoise;
-use super::spec::{Section, TunnelSpec};
+use super::spec::{SectionShape, TunnelSpec};
 use crate::mesh::Mesh;
 
 /// Smallest wall distance the roughness may leave, as a fraction of the local radius.
@@ -12,10 +12,10 @@ const MIN_WALL_FRACTION: f64 = 0.2;
 
 /// Distance from the axis to the undisturbed wall in direction θ of the section plane
 /// (θ = 0 left, π/2 up), m.
-fn section_radius(section: &Section, radius_m: f64, theta: f64) -> f64 {
+fn section_radius(section: &SectionShape, radius_m: f64, theta: f64) -> f64 {
     match *section {
-        Section::Circular => radius_m,
-        Section::Horseshoe { floor_depth_m } => {
+        SectionShape::Circular => radius_m,
+        SectionShape::Horseshoe { floor_depth_m } => {
             let down = -theta.sin();
             if down * radius_m > floor_depth_m {
                 floor_depth_m / down

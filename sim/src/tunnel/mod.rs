@@ -28,7 +28,7 @@ pub use nodes::{Node, NodeFileError, NodeList};
 pub use passage::Passage;
 pub use roughness::WallNoise;
 pub use shapes::eight_crossing_height_m;
-pub use spec::{Section, Shape, TunnelSpec};
+pub use spec::{SectionShape, Shape, TunnelSpec};
 
 use crate::mesh::Mesh;
 
@@ -146,7 +146,7 @@ fn validate(spec: &TunnelSpec) -> Result<(), GenerateError> {
         (8..=1024).contains(&spec.segments),
         "8 ≤ n ≤ 1024",
     )?;
-    if let Section::Horseshoe { floor_depth_m } = spec.section {
+    if let SectionShape::Horseshoe { floor_depth_m } = spec.section {
         check(
             "floor_depth_m",
             floor_depth_m,

@@ -80,7 +80,7 @@ impl Shape {
 
 /// The cross-section of the tunnel around its axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Section {
+pub enum SectionShape {
     /// A circle of the tunnel radius.
     Circular,
     /// The circle cut by a flat floor `floor_depth_m` below the axis (0 < depth ≤ radius).
@@ -98,7 +98,7 @@ pub struct TunnelSpec {
     /// Nominal wall radius, m (node lists may override it per node).
     pub radius_m: f64,
     /// Cross-section.
-    pub section: Section,
+    pub section: SectionShape,
     /// Peak radial wall displacement as a fraction of the radius (0 = smooth, paper range
     /// 0–0.4, at most 0.5). The noise is smooth and 3D, with blobs of about 1.5·R and bumps
     /// of about 0.5·R, so strong roughness pinches the section into narrow spots.
@@ -128,7 +128,7 @@ impl TunnelSpec {
         TunnelSpec {
             shape,
             radius_m: 2.0,
-            section: Section::Circular,
+            section: SectionShape::Circular,
             roughness: 0.0,
             seed: 0,
             length_m,

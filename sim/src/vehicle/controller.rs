@@ -43,9 +43,10 @@ pub struct ControlOutput {
     pub torque_nm: Vector3<f64>,
 }
 
-/// Controller state: the velocity integrator and the yaw reference.
+/// The vehicle's velocity-interface controller (velocity → attitude → rates →
+/// rotor thrusts); its state is the velocity integrator and the yaw reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Controller {
+pub struct VelocityController {
     gains: ControllerGains,
     mass_kg: f64,
     inertia: Vector3<f64>,
@@ -69,7 +70,7 @@ pub fn yaw_of(r: &Matrix3<f64>) -> f64 {
     r[(1, 0)].atan2(r[(0, 0)])
 }
 
-impl Controller {
+impl VelocityController {
     /// A controller for `p`, its yaw reference at `yaw_rad`.
     pub fn new(p: &QuadrotorParams, yaw_rad: f64) -> Self {
         Self {
@@ -230,7 +231,7 @@ mod tests {
     #[test]
     fn at_rest_asks_for_hover_thrust_and_no_torque() {
         let p = QuadrotorParams::default();
-        let mut c = Controller::new(&p, 0.3);
+        let mut c = VelocityController::new(&p, 0.3);
         let s = BodyState {
             position_m: Vector3::zeros(),
             velocity_mps: Vector3::zeros(),
@@ -245,7 +246,7 @@ mod tests {
     #[test]
     fn forward_velocity_error_pitches_nose_down() {
         let p = QuadrotorParams::default();
-        let mut c = Controller::new(&p, 0.0);
+        let mut c = VelocityController::new(&p, 0.0);
         let s = BodyState {
             position_m: Vector3::zeros(),
             velocity_mps: Vector3::zeros(),

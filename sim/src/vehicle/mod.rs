@@ -43,7 +43,7 @@ mod rotors;
 mod watchdog;
 
 pub use collision::{Collision, Contact, CrashRecord};
-pub use controller::{ControlOutput, Controller, Setpoint, wrap_pi, yaw_of};
+pub use controller::{ControlOutput, Setpoint, VelocityController, wrap_pi, yaw_of};
 pub use imu::{Imu, ImuConfig, ImuConfigError};
 pub use params::{
     AirframeParams, ControllerGains, G_MPS2, GustParams, ParamsError, PlantTiming, QuadrotorParams,

@@ -22,7 +22,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use super::controller::{Controller, Setpoint};
+use super::controller::{Setpoint, VelocityController};
 use super::params::{ParamsError, QuadrotorParams};
 use super::rigid_body::{BodyModel, BodyState, Wrench};
 use super::rotors::{RotorError, Rotors};
@@ -96,7 +96,7 @@ pub struct Quadrotor {
     model: BodyModel,
     body: BodyState,
     rotors: Rotors,
-    controller: Controller,
+    controller: VelocityController,
     watchdog: CommandWatchdog,
     gust_n: Vector3<f64>,
     gust_rng: ChaCha8Rng,
@@ -133,7 +133,7 @@ impl Quadrotor {
             model,
             body,
             rotors,
-            controller: Controller::new(&params, yaw),
+            controller: VelocityController::new(&params, yaw),
             watchdog: CommandWatchdog::new((params.timing.command_timeout_s * 1e9) as u64),
             gust_n: Vector3::zeros(),
             gust_rng: ChaCha8Rng::seed_from_u64(params.gust.seed),
