@@ -9,8 +9,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::ops::RangeInclusive;
 use tunnel_ipc::ScanSample;
-use tunnel_sim::lidar::{LidarConfig, LidarConfigError, LidarPair, empty_scan_sample};
-use tunnel_sim::tunnel::{GenerateError, Passage, Section, Shape, TunnelSpec, generate, left_unit};
+use tunnel_sim::lidar::{LidarModel, LidarModelError, LidarPair, empty_scan_sample};
+use tunnel_sim::tunnel::{GenerateError, Passage, SectionShape, Shape, TunnelSpec, generate, left_unit};
 use tunnel_sim::world::{World, WorldError};
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::{Fusion, FusionError};
@@ -23,7 +23,7 @@ use tunnel_tasks::raster::{IMAGE_LEN, Image, raster};
 pub enum YawSamplesError {
     /// The LiDAR configuration is refused.
     #[error(transparent)]
-    Lidar(#[from] LidarConfigError),
+    Lidar(#[from] LidarModelError),
     /// The tunnel cannot be generated.
     #[error(transparent)]
     Generate(#[from] GenerateError),
@@ -78,7 +78,7 @@ pub fn random_tunnel_spec(
     spec.ring_step_m = (spec.radius_m / 8.0).clamp(0.15, 0.4);
     spec.segments = 48;
     if rng.random_bool(0.5) {
-        spec.section = Section::Horseshoe {
+        spec.section = SectionShape::Horseshoe {
             floor_depth_m: spec.radius_m * rng.random_range(0.5..0.85),
         };
     }
@@ -105,8 +105,8 @@ pub struct Imager {
 impl Imager {
     /// The paper's LiDAR pair with its default noise and 1 % dropouts.
     pub fn new() -> Result<Self, YawSamplesError> {
-        let mut top = LidarConfig::default_top();
-        let mut bottom = LidarConfig::default_bottom();
+        let mut top = LidarModel::default_top();
+        let mut bottom = LidarModel::default_bottom();
         for c in [&mut top, &mut bottom] {
             c.dropout_probability = 0.01;
         }
