@@ -3,7 +3,9 @@
 
 use anyhow::Result;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use tunnel::cmd;
+
+mod bench;
+mod cmd;
 
 #[derive(Debug, Parser)]
 #[command(

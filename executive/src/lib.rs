@@ -7,7 +7,7 @@ pub mod fallback;
 pub mod frame;
 pub mod health;
 pub mod runner;
-pub mod signals;
+pub use tunnel_timing::signals;
 pub mod table;
 mod transition_log;
 

@@ -81,7 +81,7 @@ impl<S: Service> Ports<S> {
 }
 
 /// Timing and health counters of a run, for logs and reports.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RunSummary {
     /// Frames run.
     pub frames: u64,

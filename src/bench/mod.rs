@@ -1,11 +1,5 @@
-//! The closed-loop bench: the simulator plant as a process of its own that
-//! talks to the executive only through iceoryx2 samples, and the flight
-//! record and report it keeps.
+//! The yaw CNN's sample generator, until it moves to the training crate; the bench itself is
+//! the `tunnel-bench` crate.
 
-pub mod child;
-pub mod flight;
-pub mod local_frame;
-pub mod nan;
-pub mod plant_loop;
-pub mod report;
+pub use tunnel_bench::{flight, local_frame};
 pub mod yaw_samples;

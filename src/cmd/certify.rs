@@ -3,17 +3,17 @@
 //! separate processes over iceoryx2, with the configuration's real-time
 //! setup, optionally under a background load, compared with cyclictest.
 //! Writes the JSON report, Markdown, `.hlog` interval logs and a percentile
-//! plot (see [`crate::certify`]); prints the Markdown report.
+//! plot (see [`tunnel_certify`]); prints the Markdown report.
 
-use crate::certify::analysis::Criteria;
-use crate::certify::exec_child::run_exec_child;
-use crate::certify::load::{LoadKind, LoadTool};
-use crate::certify::run::{CertifyOptions, certify};
 use crate::cmd::exec::EstimatorArg;
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
+use tunnel_certify::analysis::Criteria;
+use tunnel_certify::exec_child::run_exec_child;
+use tunnel_certify::load::{LoadKind, LoadTool};
+use tunnel_certify::run::{CertifyOptions, certify};
 use tunnel_executive::config::Config;
-use tunnel_executive::signals;
+use tunnel_timing::signals;
 
 /// Arguments of `tunnel certify`.
 #[derive(Debug, clap::Args)]
@@ -128,7 +128,7 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
         exe: std::env::current_exe().context("locating the tunnel executable")?,
     };
     let report = certify(&opt)?;
-    print!("{}", crate::certify::markdown::render(&report));
+    print!("{}", tunnel_certify::markdown::render(&report));
     if !report.pass {
         bail!("the certification run FAILED its checks (the report says which)");
     }

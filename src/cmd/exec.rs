@@ -5,8 +5,10 @@ use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use tunnel_executive::config::{Config, Estimator, Release};
-use tunnel_executive::{Executive, signals};
+use tunnel_executive::{Executive, RunSummary};
 use tunnel_ipc::Bus;
+use tunnel_timing::RtReport;
+use tunnel_timing::signals;
 
 /// Arguments of `tunnel exec`.
 #[derive(Debug, clap::Args)]
@@ -87,6 +89,16 @@ pub fn load_config(args: &ExecArgs) -> Result<Config> {
     Ok(cfg)
 }
 
+/// The `--summary` file: the executive's run summary and the real-time setup it obtained,
+/// written here and read back by `tunnel fly` as the same type.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct SummaryFile {
+    /// Counters, percentiles and per-task budgets of the run.
+    pub summary: RunSummary,
+    /// What the real-time setup obtained.
+    pub rt: RtReport,
+}
+
 /// Runs the executive until SIGINT/SIGTERM (or `--frames`).
 pub fn run(args: &ExecArgs) -> Result<()> {
     signals::install_termination_handler();
@@ -118,8 +130,8 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         "executive stopped"
     );
     if let Some(path) = &args.summary {
-        let json = serde_json::json!({ "summary": summary, "rt": rt });
-        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+        let file = SummaryFile { summary, rt };
+        std::fs::write(path, serde_json::to_string_pretty(&file)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())

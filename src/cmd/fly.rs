@@ -2,17 +2,20 @@
 //! executive as two separate processes that talk only through iceoryx2
 //! shared memory, flies the course, stops both and reports.
 
-use crate::bench::child::{Reaped, ScratchDir, unique_prefix};
-use crate::bench::plant_loop::Row;
-use crate::bench::report::FlightReport;
-use crate::cmd::exec::EstimatorArg;
-use crate::cmd::sim::CourseArgs;
+use super::exec::{EstimatorArg, SummaryFile};
+use super::sim::CourseArgs;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
+use tunnel_bench::child::{Reaped, ScratchDir, unique_prefix};
+use tunnel_bench::ended_by::EndedBy;
+use tunnel_bench::flight::{End, Flight};
+use tunnel_bench::report::FlightReport;
+use tunnel_bench::row::Row;
+use tunnel_executive::RunSummary;
 use tunnel_executive::config::{Config, Release};
-use tunnel_executive::signals;
+use tunnel_timing::signals;
 
 /// Arguments of `tunnel fly`.
 #[derive(Debug, clap::Args)]
@@ -107,7 +110,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         bail!("--max-time must be a positive number of seconds");
     }
     let course = args.course.course()?;
-    let flight = crate::bench::flight::Flight::new(&course, args.course.laps)?;
+    let flight = Flight::new(&course, args.course.laps)?;
     let lap_len = flight
         .world
         .axis()
@@ -135,8 +138,8 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     );
     let min_speed = args.speed.unwrap_or(flight.speed_law.1).max(0.5);
     let distance = match flight.end {
-        crate::bench::flight::End::Distance(d) | crate::bench::flight::End::Flown(d) => d,
-        crate::bench::flight::End::Laps(l) => f64::from(l) * lap_len.unwrap_or(100.0),
+        End::Distance(d) | End::Flown(d) => d,
+        End::Laps(l) => f64::from(l) * lap_len.unwrap_or(100.0),
     };
     let max_time = args.max_time.unwrap_or(30.0 + 2.0 * distance / min_speed);
     let mut sim_cmd = Command::new(&exe);
@@ -193,9 +196,9 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         // Why the flight was cut short, and the report's `ended_by` for it.
         Ended::ExecutiveLost(s) => Some((
             format!("the executive exited with {s}"),
-            format!("executive lost ({s})"),
+            EndedBy::ExecutiveLost(s.to_string()),
         )),
-        Ended::Signal => Some(("stopped by a signal".to_string(), "signal".to_string())),
+        Ended::Signal => Some(("stopped by a signal".to_string(), EndedBy::Signal)),
     };
 
     let (mut report, rows) = match (read_record(&record_path), &lost) {
@@ -213,14 +216,8 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         report.completed = false;
         report.ended_by = ended_by.clone();
     }
-    if let Some(counts) = read_overruns(&summary_path) {
-        report.overruns = Some(counts.overruns);
-        report.overruns_by_task = counts.overruns_by_task;
-        report.stalls = counts.stalls;
-        report.overrun_cpu_max_us = counts.overrun_cpu_max_us;
-        report.max_consecutive_overruns = counts.max_consecutive_overruns;
-        report.data_timeouts = counts.data_timeouts;
-        report.max_consecutive_overrun_frames = counts.max_consecutive_overrun_frames;
+    if let Some(summary) = read_summary(&summary_path) {
+        take_budget_counts(&mut report, &summary);
     }
     println!("{}", report.table());
     if let Some(path) = &args.report {
@@ -228,7 +225,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(path) = &args.plot {
-        crate::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
+        tunnel_bench::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
     }
     if let Some((why, _)) = lost {
         bail!(
@@ -279,99 +276,111 @@ fn read_record(path: &Path) -> Result<(FlightReport, Vec<Row>)> {
     Ok((r.report, r.rows))
 }
 
-/// The budget counters of the executive's summary.
-#[derive(Debug, Clone, PartialEq)]
-struct ExecCounts {
-    /// Task executions whose CPU time exceeded their budget.
-    overruns: u64,
-    /// The same by task name, only the tasks that overran.
-    overruns_by_task: std::collections::BTreeMap<String, u64>,
-    /// Task executions over budget in wall time only (`None`: not in the summary).
-    stalls: Option<u64>,
-    /// The longest CPU time of each task that overran, µs.
-    overrun_cpu_max_us: std::collections::BTreeMap<String, f64>,
-    /// The longest run of consecutive overruns of any task (`None`: not in the summary).
-    max_consecutive_overruns: Option<u32>,
-    /// Lock-step waits without a scan (`None`: not in the summary).
-    data_timeouts: Option<u64>,
-    /// The longest run of frames with an overrun (`None`: not in the summary).
-    max_consecutive_overrun_frames: Option<u32>,
+/// The executive's `--summary` file, or `None` if it is missing or unreadable.
+fn read_summary(path: &Path) -> Option<RunSummary> {
+    let text = std::fs::read_to_string(path).ok()?;
+    serde_json::from_str::<SummaryFile>(&text)
+        .ok()
+        .map(|f| f.summary)
 }
 
-/// Total task overruns, the tasks that overran and total stalls, from the
-/// executive's `--summary` JSON (`None` if it is missing or unreadable).
-fn read_overruns(path: &Path) -> Option<ExecCounts> {
-    use std::collections::BTreeMap;
-    let text = std::fs::read_to_string(path).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let as_u32 = |x: &serde_json::Value| x.as_u64().and_then(|k| u32::try_from(k).ok());
-    let (mut overruns_by_task, mut overrun_cpu_max_us) = (BTreeMap::new(), BTreeMap::new());
-    let mut max_consecutive_overruns = None;
-    // One pass over the tasks: the ones that overran, their largest CPU time,
-    // and the longest run of any one task's overruns.
-    for t in v["summary"]["tasks"].as_array().into_iter().flatten() {
-        max_consecutive_overruns =
-            max_consecutive_overruns.max(as_u32(&t["max_consecutive_overruns"]));
-        let (Some(name), Some(n)) = (t["name"].as_str(), t["overruns"].as_u64()) else {
-            continue;
-        };
-        if n == 0 {
-            continue;
-        }
-        overruns_by_task.insert(name.to_string(), n);
-        if let Some(cpu) = t["cpu_max_us"].as_f64() {
-            overrun_cpu_max_us.insert(name.to_string(), cpu);
-        }
-    }
-    Some(ExecCounts {
-        overrun_cpu_max_us,
-        max_consecutive_overruns,
-        data_timeouts: v["summary"]["data_timeouts"].as_u64(),
-        max_consecutive_overrun_frames: as_u32(&v["summary"]["max_consecutive_overrun_frames"]),
-        overruns: v["summary"]["overruns"].as_u64()?,
-        overruns_by_task,
-        stalls: v["summary"]["stalls"].as_u64(),
-    })
+/// Copies the executive's budget counters into the report: total overruns and stalls, the
+/// tasks that overran with their largest CPU time, and the longest runs of overruns.
+fn take_budget_counts(report: &mut FlightReport, s: &RunSummary) {
+    let overran = || s.tasks.iter().filter(|t| t.overruns > 0);
+    report.overruns = Some(s.overruns);
+    report.overruns_by_task = overran()
+        .map(|t| (t.name.to_string(), t.overruns))
+        .collect();
+    report.overrun_cpu_max_us = overran()
+        .map(|t| (t.name.to_string(), t.cpu_max_us))
+        .collect();
+    report.stalls = Some(s.stalls);
+    report.max_consecutive_overruns = s.tasks.iter().map(|t| t.max_consecutive_overruns).max();
+    report.data_timeouts = Some(s.data_timeouts);
+    report.max_consecutive_overrun_frames = Some(s.max_consecutive_overrun_frames);
 }
 
 #[cfg(test)]
 mod tests {
-    use super::read_overruns;
+    use super::*;
+    use std::borrow::Cow;
+    use tunnel_bench::record::FlightRecord;
+    use tunnel_timing::TaskSummary;
+
+    fn task(name: &'static str, overruns: u64, run: u32, cpu_max_us: f64) -> TaskSummary {
+        TaskSummary {
+            name: Cow::Borrowed(name),
+            budget_us: 100,
+            time_us: Default::default(),
+            cpu_max_us,
+            overruns,
+            stalls: 0,
+            max_consecutive_overruns: run,
+            pass: overruns == 0,
+        }
+    }
+
+    fn summary() -> RunSummary {
+        RunSummary {
+            frames: 10,
+            hover_frames: 0,
+            degraded_frames: 0,
+            cycle_slips: 0,
+            deadline_misses: 0,
+            overruns: 3,
+            stalls: 4,
+            transitions: 0,
+            ipc_errors: 0,
+            data_timeouts: 5,
+            max_consecutive_overrun_frames: 3,
+            release_jitter_us: Default::default(),
+            frame_time_us: Default::default(),
+            scan_age_us: Default::default(),
+            processing_latency_us: Default::default(),
+            tasks: vec![
+                task("attitude", 0, 0, 10.0),
+                task("raster", 1, 1, 250.5),
+                task("cnn", 2, 2, 1600.0),
+            ],
+        }
+    }
 
     #[test]
-    fn overruns_are_read_by_task_and_stalls_in_total() {
-        let dir = std::env::temp_dir().join(format!("fly-overruns-{}", std::process::id()));
+    fn the_summary_is_read_back_as_written_and_its_overruns_reported_by_task() {
+        let dir = std::env::temp_dir().join(format!("fly-summary-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("summary.json");
-        let json = r#"{"summary": {"overruns": 3, "stalls": 4, "data_timeouts": 5,
-            "max_consecutive_overrun_frames": 3, "tasks": [
-            {"name": "attitude", "overruns": 0, "stalls": 4},
-            {"name": "raster", "overruns": 1, "stalls": 0, "cpu_max_us": 250.5,
-             "max_consecutive_overruns": 1},
-            {"name": "cnn", "overruns": 2, "stalls": 0, "cpu_max_us": 1600.0,
-             "max_consecutive_overruns": 2}]}}"#;
-        std::fs::write(&path, json).unwrap();
-        let c = read_overruns(&path).unwrap();
-        assert_eq!((c.overruns, c.stalls), (3, Some(4)));
-        assert_eq!(c.max_consecutive_overruns, Some(2));
-        assert_eq!(c.data_timeouts, Some(5));
-        assert_eq!(c.max_consecutive_overrun_frames, Some(3));
+        let rt = tunnel_timing::rt::apply(&tunnel_timing::RtConfig {
+            priority: None,
+            cpu: None,
+            mlockall: false,
+            required: false,
+        })
+        .unwrap();
+        let file = SummaryFile {
+            summary: summary(),
+            rt,
+        };
+        std::fs::write(&path, serde_json::to_string(&file).unwrap()).unwrap();
+        let s = read_summary(&path).unwrap();
+        let rec = FlightRecord::new(Vec::new()).unwrap();
+        let mut r = FlightReport::new("straight", None, "geometric", None, &rec, None);
+        take_budget_counts(&mut r, &s);
+        assert_eq!((r.overruns, r.stalls), (Some(3), Some(4)));
+        assert_eq!(r.max_consecutive_overruns, Some(2));
+        assert_eq!(r.data_timeouts, Some(5));
+        assert_eq!(r.max_consecutive_overrun_frames, Some(3));
         assert_eq!(
-            c.overruns_by_task.into_iter().collect::<Vec<_>>(),
+            r.overruns_by_task.into_iter().collect::<Vec<_>>(),
             [("cnn".to_string(), 2), ("raster".to_string(), 1)]
         );
         assert_eq!(
-            c.overrun_cpu_max_us.into_iter().collect::<Vec<_>>(),
+            r.overrun_cpu_max_us.into_iter().collect::<Vec<_>>(),
             [("cnn".to_string(), 1600.0), ("raster".to_string(), 250.5)]
         );
-        // A summary without stalls still gives its overruns.
-        std::fs::write(&path, r#"{"summary": {"overruns": 0, "tasks": []}}"#).unwrap();
-        let c = read_overruns(&path).unwrap();
-        assert_eq!((c.overruns, c.stalls), (0, None));
-        assert_eq!(c.max_consecutive_overruns, None);
-        assert!(c.overruns_by_task.is_empty());
         std::fs::write(&path, "not json").unwrap();
-        assert!(read_overruns(&path).is_none());
-        assert!(read_overruns(&dir.join("missing.json")).is_none());
+        assert!(read_summary(&path).is_none());
+        assert!(read_summary(&dir.join("missing.json")).is_none());
     }
 }

@@ -15,7 +15,7 @@ use tunnel_sim::scenario::Scenario;
 use tunnel_sim::tunnel::{NodeList, Section, Shape, TunnelSpec, generate};
 use tunnel_sim::world::World;
 
-use crate::plot::{TopView, write_top_view_svg};
+use tunnel_bench::plot::{TopView, write_top_view_svg};
 
 /// Axis shapes of `--shape`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -7,7 +7,6 @@ pub mod exec;
 pub mod fly;
 pub mod r#gen;
 pub mod noise;
-pub mod noise_trace;
 pub mod outputs;
 pub mod sim;
 pub mod train;

@@ -3,11 +3,12 @@
 //! `tunnel_timing::noise`) — under the executive's real-time setup, to qualify a companion
 //! board or a bench VM before flights and certification runs.
 
-use super::noise_trace::{Attribution, IrqTrace, attribute};
 use anyhow::{Context, Result};
-use tunnel_executive::signals;
-use tunnel_timing::noise::{NoiseConfig, NoiseFigures, measure_until};
+use tunnel_timing::noise::{NoiseConfig, measure_until};
+use tunnel_timing::noise_report::NoiseFile;
 use tunnel_timing::rt::RtConfig;
+use tunnel_timing::signals;
+use tunnel_timing::tracefs::{self, Attribution, IrqTrace, attribute};
 
 /// Arguments of `tunnel noise`.
 #[derive(Debug, clap::Args)]
@@ -88,7 +89,7 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
                 tracing::warn!(
                     "the trace buffer lost {lost} events: the earliest interruptions may show \
                      less guest interrupt time than they had (raise {}/buffer_size_kb)",
-                    super::noise_trace::TRACEFS
+                    tracefs::TRACEFS
                 );
             }
             Some(attribute(report.longest.as_slice(), &handlers))
@@ -136,28 +137,6 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
-}
-
-/// The `--report` JSON: the figures and the conditions they were measured under.
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct NoiseFile {
-    /// `--duration`, s.
-    pub duration_s: f64,
-    /// CPUs the probe ran on.
-    pub cpus: Vec<usize>,
-    /// Scheduling policy obtained.
-    pub policy: String,
-    /// Priority obtained.
-    pub priority: i32,
-    /// `uname -r`.
-    pub kernel: String,
-    /// What was measured.
-    #[serde(flatten)]
-    pub figures: NoiseFigures,
-    /// With `--trace-irqs`: the guest interrupt time inside each of the longest charged
-    /// interruptions, most charged first.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub attribution: Option<Vec<Attribution>>,
 }
 
 fn print_attribution(att: &[Attribution]) {

@@ -1,12 +1,12 @@
 //! `tunnel sim`: the simulator plant alone (the bench's second process), or
 //! against an executive started elsewhere on the same prefix.
 
-use crate::bench::flight::{Course, Flight};
-use crate::bench::plant_loop::{PlantOptions, run_plant};
-use crate::bench::report::FlightReport;
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
-use tunnel_executive::signals;
+use tunnel_bench::flight::{Course, Flight};
+use tunnel_bench::plant_loop::{PlantOptions, run_plant};
+use tunnel_bench::report::FlightReport;
+use tunnel_timing::signals;
 
 /// Where to fly: a preset or an imported mesh.
 #[derive(Debug, Clone, clap::Args)]

@@ -148,10 +148,10 @@ pub enum BudgetRecordError {
 /// Per-task summary for reports (µs). In JSON the wall-time percentiles are flattened beside
 /// the counters: `{"name", "budget_us", "count", "p50", ..., "max", "cpu_max_us", "overruns",
 /// "stalls", "max_consecutive_overruns", "pass"}`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TaskSummary {
-    /// Task name.
-    pub name: &'static str,
+    /// Task name (borrowed from the table when summarised, owned when read back).
+    pub name: std::borrow::Cow<'static, str>,
     /// Budget, µs.
     pub budget_us: u32,
     /// Wall-time (response-time) percentiles, µs.
@@ -280,8 +280,8 @@ impl BudgetTable {
         t.cpu_max_ns = t.cpu_max_ns.max(time.cpu_ns);
         t.last = time;
         let budget_ns = t.budget_ns();
-        let overrun = time.cpu_ns > budget_ns;
-        let stall = !overrun && time.wall_ns > budget_ns;
+        let overrun = crate::verdict::overran(time.cpu_ns, budget_ns);
+        let stall = crate::verdict::stalled(time.wall_ns, time.cpu_ns, budget_ns);
         if stall {
             t.stalls = t.stalls.saturating_add(1);
         }
@@ -355,7 +355,7 @@ impl BudgetTable {
     /// Summary of `task` for reports.
     pub fn summary(&self, task: TaskId) -> Option<TaskSummary> {
         self.stats(task).map(|t| TaskSummary {
-            name: t.name,
+            name: std::borrow::Cow::Borrowed(t.name),
             budget_us: t.budget_us,
             time_us: t.histogram.summary(),
             cpu_max_us: t.cpu_max_ns as f64 / NS_PER_US as f64,

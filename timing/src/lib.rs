@@ -2,7 +2,10 @@
 //! periodic release on absolute deadlines, the per-task budget table (execution-time
 //! budgets, with wall-time evidence beside them), allocation-free HdrHistogram recorders with
 //! percentile summaries and `.hlog` interval logs, and the real-time setup of the frame
-//! thread (SCHED_FIFO, affinity, mlockall, timer slack).
+//! thread (SCHED_FIFO, affinity, mlockall, timer slack); the overrun and deadline-miss
+//! verdicts ([`verdict`]); and the process utilities around them: termination signals
+//! ([`signals`]), the platform-noise report ([`noise_report`]) and interrupt tracing
+//! through tracefs ([`tracefs`]).
 //!
 //! Everything a frame calls — [`now_ns`], [`thread_cpu_ns`], [`ExecutionTimer`],
 //! [`PeriodicRelease::wait_next`], [`BudgetTable::start`]/[`BudgetTable::stop`],
@@ -54,9 +57,13 @@ pub mod histogram;
 pub mod hlog;
 pub mod interval;
 pub mod noise;
+pub mod noise_report;
 pub mod release;
 pub mod rt;
+pub mod signals;
 pub mod stopwatch;
+pub mod tracefs;
+pub mod verdict;
 
 pub use budget::{
     BudgetAddError, BudgetRecordError, BudgetTable, MAX_TASKS, TaskId, TaskRecord, TaskStats,

@@ -1,6 +1,8 @@
 //! The flight report: what `tunnel fly` prints and writes as JSON.
 
-use super::plant_loop::{FlightRecord, Row};
+use crate::ended_by::EndedBy;
+use crate::record::FlightRecord;
+use crate::row::Row;
 use serde::Serialize;
 
 /// Max and RMS of a quantity.
@@ -108,7 +110,7 @@ pub struct FlightReport {
     #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub speedup: f64,
     /// Why the flight ended.
-    pub ended_by: String,
+    pub ended_by: EndedBy,
     /// Crash position (m) and time (s), if any.
     pub crash: Option<([f64; 3], f64)>,
     /// Seconds the plant's own command watchdog held position.
@@ -228,7 +230,7 @@ impl FlightReport {
             },
             yaw_estimator: yaw_estimator.to_string(),
             speedup: rec.speedup,
-            ended_by: rec.ended_by.to_string(),
+            ended_by: rec.ended_by.clone(),
             crash: rec.crash,
             plant_held_s: rec.plant_held_s,
             unanswered_scans: rec.unanswered,
@@ -367,7 +369,7 @@ mod tests {
             clearance_m: 1.0,
             progress_m: progress,
             s_m: s,
-            mode: 0,
+            mode: Some(tunnel_ipc::Mode::Nominal),
             plant_hold: false,
             rc_m: 1.0,
             psi_est_rad: 0.1,

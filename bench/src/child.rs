@@ -4,7 +4,7 @@
 use anyhow::{Result, bail};
 use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
-use tunnel_executive::signals::termination_requested;
+use tunnel_timing::signals::termination_requested;
 
 /// A per-run service-name prefix: `"{what}/{pid}/{nanoseconds}"`.
 pub fn unique_prefix(what: &str) -> String {

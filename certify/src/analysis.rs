@@ -15,11 +15,12 @@ use super::exec_child::ExecOutput;
 use super::load::LoadReport;
 use super::report::{
     CertifyReport, Check, Files, FramePhase, IpcCounts, JitterRatios, PlantReport, RtSection,
-    TaskReport,
 };
 use anyhow::{Context, Result};
 use tunnel_executive::FrameRecord;
-use tunnel_timing::{HistogramBounds, LatencyHistogram, NS_PER_US, PercentilesUs};
+use tunnel_timing::{
+    HistogramBounds, LatencyHistogram, NS_PER_US, PercentilesUs, TaskSummary, verdict,
+};
 
 /// The limits a run is judged against (issue 6's goals by default).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -145,6 +146,8 @@ pub struct BudgetCounts {
     pub stalls: u64,
     /// Largest CPU time of one execution, ns.
     pub cpu_max_ns: u64,
+    /// Longest run of consecutive overrunning executions.
+    pub max_consecutive_overruns: u32,
 }
 
 /// Counts the overruns and stalls of task `i` (table order) against
@@ -152,16 +155,21 @@ pub struct BudgetCounts {
 /// wall time (counted as an overrun when over budget, never as a stall).
 pub fn budget_counts(records: &[FrameRecord], i: usize, budget_ns: u64) -> BudgetCounts {
     let mut c = BudgetCounts::default();
+    let mut run = 0u32;
     for f in records {
         let Some(wall) = f.task_ns.get(i).copied().flatten() else {
             continue;
         };
         let cpu = f.task_cpu_ns.get(i).copied().flatten();
         c.cpu_max_ns = c.cpu_max_ns.max(cpu.unwrap_or(0));
-        if cpu.unwrap_or(wall) > budget_ns {
+        let cpu_or_wall = cpu.unwrap_or(wall);
+        if verdict::overran(cpu_or_wall, budget_ns) {
             c.overruns += 1;
-        } else if wall > budget_ns {
-            c.stalls += 1;
+            run = run.saturating_add(1);
+            c.max_consecutive_overruns = c.max_consecutive_overruns.max(run);
+        } else {
+            run = 0;
+            c.stalls += u64::from(verdict::stalled(wall, cpu_or_wall, budget_ns));
         }
     }
     c
@@ -230,7 +238,7 @@ pub fn analyse(
     };
     let deadline_misses = recs
         .iter()
-        .filter(|f| f.actual_ns + f.frame_time_ns > f.scheduled_ns + period)
+        .filter(|f| verdict::deadline_missed(f.scheduled_ns, period, f.actual_ns + f.frame_time_ns))
         .count() as u64;
     let cycle_slips: u64 = recs.iter().map(|f| f.missed).sum();
     let frame_budget_ns = u64::from(ctx.frame_budget_us) * NS_PER_US;
@@ -246,13 +254,14 @@ pub fn analyse(
             .find(|s| s.name == format!("task_{name}"))
             .with_context(|| format!("no series for task {name}"))?;
         let c = budget_counts(recs, i, u64::from(budget_us) * NS_PER_US);
-        tasks.push(TaskReport {
-            name: name.clone(),
+        tasks.push(TaskSummary {
+            name: name.clone().into(),
             budget_us,
             time_us: s.percentiles()?,
             cpu_max_us: c.cpu_max_ns as f64 / NS_PER_US as f64,
             overruns: c.overruns,
             stalls: c.stalls,
+            max_consecutive_overruns: c.max_consecutive_overruns,
             pass: c.overruns == 0,
         });
     }
@@ -346,7 +355,7 @@ pub fn analyse(
         processing_latency_us,
         ipc_latency_us: get("ipc_latency")?,
         tasks,
-        rt: RtSection::from_rt_json(&exec.rt).context("reading the executive's RT report")?,
+        rt: RtSection::from_rt(&exec.rt),
         cyclictest: ctx.cyclictest,
         cyclictest_note: ctx.cyclictest_note,
         platform_noise: ctx.platform_noise,
@@ -401,7 +410,8 @@ mod tests {
             BudgetCounts {
                 overruns: 2,
                 stalls: 1,
-                cpu_max_ns: 600_000
+                cpu_max_ns: 600_000,
+                max_consecutive_overruns: 2,
             }
         );
         // Another task index has no executions at all.

@@ -24,9 +24,26 @@ fn row(out: &mut String, name: &str, p: &PercentilesUs) {
     );
 }
 
-/// Renders the report as Markdown.
+/// Renders the report as Markdown, one section after the other.
 pub fn render(r: &CertifyReport) -> String {
     let mut o = String::new();
+    for section in [
+        verdict,
+        conditions,
+        circumstances,
+        distributions,
+        tasks,
+        os_floor,
+        platform_noise,
+        evidence_files,
+    ] {
+        section(&mut o, r);
+    }
+    o
+}
+
+/// The title, the run in one line and every check.
+fn verdict(o: &mut String, r: &CertifyReport) {
     let verdict = if r.pass { "PASS" } else { "FAIL" };
     let _ = writeln!(o, "# Jitter and latency certification: {verdict}\n");
     let _ = writeln!(
@@ -51,7 +68,10 @@ pub fn render(r: &CertifyReport) -> String {
         "\nDeadline misses {}, cycle slips {}, budget overruns {} (of which frames over the {} µs frame budget: {}); task stalls {} (wall time over budget, CPU time within: not a failure).\n",
         r.deadline_misses, r.cycle_slips, r.overruns, r.frame_budget_us, r.frame_overruns, r.stalls
     );
+}
 
+/// The kernel and the real-time setup obtained, with what could not be applied.
+fn conditions(o: &mut String, r: &CertifyReport) {
     let rt = &r.rt;
     let _ = writeln!(o, "## Conditions\n");
     let _ = writeln!(
@@ -91,6 +111,10 @@ pub fn render(r: &CertifyReport) -> String {
             let _ = writeln!(o, "- **could not apply {}**: {}", n.step, n.reason);
         }
     }
+}
+
+/// The background load, the frame phase against the scans and the plant.
+fn circumstances(o: &mut String, r: &CertifyReport) {
     let l = &r.load;
     let _ = writeln!(
         o,
@@ -124,23 +148,29 @@ pub fn render(r: &CertifyReport) -> String {
             "ran throughout".into()
         }
     );
+}
 
+/// The measured distributions and the consumer's IPC counts.
+fn distributions(o: &mut String, r: &CertifyReport) {
     let _ = writeln!(o, "\n## Distributions (µs)\n");
     let _ = writeln!(
         o,
         "| quantity | n | mean | p50 | p99 | p99.9 | p99.99 | max |\n|---|---:|---:|---:|---:|---:|---:|---:|"
     );
-    row(&mut o, "release jitter", &r.release_jitter_us);
-    row(&mut o, "frame time", &r.frame_time_us);
-    row(&mut o, "scan age at use", &r.scan_age_us);
-    row(&mut o, "processing latency", &r.processing_latency_us);
-    row(&mut o, "IPC latency", &r.ipc_latency_us);
+    row(o, "release jitter", &r.release_jitter_us);
+    row(o, "frame time", &r.frame_time_us);
+    row(o, "scan age at use", &r.scan_age_us);
+    row(o, "processing latency", &r.processing_latency_us);
+    row(o, "IPC latency", &r.ipc_latency_us);
     let _ = writeln!(
         o,
         "\nIPC: {} commands timed, {} missed (a newer one was already on the board), {} spurious wake-ups.",
         r.ipc.timed, r.ipc.missed, r.ipc.spurious_wakeups
     );
+}
 
+/// The tasks against their budgets.
+fn tasks(o: &mut String, r: &CertifyReport) {
     let _ = writeln!(o, "\n## Tasks (µs)\n");
     let _ = writeln!(
         o,
@@ -169,7 +199,10 @@ pub fn render(r: &CertifyReport) -> String {
             if t.pass { "pass" } else { "**FAIL**" }
         );
     }
+}
 
+/// cyclictest under the same conditions, and our jitter against it.
+fn os_floor(o: &mut String, r: &CertifyReport) {
     let _ = writeln!(o, "\n## OS floor (cyclictest)\n");
     match (&r.cyclictest, &r.jitter_vs_cyclictest) {
         (Some(c), Some(q)) => {
@@ -192,6 +225,10 @@ pub fn render(r: &CertifyReport) -> String {
             );
         }
     }
+}
+
+/// The platform noise measured under the same load.
+fn platform_noise(o: &mut String, r: &CertifyReport) {
     let _ = writeln!(o, "\n## Platform noise (`tunnel noise`)\n");
     match &r.platform_noise {
         Some(n) => {
@@ -225,6 +262,10 @@ pub fn render(r: &CertifyReport) -> String {
             );
         }
     }
+}
+
+/// The plot and interval logs written.
+fn evidence_files(o: &mut String, r: &CertifyReport) {
     if !r.files.hlog.is_empty() || r.files.plot.is_some() {
         let _ = writeln!(o, "\n## Evidence files\n");
         if let Some(p) = &r.files.plot {
@@ -234,5 +275,4 @@ pub fn render(r: &CertifyReport) -> String {
             let _ = writeln!(o, "- interval log: `{h}`");
         }
     }
-    o
 }

@@ -5,7 +5,7 @@
 use super::cyclictest::CyclictestReport;
 use super::load::LoadReport;
 use serde::{Deserialize, Serialize};
-use tunnel_timing::{PercentilesUs, RtReport, StepStatus};
+use tunnel_timing::{PercentilesUs, RtReport, StepStatus, TaskSummary};
 
 /// A real-time step that could not be applied.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -36,11 +36,10 @@ impl core::ops::Deref for RtSection {
 }
 
 impl RtSection {
-    /// Reads an `RtReport`'s JSON and lists the steps that failed.
-    pub fn from_rt_json(v: &serde_json::Value) -> Result<Self, serde_json::Error> {
-        let mut s: RtSection = serde_json::from_value(v.clone())?;
-        let r = &s.setup;
-        s.not_applied = [
+    /// The executive's `RtReport` with the list of the steps that failed.
+    pub fn from_rt(setup: &RtReport) -> Self {
+        let r = setup;
+        let not_applied = [
             ("scheduling", &r.scheduling),
             ("affinity", &r.affinity),
             ("memory_lock", &r.memory_lock),
@@ -55,29 +54,11 @@ impl RtSection {
             _ => None,
         })
         .collect();
-        Ok(s)
+        Self {
+            setup: setup.clone(),
+            not_applied,
+        }
     }
-}
-
-/// One task of the frame's table.
-#[derive(Debug, Clone, Serialize)]
-pub struct TaskReport {
-    /// Task name.
-    pub name: String,
-    /// Budget, µs.
-    pub budget_us: u32,
-    /// Wall-time (response-time) percentiles, µs (flattened: `p50`, `p99`, ...).
-    #[serde(flatten)]
-    pub time_us: PercentilesUs,
-    /// Largest CPU time (execution time) of one execution, µs.
-    pub cpu_max_us: f64,
-    /// Executions whose CPU time exceeded the budget.
-    pub overruns: u64,
-    /// Executions whose wall time exceeded the budget while their CPU time
-    /// stayed within it (the platform kept the task from running; not a failure).
-    pub stalls: u64,
-    /// No execution's CPU time exceeded the budget.
-    pub pass: bool,
 }
 
 /// Our release jitter relative to cyclictest's wake-up latency.
@@ -201,7 +182,7 @@ pub struct CertifyReport {
     /// Command sent → received by the consumer, µs.
     pub ipc_latency_us: PercentilesUs,
     /// Per task: wall-time percentiles, largest CPU time, budget, overruns, stalls, pass.
-    pub tasks: Vec<TaskReport>,
+    pub tasks: Vec<TaskSummary>,
     /// What the real-time setup obtained.
     pub rt: RtSection,
     /// cyclictest under the same conditions, or null when not installed / not run.
@@ -228,7 +209,7 @@ pub struct CertifyReport {
     /// Frames with a fresh scan.
     pub fresh_scan_frames: u64,
     /// The executive's own summary (its histograms and counters).
-    pub executive_summary: serde_json::Value,
+    pub executive_summary: tunnel_executive::RunSummary,
     /// Every criterion behind `pass`.
     pub checks: Vec<Check>,
     /// All checks passed.

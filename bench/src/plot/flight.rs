@@ -3,9 +3,9 @@
 //! rough-tunnel figure does), and the heading error against time below.
 
 use super::top_view::{PathPoint, TopView, draw_speed_path, draw_tunnel};
-use crate::bench::flight::Flight;
-use crate::bench::plant_loop::Row;
-use crate::bench::report::FlightReport;
+use crate::flight::Flight;
+use crate::report::FlightReport;
+use crate::row::Row;
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use std::path::Path;

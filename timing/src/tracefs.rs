@@ -1,4 +1,4 @@
-//! `tunnel noise --trace-irqs`: which of the probe's charged interruptions the guest kernel
+//! Interrupt tracing through tracefs (`tunnel noise --trace-irqs`): which of the probe's charged interruptions the guest kernel
 //! itself spent handling interrupts. The kernel's interrupt tracepoints (device IRQs,
 //! softirqs and the x86 system vectors: local timer, IPIs) are recorded on the probed CPU
 //! through tracefs with the `mono` trace clock, the clock the probe stamps with, and the
@@ -6,9 +6,8 @@
 //! handler covers was spent outside the guest kernel's sight (a hypervisor exit on the vCPU's
 //! own time, or a host-side stall that was not reported as steal).
 
-use anyhow::{Context, Result, bail};
+use crate::noise::Interruption;
 use std::path::{Path, PathBuf};
-use tunnel_timing::noise::Interruption;
 
 /// Where tracefs is mounted.
 pub const TRACEFS: &str = "/sys/kernel/tracing";
@@ -39,6 +38,32 @@ pub struct Attribution {
     pub handlers: Vec<String>,
 }
 
+/// Why tracing could not start or finish.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceError {
+    /// tracefs is not mounted where it is expected.
+    #[error("--trace-irqs needs tracefs at {TRACEFS} (as root: mount -t tracefs nodev {TRACEFS})")]
+    NotMounted,
+    /// A tracefs control file could not be written.
+    #[error("writing {value:?} to {path}")]
+    Write {
+        /// The value written.
+        value: String,
+        /// The file.
+        path: String,
+        /// What went wrong.
+        source: std::io::Error,
+    },
+    /// A tracefs file could not be read.
+    #[error("reading {path}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        source: std::io::Error,
+    },
+}
+
 /// Interrupt tracing on one CPU, restored to its previous state on [`IrqTrace::finish`] or drop.
 pub struct IrqTrace {
     root: PathBuf,
@@ -48,24 +73,29 @@ pub struct IrqTrace {
     finished: bool,
 }
 
-fn write(root: &Path, file: &str, value: &str) -> Result<()> {
+fn write(root: &Path, file: &str, value: &str) -> Result<(), TraceError> {
     let p = root.join(file);
-    std::fs::write(&p, value).with_context(|| format!("writing {value:?} to {}", p.display()))
+    std::fs::write(&p, value).map_err(|source| TraceError::Write {
+        value: value.to_string(),
+        path: p.display().to_string(),
+        source,
+    })
 }
 
-fn read(root: &Path, file: &str) -> Result<String> {
+fn read(root: &Path, file: &str) -> Result<String, TraceError> {
     let p = root.join(file);
-    std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))
+    std::fs::read_to_string(&p).map_err(|source| TraceError::Read {
+        path: p.display().to_string(),
+        source,
+    })
 }
 
 impl IrqTrace {
     /// Starts recording interrupt events on `cpu` with the `mono` clock.
-    pub fn start(cpu: usize) -> Result<IrqTrace> {
+    pub fn start(cpu: usize) -> Result<IrqTrace, TraceError> {
         let root = PathBuf::from(TRACEFS);
         if !root.join("trace_clock").exists() {
-            bail!(
-                "--trace-irqs needs tracefs at {TRACEFS} (as root: mount -t tracefs nodev {TRACEFS})"
-            );
+            return Err(TraceError::NotMounted);
         }
         let clocks = read(&root, "trace_clock")?;
         let saved_clock = clocks
@@ -94,7 +124,7 @@ impl IrqTrace {
     /// Stops recording, restores the previous state and returns the handlers seen on the CPU
     /// and how many events the trace buffer lost (overwritten when it filled up: the handlers
     /// of the earliest interruptions are then missing).
-    pub fn finish(mut self) -> Result<(Vec<Handler>, u64)> {
+    pub fn finish(mut self) -> Result<(Vec<Handler>, u64), TraceError> {
         write(&self.root, "tracing_on", "0")?;
         let dir = format!("per_cpu/cpu{}", self.cpu);
         let text = read(&self.root, &format!("{dir}/trace"))?;
@@ -103,7 +133,7 @@ impl IrqTrace {
         Ok((parse(&text), lost))
     }
 
-    fn restore(&mut self) -> Result<()> {
+    fn restore(&mut self) -> Result<(), TraceError> {
         self.finished = true;
         write(&self.root, "tracing_on", "0")?;
         for e in EVENTS {
@@ -230,7 +260,7 @@ pub fn attribute(interruptions: &[Interruption], handlers: &[Handler]) -> Vec<At
 #[cfg(test)]
 mod tests {
     use super::{Handler, attribute, lost_events, parse};
-    use tunnel_timing::noise::Interruption;
+    use crate::noise::Interruption;
 
     const TRACE: &str = "\
 # tracer: nop

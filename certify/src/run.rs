@@ -4,21 +4,21 @@
 
 use super::analysis::{self, Criteria, RunContext};
 use super::consumer::Consumer;
-use super::cyclictest::CyclictestPlan;
+use super::cyclictest::{CyclictestPlan, CyclictestReport};
 use super::exec_child::ExecOutput;
 use super::hlog_out;
 use super::load::{self, LoadKind, LoadTool, RunningLoad};
 use super::markdown;
 use super::plot::{self, Curve};
 use super::report::{CertifyReport, PlantReport};
-use crate::bench::child::{Reaped, ScratchDir};
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+use tunnel_bench::child::{Reaped, ScratchDir};
 use tunnel_executive::config::{Config, Estimator, Release};
-use tunnel_executive::signals::termination_requested;
 use tunnel_timing::StepStatus;
+use tunnel_timing::signals::termination_requested;
 
 /// What to run and where to write it.
 #[derive(Debug, Clone)]
@@ -73,24 +73,7 @@ fn policy_of(pid: u32) -> (String, i32) {
 
 /// Runs the certification and writes the files asked for.
 pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
-    if opt.duration_s == 0 {
-        bail!("--duration must be at least 1 s");
-    }
-    let mut cfg = opt.config.clone();
-    let e = &cfg.estimator;
-    let uses_cnn =
-        e.primary == Estimator::Cnn || (e.primary == Estimator::Geometric && e.cross_check);
-    if uses_cnn && !e.weights.is_file() {
-        bail!(
-            "the CNN weights {} are missing: train them (`tunnel train`) or certify with --estimator geometric",
-            cfg.estimator.weights.display()
-        );
-    }
-    let prefix = crate::bench::child::unique_prefix("certify");
-    cfg.ipc.prefix = prefix.clone();
-    cfg.frame.release = Release::Time;
-    cfg.validate()?;
-    let frames = (opt.duration_s as f64 * cfg.frame.rate_hz).round() as u64;
+    let (cfg, prefix, frames) = prepare_config(opt)?;
     let scratch = ScratchDir::create(&prefix.replace('/', "-"))?;
     let dir = scratch.path();
     let cfg_path = dir.join("exec.toml");
@@ -104,74 +87,11 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     let load = RunningLoad::start(opt.load, opt.load_tool, &cpus, bound, dir)?;
 
     let consumer = Consumer::spawn(&prefix, frames as usize + 64, cfg.rt.priority)?;
-    let mut sim_cmd = Command::new(&opt.exe);
-    sim_cmd
-        .args([
-            "sim",
-            "--scenario",
-            &opt.scenario,
-            "--prefix",
-            &prefix,
-            "--realtime",
-            "--laps",
-            "100000",
-        ])
-        .arg("--max-time")
-        .arg((3 * opt.duration_s + 120).to_string())
-        .stdout(Stdio::null());
-    if let Some(p) = cfg.rt.priority {
-        // The plant plays the sensors: real-time below the executive, so the
-        // background load does not starve the scans. Best effort (read back below).
-        let prio = libc::c_int::from(p.saturating_sub(PLANT_PRIORITY_BELOW).max(1));
-        // SAFETY: sched_setscheduler is async-signal-safe; `param` lives on the stack.
-        unsafe {
-            std::os::unix::process::CommandExt::pre_exec(&mut sim_cmd, move || {
-                let param = libc::sched_param {
-                    sched_priority: prio,
-                };
-                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
-                Ok(())
-            });
-        }
-    }
-    let mut sim = Reaped::new(sim_cmd.spawn().context("starting the plant process")?);
+    let mut sim = spawn_plant(opt, &cfg, &prefix)?;
     let (plant_policy, plant_priority) = sim.id().map_or((String::new(), 0), policy_of);
     std::thread::sleep(Duration::from_millis(300));
-    let mut exec_cmd = Command::new(&opt.exe);
-    exec_cmd
-        .arg("certify")
-        .arg("--exec-child")
-        .arg(&exec_out)
-        .arg("--config")
-        .arg(&cfg_path)
-        .arg("--frames")
-        .arg(frames.to_string())
-        .stdout(Stdio::null());
-    if opt.drop_privileges {
-        exec_cmd.arg("--drop-privileges");
-    }
-    let mut exec = Reaped::new(exec_cmd.spawn().context("starting the executive process")?);
-
-    let limit = Duration::from_secs(2 * opt.duration_s + 60);
-    let start = Instant::now();
-    let mut plant_status: Option<ExitStatus> = None;
-    let exec_status = loop {
-        if termination_requested() {
-            // The load, the plant, the executive and the consumer stop as they drop.
-            bail!("stopped by a signal; the run's processes and load were stopped");
-        }
-        if let Some(s) = exec.try_wait()? {
-            break s;
-        }
-        if plant_status.is_none() {
-            plant_status = sim.try_wait()?;
-        }
-        if start.elapsed() > limit {
-            let _ = exec.terminate(Duration::from_secs(5));
-            bail!("the executive did not finish {frames} frames within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let mut exec = spawn_executive(opt, &exec_out, &cfg_path, frames)?;
+    let (exec_status, plant_status) = await_executive(opt, frames, &mut exec, &mut sim)?;
     let consumer_out = consumer.stop()?;
     let ended_early = plant_status.is_some();
     let plant_status = match plant_status {
@@ -183,38 +103,11 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     if !exec_status.success() {
         bail!("the executive process exited with {exec_status}");
     }
-    let exec_output: ExecOutput = serde_json::from_slice(
-        &std::fs::read(&exec_out).with_context(|| format!("reading {}", exec_out.display()))?,
-    )
-    .context("parsing the executive's output")?;
-    let rt = super::report::RtSection::from_rt_json(&exec_output.rt)?;
+    let exec_output = read_exec_output(&exec_out)?;
+    let rt = super::report::RtSection::from_rt(&exec_output.rt);
 
     // The OS floor under the same conditions (the load is still running).
-    let (cyclictest, cyclictest_note) = if !opt.cyclictest {
-        (None, Some("disabled (--no-cyclictest)".to_string()))
-    } else if let Some(program) = load::on_path("cyclictest") {
-        let plan = CyclictestPlan {
-            program,
-            fifo_priority: (rt.policy == "SCHED_FIFO").then_some(rt.priority),
-            cpu: match (&rt.affinity, rt.cpus.as_slice()) {
-                (StepStatus::Applied, [c]) => Some(*c),
-                _ => None,
-            },
-            mlockall: rt.mlockall,
-            interval_us: (exec_output.period_ns + 500) / 1000,
-            duration_s: opt.duration_s,
-        };
-        match plan.run(dir) {
-            Ok(r) => (Some(r), None),
-            Err(_) if termination_requested() => bail!("stopped by a signal during cyclictest"),
-            Err(e) => (None, Some(format!("cyclictest failed: {e:#}"))),
-        }
-    } else {
-        (
-            None,
-            Some("cyclictest is not installed (apt-get install rt-tests)".to_string()),
-        )
-    };
+    let (cyclictest, cyclictest_note) = os_floor(opt, &rt, exec_output.period_ns, dir)?;
     // The platform's noise under the same conditions, for the record.
     let noise_s = opt.duration_s.clamp(1, 10);
     let (platform_noise, platform_noise_note) = match platform_noise(&opt.exe, &rt, noise_s, dir) {
@@ -243,16 +136,179 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
             policy: plant_policy,
             priority: plant_priority,
         },
-        estimator: match (cfg.estimator.primary, cfg.estimator.cross_check) {
-            (Estimator::Cnn, true) => "cnn (geometric cross-check)".to_string(),
-            (Estimator::Geometric, true) => "geometric (cnn cross-check)".to_string(),
-            (p, _) => p.name().to_string(),
-        },
+        estimator: estimator_name(&cfg),
         criteria: opt.criteria,
     };
     let mut report = analysis::analyse(&exec_output, &consumer_out, &series, ctx)?;
     write_files(opt, &mut report, &series, &exec_output)?;
     Ok(report)
+}
+
+/// The executive's configuration for the run (its own prefix, time-triggered), the prefix
+/// and the number of frames; refuses a run whose CNN weights are missing.
+fn prepare_config(opt: &CertifyOptions) -> Result<(Config, String, u64)> {
+    if opt.duration_s == 0 {
+        bail!("--duration must be at least 1 s");
+    }
+    let mut cfg = opt.config.clone();
+    let e = &cfg.estimator;
+    let uses_cnn =
+        e.primary == Estimator::Cnn || (e.primary == Estimator::Geometric && e.cross_check);
+    if uses_cnn && !e.weights.is_file() {
+        bail!(
+            "the CNN weights {} are missing: train them (`tunnel train`) or certify with --estimator geometric",
+            cfg.estimator.weights.display()
+        );
+    }
+    let prefix = tunnel_bench::child::unique_prefix("certify");
+    cfg.ipc.prefix = prefix.clone();
+    cfg.frame.release = Release::Time;
+    cfg.validate()?;
+    let frames = (opt.duration_s as f64 * cfg.frame.rate_hz).round() as u64;
+    Ok((cfg, prefix, frames))
+}
+
+/// Starts the plant (`tunnel sim --realtime`), SCHED_FIFO below the executive when the
+/// executive has a priority.
+fn spawn_plant(opt: &CertifyOptions, cfg: &Config, prefix: &str) -> Result<Reaped> {
+    let mut sim_cmd = Command::new(&opt.exe);
+    sim_cmd
+        .args([
+            "sim",
+            "--scenario",
+            &opt.scenario,
+            "--prefix",
+            prefix,
+            "--realtime",
+            "--laps",
+            "100000",
+        ])
+        .arg("--max-time")
+        .arg((3 * opt.duration_s + 120).to_string())
+        .stdout(Stdio::null());
+    if let Some(p) = cfg.rt.priority {
+        // The plant plays the sensors: real-time below the executive, so the
+        // background load does not starve the scans. Best effort (read back below).
+        let prio = libc::c_int::from(p.saturating_sub(PLANT_PRIORITY_BELOW).max(1));
+        // SAFETY: sched_setscheduler is async-signal-safe; `param` lives on the stack.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut sim_cmd, move || {
+                let param = libc::sched_param {
+                    sched_priority: prio,
+                };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+                Ok(())
+            });
+        }
+    }
+    Ok(Reaped::new(
+        sim_cmd.spawn().context("starting the plant process")?,
+    ))
+}
+
+/// Starts the executive's process (`tunnel certify --exec-child`) for `frames` frames.
+fn spawn_executive(
+    opt: &CertifyOptions,
+    exec_out: &Path,
+    cfg_path: &Path,
+    frames: u64,
+) -> Result<Reaped> {
+    let mut exec_cmd = Command::new(&opt.exe);
+    exec_cmd
+        .arg("certify")
+        .arg("--exec-child")
+        .arg(exec_out)
+        .arg("--config")
+        .arg(cfg_path)
+        .arg("--frames")
+        .arg(frames.to_string())
+        .stdout(Stdio::null());
+    if opt.drop_privileges {
+        exec_cmd.arg("--drop-privileges");
+    }
+    Ok(Reaped::new(
+        exec_cmd.spawn().context("starting the executive process")?,
+    ))
+}
+
+/// Waits for the executive to finish its frames, watching the plant; the executive's exit
+/// status and the plant's, if it ended first.
+fn await_executive(
+    opt: &CertifyOptions,
+    frames: u64,
+    exec: &mut Reaped,
+    sim: &mut Reaped,
+) -> Result<(ExitStatus, Option<ExitStatus>)> {
+    let limit = Duration::from_secs(2 * opt.duration_s + 60);
+    let start = Instant::now();
+    let mut plant_status: Option<ExitStatus> = None;
+    loop {
+        if termination_requested() {
+            // The load, the plant, the executive and the consumer stop as they drop.
+            bail!("stopped by a signal; the run's processes and load were stopped");
+        }
+        if let Some(s) = exec.try_wait()? {
+            return Ok((s, plant_status));
+        }
+        if plant_status.is_none() {
+            plant_status = sim.try_wait()?;
+        }
+        if start.elapsed() > limit {
+            let _ = exec.terminate(Duration::from_secs(5));
+            bail!("the executive did not finish {frames} frames within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Reads what the executive's process handed back.
+fn read_exec_output(path: &Path) -> Result<ExecOutput> {
+    serde_json::from_slice(
+        &std::fs::read(path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .context("parsing the executive's output")
+}
+
+/// cyclictest under the executive's priority, CPU, memory lock and period, when asked and
+/// installed; otherwise why not.
+fn os_floor(
+    opt: &CertifyOptions,
+    rt: &super::report::RtSection,
+    period_ns: u64,
+    dir: &Path,
+) -> Result<(Option<CyclictestReport>, Option<String>)> {
+    if !opt.cyclictest {
+        return Ok((None, Some("disabled (--no-cyclictest)".to_string())));
+    }
+    let Some(program) = load::on_path("cyclictest") else {
+        let why = "cyclictest is not installed (apt-get install rt-tests)";
+        return Ok((None, Some(why.to_string())));
+    };
+    let plan = CyclictestPlan {
+        program,
+        fifo_priority: (rt.policy == "SCHED_FIFO").then_some(rt.priority),
+        cpu: match (&rt.affinity, rt.cpus.as_slice()) {
+            (StepStatus::Applied, [c]) => Some(*c),
+            _ => None,
+        },
+        mlockall: rt.mlockall,
+        interval_us: (period_ns + 500) / 1000,
+        duration_s: opt.duration_s,
+    };
+    match plan.run(dir) {
+        Ok(r) => Ok((Some(r), None)),
+        Err(_) if termination_requested() => bail!("stopped by a signal during cyclictest"),
+        Err(e) => Ok((None, Some(format!("cyclictest failed: {e:#}")))),
+    }
+}
+
+/// The ψd estimator flown, as the report names it.
+fn estimator_name(cfg: &Config) -> String {
+    match (cfg.estimator.primary, cfg.estimator.cross_check) {
+        (Estimator::Cnn, true) => "cnn (geometric cross-check)".to_string(),
+        (Estimator::Geometric, true) => "geometric (cnn cross-check)".to_string(),
+        (p, _) => p.name().to_string(),
+    }
 }
 
 fn write_files(
@@ -275,45 +331,7 @@ fn write_files(
         }
     }
     if let Some(path) = &opt.plot {
-        let wanted = [
-            "release_jitter",
-            "frame_time",
-            "scan_age",
-            "processing_latency",
-            "ipc_latency",
-        ];
-        let hists: Vec<(String, tunnel_timing::LatencyHistogram)> = series
-            .iter()
-            .filter(|s| wanted.contains(&s.name.as_str()))
-            .map(|s| Ok((s.label.clone(), s.histogram()?)))
-            .collect::<Result<_>>()?;
-        let ct = report
-            .cyclictest
-            .as_ref()
-            .map(hlog_out::cyclictest_histogram)
-            .transpose()?;
-        let mut curves: Vec<Curve<'_>> = hists
-            .iter()
-            .map(|(label, h)| Curve {
-                label: label.clone(),
-                histogram: h,
-            })
-            .collect();
-        if let Some(h) = &ct {
-            curves.push(Curve {
-                label: "cyclictest wake-up latency (same priority, interval, load)".into(),
-                histogram: h,
-            });
-        }
-        let title = format!(
-            "tunnel certify: {} frames, load {:?}, {} prio {} — {}",
-            report.frames,
-            report.load.kind,
-            report.rt.policy,
-            report.rt.priority,
-            if report.pass { "PASS" } else { "FAIL" }
-        );
-        plot::write_percentile_svg(path, &title, &curves)?;
+        write_plot(path, report, series)?;
         report.files.plot = Some(path.display().to_string());
     }
     report.files.report = opt.report.as_ref().map(|p| p.display().to_string());
@@ -324,6 +342,50 @@ fn write_files(
     if let Some(path) = &opt.markdown {
         write(path, markdown::render(report).as_bytes())?;
     }
+    Ok(())
+}
+
+/// The percentile plot of the run's series and cyclictest's, titled with the verdict.
+fn write_plot(path: &Path, report: &CertifyReport, series: &[analysis::Series]) -> Result<()> {
+    let wanted = [
+        "release_jitter",
+        "frame_time",
+        "scan_age",
+        "processing_latency",
+        "ipc_latency",
+    ];
+    let hists: Vec<(String, tunnel_timing::LatencyHistogram)> = series
+        .iter()
+        .filter(|s| wanted.contains(&s.name.as_str()))
+        .map(|s| Ok((s.label.clone(), s.histogram()?)))
+        .collect::<Result<_>>()?;
+    let ct = report
+        .cyclictest
+        .as_ref()
+        .map(hlog_out::cyclictest_histogram)
+        .transpose()?;
+    let mut curves: Vec<Curve<'_>> = hists
+        .iter()
+        .map(|(label, h)| Curve {
+            label: label.clone(),
+            histogram: h,
+        })
+        .collect();
+    if let Some(h) = &ct {
+        curves.push(Curve {
+            label: "cyclictest wake-up latency (same priority, interval, load)".into(),
+            histogram: h,
+        });
+    }
+    let title = format!(
+        "tunnel certify: {} frames, load {:?}, {} prio {} — {}",
+        report.frames,
+        report.load.kind,
+        report.rt.policy,
+        report.rt.priority,
+        if report.pass { "PASS" } else { "FAIL" }
+    );
+    plot::write_percentile_svg(path, &title, &curves)?;
     Ok(())
 }
 
@@ -358,7 +420,7 @@ fn platform_noise(
     if !status.success() {
         bail!("tunnel noise exited with {status}");
     }
-    let file: crate::cmd::noise::NoiseFile = serde_json::from_slice(
+    let file: tunnel_timing::noise_report::NoiseFile = serde_json::from_slice(
         &std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?,
     )
     .context("parsing the noise report")?;

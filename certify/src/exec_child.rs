@@ -8,16 +8,18 @@ use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::*;
 use std::path::Path;
 use tunnel_executive::config::Config;
-use tunnel_executive::{Executive, FrameRecord, signals};
+use tunnel_executive::{Executive, FrameRecord, RunSummary};
 use tunnel_ipc::Bus;
+use tunnel_timing::RtReport;
+use tunnel_timing::signals;
 
 /// What the executive's process hands back to the certification run.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ExecOutput {
-    /// The executive's own run summary (`RunSummary` as JSON).
-    pub summary: serde_json::Value,
-    /// The real-time setup obtained (`RtReport` as JSON).
-    pub rt: serde_json::Value,
+    /// The executive's own run summary.
+    pub summary: RunSummary,
+    /// The real-time setup obtained.
+    pub rt: RtReport,
     /// Task names of the budget table, in table order (index of `task_ns`).
     pub task_names: Vec<String>,
     /// Budget of each task, µs, in table order.
@@ -106,8 +108,8 @@ pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: b
     }
     let summary = exec.run(Some(frames))?;
     let output = ExecOutput {
-        summary: serde_json::to_value(&summary)?,
-        rt: serde_json::to_value(&rt)?,
+        summary,
+        rt,
         task_names,
         task_budgets_us,
         records: exec.frame_records().to_vec(),

@@ -10,10 +10,10 @@
 //! JSON output (`--json`) gives min/avg/max and the latency histogram (1 µs
 //! bins, `-h`).
 
-use crate::bench::child::Reaped;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use tunnel_bench::child::Reaped;
 
 /// Largest latency kept in cyclictest's histogram, µs (larger ones are overflows).
 pub const HISTOGRAM_MAX_US: u64 = 100_000;

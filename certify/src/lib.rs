@@ -1,4 +1,5 @@
-//! Jitter and latency certification runs (`tunnel certify`).
+//! Jitter and latency certification runs (`tunnel certify`), as a library the command line
+//! calls.
 //!
 //! A run starts the simulator plant (`tunnel sim --realtime`, scans on the
 //! wall clock at 60 Hz) and the executive (time-triggered, with the real-time
@@ -14,7 +15,9 @@
 //! same priority, interval, duration and load afterwards.
 //!
 //! [`run::certify`] is the whole run; [`exec_child`] is the executive's
-//! process (a hidden role of `tunnel certify`).
+//! process (a hidden role of `tunnel certify`). The report's per-task rows are the budget
+//! table's own [`tunnel_timing::TaskSummary`], and the executive's summary travels as its
+//! own [`tunnel_executive::RunSummary`].
 
 pub mod analysis;
 pub mod consumer;

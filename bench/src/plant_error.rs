@@ -1,0 +1,66 @@
+//! Why the plant's loop could not start or had to stop: one error type for the whole
+//! flight, each variant saying where it came from.
+
+use tunnel_ipc::BusError;
+use tunnel_sim::lidar::LidarConfigError;
+use tunnel_sim::vehicle::PlantError as VehicleError;
+use tunnel_timing::{HistogramCreateError, ReleaseCreateError};
+
+/// Why the plant's loop failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    /// The plant's node or one of its ports could not be opened.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// A port failed during the flight (loan, send, notify, wait or connection update).
+    #[error("{op}: {detail}")]
+    Ipc {
+        /// What the plant was doing.
+        op: &'static str,
+        /// The transport's error.
+        detail: String,
+    },
+    /// A LiDAR's configuration is invalid.
+    #[error(transparent)]
+    Lidar(#[from] LidarConfigError),
+    /// The two LiDARs have different rates; the plant casts both on one scan clock.
+    #[error(
+        "the plant casts both LiDARs on one scan clock: top {top_hz} Hz, bottom {bottom_hz} Hz"
+    )]
+    ScanRates {
+        /// The top LiDAR's rate, Hz.
+        top_hz: f64,
+        /// The bottom LiDAR's rate, Hz.
+        bottom_hz: f64,
+    },
+    /// The vehicle could not be built.
+    #[error(transparent)]
+    Vehicle(#[from] VehicleError),
+    /// The start pose touches a wall.
+    #[error("the start pose is inside a wall (clearance {clearance_m:.2} m)")]
+    StartInWall {
+        /// Distance from the airframe's centre to the wall, m.
+        clearance_m: f64,
+    },
+    /// The latency histogram could not be created.
+    #[error(transparent)]
+    Histogram(#[from] HistogramCreateError),
+    /// The real-time scan clock could not be created.
+    #[error(transparent)]
+    Release(#[from] ReleaseCreateError),
+}
+
+/// Turns a transport error into [`PlantError::Ipc`], naming what failed.
+pub(crate) trait IpcContext<T> {
+    /// `op`: what the plant was doing, e.g. `"sending a scan"`.
+    fn ipc(self, op: &'static str) -> Result<T, PlantError>;
+}
+
+impl<T, E: core::fmt::Display> IpcContext<T> for Result<T, E> {
+    fn ipc(self, op: &'static str) -> Result<T, PlantError> {
+        self.map_err(|e| PlantError::Ipc {
+            op,
+            detail: e.to_string(),
+        })
+    }
+}

@@ -1,0 +1,549 @@
+//! The plant process's loop: casts the LiDARs, samples the IMU, publishes
+//! scans, IMU and truth, applies the executive's commands and integrates the
+//! quadrotor, recording everything a report needs.
+//!
+//! Lock-step (the default): after each scan the plant waits for the command
+//! that answers it, so the flight runs as fast as both processes can go. If
+//! the command does not come within a wall-clock timeout the plant flies on
+//! without it: its own command watchdog then holds position, as a flight
+//! controller would. Real time (`realtime = true`): scans are released on the
+//! wall clock and the plant uses whatever command is newest.
+//!
+//! One turn of [`PlantLoop`] is one scan, in four steps:
+//! [`publish_scans`](PlantLoop::publish_scans) →
+//! [`await_answer`](PlantLoop::await_answer) →
+//! [`integrate_to_next_scan`](PlantLoop::integrate_to_next_scan) →
+//! [`record_row`](PlantLoop::record_row). The scan rate is the LiDARs'
+//! (`LidarConfig::rate_hz`, 60 Hz by default).
+
+use crate::ended_by::EndedBy;
+use crate::flight::{End, Flight};
+use crate::plant_error::{IpcContext, PlantError};
+use crate::plant_ports::PlantPorts;
+use crate::record::{FlightRecord, LatestEstimate};
+use crate::row::Row;
+use nalgebra::{Point3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tunnel_ipc::{CommandSample, ImuSample, Mode, TruthSample, Zeroed};
+use tunnel_sim::lidar::{LidarConfig, LidarConfigError, LidarPair};
+use tunnel_sim::scenario::Progress;
+use tunnel_sim::vehicle::{CrashRecord, ImuConfig, Plant, PlantConfig};
+use tunnel_timing::signals::termination_requested;
+use tunnel_timing::{HistogramBounds, LatencyHistogram, PeriodicRelease, Release, now_ns};
+
+/// How the plant runs.
+#[derive(Debug, Clone)]
+pub struct PlantOptions {
+    /// Service-name prefix shared with the executive.
+    pub prefix: String,
+    /// Release scans on the wall clock instead of lock-step.
+    pub realtime: bool,
+    /// Seed of sensor noise and gusts.
+    pub seed: u64,
+    /// Sensor noise on (LiDAR range noise and dropouts, IMU noise and bias).
+    pub noise: bool,
+    /// Stop after this much simulated time, s.
+    pub max_time_s: f64,
+    /// Lock-step: how long to wait for the first command (executive start-up), s.
+    pub startup_timeout_s: f64,
+    /// Lock-step: how long to wait for each later command, s.
+    pub command_timeout_s: f64,
+}
+
+impl Default for PlantOptions {
+    fn default() -> Self {
+        Self {
+            prefix: "tunnel".into(),
+            realtime: false,
+            seed: 1,
+            noise: true,
+            max_time_s: 600.0,
+            startup_timeout_s: 30.0,
+            command_timeout_s: 1.0,
+        }
+    }
+}
+
+/// Lock-step: how long the plant waits for each scan's answer once the executive has
+/// missed one, s. Short, so a lost executive costs the flight little wall time while the
+/// plant's own watchdog holds position; long enough to catch an executive that is only
+/// late (one lock-step frame takes well under 2 ms).
+pub const LOST_EXECUTIVE_WAIT_S: f64 = 0.002;
+
+/// The longest single wait on the command event, s: the wait is sliced so the loop checks
+/// for termination at least this often.
+const WAIT_SLICE_S: f64 = 0.1;
+
+/// Lock-step scans are stamped on a clock that starts here, ns, so no stamp is zero.
+const LOCKSTEP_BASE_NS: u64 = 1_000_000_000;
+
+/// The scan rate of a LiDAR pair, Hz: both are cast on one scan clock.
+pub fn scan_rate_hz(top: &LidarConfig, bottom: &LidarConfig) -> Result<f64, PlantError> {
+    if top.rate_hz != bottom.rate_hz {
+        return Err(PlantError::ScanRates {
+            top_hz: top.rate_hz,
+            bottom_hz: bottom.rate_hz,
+        });
+    }
+    Ok(top.rate_hz)
+}
+
+/// When scans are taken: lock-step on simulated time, or released on the wall clock.
+struct ScanClock {
+    rate_hz: f64,
+    period_ns: u64,
+    base_ns: u64,
+    release: Option<PeriodicRelease>,
+}
+
+impl ScanClock {
+    fn new(rate_hz: f64, realtime: bool) -> Result<Self, PlantError> {
+        let period_ns = (1e9 / rate_hz).round() as u64;
+        let base_ns = if realtime { now_ns() } else { LOCKSTEP_BASE_NS };
+        let release = if realtime {
+            Some(PeriodicRelease::new(period_ns, base_ns)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            rate_hz,
+            period_ns,
+            base_ns,
+            release,
+        })
+    }
+
+    /// Real time: sleeps until the next release and returns it.
+    fn wait_next(&mut self) -> Option<Release> {
+        self.release.as_mut().map(|r| r.wait_next())
+    }
+
+    /// Plant time of the scan after scan `seq`, ns. Lock-step scans fall on the plant step
+    /// nearest below k / rate: the rate holds on average although a frame is not a whole
+    /// number of steps. Real time: the next release, skipping those already missed.
+    fn next_scan_ns(&self, seq: u64, rel: Option<Release>) -> u64 {
+        let lockstep_next_ns = (seq as f64 * 1e9 / self.rate_hz).round() as u64;
+        rel.map_or(lockstep_next_ns, |r| {
+            (r.scheduled_ns + (r.missed + 1) * self.period_ns).saturating_sub(self.base_ns)
+        })
+    }
+}
+
+/// Sequence numbers of the executive's outputs already taken in.
+#[derive(Debug, Default)]
+struct Seen {
+    command_seq: u64,
+    telemetry_seq: u64,
+    latency_scan_seq: u64,
+}
+
+/// Whether the executive is answering, as lock-step's wait needs to know.
+#[derive(Debug, Default)]
+struct Link {
+    answered_once: bool,
+    lost: bool,
+}
+
+/// The plant process's loop: one value holds everything that lives across scans.
+pub struct PlantLoop<'a> {
+    flight: &'a Flight,
+    opt: &'a PlantOptions,
+    ports: PlantPorts,
+    rng: ChaCha8Rng,
+    lidars: LidarPair,
+    plant: Plant,
+    clock: ScanClock,
+    progress: Progress,
+    target_m: f64,
+    seen: Seen,
+    link: Link,
+    latest: LatestEstimate,
+    mode: Option<Mode>,
+    seq: u64,
+    flown_m: f64,
+    last_pos: Vector3<f64>,
+    latency: LatencyHistogram,
+    rec: FlightRecord,
+}
+
+/// Runs the plant against an executive on the same prefix until the flight
+/// ends, crashes, `max_time_s` passes, or SIGTERM.
+pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord, PlantError> {
+    PlantLoop::new(flight, opt)?.run()
+}
+
+impl<'a> PlantLoop<'a> {
+    /// Opens the ports, builds the plant at the start pose and the LiDARs (noise off
+    /// when asked).
+    pub fn new(flight: &'a Flight, opt: &'a PlantOptions) -> Result<Self, PlantError> {
+        let ports = PlantPorts::open(&opt.prefix)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(opt.seed);
+        let plant = Plant::new(plant_config(opt.noise), flight.start, &mut rng)?;
+        let (top, bottom) = flight.lidars;
+        let rate_hz = scan_rate_hz(&top, &bottom)?;
+        let lidars = lidar_pair(top, bottom, opt.noise)?;
+        let axis = flight.world.axis();
+        let start_pos = flight.start.translation.vector;
+        let start_q = axis.map(|a| a.nearest(&Point3::from(start_pos)));
+        let target_m = match flight.end {
+            End::Distance(d) | End::Flown(d) => d,
+            End::Laps(l) => f64::from(l) * axis.map_or(f64::INFINITY, |a| a.length_m()),
+        };
+        let clock = ScanClock::new(rate_hz, opt.realtime)?;
+        let rows = Vec::with_capacity((opt.max_time_s * rate_hz) as usize + 1);
+        let mut this = Self {
+            flight,
+            opt,
+            ports,
+            rng,
+            lidars,
+            plant,
+            clock,
+            progress: Progress::new(start_q.map_or(0.0, |q| q.s_m)),
+            target_m,
+            seen: Seen::default(),
+            link: Link::default(),
+            latest: LatestEstimate::default(),
+            mode: None,
+            seq: 0,
+            flown_m: 0.0,
+            last_pos: start_pos,
+            latency: LatencyHistogram::new(HistogramBounds::default())?,
+            rec: FlightRecord::new(rows)?,
+        };
+        if let Some(c) = this.plant.check(flight.world.trimesh()) {
+            return Err(PlantError::StartInWall {
+                clearance_m: c.contact.distance_m,
+            });
+        }
+        Ok(this)
+    }
+
+    /// Flies until the flight ends and returns its record.
+    pub fn run(mut self) -> Result<FlightRecord, PlantError> {
+        let wall_start = now_ns();
+        let max_t_ns = (self.opt.max_time_s * 1e9) as u64;
+        self.rec.ended_by = loop {
+            if termination_requested() {
+                break EndedBy::Signal;
+            }
+            if self.plant.time_ns() >= max_t_ns {
+                break EndedBy::TimeLimit;
+            }
+            if let Some(end) = self.scan()? {
+                break end;
+            }
+        };
+        self.rec.plant_held_s = self.plant.state().held_ns as f64 * 1e-9;
+        let wall_s = now_ns().saturating_sub(wall_start) as f64 * 1e-9;
+        self.rec.speedup = self.plant.time_ns() as f64 * 1e-9 / wall_s.max(1e-9);
+        self.rec.latency = self.latency;
+        Ok(self.rec)
+    }
+
+    /// One scan: publish, wait for the answer, integrate, record. `Some` when the flight
+    /// ends with it.
+    fn scan(&mut self) -> Result<Option<EndedBy>, PlantError> {
+        // Real time: the scan is stamped with its wall-clock release, and the
+        // plant integrates up to the next release (skipping the scans it was
+        // too late for), so its clock never falls behind the wall clock.
+        let rel = self.clock.wait_next();
+        let stamp_ns = rel.map_or(self.clock.base_ns + self.plant.time_ns(), |r| {
+            r.scheduled_ns
+        });
+        let sent_ns = self.publish_scans(stamp_ns)?;
+        let answered = self.await_answer()?;
+        if let Some(end) = self.judge_answer(answered, sent_ns) {
+            return Ok(Some(end));
+        }
+        self.read_telemetry();
+        let next_ns = self.clock.next_scan_ns(self.seq, rel);
+        let crash = self.integrate_to_next_scan(next_ns)?;
+        let progressed_m = self.record_row();
+        Ok(self.end_after(crash, progressed_m))
+    }
+
+    /// Casts both LiDARs at the current pose into shared memory and publishes the scan and
+    /// its ground truth; returns when the scan was sent (wall clock, ns).
+    pub fn publish_scans(&mut self, stamp_ns: u64) -> Result<u64, PlantError> {
+        self.seq += 1;
+        let pose = self.plant.state().pose;
+        let mut loan = self.ports.scan_pub.loan_uninit().ipc("loaning a scan")?;
+        let scan = tunnel_ipc::ScanSample::zeroed_in_place(loan.payload_mut());
+        let (world, rng) = (&self.flight.world, &mut self.rng);
+        self.lidars
+            .cast(world, &pose, stamp_ns, self.seq, rng, scan);
+        // SAFETY: zeroed and then filled by `cast`.
+        let loan = unsafe { loan.assume_init() };
+        self.ports
+            .truth_pub
+            .send_copy(self.truth(stamp_ns))
+            .ipc("sending the truth")?;
+        let sent_ns = now_ns();
+        loan.send().ipc("sending a scan")?;
+        self.ports.scan_notifier.notify().ipc("announcing a scan")?;
+        Ok(sent_ns)
+    }
+
+    /// The ground truth of the current pose for scan `seq`.
+    fn truth(&self, stamp_ns: u64) -> TruthSample {
+        let axis = self.flight.world.axis();
+        let pose = self.plant.state().pose;
+        let q = axis.map(|a| a.nearest(&Point3::from(pose.translation.vector)));
+        let mut truth = TruthSample::zeroed();
+        truth.scan_seq = self.seq;
+        truth.stamp_ns = stamp_ns;
+        truth.position_m = pose.translation.vector.map(|v| v as f32).into();
+        let [r, p, y] = self.plant.state().roll_pitch_yaw_rad();
+        truth.attitude_rad = [r as f32, p as f32, y as f32];
+        truth.psi_d_rad = axis.map_or(f64::NAN, |a| a.psi_d(&pose)) as f32;
+        truth.lateral_m = q.map_or(f32::NAN, |q| q.lateral_m as f32);
+        truth.arc_length_m = q.map_or(f32::NAN, |q| q.s_m as f32);
+        truth
+    }
+
+    /// Takes in the executive's newest outputs until the command answering this scan
+    /// arrives (lock-step), the wait times out, or a signal cuts it short; real time takes
+    /// in what is there and returns at once. True when the scan was answered.
+    pub fn await_answer(&mut self) -> Result<bool, PlantError> {
+        let wait_start = now_ns();
+        loop {
+            let answered = self.take_outputs();
+            if answered || self.opt.realtime {
+                return Ok(answered);
+            }
+            let limit_s = self.wait_limit_s();
+            let waited_s = now_ns().saturating_sub(wait_start) as f64 * 1e-9;
+            if waited_s >= limit_s || !self.wait_for_command(limit_s - waited_s)? {
+                return Ok(false);
+            }
+        }
+    }
+
+    /// How long lock-step waits for this scan's answer, s.
+    fn wait_limit_s(&self) -> f64 {
+        if !self.link.answered_once {
+            self.opt.startup_timeout_s
+        } else if self.link.lost {
+            LOST_EXECUTIVE_WAIT_S
+        } else {
+            self.opt.command_timeout_s
+        }
+    }
+
+    /// Waits on the command event for at most `left_s` (sliced); false when a signal cut
+    /// the wait short.
+    fn wait_for_command(&mut self, left_s: f64) -> Result<bool, PlantError> {
+        let slice = core::time::Duration::from_secs_f64(left_s.min(WAIT_SLICE_S));
+        if let Err(e) = self.ports.command_listener.timed_wait(|_| {}, slice) {
+            // A signal cuts the wait short: the loop's next turn ends the flight.
+            if termination_requested() {
+                return Ok(false);
+            }
+            return Err(e).ipc("waiting for a command");
+        }
+        if !self.link.answered_once {
+            // An executive that subscribed after the first scan was sent
+            // gets it only when the publisher delivers its history
+            // (lazily, on the next send or this call); then wake it.
+            self.ports.deliver_history()?;
+        }
+        Ok(true)
+    }
+
+    /// Reads the output board once: applies a new command (real time) or the answer to
+    /// this scan (lock-step). True when this scan is answered (lock-step only).
+    fn take_outputs(&mut self) -> bool {
+        let Some(c) = self.ports.open_board().map(|b| b.command()) else {
+            return false;
+        };
+        if c.seq > self.seen.command_seq {
+            self.seen.command_seq = c.seq;
+            self.take_command(&c);
+        }
+        // Lock-step: the answer is what the frame that ran on this
+        // scan sent, kept in its telemetry: a Hover the executive
+        // published since, while it waited in vain for this scan (the
+        // plant was late), must not replace it.
+        let Some(t) = self.ports.board().map(|b| b.telemetry()) else {
+            return false;
+        };
+        if !self.opt.realtime && t.seq > 0 && t.scan_seq >= self.seq {
+            self.apply(&t.command());
+            return true;
+        }
+        false
+    }
+
+    /// Counts a new command; real time also times and applies it.
+    fn take_command(&mut self, c: &CommandSample) {
+        // Real time: a time-triggered executive stamps its command
+        // as it sends it, on CLOCK_MONOTONIC like the scan's stamp:
+        // scan stamp → command sent, for the first command that
+        // answers each scan.
+        if self.opt.realtime
+            && c.scan_seq > self.seen.latency_scan_seq
+            && c.scan_stamp_ns > 0
+            && c.stamp_ns >= c.scan_stamp_ns
+        {
+            self.seen.latency_scan_seq = c.scan_seq;
+            self.latency.record(c.stamp_ns - c.scan_stamp_ns);
+        }
+        self.rec.commands += 1;
+        if self.opt.realtime {
+            self.apply(c);
+        }
+    }
+
+    /// Hands a command to the plant; the mode in force changes if the plant took it.
+    fn apply(&mut self, c: &CommandSample) {
+        if self.plant.set_command(c) {
+            self.mode = Mode::from_code(c.mode);
+        }
+    }
+
+    /// Books the scan as answered or not. `Some` when the flight ends here: a signal cut
+    /// the wait, or no executive ever answered.
+    fn judge_answer(&mut self, answered: bool, sent_ns: u64) -> Option<EndedBy> {
+        if answered {
+            self.latency.record(now_ns().saturating_sub(sent_ns));
+            self.link = Link {
+                answered_once: true,
+                lost: false,
+            };
+            return None;
+        }
+        if termination_requested() {
+            return Some(EndedBy::Signal);
+        }
+        if !self.opt.realtime {
+            self.rec.unanswered += 1;
+            self.link.lost = self.link.answered_once;
+            if !self.link.answered_once {
+                return Some(EndedBy::NoExecutiveAnswered);
+            }
+        }
+        None
+    }
+
+    /// Takes in the executive's telemetry if there is a new sample: counters, health
+    /// reasons and the latest circle C and ψd.
+    fn read_telemetry(&mut self) {
+        let Some(t) = self
+            .ports
+            .board()
+            .map(|b| b.telemetry())
+            .filter(|t| t.seq > self.seen.telemetry_seq)
+        else {
+            return;
+        };
+        self.seen.telemetry_seq = t.seq;
+        self.rec.take_telemetry(&t);
+        self.latest.update(t.scan_seq, t.radius_m, t.psi_d_rad);
+    }
+
+    /// Integrates the plant to plant time `next_ns`, publishing the IMU samples due on the
+    /// way; the crash, if the airframe touched a wall.
+    pub fn integrate_to_next_scan(
+        &mut self,
+        next_ns: u64,
+    ) -> Result<Option<CrashRecord>, PlantError> {
+        let mesh = Some(self.flight.world.trimesh());
+        while self.plant.next_imu_due_ns() <= next_ns {
+            let due = self.plant.next_imu_due_ns();
+            if let Some(crash) = self.plant.advance_to(due, mesh) {
+                return Ok(Some(crash));
+            }
+            let mut s = ImuSample::zeroed();
+            self.plant.imu_sample(&mut self.rng, &mut s);
+            s.stamp_ns += self.clock.base_ns;
+            self.ports
+                .imu_pub
+                .send_copy(s)
+                .ipc("sending an IMU sample")?;
+        }
+        Ok(self.plant.advance_to(next_ns, mesh))
+    }
+
+    /// Records the row of the state reached; returns the distance progressed, m.
+    pub fn record_row(&mut self) -> f64 {
+        let axis = self.flight.world.axis();
+        let st = self.plant.state();
+        let pos = st.pose.translation.vector;
+        self.flown_m += (pos - self.last_pos).norm();
+        self.last_pos = pos;
+        let q = axis.map(|a| a.nearest(&Point3::from(pos)));
+        let progressed_m = match (axis, q) {
+            (Some(a), Some(q)) => self.progress.update(q.s_m, a),
+            _ => self.flown_m,
+        };
+        self.rec.rows.push(Row {
+            t_s: self.plant.time_ns() as f64 * 1e-9,
+            position_m: [pos.x, pos.y, pos.z],
+            speed_mps: st.velocity_world_mps.norm(),
+            psi_d_rad: axis.map_or(f64::NAN, |a| a.psi_d(&st.pose)),
+            lateral_m: q.map_or(f64::NAN, |q| q.lateral_m),
+            vertical_m: q.map_or(f64::NAN, |q| q.vertical_m),
+            clearance_m: self.flight.world.clearance(&Point3::from(pos)),
+            progress_m: progressed_m,
+            s_m: q.map_or(f64::NAN, |q| q.s_m),
+            mode: self.mode,
+            plant_hold: st.hold.is_some(),
+            rc_m: self.latest.rc_m_for(self.seq),
+            psi_est_rad: self.latest.psi_d_rad,
+        });
+        progressed_m
+    }
+
+    /// After the row: `Some` when the flight ends (a crash, or the end condition met);
+    /// counts laps on the way.
+    fn end_after(&mut self, crash: Option<CrashRecord>, progressed_m: f64) -> Option<EndedBy> {
+        if let Some(c) = crash {
+            let p = c.position_m;
+            self.rec.crash = Some(([p.x, p.y, p.z], c.time_ns as f64 * 1e-9));
+            return Some(EndedBy::Crash);
+        }
+        if let (End::Laps(_), Some(a)) = (self.flight.end, self.flight.world.axis()) {
+            self.rec.laps = (progressed_m / a.length_m()).floor().max(0.0) as u32;
+        }
+        if progressed_m >= self.target_m {
+            self.rec.completed = true;
+            return Some(EndedBy::EndCondition);
+        }
+        None
+    }
+}
+
+/// The plant's configuration: the paper's inclinometers with noise, an ideal IMU without.
+fn plant_config(noise: bool) -> PlantConfig {
+    let imu = if noise {
+        ImuConfig {
+            // The paper reads roll and pitch from inclinometers; the filter
+            // still integrates the noisy gyro and accelerometer between them.
+            inclinometer: true,
+            ..ImuConfig::default()
+        }
+    } else {
+        ImuConfig::ideal()
+    };
+    PlantConfig {
+        imu,
+        ..PlantConfig::default()
+    }
+}
+
+/// The LiDAR pair, with range noise and dropouts off when sensor noise is.
+fn lidar_pair(
+    mut top: LidarConfig,
+    mut bottom: LidarConfig,
+    noise: bool,
+) -> Result<LidarPair, LidarConfigError> {
+    if !noise {
+        for c in [&mut top, &mut bottom] {
+            c.range_noise_sigma_m = 0.0;
+            c.dropout_probability = 0.0;
+        }
+    }
+    LidarPair::new(top, bottom)
+}

@@ -1,0 +1,69 @@
+//! The plant's side of the bus: the publishers of scans, IMU and truth, the scan event,
+//! the command event it waits on, and the executive's output board once it exists.
+
+use crate::plant_error::{IpcContext, PlantError};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::ipc;
+use tunnel_ipc::{
+    Bus, COMMAND, IMU_TOPIC, ImuSample, OutputReader, SCAN, SCAN_TOPIC, ScanSample, TRUTH_TOPIC,
+    TruthSample,
+};
+
+/// The plant's ports on one prefix.
+pub struct PlantPorts {
+    bus: Bus<ipc::Service>,
+    /// Scans, loaned and written in place.
+    pub scan_pub: Publisher<ipc::Service, ScanSample, ()>,
+    /// Announces each scan.
+    pub scan_notifier: Notifier<ipc::Service>,
+    /// IMU samples.
+    pub imu_pub: Publisher<ipc::Service, ImuSample, ()>,
+    /// Ground truth, one per scan.
+    pub truth_pub: Publisher<ipc::Service, TruthSample, ()>,
+    /// Woken by each command.
+    pub command_listener: Listener<ipc::Service>,
+    // The executive creates the output board; until it has, there is none.
+    board: Option<OutputReader<ipc::Service>>,
+}
+
+impl PlantPorts {
+    /// Opens the plant's node and ports on `prefix`.
+    pub fn open(prefix: &str) -> Result<Self, PlantError> {
+        let bus = Bus::<ipc::Service>::open("tunnel-sim", prefix)?;
+        Ok(Self {
+            scan_pub: bus.publisher(&SCAN_TOPIC)?,
+            scan_notifier: bus.notifier(SCAN)?,
+            imu_pub: bus.publisher(&IMU_TOPIC)?,
+            truth_pub: bus.publisher(&TRUTH_TOPIC)?,
+            command_listener: bus.listener(COMMAND)?,
+            board: None,
+            bus,
+        })
+    }
+
+    /// The output board, opened now if the executive has created it since the last try.
+    pub fn open_board(&mut self) -> Option<&OutputReader<ipc::Service>> {
+        if self.board.is_none() {
+            self.board = self.bus.open_output_board().ok();
+        }
+        self.board.as_ref()
+    }
+
+    /// The output board if it is open.
+    pub fn board(&self) -> Option<&OutputReader<ipc::Service>> {
+        self.board.as_ref()
+    }
+
+    /// Delivers the scan and truth history to subscribers that connected late, and wakes
+    /// them.
+    pub fn deliver_history(&self) -> Result<(), PlantError> {
+        let op = "delivering the scan history";
+        self.scan_pub.update_connections().ipc(op)?;
+        self.truth_pub.update_connections().ipc(op)?;
+        self.scan_notifier.notify().ipc(op)?;
+        Ok(())
+    }
+}

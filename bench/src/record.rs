@@ -1,0 +1,124 @@
+//! What a flight produced: the plant's record of one flight ([`FlightRecord`]), and the
+//! executive's latest circle C and ψd as the rows quote them ([`LatestEstimate`]).
+
+use crate::ended_by::EndedBy;
+use crate::row::Row;
+use tunnel_ipc::{Mode, TelemetrySample};
+use tunnel_timing::{HistogramBounds, HistogramCreateError, LatencyHistogram};
+
+/// What a flight produced.
+#[derive(Debug, Clone)]
+pub struct FlightRecord {
+    /// One row per scan.
+    pub rows: Vec<Row>,
+    /// The end condition was met.
+    pub completed: bool,
+    /// Crash position and time, if the airframe touched a wall.
+    pub crash: Option<([f64; 3], f64)>,
+    /// Laps completed (closed circuits).
+    pub laps: u32,
+    /// Lock-step: wall time of scan published → its command received by the
+    /// plant. Real time: scan stamp → command sent (the command's stamp), so
+    /// it includes the scan's wait for the executive's next frame.
+    pub latency: LatencyHistogram,
+    /// Scans the executive did not answer in time.
+    pub unanswered: u64,
+    /// Simulated seconds per wall second.
+    pub speedup: f64,
+    /// Commands received.
+    pub commands: u64,
+    /// Telemetry samples read (one per executive frame in lock-step).
+    pub telemetry: u64,
+    /// Telemetry frames in Hover.
+    pub hover_frames: u64,
+    /// Telemetry frames in Degraded.
+    pub degraded_frames: u64,
+    /// Every health reason in the telemetry read (a `Reason` bit set).
+    pub reasons: u32,
+    /// Largest frame time the executive reported, µs.
+    pub max_frame_time_us: f32,
+    /// The plant's watchdog held position for this long, s.
+    pub plant_held_s: f64,
+    /// Why the flight ended.
+    pub ended_by: EndedBy,
+}
+
+impl FlightRecord {
+    /// An empty record that will hold `rows`.
+    pub fn new(rows: Vec<Row>) -> Result<Self, HistogramCreateError> {
+        Ok(Self {
+            rows,
+            completed: false,
+            crash: None,
+            laps: 0,
+            latency: LatencyHistogram::new(HistogramBounds::default())?,
+            unanswered: 0,
+            speedup: 0.0,
+            commands: 0,
+            telemetry: 0,
+            hover_frames: 0,
+            degraded_frames: 0,
+            reasons: 0,
+            max_frame_time_us: 0.0,
+            plant_held_s: 0.0,
+            ended_by: EndedBy::TimeLimit,
+        })
+    }
+
+    /// Counts one new telemetry sample: its mode, health reasons and frame time.
+    pub fn take_telemetry(&mut self, t: &TelemetrySample) {
+        self.telemetry += 1;
+        self.reasons |= t.reason;
+        match Mode::from_code(t.mode) {
+            Some(Mode::Hover) => self.hover_frames += 1,
+            Some(Mode::Degraded) => self.degraded_frames += 1,
+            _ => {}
+        }
+        self.max_frame_time_us = self.max_frame_time_us.max(t.frame_time_us);
+    }
+}
+
+/// The executive's newest estimate as its telemetry reported it: circle C's radius rc and
+/// the ψd it flew with, for the scan they were computed on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatestEstimate {
+    /// The scan the estimate was computed on.
+    pub scan_seq: u64,
+    /// Radius rc of circle C, m (NaN if none).
+    pub rc_m: f32,
+    /// ψd the executive used, rad (NaN if none).
+    pub psi_d_rad: f32,
+}
+
+impl Default for LatestEstimate {
+    fn default() -> Self {
+        Self {
+            scan_seq: 0,
+            rc_m: f32::NAN,
+            psi_d_rad: f32::NAN,
+        }
+    }
+}
+
+impl LatestEstimate {
+    /// Takes a telemetry sample's estimate unless it is of an older scan.
+    pub fn update(&mut self, scan_seq: u64, rc_m: f32, psi_d_rad: f32) {
+        if scan_seq >= self.scan_seq {
+            *self = Self {
+                scan_seq,
+                rc_m,
+                psi_d_rad,
+            };
+        }
+    }
+
+    /// rc as the row of scan `seq` shows it: NaN when the estimate is older than the
+    /// previous scan.
+    pub fn rc_m_for(&self, seq: u64) -> f32 {
+        if self.scan_seq + 1 >= seq {
+            self.rc_m
+        } else {
+            f32::NAN
+        }
+    }
+}

@@ -1,0 +1,60 @@
+//! One recorded frame of a flight (one scan), as the plant writes it into the flight record
+//! and the report and plots read it back.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use tunnel_ipc::Mode;
+
+/// One recorded frame of the flight (one scan).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct Row {
+    /// Simulated time, s.
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub t_s: f64,
+    /// Position, world frame, m.
+    pub position_m: [f64; 3],
+    /// Speed, m/s.
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub speed_mps: f64,
+    /// True ψd, rad (NaN without an axis).
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub psi_d_rad: f64,
+    /// Lateral offset from the axis, m (NaN without an axis).
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub lateral_m: f64,
+    /// Vertical offset from the axis, m (NaN without an axis).
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub vertical_m: f64,
+    /// Distance from the airframe's centre to the nearest wall, m.
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub clearance_m: f64,
+    /// Distance flown along the axis (or flown, without one), m.
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub progress_m: f64,
+    /// Arc length of the nearest axis point, m.
+    #[serde(deserialize_with = "crate::nan::f64_or_nan")]
+    pub s_m: f64,
+    /// Mode of the command in force (`None`: no command yet). In JSON its wire code, with
+    /// [`NO_MODE_CODE`] for none.
+    #[serde(serialize_with = "mode_to_code", deserialize_with = "mode_from_code")]
+    pub mode: Option<Mode>,
+    /// The plant's own watchdog is holding position.
+    pub plant_hold: bool,
+    /// Radius rc of circle C from the executive's telemetry, m (NaN if none).
+    #[serde(deserialize_with = "crate::nan::f32_or_nan")]
+    pub rc_m: f32,
+    /// ψd the executive used, rad.
+    #[serde(deserialize_with = "crate::nan::f32_or_nan")]
+    pub psi_est_rad: f32,
+}
+
+/// The code a row's `mode` has in JSON before any command arrived: outside the range of
+/// [`Mode`] codes.
+pub const NO_MODE_CODE: u8 = 255;
+
+fn mode_to_code<S: Serializer>(mode: &Option<Mode>, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_u8(mode.map_or(NO_MODE_CODE, |m| m as u8))
+}
+
+fn mode_from_code<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Mode>, D::Error> {
+    Ok(Mode::from_code(u8::deserialize(d)?))
+}
