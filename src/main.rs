@@ -4,7 +4,8 @@
 
 use anyhow::Result;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use tunnel::cmd;
+
+mod cmd;
 
 #[derive(Debug, Parser)]
 #[command(

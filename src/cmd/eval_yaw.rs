@@ -92,11 +92,11 @@ fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
         }
         let mut mesh = tunnel_sim::mesh::read_mesh(m)?;
         let mut axis = Some(tunnel_sim::mesh::read_axis_csv_detect(a)?);
-        if let Some(o) = crate::bench::local_frame::local_origin(&mesh) {
-            axis = crate::bench::local_frame::shift(&mut mesh, axis, &o)?;
+        if let Some(o) = tunnel_bench::local_frame::local_origin(&mesh) {
+            axis = tunnel_bench::local_frame::shift(&mut mesh, axis, &o)?;
         }
         let world = World::new(&mesh, axis)?;
-        crate::bench::flight::check_axis_inside(&world).with_context(|| {
+        tunnel_bench::flight::check_axis_inside(&world).with_context(|| {
             format!(
                 "the axis {} does not run inside the mesh {}",
                 a.display(),
