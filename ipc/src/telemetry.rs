@@ -3,8 +3,9 @@
 
 use iceoryx2::prelude::*;
 
-/// Capacity of the per-task timing table (the frame's task count is smaller).
-pub const MAX_TASKS: usize = 12;
+/// Capacity of the per-task timing table (the frame's task count is smaller):
+/// the budget table's capacity, defined once in `tunnel-timing`.
+pub use tunnel_timing::MAX_TASKS;
 
 /// One frame of the executive, for logging, plots and certification.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

@@ -41,8 +41,10 @@ use crate::clock::NS_PER_US;
 use crate::cputime::{ExecutionTime, ExecutionTimer};
 use crate::histogram::{HistogramBounds, HistogramCreateError, LatencyHistogram, PercentilesUs};
 
-/// Most tasks one table holds.
-pub const MAX_TASKS: usize = 16;
+/// Most tasks one table holds. The one definition of the frame's task
+/// capacity: `tunnel-ipc` sizes `TelemetrySample::task_time_us` by it (and
+/// re-exports it), so a table always fits the telemetry it is reported in.
+pub const MAX_TASKS: usize = 12;
 
 /// Index of a task in the [`BudgetTable`] that returned it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -392,7 +394,7 @@ mod tests {
         let (mut t, _, _) = table();
         assert_eq!(t.add("fusion", 1), Err(BudgetAddError::Duplicate("fusion")));
         assert_eq!(t.add("x", 0), Err(BudgetAddError::ZeroBudget("x")));
-        const NAMES: [&str; MAX_TASKS] = [
+        const NAMES: [&str; 16] = [
             "t0", "t1", "t2", "t3", "t4", "t5", "t6", "t7", "t8", "t9", "t10", "t11", "t12", "t13",
             "t14", "t15",
         ];
