@@ -5,15 +5,18 @@
 //! names the key of any out-of-range value.
 //!
 //! ```
-//! use tunnel_executive::config::{Config, Release};
+//! use tunnel_executive::config::{Config, ReleaseMode};
 //! let cfg = Config::from_toml_str("[frame]\nrelease = \"data\"\n[control]\nvmax_mps = 4.0\n").unwrap();
-//! assert_eq!(cfg.frame.release, Release::Data);
+//! assert_eq!(cfg.frame.release, ReleaseMode::Data);
+//! assert_eq!(cfg.frame.period_ns(), 16_666_667);
+//! assert_eq!(cfg.budgets.task_us("fusion"), Some(300));
 //! assert_eq!(cfg.control.vmax_mps, 4.0);
 //! let err = Config::from_toml_str("[control]\nvmax = 4.0\n").unwrap_err();
 //! assert!(err.to_string().contains("vmax"));
 //! ```
 
 use crate::health::HealthConfig;
+use crate::table::{TABLE, TASK_COUNT};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tunnel_tasks::attitude::AttitudeConfig;
@@ -23,10 +26,10 @@ use tunnel_tasks::rdp::DEFAULT_EPSILON_M;
 use tunnel_tasks::section::SectionConfig;
 use tunnel_timing::RtConfig;
 
-/// How frames are released.
+/// How frames are released (`[frame] release`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Release {
+pub enum ReleaseMode {
     /// Time-triggered at `rate_hz` on absolute deadlines (deployment, HIL).
     Time,
     /// Data-triggered lock-step: a frame starts when a scan arrives (bench).
@@ -63,7 +66,7 @@ pub struct FrameConfig {
     /// Frame rate, Hz (paper: 60).
     pub rate_hz: f64,
     /// Release mode.
-    pub release: Release,
+    pub release: ReleaseMode,
     /// Data mode: run a frame anyway after this many periods without a scan
     /// (so a dead sensor still leads to Hover), periods.
     pub data_timeout_periods: f64,
@@ -78,7 +81,7 @@ impl Default for FrameConfig {
     fn default() -> Self {
         Self {
             rate_hz: 60.0,
-            release: Release::Time,
+            release: ReleaseMode::Time,
             data_timeout_periods: 1.0,
             align_to_scan: false,
             scan_phase_offset_us: 500,
@@ -87,9 +90,41 @@ impl Default for FrameConfig {
 }
 
 impl FrameConfig {
-    /// The frame period, ns.
+    /// The frame period, ns: `rate_hz` rounded to the nanosecond, once. Every
+    /// other period of the executive derives from this one.
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.rate_hz).round() as u64
+    }
+
+    /// The frame period, s (the control law's step before a first frame).
+    pub fn period_s(&self) -> f32 {
+        (self.period_ns() as f64 * 1e-9) as f32
+    }
+
+    /// Data mode: how long to wait for a scan before running a frame anyway
+    /// (`data_timeout_periods` periods), ns.
+    pub fn data_timeout_ns(&self) -> u64 {
+        (self.period_ns() as f64 * self.data_timeout_periods) as u64
+    }
+}
+
+impl EstimatorConfig {
+    /// The CNN runs: it flies, or it cross-checks the geometric estimator.
+    pub fn uses_cnn(&self) -> bool {
+        match self.primary {
+            Estimator::Cnn => true,
+            Estimator::Geometric => self.cross_check,
+            Estimator::Truth => false,
+        }
+    }
+
+    /// The geometric estimator runs: it flies, or it cross-checks the CNN.
+    pub fn uses_geometric(&self) -> bool {
+        match self.primary {
+            Estimator::Geometric => true,
+            Estimator::Cnn => self.cross_check,
+            Estimator::Truth => false,
+        }
     }
 }
 
@@ -141,49 +176,116 @@ impl Default for GeometryConfig {
 }
 
 /// `[budgets]`: worst-case execution time allowed per task (the thread's CPU
-/// time, `CLOCK_THREAD_CPUTIME_ID`), µs; and the whole frame's wall time, µs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// time, `CLOCK_THREAD_CPUTIME_ID`), µs, keyed `<task>_us` by the task's name
+/// in [`TABLE`] (e.g. `fusion_us`); and the whole frame's wall time, µs
+/// (`frame_us`). Defaults are the table's.
+///
+/// ```
+/// use tunnel_executive::config::Config;
+/// let cfg = Config::from_toml_str("[budgets]\ncnn_us = 2000\n").unwrap();
+/// assert_eq!(cfg.budgets.task_us("cnn"), Some(2000));
+/// assert_eq!(cfg.budgets.task_us("fusion"), Some(300));
+/// let err = Config::from_toml_str("[budgets]\nfusion = 3\n").unwrap_err();
+/// assert!(err.to_string().contains("unknown field `fusion`"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Budgets {
-    /// Draining the IMU queue into the attitude filter.
-    pub attitude_us: u32,
-    /// Fusion: ranges → stabilized points.
-    pub fusion_us: u32,
-    /// Raster: points → network image.
-    pub raster_us: u32,
-    /// CNN inference.
-    pub cnn_us: u32,
-    /// Geometric yaw estimator.
-    pub geometric_us: u32,
-    /// Section polygon.
-    pub section_us: u32,
-    /// Ramer–Douglas–Peucker.
-    pub simplify_us: u32,
-    /// Polylabel.
-    pub polylabel_us: u32,
-    /// Control law.
-    pub control_us: u32,
-    /// The whole frame, including publishing (wall time, CLOCK_MONOTONIC).
+    /// Per task, in table order, µs.
+    task_us: [u32; TASK_COUNT],
+    /// The whole frame, including publishing (wall time, CLOCK_MONOTONIC), µs.
     pub frame_us: u32,
 }
 
 impl Default for Budgets {
     fn default() -> Self {
-        // Generous against the medians measured on a 2-core VM (README),
-        // far below the 16.7 ms period.
         Self {
-            attitude_us: 200,
-            fusion_us: 300,
-            raster_us: 200,
-            cnn_us: 1500,
-            geometric_us: 1500,
-            section_us: 300,
-            simplify_us: 300,
-            polylabel_us: 500,
-            control_us: 100,
+            task_us: TABLE.map(|t| t.default_budget_us),
             frame_us: 5000,
         }
     }
+}
+
+/// The `[budgets]` key of the frame's wall-time budget.
+const FRAME_KEY: &str = "frame_us";
+
+impl Budgets {
+    /// The budget of the task called `name`, µs.
+    pub fn task_us(&self, name: &str) -> Option<u32> {
+        crate::table::index_of(name).map(|i| self.task_us[i])
+    }
+
+    /// The budget of the task at `index` in [`TABLE`], µs.
+    pub fn task_us_at(&self, index: usize) -> Option<u32> {
+        self.task_us.get(index).copied()
+    }
+
+    /// Every task's `[budgets]` key with its budget, µs, in table order.
+    pub fn iter_keys(&self) -> impl Iterator<Item = (String, u32)> + '_ {
+        TABLE
+            .iter()
+            .zip(self.task_us)
+            .map(|(t, us)| (t.budget_key(), us))
+    }
+
+    /// The value a `[budgets]` key sets, if the key exists.
+    fn slot_mut(&mut self, key: &str) -> Option<&mut u32> {
+        if key == FRAME_KEY {
+            return Some(&mut self.frame_us);
+        }
+        let name = key.strip_suffix("_us")?;
+        let i = crate::table::index_of(name)?;
+        self.task_us.get_mut(i)
+    }
+}
+
+impl Serialize for Budgets {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(TASK_COUNT + 1))?;
+        for (key, us) in self.iter_keys() {
+            map.serialize_entry(&key, &us)?;
+        }
+        map.serialize_entry(FRAME_KEY, &self.frame_us)?;
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Budgets {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_map(BudgetsVisitor)
+    }
+}
+
+/// Reads `[budgets]` over the defaults; an unknown key is an error naming it.
+struct BudgetsVisitor;
+
+impl<'de> serde::de::Visitor<'de> for BudgetsVisitor {
+    type Value = Budgets;
+
+    fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("a table of budgets in µs: `<task>_us` and `frame_us`")
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Budgets, A::Error> {
+        let mut b = Budgets::default();
+        while let Some(key) = map.next_key::<String>()? {
+            let Some(slot) = b.slot_mut(&key) else {
+                return Err(serde::de::Error::custom(unknown_budget(&key)));
+            };
+            *slot = map.next_value()?;
+        }
+        Ok(b)
+    }
+}
+
+/// serde's message for an unknown field, with the keys `[budgets]` accepts.
+fn unknown_budget(key: &str) -> String {
+    let keys: Vec<String> = TABLE
+        .iter()
+        .map(|t| format!("`{}`", t.budget_key()))
+        .chain([format!("`{FRAME_KEY}`")])
+        .collect();
+    format!("unknown field `{key}`, expected one of {}", keys.join(", "))
 }
 
 /// `[lidar.top]` / `[lidar.bottom]`: the geometry a LiDAR must declare.
@@ -405,20 +507,10 @@ impl Config {
             ));
         }
         let b = &self.budgets;
-        for (key, v) in [
-            ("budgets.attitude_us", b.attitude_us),
-            ("budgets.fusion_us", b.fusion_us),
-            ("budgets.raster_us", b.raster_us),
-            ("budgets.cnn_us", b.cnn_us),
-            ("budgets.geometric_us", b.geometric_us),
-            ("budgets.section_us", b.section_us),
-            ("budgets.simplify_us", b.simplify_us),
-            ("budgets.polylabel_us", b.polylabel_us),
-            ("budgets.control_us", b.control_us),
-            ("budgets.frame_us", b.frame_us),
-        ] {
+        let frame = (FRAME_KEY.to_string(), b.frame_us);
+        for (key, v) in b.iter_keys().chain([frame]) {
             if v == 0 {
-                return Err(invalid(key, "must be at least 1 µs"));
+                return Err(invalid(&format!("budgets.{key}"), "must be at least 1 µs"));
             }
         }
         if u64::from(b.frame_us) * 1000 > f.period_ns() {
@@ -500,6 +592,8 @@ mod tests {
             ("[health]\nstale_scans = 2\n", "stale_scans"),
             ("[nonsense]\n", "nonsense"),
             ("[lidar.top]\nbeams = 360\ntilt = 45.0\n", "tilt"),
+            ("[budgets]\nfusion = 3\n", "fusion"),
+            ("[budgets]\nlidar_us = 3\n", "lidar_us"),
         ] {
             let e = Config::from_toml_str(text).unwrap_err().to_string();
             assert!(e.contains(key), "{text:?} -> {e}");
@@ -518,6 +612,7 @@ mod tests {
                 "health.stale_scan_frames",
             ),
             ("[budgets]\npolylabel_us = 0\n", "budgets.polylabel_us"),
+            ("[budgets]\nattitude_us = 0\n", "budgets.attitude_us"),
             ("[budgets]\nframe_us = 20000\n", "budgets.frame_us"),
             ("[geometry]\nmax_cells = 4\n", "geometry.max_cells"),
             ("[ipc]\nprefix = \"a b\"\n", "ipc.prefix"),
@@ -527,6 +622,38 @@ mod tests {
             assert!(matches!(e, ConfigError::Invalid { .. }), "{text:?} -> {e}");
             assert!(e.to_string().starts_with(key), "{text:?} -> {e}");
         }
+    }
+
+    #[test]
+    fn the_period_is_rounded_once_and_derived_everywhere() {
+        let mut f = FrameConfig::default();
+        assert_eq!(f.period_ns(), 16_666_667);
+        // At 60 Hz the rounded period gives the same f32 step as 1/rate.
+        assert_eq!(f.period_s(), (1.0 / f.rate_hz) as f32);
+        f.data_timeout_periods = 1.5;
+        assert_eq!(f.data_timeout_ns(), 25_000_000);
+        f.rate_hz = 7.0;
+        assert_eq!(f.period_ns(), 142_857_143);
+    }
+
+    #[test]
+    fn budgets_are_keyed_by_task_name() {
+        let cfg = Config::from_toml_str("[budgets]\ncontrol_us = 7\nframe_us = 4000\n").unwrap();
+        assert_eq!(cfg.budgets.task_us("control"), Some(7));
+        assert_eq!(cfg.budgets.task_us_at(TASK_COUNT - 1), Some(7));
+        assert_eq!(cfg.budgets.frame_us, 4000);
+        assert_eq!(cfg.budgets.task_us("nonsense"), None);
+        let toml = cfg.to_toml();
+        for key in [
+            "attitude_us",
+            "polylabel_us",
+            "control_us = 7",
+            "frame_us = 4000",
+        ] {
+            assert!(toml.contains(key), "{key} in {toml}");
+        }
+        let e = Config::from_toml_str("[budgets]\ncontrol_us = -1\n").unwrap_err();
+        assert!(e.to_string().contains("control_us"), "{e}");
     }
 
     #[test]

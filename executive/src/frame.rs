@@ -2,29 +2,26 @@
 //! preallocated state, from the newest scan and IMU samples to one
 //! `CommandSample` and one `TelemetrySample` written in place.
 //!
+//! A frame takes the scan (a new one restarts perception), runs the table
+//! ([`Schedule::run`]), lets the watchdog decide on what the tasks observed,
+//! and writes the command the decision allows.
+//!
 //! Nothing here allocates, panics or loops without a bound; the counting
 //! allocator test (`executive/tests/alloc.rs`) runs 10 000 frames with none.
 //! A failing task never stops the frame: it becomes a health observation,
 //! and the watchdog turns it into a safe command.
 
 use crate::config::{Config, Estimator, LidarMount};
-use crate::fallback::Fallback;
 use crate::health::{Decision, FrameObservation, Watchdog};
-use crate::table::{TABLE, Task};
+use crate::schedule::Schedule;
+use crate::table::TASK_COUNT;
+use crate::task::{Build, FrameData, Step};
 use tunnel_ipc::{
-    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, PsiSource, Reason, ScanSample,
-    TelemetrySample, Zeroed,
+    CommandSample, ImuSample, LidarScan, MAX_TASKS, Mode, Reason, ScanSample, TelemetrySample,
+    Zeroed,
 };
-use tunnel_models::{GeometricYaw, YawNet};
-use tunnel_tasks::PointCloud;
-use tunnel_tasks::attitude::{AttitudeEstimate, AttitudeFilter};
-use tunnel_tasks::control::Controller;
-use tunnel_tasks::fusion::Fusion;
-use tunnel_tasks::polylabel::{InscribedCircle, Polylabel};
-use tunnel_tasks::raster::{IMAGE_LEN, Image, raster};
-use tunnel_tasks::rdp::Rdp;
-use tunnel_tasks::section::{Section, SectionPolygon};
-use tunnel_timing::{BudgetTable, HistogramBounds, TaskId, now_ns};
+use tunnel_models::YawNet;
+use tunnel_timing::{BudgetTable, TaskRecord, now_ns};
 
 /// Why a [`Frame`] could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -62,32 +59,12 @@ pub struct FrameInput<'a> {
 /// The executive's per-frame state: every buffer, filter and task, built once.
 pub struct Frame {
     estimator: Estimator,
-    cross_check: bool,
-    strict_lidar: bool,
-    expected: [LidarMount; 2],
-    epsilon_m: f32,
-    precision_m: f32,
     degraded_speed_mps: f32,
-    disagree_rad: f32,
-    fallback: Fallback,
     period_s: f32,
     frame_budget_ns: u64,
-
-    attitude: AttitudeFilter,
-    fusion: Fusion,
-    cloud: PointCloud,
-    image: Box<Image>,
-    cnn: Option<YawNet>,
-    geometric: GeometricYaw,
-    section: Section,
-    polygon: SectionPolygon,
-    rdp: Rdp,
-    simplified: SectionPolygon,
-    polylabel: Polylabel,
-    controller: Controller,
+    schedule: Schedule,
+    data: FrameData,
     watchdog: Watchdog,
-    budgets: BudgetTable,
-    task_ids: [TaskId; TABLE.len()],
 
     seq: u64,
     outputs: u64,
@@ -97,23 +74,6 @@ pub struct Frame {
     scan_stamp_ns: u64,
     scan_received_ns: u64,
     last_control_ns: Option<u64>,
-    estimate: Estimate,
-}
-
-/// The newest perception results, kept for frames without a new scan.
-#[derive(Debug, Clone, Copy)]
-struct Estimate {
-    attitude: AttitudeEstimate,
-    psi_d_rad: f32,
-    psi_source: PsiSource,
-    psi_cnn_rad: f32,
-    psi_geometric_rad: f32,
-    geometric_residual_m: f32,
-    circle: Option<InscribedCircle>,
-    valid_points: u32,
-    vertices_before: u32,
-    vertices_after: u32,
-    valid: bool,
 }
 
 /// The scan geometry a LiDAR mount of the configuration declares.
@@ -129,7 +89,7 @@ pub fn lidar_scan_of(m: &LidarMount) -> LidarScan {
     s
 }
 
-fn geometry_matches(m: &LidarMount, s: &LidarScan) -> bool {
+pub(crate) fn geometry_matches(m: &LidarMount, s: &LidarScan) -> bool {
     let close = |a: f32, b: f32| (a - b).abs() <= 1e-4;
     s.beam_count == m.beams
         && close(s.angle_min_rad, m.angle_min_deg.to_radians())
@@ -154,9 +114,7 @@ impl Frame {
     /// geometric estimator).
     pub fn new(config: &Config) -> Result<Self, FrameError> {
         config.validate()?;
-        let uses_cnn = config.estimator.primary == Estimator::Cnn
-            || (config.estimator.primary == Estimator::Geometric && config.estimator.cross_check);
-        let cnn = if uses_cnn {
+        let cnn = if config.estimator.uses_cnn() {
             Some(YawNet::load(&config.estimator.weights).map_err(Box::new)?)
         } else {
             None
@@ -167,47 +125,15 @@ impl Frame {
     /// Builds every task, with an already-loaded CNN (or none).
     pub fn with_cnn(config: &Config, cnn: Option<YawNet>) -> Result<Self, FrameError> {
         config.validate()?;
-        let mut scan = ScanSample::zeroed();
-        scan.top = lidar_scan_of(&config.lidar.top);
-        scan.bottom = lidar_scan_of(&config.lidar.bottom);
-        let mut budgets = BudgetTable::new(HistogramBounds::default());
-        let mut task_ids = [None; TABLE.len()];
-        for t in TABLE {
-            task_ids[t.index()] = Some(budgets.add(t.name(), t.budget_us(&config.budgets))?);
-        }
-        let task_ids = task_ids.map(|id| id.expect("every task was added above"));
-        let mut controller = Controller::new(config.control)?;
-        if config.control.vmin_mps == config.control.vmax_mps {
-            // Constant-speed trial: vx = V whatever R (watchdog still slows it).
-            let _ = controller.set_speed_override(Some(config.control.vmax_mps));
-        }
+        let schedule = Schedule::new(&mut Build::new(config, cnn))?;
         Ok(Self {
             estimator: config.estimator.primary,
-            cross_check: config.estimator.cross_check,
-            strict_lidar: config.lidar.strict,
-            expected: [config.lidar.top, config.lidar.bottom],
-            epsilon_m: config.geometry.epsilon_m,
-            precision_m: config.geometry.precision_m,
             degraded_speed_mps: config.health.degraded_speed_mps,
-            disagree_rad: config.health.disagree_rad,
-            fallback: Fallback::new(config.health.recovery_frames),
-            period_s: (1.0 / config.frame.rate_hz) as f32,
+            period_s: config.frame.period_s(),
             frame_budget_ns: u64::from(config.budgets.frame_us) * 1000,
-            attitude: AttitudeFilter::new(config.attitude),
-            fusion: Fusion::new(&scan),
-            cloud: PointCloud::new(),
-            image: Box::new([0.0; IMAGE_LEN]),
-            cnn,
-            geometric: GeometricYaw::new(tunnel_models::geometric::GeometricConfig::default()),
-            section: Section::new(config.section),
-            polygon: SectionPolygon::new(),
-            rdp: Rdp::new(),
-            simplified: SectionPolygon::new(),
-            polylabel: Polylabel::with_probe_cap(config.geometry.max_cells),
-            controller,
+            schedule,
+            data: FrameData::new(config),
             watchdog: Watchdog::new(config.health),
-            budgets,
-            task_ids,
             seq: 0,
             outputs: 0,
             published: Decision {
@@ -220,19 +146,6 @@ impl Frame {
             scan_stamp_ns: 0,
             scan_received_ns: 0,
             last_control_ns: None,
-            estimate: Estimate {
-                attitude: AttitudeFilter::new(config.attitude).estimate(),
-                psi_d_rad: f32::NAN,
-                psi_source: PsiSource::None,
-                psi_cnn_rad: f32::NAN,
-                psi_geometric_rad: f32::NAN,
-                geometric_residual_m: f32::NAN,
-                circle: None,
-                valid_points: 0,
-                vertices_before: 0,
-                vertices_after: 0,
-                valid: false,
-            },
         })
     }
 
@@ -241,14 +154,18 @@ impl Frame {
     /// it on the frame thread before the first frame; `new` warms its own
     /// thread.
     pub fn warm_up(&mut self) {
-        if let Some(net) = self.cnn.as_mut() {
-            net.warm_up();
-        }
+        self.schedule.warm_up();
     }
 
     /// The per-task budgets (CPU time), wall-time histograms, overrun and stall counters.
     pub fn budgets(&self) -> &BudgetTable {
-        &self.budgets
+        self.schedule.budgets()
+    }
+
+    /// Each task's execution (wall and CPU time, overrun) in the latest
+    /// frame, in table order (`None`: the task did not run).
+    pub fn task_records(&self) -> impl Iterator<Item = Option<TaskRecord>> + '_ {
+        self.schedule.last_records()
     }
 
     /// The decision of the last command written (a frame's, or a [`Frame::hold`]'s);
@@ -277,162 +194,32 @@ impl Frame {
         command: &mut CommandSample,
         telemetry: &mut TelemetrySample,
     ) -> Decision {
-        let frame_start = now_ns();
-        let mut times_us = [0f32; MAX_TASKS];
-        let mut overrun = false;
-        let mut imu_fresh = false;
-        let mut scan_fresh = false;
-        let mut control_ok = false;
-        let mut cmd = [0f32; 4];
-        let dt_s = match self.last_control_ns {
-            Some(t) if input.now_ns > t => ((input.now_ns - t) as f32 * 1e-9).min(0.1),
-            _ => self.period_s,
+        let frame_start_ns = now_ns();
+        let scan_fresh = self.take_scan(input);
+        self.data.start_frame();
+        let mut step = Step {
+            input,
+            imu,
+            dt_s: self.control_dt_s(input.now_ns),
+            data: &mut self.data,
         };
-
-        for task in TABLE {
-            let perception = !matches!(task, Task::Attitude | Task::Control);
-            if perception && !scan_fresh {
-                continue;
-            }
-            // Both clocks: the budget bounds CPU time, the telemetry shows wall time.
-            let timer = self.budgets.start(self.task_ids[task.index()]);
-            match task {
-                Task::Attitude => {
-                    // Bounded by the IMU queue's capacity (the subscriber
-                    // buffer), and by this guard against a misbehaving source.
-                    for sample in imu.take(1024) {
-                        let est = self.attitude.update(&sample);
-                        if est.valid {
-                            imu_fresh = true;
-                        }
-                    }
-                    self.estimate.attitude = self.attitude.estimate();
-                    if let Some(scan) = input.scan
-                        && (scan.seq != self.scan_seq || self.seq == 0)
-                    {
-                        scan_fresh = true;
-                        self.scanned = true;
-                        self.scan_seq = scan.seq;
-                        self.scan_stamp_ns = scan.stamp_ns;
-                        self.scan_received_ns = input.scan_received_ns;
-                        self.start_perception();
-                    }
-                }
-                Task::Fusion => {
-                    if let Some(scan) = input.scan {
-                        self.fuse(scan);
-                    }
-                }
-                Task::Raster => {
-                    if self.cnn.is_some() && self.cnn_wanted() {
-                        let a = self.estimate.attitude;
-                        raster(
-                            self.cloud.points(),
-                            a.roll_rad,
-                            a.pitch_rad,
-                            &mut self.image,
-                        );
-                    }
-                }
-                Task::Cnn => {
-                    if self.cnn_wanted()
-                        && let Some(net) = self.cnn.as_mut()
-                    {
-                        self.estimate.psi_cnn_rad = wrap_pi(net.infer(&self.image));
-                    }
-                }
-                Task::Geometric => {
-                    if self.geometric_wanted() {
-                        match self
-                            .geometric
-                            .estimate(self.cloud.top(), self.cloud.bottom())
-                        {
-                            Ok(e) => {
-                                self.estimate.psi_geometric_rad = wrap_pi(e.psi_d_rad);
-                                self.estimate.geometric_residual_m = e.residual_m;
-                            }
-                            Err(_) => {
-                                self.estimate.psi_geometric_rad = f32::NAN;
-                                self.estimate.geometric_residual_m = f32::NAN;
-                            }
-                        }
-                    }
-                    self.select_psi(input.truth_psi_rad);
-                }
-                Task::Section => {
-                    let e = &mut self.estimate;
-                    match self
-                        .section
-                        .step(self.cloud.points(), e.psi_d_rad, &mut self.polygon)
-                    {
-                        Ok(_) => e.vertices_before = self.polygon.len() as u32,
-                        Err(_) => e.valid = false,
-                    }
-                }
-                Task::Simplify => {
-                    let e = &mut self.estimate;
-                    if e.valid {
-                        match self
-                            .rdp
-                            .step(&self.polygon, self.epsilon_m, &mut self.simplified)
-                        {
-                            Ok(_) => e.vertices_after = self.simplified.len() as u32,
-                            Err(_) => e.valid = false,
-                        }
-                    }
-                }
-                Task::Polylabel => {
-                    let e = &mut self.estimate;
-                    if e.valid {
-                        match self.polylabel.step(&self.simplified, self.precision_m) {
-                            Ok(c) => e.circle = Some(c),
-                            Err(_) => e.valid = false,
-                        }
-                    }
-                }
-                Task::Control => {
-                    if let (true, Some(c)) = (self.estimate.valid, self.estimate.circle.as_ref())
-                        && let Ok(v) = self.controller.step(self.estimate.psi_d_rad, c, dt_s)
-                    {
-                        cmd = [v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps];
-                        control_ok = cmd.iter().all(|x| x.is_finite());
-                    }
-                }
-            }
-            if let Ok(rec) = self.budgets.stop(timer) {
-                times_us[task.index()] = rec.time.wall_ns as f32 * 1e-3;
-                // CPU time over budget; a stall (wall only) is the platform's, not the task's.
-                overrun |= rec.overrun;
-            }
-        }
+        let task_overrun = self.schedule.run(&mut step, scan_fresh);
         self.last_control_ns = Some(input.now_ns);
 
-        let e = self.estimate;
-        let observation = FrameObservation {
-            scan_fresh,
-            imu_fresh,
-            overrun: overrun || now_ns().saturating_sub(frame_start) > self.frame_budget_ns,
-            estimates_valid: e.valid && control_ok && e.attitude.roll_rad.is_finite(),
-            valid_points: e.valid_points,
-            disagreement_rad: wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs(),
-            radius_m: e.circle.map_or(f32::NAN, |c| c.radius_m),
-        };
+        let frame_overrun = now_ns().saturating_sub(frame_start_ns) > self.frame_budget_ns;
+        let observation = self.observe(scan_fresh, task_overrun || frame_overrun);
         let watched = self.watchdog.update(&observation);
         let decision = self.publish(watched);
-        let sent = match decision.mode {
-            Mode::Hover => [0.0; 4],
-            Mode::Degraded => [cmd[0].min(self.degraded_speed_mps), cmd[1], cmd[2], cmd[3]],
-            Mode::Nominal => cmd,
-        };
-        if sent != cmd {
+        let sent = self.allowed(decision.mode);
+        if sent != self.data.command {
             // The slew limits continue from what was really commanded.
-            self.controller.reset(sent);
+            self.schedule.commanded_instead(sent);
         }
 
         self.seq += 1;
-        let frame_time_us = now_ns().saturating_sub(frame_start) as f32 * 1e-3;
+        let frame_time_us = now_ns().saturating_sub(frame_start_ns) as f32 * 1e-3;
         self.write_command(input.now_ns, decision, sent, command);
-        self.write_telemetry(input, decision, sent, times_us, frame_time_us, telemetry);
+        self.write_telemetry(input, decision, sent, frame_time_us, telemetry);
         decision
     }
 
@@ -490,11 +277,10 @@ impl Frame {
         input: &FrameInput<'_>,
         decision: Decision,
         sent: [f32; 4],
-        times_us: [f32; MAX_TASKS],
         frame_time_us: f32,
         t: &mut TelemetrySample,
     ) {
-        let e = self.estimate;
+        let e = self.data.estimate;
         *t = TelemetrySample::zeroed();
         t.seq = self.seq;
         t.stamp_ns = input.now_ns;
@@ -519,8 +305,8 @@ impl Frame {
         }
         [t.vx_mps, t.vy_mps, t.vz_mps, t.yaw_rate_radps] = sent;
         t.frame_time_us = frame_time_us;
-        t.task_time_us = times_us;
-        t.task_count = TABLE.len() as u32;
+        t.task_time_us = self.task_times_us();
+        t.task_count = TASK_COUNT as u32;
         t.valid_points = e.valid_points;
         t.vertices_before = e.vertices_before;
         t.vertices_after = e.vertices_after;
@@ -529,82 +315,66 @@ impl Frame {
         t.psi_source = e.psi_source as u8;
     }
 
-    fn start_perception(&mut self) {
-        let e = &mut self.estimate;
-        e.valid = true;
-        e.psi_cnn_rad = f32::NAN;
-        e.psi_geometric_rad = f32::NAN;
-        e.geometric_residual_m = f32::NAN;
-        e.circle = None;
-        e.valid_points = 0;
-        e.vertices_before = 0;
-        e.vertices_after = 0;
-    }
-
-    fn fuse(&mut self, scan: &ScanSample) {
-        let e = &mut self.estimate;
-        if self.strict_lidar
-            && !(geometry_matches(&self.expected[0], &scan.top)
-                && geometry_matches(&self.expected[1], &scan.bottom))
-        {
-            e.valid = false;
-            self.cloud.clear();
-            return;
-        }
-        let a = e.attitude;
-        match self
-            .fusion
-            .step(scan, a.roll_rad, a.pitch_rad, &mut self.cloud)
-        {
-            Ok(r) => e.valid_points = r.points as u32,
-            Err(_) => {
-                e.valid = false;
-                e.valid_points = 0;
+    /// Wall time of each task in the latest frame, µs (0 if it did not run).
+    fn task_times_us(&self) -> [f32; MAX_TASKS] {
+        let mut times_us = [0f32; MAX_TASKS];
+        for (t, rec) in times_us.iter_mut().zip(self.task_records()) {
+            if let Some(rec) = rec {
+                *t = rec.time.wall_ns as f32 * 1e-3;
             }
         }
+        times_us
     }
 
-    fn cnn_wanted(&self) -> bool {
-        match self.estimator {
-            Estimator::Cnn => true,
-            Estimator::Geometric => self.cross_check,
-            Estimator::Truth => false,
+    /// Takes the input's scan if it is new (or the first frame's): returns
+    /// whether perception runs this frame.
+    fn take_scan(&mut self, input: &FrameInput<'_>) -> bool {
+        let Some(scan) = input.scan else {
+            return false;
+        };
+        if scan.seq == self.scan_seq && self.seq != 0 {
+            return false;
+        }
+        self.scanned = true;
+        self.scan_seq = scan.seq;
+        self.scan_stamp_ns = scan.stamp_ns;
+        self.scan_received_ns = input.scan_received_ns;
+        self.data.start_perception();
+        true
+    }
+
+    /// Time since the last control step (the period before the first, at
+    /// most 0.1 s), s.
+    fn control_dt_s(&self, now_ns: u64) -> f32 {
+        match self.last_control_ns {
+            Some(t) if now_ns > t => ((now_ns - t) as f32 * 1e-9).min(0.1),
+            _ => self.period_s,
         }
     }
 
-    fn geometric_wanted(&self) -> bool {
-        match self.estimator {
-            Estimator::Geometric => true,
-            Estimator::Cnn => self.cross_check,
-            Estimator::Truth => false,
+    /// What the watchdog judges this frame by.
+    fn observe(&self, scan_fresh: bool, overrun: bool) -> FrameObservation {
+        let d = &self.data;
+        let e = &d.estimate;
+        FrameObservation {
+            scan_fresh,
+            imu_fresh: d.imu_fresh,
+            overrun,
+            estimates_valid: e.valid && d.control_ok && e.attitude.roll_rad.is_finite(),
+            valid_points: e.valid_points,
+            disagreement_rad: wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs(),
+            radius_m: e.circle.map_or(f32::NAN, |c| c.radius_m),
         }
     }
 
-    /// Chooses the ψd this frame steers on. The CNN, cross-checked, gives way
-    /// to the geometric estimate while the two disagree by more than the
-    /// watchdog's `disagree_rad` and for `recovery_frames` perception frames
-    /// after (the watchdog flies Degraded meanwhile): a CNN can be confidently
-    /// wrong (weights that do not fit, a tunnel unlike its training set),
-    /// where the geometric fit of this very scan is checked by its residual.
-    fn select_psi(&mut self, truth: Option<f32>) {
-        let e = &mut self.estimate;
-        let disagree = wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs() > self.disagree_rad;
-        let fall_back =
-            self.fallback.update(disagree) && self.cross_check && e.psi_geometric_rad.is_finite();
-        let (psi, source) = match self.estimator {
-            Estimator::Cnn if fall_back => (e.psi_geometric_rad, PsiSource::Geometric),
-            Estimator::Cnn => (e.psi_cnn_rad, PsiSource::Cnn),
-            Estimator::Geometric => (e.psi_geometric_rad, PsiSource::Geometric),
-            Estimator::Truth => (truth.unwrap_or(f32::NAN), PsiSource::Truth),
-        };
-        e.psi_d_rad = psi;
-        e.psi_source = if psi.is_finite() {
-            source
-        } else {
-            PsiSource::None
-        };
-        if !psi.is_finite() {
-            e.valid = false;
+    /// The command `mode` allows of the control law's: none in Hover, at
+    /// most the degraded speed forward in Degraded.
+    fn allowed(&self, mode: Mode) -> [f32; 4] {
+        let cmd = self.data.command;
+        match mode {
+            Mode::Hover => [0.0; 4],
+            Mode::Degraded => [cmd[0].min(self.degraded_speed_mps), cmd[1], cmd[2], cmd[3]],
+            Mode::Nominal => cmd,
         }
     }
 }

@@ -7,8 +7,10 @@ pub mod fallback;
 pub mod frame;
 pub mod health;
 pub mod runner;
+pub mod schedule;
 pub mod signals;
 pub mod table;
+pub mod task;
 mod transition_log;
 
 pub use config::Config;

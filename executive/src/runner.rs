@@ -15,7 +15,7 @@
 //! certification runs, [`Executive::record_frames`] keeps one [`FrameRecord`]
 //! per frame in a buffer allocated before the first frame.
 
-use crate::config::{Config, Estimator, Release as ReleaseMode};
+use crate::config::{Config, Estimator, ReleaseMode};
 use crate::frame::{Frame, FrameError, FrameInput};
 use crate::health::Decision;
 use crate::signals::termination_requested;
@@ -195,7 +195,6 @@ pub struct Executive<S: Service> {
     records: Vec<FrameRecord>,
     recording: bool,
     dropped_records: u64,
-    task_counts: [u64; MAX_TASKS],
 }
 
 /// An iterator over the IMU queue, bounded by the queue's capacity.
@@ -252,7 +251,6 @@ impl<S: Service> Executive<S> {
             records: Vec::new(),
             recording: false,
             dropped_records: 0,
-            task_counts: [0; MAX_TASKS],
         })
     }
 
@@ -329,9 +327,7 @@ impl<S: Service> Executive<S> {
     /// ([`Frame::hold`]): the plant may be dead, or only slow, and a slow plant
     /// then resumes the same flight. Returns the decision of what was published.
     pub fn step_data_triggered(&mut self) -> Decision {
-        let period = self.config.frame.period_ns();
-        let timeout =
-            Duration::from_nanos((period as f64 * self.config.frame.data_timeout_periods) as u64);
+        let timeout = Duration::from_nanos(self.config.frame.data_timeout_ns());
         let mut arrived = self.ports.scan.has_samples().unwrap_or(false);
         if !arrived {
             if self
@@ -504,22 +500,16 @@ impl<S: Service> Executive<S> {
         fresh_stamp
     }
 
-    /// Fills the task times (wall and CPU) of `rec` from the budget table (a
-    /// task ran if its histogram grew) and keeps it. Frame path: no allocation
-    /// (the buffer was reserved by `record_frames`), bounded by `MAX_TASKS`.
+    /// Fills the task times (wall and CPU) of `rec` with what the frame
+    /// measured and keeps it. Frame path: no allocation (the buffer was
+    /// reserved by `record_frames`), bounded by `MAX_TASKS`.
     fn record_frame(&mut self, mut rec: FrameRecord) {
-        for (i, (_, task)) in self.frame.budgets().iter().enumerate().take(MAX_TASKS) {
-            let count = task.histogram.count();
-            if let (Some(seen), Some(wall), Some(cpu)) = (
-                self.task_counts.get_mut(i),
-                rec.task_ns.get_mut(i),
-                rec.task_cpu_ns.get_mut(i),
-            ) && count != *seen
-            {
-                *seen = count;
-                *wall = Some(task.last.wall_ns);
-                *cpu = Some(task.last.cpu_ns);
-                rec.overrun |= task.last.cpu_ns > task.budget_ns();
+        let slots = rec.task_ns.iter_mut().zip(rec.task_cpu_ns.iter_mut());
+        for ((wall, cpu), task) in slots.zip(self.frame.task_records()) {
+            if let Some(task) = task {
+                *wall = Some(task.time.wall_ns);
+                *cpu = Some(task.time.cpu_ns);
+                rec.overrun |= task.overrun;
             }
         }
         if self.records.len() < self.records.capacity() {

@@ -16,7 +16,7 @@ use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
-use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_executive::signals::termination_requested;
 use tunnel_timing::StepStatus;
 
@@ -88,7 +88,7 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     }
     let prefix = crate::bench::child::unique_prefix("certify");
     cfg.ipc.prefix = prefix.clone();
-    cfg.frame.release = Release::Time;
+    cfg.frame.release = ReleaseMode::Time;
     cfg.validate()?;
     let frames = (opt.duration_s as f64 * cfg.frame.rate_hz).round() as u64;
     let scratch = ScratchDir::create(&prefix.replace('/', "-"))?;

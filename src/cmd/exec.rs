@@ -4,7 +4,7 @@
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
-use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_executive::{Executive, signals};
 use tunnel_ipc::Bus;
 
@@ -76,8 +76,8 @@ pub fn load_config(args: &ExecArgs) -> Result<Config> {
     }
     if let Some(r) = args.release {
         cfg.frame.release = match r {
-            ReleaseArg::Time => Release::Time,
-            ReleaseArg::Data => Release::Data,
+            ReleaseArg::Time => ReleaseMode::Time,
+            ReleaseArg::Data => ReleaseMode::Data,
         };
     }
     if let Some(e) = args.estimator {

@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
-use tunnel_executive::config::{Config, Release};
+use tunnel_executive::config::{Config, ReleaseMode};
 use tunnel_executive::signals;
 
 /// Arguments of `tunnel fly`.
@@ -61,9 +61,9 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
     };
     cfg.ipc.prefix = prefix.to_string();
     cfg.frame.release = if args.realtime {
-        Release::Time
+        ReleaseMode::Time
     } else {
-        Release::Data
+        ReleaseMode::Data
     };
     if let Some(e) = args.estimator {
         cfg.set_estimator(e.estimator());

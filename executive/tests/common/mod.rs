@@ -6,7 +6,7 @@
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
-use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_ipc::*;
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
@@ -19,7 +19,7 @@ pub fn prefix(test: &str) -> String {
 /// Lock-step configuration flying on ground truth (no CNN weights needed).
 pub fn truth_config(prefix: &str) -> Config {
     let mut c = Config::default();
-    c.frame.release = Release::Data;
+    c.frame.release = ReleaseMode::Data;
     c.estimator.primary = Estimator::Truth;
     c.estimator.cross_check = false;
     c.ipc.prefix = prefix.to_string();

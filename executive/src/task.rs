@@ -1,0 +1,202 @@
+//! What a task of the frame is. A task is a type built once from the
+//! configuration ([`FrameTask::new`]: setup, may allocate and fail), warmed up
+//! on the frame thread ([`FrameTask::warm_up`]), then run once per frame
+//! ([`FrameTask::process`]: no allocation, no panic, no I/O, bounded loops).
+//! A task owns its algorithm (a `tunnel_tasks` or `tunnel_models` type) and
+//! its settings; what flows from task to task — points, image, polygons, the
+//! estimate, the command — lives in the one [`FrameData`] the frame owns and
+//! hands to each task in table order ([`crate::table::TABLE`]).
+//!
+//! A failing algorithm never stops the frame: the task marks the estimate
+//! invalid and the watchdog turns it into a safe command.
+
+pub mod attitude;
+pub mod cnn;
+pub mod control;
+pub mod fusion;
+pub mod geometric;
+pub mod polylabel;
+pub mod raster;
+pub mod section;
+pub mod simplify;
+
+use crate::config::Config;
+use crate::frame::{FrameError, FrameInput};
+use tunnel_ipc::{ImuSample, PsiSource};
+use tunnel_models::YawNet;
+use tunnel_tasks::PointCloud;
+use tunnel_tasks::attitude::{AttitudeEstimate, AttitudeFilter};
+use tunnel_tasks::polylabel::InscribedCircle;
+use tunnel_tasks::raster::{IMAGE_LEN, Image};
+use tunnel_tasks::section::SectionPolygon;
+
+/// One task of the frame: built once, processed every frame it runs in.
+pub trait FrameTask: Send {
+    /// Builds the task from the configuration (before the first frame).
+    fn new(build: &mut Build<'_>) -> Result<Self, FrameError>
+    where
+        Self: Sized;
+
+    /// Touches the task's buffers on the frame thread so the first frame runs
+    /// on warm caches and mapped pages.
+    fn warm_up(&mut self) {}
+
+    /// Runs the task for one frame. Frame path: no allocation, no panic.
+    fn process(&mut self, step: &mut Step<'_, '_>);
+
+    /// The watchdog commanded `sent_mps` (vx, vy, vz, yaw rate) instead of
+    /// the frame's command (Hover, or Degraded's lower speed).
+    fn commanded_instead(&mut self, _sent_mps: [f32; 4]) {}
+}
+
+/// Builds `T` as a task of the table.
+pub fn build<T: FrameTask + 'static>(b: &mut Build<'_>) -> Result<Box<dyn FrameTask>, FrameError> {
+    Ok(Box::new(T::new(b)?))
+}
+
+/// What a task is built from: the configuration, and the CNN if one was
+/// loaded.
+pub struct Build<'a> {
+    /// The validated configuration.
+    pub config: &'a Config,
+    cnn: Option<YawNet>,
+    cnn_loaded: bool,
+}
+
+impl<'a> Build<'a> {
+    /// Builds tasks from `config` with `cnn` (loaded by the caller, or none).
+    pub fn new(config: &'a Config, cnn: Option<YawNet>) -> Self {
+        let cnn_loaded = cnn.is_some();
+        Self {
+            config,
+            cnn,
+            cnn_loaded,
+        }
+    }
+
+    /// A CNN was loaded (whether or not a task has taken it yet).
+    pub fn cnn_loaded(&self) -> bool {
+        self.cnn_loaded
+    }
+
+    /// Takes the loaded CNN (once).
+    pub fn take_cnn(&mut self) -> Option<YawNet> {
+        self.cnn.take()
+    }
+}
+
+/// What one task sees of one frame.
+pub struct Step<'s, 'a> {
+    /// What the runner handed to the frame.
+    pub input: &'s FrameInput<'a>,
+    /// The IMU samples queued since the last frame.
+    pub imu: &'s mut dyn Iterator<Item = ImuSample>,
+    /// Time since the last frame's control step (the period before the
+    /// first, at most 0.1 s), s.
+    pub dt_s: f32,
+    /// The data flowing between tasks.
+    pub data: &'s mut FrameData,
+}
+
+/// The data flowing between the frame's tasks, preallocated once.
+pub struct FrameData {
+    /// The newest perception results, kept for frames without a new scan.
+    pub estimate: Estimate,
+    /// Fusion's stabilized points.
+    pub cloud: PointCloud,
+    /// Raster's network image.
+    pub image: Box<Image>,
+    /// The section polygon.
+    pub polygon: SectionPolygon,
+    /// The section polygon after Ramer–Douglas–Peucker.
+    pub simplified: SectionPolygon,
+    /// This frame: a valid IMU sample reached the attitude filter.
+    pub imu_fresh: bool,
+    /// This frame: the control law's command (vx, vy, vz, yaw rate), zero
+    /// when it did not run.
+    pub command: [f32; 4],
+    /// This frame: the control law ran and its command is finite.
+    pub control_ok: bool,
+}
+
+impl FrameData {
+    /// Empty buffers and no estimate yet.
+    pub fn new(config: &Config) -> Self {
+        Self {
+            estimate: Estimate::none(AttitudeFilter::new(config.attitude).estimate()),
+            cloud: PointCloud::new(),
+            image: Box::new([0.0; IMAGE_LEN]),
+            polygon: SectionPolygon::new(),
+            simplified: SectionPolygon::new(),
+            imu_fresh: false,
+            command: [0.0; 4],
+            control_ok: false,
+        }
+    }
+
+    /// Clears what holds for one frame only.
+    pub fn start_frame(&mut self) {
+        self.imu_fresh = false;
+        self.command = [0.0; 4];
+        self.control_ok = false;
+    }
+
+    /// A new scan: perception starts over, valid until a task fails.
+    pub fn start_perception(&mut self) {
+        let e = &mut self.estimate;
+        e.valid = true;
+        e.psi_cnn_rad = f32::NAN;
+        e.psi_geometric_rad = f32::NAN;
+        e.geometric_residual_m = f32::NAN;
+        e.circle = None;
+        e.valid_points = 0;
+        e.vertices_before = 0;
+        e.vertices_after = 0;
+    }
+}
+
+/// The newest perception results.
+#[derive(Debug, Clone, Copy)]
+pub struct Estimate {
+    /// Roll and pitch of the attitude filter.
+    pub attitude: AttitudeEstimate,
+    /// The ψd the controller steers on, rad.
+    pub psi_d_rad: f32,
+    /// Where `psi_d_rad` came from.
+    pub psi_source: PsiSource,
+    /// ψd from the CNN, rad (NaN when not run).
+    pub psi_cnn_rad: f32,
+    /// ψd from the geometric estimator, rad (NaN when not available).
+    pub psi_geometric_rad: f32,
+    /// Fit residual of the geometric estimator, m.
+    pub geometric_residual_m: f32,
+    /// Circle C of the simplified section.
+    pub circle: Option<InscribedCircle>,
+    /// Valid 3D points after fusion.
+    pub valid_points: u32,
+    /// Vertices of the section polygon before simplification.
+    pub vertices_before: u32,
+    /// Vertices after Ramer–Douglas–Peucker.
+    pub vertices_after: u32,
+    /// Every perception task of the newest scan succeeded so far.
+    pub valid: bool,
+}
+
+impl Estimate {
+    /// Nothing estimated yet.
+    fn none(attitude: AttitudeEstimate) -> Self {
+        Self {
+            attitude,
+            psi_d_rad: f32::NAN,
+            psi_source: PsiSource::None,
+            psi_cnn_rad: f32::NAN,
+            psi_geometric_rad: f32::NAN,
+            geometric_residual_m: f32::NAN,
+            circle: None,
+            valid_points: 0,
+            vertices_before: 0,
+            vertices_after: 0,
+            valid: false,
+        }
+    }
+}

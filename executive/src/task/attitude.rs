@@ -1,0 +1,33 @@
+//! The attitude task: drains the IMU queue into the complementary filter
+//! (`tunnel_tasks::attitude`), which gives the roll and pitch fusion and
+//! raster stabilize with.
+
+use super::{Build, FrameTask, Step};
+use crate::frame::FrameError;
+use tunnel_tasks::attitude::AttitudeFilter;
+
+/// Most IMU samples drained in one frame: a guard against a misbehaving
+/// source (the subscriber's buffer bounds the queue already).
+const MAX_IMU_SAMPLES: usize = 1024;
+
+/// Roll and pitch from the IMU, every frame.
+pub struct AttitudeTask {
+    filter: AttitudeFilter,
+}
+
+impl FrameTask for AttitudeTask {
+    fn new(b: &mut Build<'_>) -> Result<Self, FrameError> {
+        Ok(Self {
+            filter: AttitudeFilter::new(b.config.attitude),
+        })
+    }
+
+    fn process(&mut self, step: &mut Step<'_, '_>) {
+        for sample in step.imu.take(MAX_IMU_SAMPLES) {
+            if self.filter.update(&sample).valid {
+                step.data.imu_fresh = true;
+            }
+        }
+        step.data.estimate.attitude = self.filter.estimate();
+    }
+}

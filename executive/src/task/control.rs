@@ -1,0 +1,40 @@
+//! The control task: ψd and circle C → velocity command
+//! (`tunnel_tasks::control`), every frame with a valid estimate. Its slew
+//! limits continue from what was really commanded when the watchdog
+//! overrides it.
+
+use super::{Build, FrameTask, Step};
+use crate::frame::FrameError;
+use tunnel_tasks::control::Controller;
+
+/// Estimate → command, every frame.
+pub struct ControlTask {
+    controller: Controller,
+}
+
+impl FrameTask for ControlTask {
+    fn new(b: &mut Build<'_>) -> Result<Self, FrameError> {
+        let c = b.config.control;
+        let mut controller = Controller::new(c)?;
+        if c.vmin_mps == c.vmax_mps {
+            // Constant-speed trial: vx = V whatever R (watchdog still slows it).
+            let _ = controller.set_speed_override(Some(c.vmax_mps));
+        }
+        Ok(Self { controller })
+    }
+
+    fn process(&mut self, step: &mut Step<'_, '_>) {
+        let d = &mut *step.data;
+        let e = &d.estimate;
+        if let (true, Some(c)) = (e.valid, e.circle.as_ref())
+            && let Ok(v) = self.controller.step(e.psi_d_rad, c, step.dt_s)
+        {
+            d.command = [v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps];
+            d.control_ok = d.command.iter().all(|x| x.is_finite());
+        }
+    }
+
+    fn commanded_instead(&mut self, sent_mps: [f32; 4]) {
+        self.controller.reset(sent_mps);
+    }
+}
