@@ -1,6 +1,8 @@
-//! The cyclic executive: one fixed task table run every frame (fusion → raster
-//! → inference → section → simplify → polylabel → control), the watchdog that
-//! falls back to hover, and the configuration that fixes both.
+//! The cyclic executive: one fixed task table ([`table::TABLE`]: attitude →
+//! fusion → raster → CNN → geometric → section → simplify → polylabel →
+//! control), each task a [`task::FrameTask`] built once into a
+//! [`schedule::Schedule`] and run every frame; the watchdog that falls back to
+//! hover; and the configuration that fixes both.
 
 pub mod config;
 pub mod fallback;
