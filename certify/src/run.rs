@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_bench::child::{Reaped, ScratchDir};
-use tunnel_executive::config::{Config, Estimator, Release};
+use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_timing::StepStatus;
 use tunnel_timing::signals::termination_requested;
 
@@ -162,7 +162,7 @@ fn prepare_config(opt: &CertifyOptions) -> Result<(Config, String, u64)> {
     }
     let prefix = tunnel_bench::child::unique_prefix("certify");
     cfg.ipc.prefix = prefix.clone();
-    cfg.frame.release = Release::Time;
+    cfg.frame.release = ReleaseMode::Time;
     cfg.validate()?;
     let frames = (opt.duration_s as f64 * cfg.frame.rate_hz).round() as u64;
     Ok((cfg, prefix, frames))

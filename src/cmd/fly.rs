@@ -14,7 +14,7 @@ use tunnel_bench::flight::{End, Flight};
 use tunnel_bench::report::FlightReport;
 use tunnel_bench::row::Row;
 use tunnel_executive::RunSummary;
-use tunnel_executive::config::{Config, Release};
+use tunnel_executive::config::{Config, ReleaseMode};
 use tunnel_timing::signals;
 
 /// Arguments of `tunnel fly`.
@@ -64,9 +64,9 @@ fn exec_config(args: &FlyArgs, prefix: &str, speed_law: (f64, f64)) -> Result<Co
     };
     cfg.ipc.prefix = prefix.to_string();
     cfg.frame.release = if args.realtime {
-        Release::Time
+        ReleaseMode::Time
     } else {
-        Release::Data
+        ReleaseMode::Data
     };
     if let Some(e) = args.estimator {
         cfg.set_estimator(e.estimator());

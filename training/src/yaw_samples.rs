@@ -10,7 +10,9 @@ use rand_chacha::ChaCha8Rng;
 use std::ops::RangeInclusive;
 use tunnel_ipc::ScanSample;
 use tunnel_sim::lidar::{LidarModel, LidarModelError, LidarPair, empty_scan_sample};
-use tunnel_sim::tunnel::{GenerateError, Passage, SectionShape, Shape, TunnelSpec, generate, left_unit};
+use tunnel_sim::tunnel::{
+    GenerateError, Passage, SectionShape, Shape, TunnelSpec, generate, left_unit,
+};
 use tunnel_sim::world::{World, WorldError};
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::{Fusion, FusionError};
