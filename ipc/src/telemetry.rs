@@ -73,7 +73,7 @@ pub struct TelemetrySample {
     /// 1 when polylabel reached its precision before its cell cap.
     pub polylabel_converged: u8,
     /// Reserved, zero.
-    pub _pad: [u8; 5],
+    pub _pad: [u8; 9],
 }
 
 impl TelemetrySample {
