@@ -1,5 +1,5 @@
 //! The watchdog: decides Nominal / Degraded / Hover every frame from what the
-//! frame observed, with the reason recorded (DESIGN.md, "Health and fallback").
+//! frame observed, with the reason recorded (docs/DESIGN.md, "Health and fallback").
 //!
 //! Hover reasons (stale or missing scan, stale IMU, repeated overrun, invalid
 //! estimate, too few points, free radius below the UAV half span) stop the

@@ -9,7 +9,7 @@ use crate::LidarGeometry;
 /// at 0.25°), rounded up to a multiple of 16.
 pub const MAX_BEAMS: usize = 1088;
 
-/// One LiDAR's sweep and the geometry it was taken with (DESIGN.md, "LiDAR
+/// One LiDAR's sweep and the geometry it was taken with (docs/DESIGN.md, "LiDAR
 /// mounts").
 ///
 /// Beam `i` of `ranges_m` points along [`LidarGeometry::beam_direction`]`(i)`.

@@ -3,7 +3,7 @@
 //! circle appears).
 //!
 //! For a candidate ψ the tunnel axis would point along (cos ψ, −sin ψ, 0) in
-//! the stabilized frame (ψd > 0: nose left of the axis, DESIGN.md). Projecting
+//! the stabilized frame (ψd > 0: nose left of the axis, docs/DESIGN.md). Projecting
 //! the points of both tilted rings on the vertical plane across that
 //! direction — u = x·sin ψ + y·cos ψ, v = z — gives one thin circle only at
 //! the true ψ: otherwise the ceiling seen ahead and the one seen behind slide

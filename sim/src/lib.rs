@@ -1,7 +1,7 @@
 //! The simulator plant: procedural tunnels and mesh I/O, LiDAR ray casting against a
 //! parry3d BVH, the quadrotor and its IMU, and the paper's scenarios.
 //!
-//! Conventions (DESIGN.md): world x east-ish, y north-ish, z up; poses are
+//! Conventions (docs/DESIGN.md): world x east-ish, y north-ish, z up; poses are
 //! `nalgebra::Isometry3<f64>` world←body with the body FLU; the plant integrates in f64 and
 //! publishes f32 samples.
 //!

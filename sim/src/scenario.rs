@@ -35,7 +35,7 @@ pub enum EndCondition {
     },
 }
 
-/// Defaults of the forward-speed law (DESIGN.md, "Control law").
+/// Defaults of the forward-speed law (docs/DESIGN.md, "Control law").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpeedLaw {
     /// Speed when the free circle is wide, m/s.

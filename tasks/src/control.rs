@@ -8,7 +8,7 @@
 //! - vx by Eq. (1) with **R = rc / rsc**: vmax if R ≥ 1, vmax·R⁴ if
 //!   th < R < 1, vmin if R ≤ th. The paper prints R = rsc/rc, but it also
 //!   states rsc < rc and "vmax if R ≥ 1", which only read consistently as
-//!   rc/rsc (DESIGN.md) — a bigger free circle must mean a faster flight;
+//!   rc/rsc (docs/DESIGN.md) — a bigger free circle must mean a faster flight;
 //! - every output is clamped to its limit and slew-limited by its
 //!   acceleration limit (relative to the previous command).
 //!

@@ -1,7 +1,7 @@
 //! Fusion: ranges of both tilted LiDARs → 3D points in the stabilized frame
 //! (z against gravity, x the horizontal heading of the body).
 //!
-//! Beam geometry (DESIGN.md, "LiDAR mounts"): the scan plane of a LiDAR with
+//! Beam geometry (docs/DESIGN.md, "LiDAR mounts"): the scan plane of a LiDAR with
 //! tilt τ holds the body y axis and (cos τ, 0, sin τ); the beam at angle β
 //! points along cos β·(cos τ, 0, sin τ) + sin β·(0, 1, 0). A return at range r
 //! is the body point `mount_offset + r·dir(β)`, which the stabilization

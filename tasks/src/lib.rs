@@ -1,9 +1,9 @@
 //! Per-frame algorithms of the paper, written to the real-time rules of
-//! DESIGN.md: each step is a struct holding its preallocated state, with one
+//! docs/DESIGN.md: each step is a struct holding its preallocated state, with one
 //! `step` method over fixed-capacity inputs and outputs. No step allocates,
 //! panics on bad data, or runs a loop that is not bounded by a constant.
 //!
-//! Frame order (paper, DESIGN.md): [`attitude`] (roll, pitch) → [`fusion`]
+//! Frame order (paper, docs/DESIGN.md): [`attitude`] (roll, pitch) → [`fusion`]
 //! (stabilized points) → [`raster`] (CNN image) → ψd from the CNN (crate
 //! `tunnel-models`) → [`section`] → [`rdp`] → [`polylabel`] (circle C) →
 //! [`control`]. [`chain::Chain`] runs them in that order for tests and

@@ -5,7 +5,7 @@
 //! Used by the tests and benches of this crate and by the root `tunnel` demo.
 //! The tunnel axis is the x axis of the tunnel frame, z up; the UAV sits at
 //! (0, `offset_y_m`, `offset_z_m`) with attitude R = Rz(yaw)·Ry(pitch)·Rx(roll)
-//! relative to that frame, so `yaw_rad` is ψd of DESIGN.md. The centre of the
+//! relative to that frame, so `yaw_rad` is ψd of docs/DESIGN.md. The centre of the
 //! section, seen from the UAV after stabilization and section, is therefore
 //! at (−offset_y, −offset_z).
 //!

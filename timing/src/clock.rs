@@ -1,6 +1,6 @@
 //! The monotonic clock every stamp of the project is read from.
 //!
-//! Time stamps are `u64` nanoseconds of `CLOCK_MONOTONIC` (DESIGN.md): the same clock the
+//! Time stamps are `u64` nanoseconds of `CLOCK_MONOTONIC` (docs/DESIGN.md): the same clock the
 //! periodic release sleeps on, so a release time and a stamp can be subtracted directly.
 //!
 //! ```

@@ -1,6 +1,6 @@
 //! The simulated LiDAR: the geometry every process shares
 //! ([`tunnel_ipc::LidarGeometry`]) with the sweep rate and the error model
-//! of the simulated sensor beside it (DESIGN.md, "LiDAR mounts").
+//! of the simulated sensor beside it (docs/DESIGN.md, "LiDAR mounts").
 //!
 //! ```
 //! use tunnel_sim::lidar::LidarModel;

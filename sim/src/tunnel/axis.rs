@@ -1,5 +1,5 @@
 //! The tunnel's longitudinal axis: samples along arc length, nearest-point queries and the
-//! ψd ground truth (DESIGN.md, "Tunnel frame").
+//! ψd ground truth (docs/DESIGN.md, "Tunnel frame").
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
