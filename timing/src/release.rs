@@ -151,7 +151,7 @@ impl PeriodicRelease {
     pub fn wait_next(&mut self) -> Release {
         let index = self.next_index;
         let scheduled_ns = self.grid_ns(index);
-        let called_late = now_ns() >= scheduled_ns;
+        let called_late = crate::verdict::past_deadline(scheduled_ns, now_ns());
         let interrupted = if called_late {
             false
         } else {

@@ -12,9 +12,11 @@
 //! // Budget 500 µs: 600 µs of CPU time overran; 600 µs of wall time with 400 µs of CPU stalled.
 //! assert!(overran(600_000, 500_000));
 //! assert!(stalled(600_000, 400_000, 500_000) && !overran(400_000, 500_000));
-//! // A 60 Hz frame released at 0 that ends at 17 ms missed its deadline.
+//! // A 60 Hz frame released at 0 that ends at 17 ms missed its deadline; one that ends
+//! // exactly at the next release missed it too (that release cannot start on time).
 //! assert!(deadline_missed(0, 16_666_667, 17_000_000));
-//! assert!(!deadline_missed(0, 16_666_667, 16_666_667));
+//! assert!(deadline_missed(0, 16_666_667, 16_666_667));
+//! assert!(!deadline_missed(0, 16_666_667, 16_666_666));
 //! ```
 
 /// True when an execution's CPU time exceeded its budget (an overrun).
@@ -31,10 +33,17 @@ pub fn stalled(wall_ns: u64, cpu_ns: u64, budget_ns: u64) -> bool {
 }
 
 /// True when a frame released for `scheduled_ns` was still running at its deadline, the
-/// next release `scheduled_ns + period_ns`, having finished at `finished_ns` (all
-/// CLOCK_MONOTONIC ns). The release side sees the same event as
-/// [`crate::Release::called_late`]: the next `wait_next` came after its release.
+/// next release `scheduled_ns + period_ns`, having finished at `finished_ns` (at or after
+/// it; all CLOCK_MONOTONIC ns). The release side sees the same event as
+/// [`crate::Release::called_late`]: the next `wait_next` came at or after its release.
 #[inline]
 pub fn deadline_missed(scheduled_ns: u64, period_ns: u64, finished_ns: u64) -> bool {
-    finished_ns > scheduled_ns.saturating_add(period_ns)
+    past_deadline(scheduled_ns.saturating_add(period_ns), finished_ns)
+}
+
+/// True when `now_ns` is at or after `deadline_ns` (CLOCK_MONOTONIC ns): what was due then
+/// is late. [`deadline_missed`] and the periodic release's `called_late` are this test.
+#[inline]
+pub fn past_deadline(deadline_ns: u64, now_ns: u64) -> bool {
+    now_ns >= deadline_ns
 }
