@@ -8,12 +8,21 @@
 //! any allocation, and "newest command wins" is exactly what a flight
 //! controller wants. Consumers read the newest value and tell new from old by
 //! `seq`; the paired event service (`"{prefix}/command"`) wakes them.
+//!
+//! The board has one writer, and only the executive creates it: a board that
+//! already exists when the executive starts is an error naming the processes
+//! attached to it ([`BusError::BoardExists`]); one left behind by dead
+//! processes only is cleaned up first. Its initial command, a Hover with
+//! `seq` 0, announces the run's epoch ([`crate::epoch`]).
 
 use crate::bus::{Bus, BusError};
 use crate::{CommandSample, TelemetrySample, Zeroed};
+use iceoryx2::node::{NodeDetails, NodeView};
 use iceoryx2::port::reader::{EntryHandle, Reader};
 use iceoryx2::port::writer::{EntryHandleMut, EntryValueUninit, Writer};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::blackboard::BlackboardCreateError;
+use iceoryx2::service::messaging_pattern::MessagingPattern;
 use iceoryx2::service::port_factory::blackboard::PortFactory;
 
 /// Leaf name of the output board.
@@ -104,9 +113,26 @@ impl<S: Service> OutputReader<S> {
         *self.command.get()
     }
 
+    /// The epoch of the newest command: the run that wrote it (announced by
+    /// the board's initial Hover before the first frame).
+    pub fn epoch(&self) -> u64 {
+        self.command.get().epoch
+    }
+
     /// The newest telemetry (seq 0 before the first frame).
     pub fn telemetry(&self) -> TelemetrySample {
         *self.telemetry.get()
+    }
+}
+
+fn describe(details: &Option<NodeDetails>, state: &str) -> String {
+    match details {
+        Some(d) => format!(
+            "{} (pid {}, {state})",
+            d.name().as_str(),
+            d.process_id().value()
+        ),
+        None => format!("a node without details ({state})"),
     }
 }
 
@@ -119,21 +145,29 @@ fn port_err(port: &'static str, service: &str, e: impl core::fmt::Debug) -> BusE
 }
 
 impl<S: Service> Bus<S> {
-    /// Creates the output board and its only writer (the executive).
-    pub fn create_output_board(&self) -> Result<OutputWriter<S>, BusError> {
+    /// Creates the output board and its only writer (the executive of run
+    /// `epoch`, announced in the board's initial Hover).
+    pub fn create_output_board(&self, epoch: u64) -> Result<OutputWriter<S>, BusError> {
         let (full, sn) = self.service(OUTPUT_BOARD)?;
-        let board = self
-            .node()
-            .service_builder(&sn)
-            .blackboard_creator::<u64>()
-            .max_readers(MAX_READERS)
-            .add::<CommandSample>(COMMAND_KEY, CommandSample::hover(0, 0, 0, 0))
-            .add::<TelemetrySample>(TELEMETRY_KEY, TelemetrySample::zeroed())
-            .create()
-            .map_err(|e| BusError::Service {
-                service: full.clone(),
-                detail: format!("{e:?}"),
-            })?;
+        let board = match self.try_create_board(&sn, epoch) {
+            Err(BlackboardCreateError::AlreadyExists) => {
+                let (holders, alive) = self.board_holders(&sn);
+                if alive > 0 {
+                    return Err(BusError::BoardExists {
+                        service: full,
+                        holders,
+                    });
+                }
+                // Left behind by dead processes only: clean up, then retry.
+                self.node().try_cleanup_dead_nodes();
+                self.try_create_board(&sn, epoch)
+            }
+            other => other,
+        }
+        .map_err(|e| BusError::Service {
+            service: full.clone(),
+            detail: format!("{e:?}"),
+        })?;
         let writer = board
             .writer_builder()
             .create()
@@ -150,6 +184,63 @@ impl<S: Service> Bus<S> {
             _writer: writer,
             _board: board,
         })
+    }
+
+    fn try_create_board(
+        &self,
+        sn: &ServiceName,
+        epoch: u64,
+    ) -> Result<PortFactory<S, u64>, BlackboardCreateError> {
+        self.node()
+            .service_builder(sn)
+            .blackboard_creator::<u64>()
+            .max_readers(MAX_READERS)
+            .add::<CommandSample>(
+                COMMAND_KEY,
+                CommandSample::hover(0, 0, 0, 0).with_epoch(epoch),
+            )
+            .add::<TelemetrySample>(TELEMETRY_KEY, TelemetrySample::zeroed())
+            .create()
+    }
+
+    /// The nodes attached to the board `sn`, as `name (pid N, alive|dead)`
+    /// joined by `, `, and how many of them are alive.
+    fn board_holders(&self, sn: &ServiceName) -> (String, usize) {
+        let details = <S as iceoryx2::service::Service>::details(
+            sn,
+            self.node().config(),
+            MessagingPattern::Blackboard,
+        );
+        let nodes = match details {
+            Ok(Some(d)) => d.dynamic_details.map(|d| d.nodes).unwrap_or_default(),
+            Ok(None) => Vec::new(),
+            Err(e) => return (format!("unknown: {e:?}"), 1),
+        };
+        let mut alive = 0;
+        let names: Vec<String> = nodes
+            .iter()
+            .map(|n| match n {
+                NodeState::Alive(v) => {
+                    alive += 1;
+                    describe(v.details(), "alive")
+                }
+                NodeState::Dead(v) => describe(v.details(), "dead"),
+                NodeState::Inaccessible(id) => {
+                    alive += 1;
+                    format!("{id:?} (inaccessible to this user)")
+                }
+                NodeState::Undefined(id) => {
+                    alive += 1;
+                    format!("{id:?} (undefined)")
+                }
+            })
+            .collect();
+        let text = if names.is_empty() {
+            "no node".to_string()
+        } else {
+            names.join(", ")
+        };
+        (text, alive)
     }
 
     /// Opens the output board of a running executive (an error until it has

@@ -5,6 +5,19 @@
 //! between processes) in flight and on the bench, `local::Service`
 //! (process-local) for in-process tests.
 //!
+//! Every service has exactly one writer: each publish–subscribe service is
+//! created with one publisher slot, each event service with one notifier
+//! slot, and the output board has one writer. A second writer is refused by
+//! iceoryx2 when it connects (`ExceedsMaxSupportedPublishers`), and a service
+//! created by someone else with more slots is refused here
+//! ([`BusError::Writers`]). A crashed writer's slot is freed by iceoryx2's
+//! dead-node cleanup, which runs whenever a node is created or a service is
+//! opened, so a restarted driver or plant connects again at once.
+//!
+//! [`Bus::open_at`] puts iceoryx2's files under a private root directory
+//! instead of the shared default (`/tmp/iceoryx2/`), after checking that the
+//! directory belongs to this user and that nobody else can write to it.
+//!
 //! ```
 //! use iceoryx2::prelude::*;
 //! use tunnel_ipc::{Bus, CommandSample, IMU_TOPIC, ImuSample, Zeroed};
@@ -17,12 +30,15 @@
 //! publisher.send_copy(imu).unwrap();
 //! assert_eq!(subscriber.receive().unwrap().unwrap().seq, 1);
 //! // Outputs go on the output board: newest value wins, no allocation.
-//! let mut board = bus.create_output_board().unwrap();
+//! let mut board = bus.create_output_board(42).unwrap();
 //! let reader = bus.open_output_board().unwrap();
 //! let mut loan = board.loan().unwrap();
 //! *loan.payloads().0 = CommandSample::hover(7, 0, 0, 0);
 //! board.publish(loan);
 //! assert_eq!(reader.command().seq, 7);
+//! // A second board on the same prefix is refused, naming its holder.
+//! let err = bus.create_output_board(43).err().unwrap();
+//! assert!(err.to_string().contains("doc (pid"), "{err}");
 //! ```
 
 use crate::names::{ServiceNameError, service_name};
@@ -65,6 +81,34 @@ pub enum BusError {
         /// iceoryx2's reason.
         detail: String,
     },
+    /// A service exists that allows more than one writer (someone else
+    /// created it with other settings).
+    #[error("service {service:?} allows {max} writers; it must allow exactly one")]
+    Writers {
+        /// Full service name.
+        service: String,
+        /// Writers the service allows.
+        max: usize,
+    },
+    /// The private iceoryx2 root directory is unusable or not private.
+    #[error("iceoryx2 root {path:?}: {detail}")]
+    Root {
+        /// The directory.
+        path: String,
+        /// What is wrong with it.
+        detail: String,
+    },
+    /// The output board already existed when the executive tried to create
+    /// it; `holders` names the processes attached to it.
+    #[error(
+        "output board {service:?} already exists (held by {holders}); another executive or an intruder owns it"
+    )]
+    BoardExists {
+        /// Full service name.
+        service: String,
+        /// The nodes attached to it, as `name (pid N, alive|dead)`.
+        holders: String,
+    },
     /// A port (publisher, subscriber, notifier, listener) could not be created.
     #[error("cannot create {port} on service {service:?}: {detail}")]
     Port {
@@ -83,8 +127,8 @@ pub struct Bus<S: Service> {
     prefix: String,
 }
 
-/// Largest number of processes publishing one topic (the plant, a replayer).
-const MAX_PUBLISHERS: usize = 2;
+/// Writers of one service: exactly one (the driver or the plant).
+pub const MAX_WRITERS: usize = 1;
 /// Largest number of subscribers of one topic (executive, logger, monitors).
 const MAX_SUBSCRIBERS: usize = 8;
 
@@ -94,15 +138,33 @@ impl<S: Service> Bus<S> {
     /// configuration (no config-file lookup), and leaves SIGINT/SIGTERM to the
     /// process (iceoryx2 installs no signal handler).
     pub fn open(node_name: &str, prefix: &str) -> Result<Self, BusError> {
+        Self::open_at(node_name, prefix, None)
+    }
+
+    /// As [`Bus::open`], with iceoryx2's root directory (its `global.root-path`:
+    /// node and service files) at `root` when given. The directory is created
+    /// (mode 0750) if missing; it must belong to this process's user and be
+    /// writable by nobody else ([`BusError::Root`]).
+    pub fn open_at(
+        node_name: &str,
+        prefix: &str,
+        root: Option<&std::path::Path>,
+    ) -> Result<Self, BusError> {
         // Validate the prefix before touching iceoryx2.
         service_name(prefix, "x")?;
+        let mut config = Config::default();
+        if let Some(root) = root {
+            config
+                .global
+                .set_root_path(&crate::root::private_root(root)?);
+        }
         let name = NodeName::new(node_name).map_err(|e| BusError::InvalidName {
             name: node_name.to_string(),
             detail: format!("{e:?}"),
         })?;
         let node = NodeBuilder::new()
             .name(&name)
-            .config(&Config::default())
+            .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<S>()
             .map_err(|e| BusError::Node {
@@ -152,13 +214,17 @@ impl<S: Service> Bus<S> {
             .publish_subscribe::<T>()
             .history_size(topic.history)
             .subscriber_max_buffer_size(topic.buffer.max(topic.history))
-            .max_publishers(MAX_PUBLISHERS)
+            .max_publishers(MAX_WRITERS)
             .max_subscribers(MAX_SUBSCRIBERS)
             .open_or_create()
             .map_err(|e| BusError::Service {
                 service: full.clone(),
                 detail: format!("{e:?}"),
             })?;
+        let max = factory.static_config().max_publishers();
+        if max != MAX_WRITERS {
+            return Err(BusError::Writers { service: full, max });
+        }
         Ok((full, factory))
     }
 
@@ -211,11 +277,16 @@ impl<S: Service> Bus<S> {
             .node
             .service_builder(&sn)
             .event()
+            .max_notifiers(MAX_WRITERS)
             .open_or_create()
             .map_err(|e| BusError::Service {
                 service: full.clone(),
                 detail: format!("{e:?}"),
             })?;
+        let max = factory.static_config().max_notifiers();
+        if max != MAX_WRITERS {
+            return Err(BusError::Writers { service: full, max });
+        }
         Ok((full, factory))
     }
 

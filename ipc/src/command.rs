@@ -10,7 +10,7 @@ use iceoryx2::prelude::*;
 /// (yaw only, z up), the frame in which the executive computes them.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("tunnel::CommandSample/v1")]
+#[type_name("tunnel::CommandSample/v2")]
 pub struct CommandSample {
     /// Sequence number, +1 per command.
     pub seq: u64,
@@ -20,6 +20,9 @@ pub struct CommandSample {
     pub scan_seq: u64,
     /// `stamp_ns` of the scan this command answers.
     pub scan_stamp_ns: u64,
+    /// The executive run that wrote this command ([`crate::epoch`]): random
+    /// at the executive's start, the same in every command of that run.
+    pub epoch: u64,
     /// Forward velocity (heading x), m/s.
     pub vx_mps: f32,
     /// Lateral velocity (heading y, left), m/s.
@@ -44,6 +47,7 @@ impl CommandSample {
             stamp_ns,
             scan_seq,
             scan_stamp_ns,
+            epoch: 0,
             vx_mps: 0.0,
             vy_mps: 0.0,
             vz_mps: 0.0,
@@ -57,6 +61,12 @@ impl CommandSample {
     /// The decoded mode; `None` for an unknown code (treat as Hover).
     pub fn mode(&self) -> Option<Mode> {
         Mode::from_code(self.mode)
+    }
+
+    /// The same command stamped with the run `epoch`.
+    pub fn with_epoch(mut self, epoch: u64) -> Self {
+        self.epoch = epoch;
+        self
     }
 
     /// The health reasons as a bit set.

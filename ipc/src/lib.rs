@@ -18,9 +18,11 @@
 pub mod board;
 mod bus;
 mod command;
+pub mod epoch;
 mod imu;
 mod mode;
 mod names;
+pub mod root;
 mod scan;
 mod telemetry;
 pub mod topic;
@@ -28,8 +30,9 @@ mod truth;
 mod zeroed;
 
 pub use board::{COMMAND_KEY, OUTPUT_BOARD, OutputLoan, OutputReader, OutputWriter, TELEMETRY_KEY};
-pub use bus::{Bus, BusError};
+pub use bus::{Bus, BusError, MAX_WRITERS};
 pub use command::CommandSample;
+pub use epoch::{Admission, RunFollower, random_epoch};
 pub use imu::ImuSample;
 pub use mode::{Mode, PsiSource, Reason};
 pub use names::{COMMAND, IMU, SCAN, ServiceNameError, TELEMETRY, TRUTH, service_name};

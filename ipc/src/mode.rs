@@ -100,9 +100,12 @@ impl Reason {
     pub const STALE_COMMAND: Reason = Reason(1 << 8);
     /// The executive is starting and has not yet seen its first sensor samples.
     pub const STARTUP: Reason = Reason(1 << 9);
+    /// The executive stopped in order (a signal or its frame limit): the last
+    /// command of its run. A consumer may take up a new run at once.
+    pub const STOPPED: Reason = Reason(1 << 10);
 
     /// Every defined reason with its name, in bit order.
-    pub const ALL: [(Reason, &'static str); 10] = [
+    pub const ALL: [(Reason, &'static str); 11] = [
         (Self::STALE_SCAN, "stale_scan"),
         (Self::STALE_IMU, "stale_imu"),
         (Self::OVERRUN, "overrun"),
@@ -113,6 +116,7 @@ impl Reason {
         (Self::RECOVERING, "recovering"),
         (Self::STALE_COMMAND, "stale_command"),
         (Self::STARTUP, "startup"),
+        (Self::STOPPED, "stopped"),
     ];
 
     /// True when every bit of `other` is set in `self`.

@@ -9,7 +9,7 @@ pub const MAX_TASKS: usize = 12;
 /// One frame of the executive, for logging, plots and certification.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("tunnel::TelemetrySample/v1")]
+#[type_name("tunnel::TelemetrySample/v2")]
 pub struct TelemetrySample {
     /// Frame number, +1 per frame.
     pub seq: u64,
@@ -25,6 +25,8 @@ pub struct TelemetrySample {
     pub scan_received_ns: u64,
     /// Frames whose work did not finish before the next release, so far.
     pub cycle_slips: u64,
+    /// The executive run that wrote this frame (as [`crate::CommandSample::epoch`]).
+    pub epoch: u64,
     /// ψd used for control, rad (yaw of the body relative to the tunnel axis).
     pub psi_d_rad: f32,
     /// ψd from the CNN, rad (NaN when not run).
@@ -87,6 +89,7 @@ impl TelemetrySample {
             stamp_ns: self.stamp_ns,
             scan_seq: self.scan_seq,
             scan_stamp_ns: self.scan_stamp_ns,
+            epoch: self.epoch,
             vx_mps: self.vx_mps,
             vy_mps: self.vy_mps,
             vz_mps: self.vz_mps,

@@ -9,8 +9,8 @@ fn sizes_and_alignments_are_fixed() {
     assert_eq!(size_of::<LidarScan>(), 4400);
     assert_eq!(size_of::<ScanSample>(), 8816);
     assert_eq!(size_of::<ImuSample>(), 56);
-    assert_eq!(size_of::<CommandSample>(), 56);
-    assert_eq!(size_of::<TelemetrySample>(), 192);
+    assert_eq!(size_of::<CommandSample>(), 64);
+    assert_eq!(size_of::<TelemetrySample>(), 200);
     assert_eq!(size_of::<TruthSample>(), 56);
     for a in [
         align_of::<LidarScan>(),

@@ -158,7 +158,7 @@ fn the_output_board_carries_the_newest_command_and_telemetry() {
         bus.open_output_board().is_err(),
         "no board before the executive made it"
     );
-    let mut writer = bus.create_output_board().unwrap();
+    let mut writer = bus.create_output_board(1).unwrap();
     let reader = bus.open_output_board().unwrap();
     assert_eq!(
         reader.command().mode(),
@@ -185,7 +185,7 @@ fn the_output_board_carries_the_newest_command_and_telemetry() {
 #[test]
 fn a_command_published_alone_leaves_the_frame_telemetry() {
     let bus = Bus::<ipc::Service>::open("board", &unique_prefix("command-alone")).unwrap();
-    let mut board = bus.create_output_board().unwrap();
+    let mut board = bus.create_output_board(1).unwrap();
     let reader = bus.open_output_board().unwrap();
     let write = |board: &mut OutputWriter<ipc::Service>, seq: u64, alone: bool| {
         let mut loan = board.loan().expect("a loan after every publish");
