@@ -244,12 +244,19 @@ impl Default for LidarConfig {
 pub struct IpcConfig {
     /// Service-name prefix: every service is `"{prefix}/{leaf}"`.
     pub prefix: String,
+    /// iceoryx2's root directory (its `global.root-path`: node and service
+    /// files) for a deployment: a directory of the flight user's own, mode
+    /// 0750 or 0700 (`docs/SECURITY.md`). Unset: iceoryx2's shared default
+    /// `/tmp/iceoryx2/`, which any local user can write.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub root_path: Option<std::path::PathBuf>,
 }
 
 impl Default for IpcConfig {
     fn default() -> Self {
         Self {
             prefix: "tunnel".to_string(),
+            root_path: None,
         }
     }
 }

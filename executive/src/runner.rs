@@ -14,20 +14,27 @@
 //! latency (in lock-step the stamp stays the frame's simulated time). For
 //! certification runs, [`Executive::record_frames`] keeps one [`FrameRecord`]
 //! per frame in a buffer allocated before the first frame.
+//!
+//! Each run has a random epoch ([`tunnel_ipc::epoch`]), written into every
+//! command and telemetry sample and announced by the board's initial Hover;
+//! every orderly end of a run ([`Executive::run`] returning, or the
+//! executive being dropped) publishes a last Hover with reason STOPPED, so a
+//! consumer holds position at once and may take up a new run.
 
 use crate::config::{Config, Estimator, Release as ReleaseMode};
 use crate::frame::{Frame, FrameError, FrameInput};
 use crate::health::Decision;
 use crate::signals::termination_requested;
 use core::time::Duration;
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use tunnel_ipc::{
-    Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputWriter, SCAN, SCAN_TOPIC, ScanSample,
-    TRUTH_TOPIC, TruthSample,
+    Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputWriter, Reason, SCAN, SCAN_TOPIC,
+    ScanSample, TRUTH_TOPIC, TruthSample,
 };
 use tunnel_timing::{
     HistogramBounds, LatencyHistogram, MAX_TASKS, PercentilesUs, PeriodicRelease, TaskSummary,
@@ -63,8 +70,9 @@ pub struct Ports<S: Service> {
 
 impl<S: Service> Ports<S> {
     /// Opens every port the executive needs on `bus`; the truth subscriber
-    /// only when the truth estimator is configured.
-    pub fn open(bus: &Bus<S>, with_truth: bool) -> Result<Self, BusError> {
+    /// only when the truth estimator is configured. The output board is
+    /// created for the run `epoch`.
+    pub fn open(bus: &Bus<S>, with_truth: bool, epoch: u64) -> Result<Self, BusError> {
         Ok(Self {
             scan: bus.subscriber(&SCAN_TOPIC)?,
             imu: bus.subscriber(&IMU_TOPIC)?,
@@ -73,7 +81,7 @@ impl<S: Service> Ports<S> {
             } else {
                 None
             },
-            outputs: bus.create_output_board()?,
+            outputs: bus.create_output_board(epoch)?,
             scan_listener: bus.listener(SCAN)?,
             command_notifier: bus.notifier(COMMAND)?,
         })
@@ -105,6 +113,9 @@ pub struct RunSummary {
     /// Lock-step waits that ended without a scan: each published a Hover
     /// command and ran no frame ([`Frame::hold`]).
     pub data_timeouts: u64,
+    /// Times the scans started coming from another publisher than before (a
+    /// restarted driver or plant, or a writer that replaced a dead one).
+    pub scan_writer_changes: u64,
     /// The longest run of consecutive frames with an overrun (any task over
     /// its CPU budget, or the frame over its wall budget): the watchdog
     /// hovers when it reaches `health.overrun_frames`.
@@ -182,6 +193,7 @@ struct Stats {
     transitions: u64,
     ipc_errors: u64,
     data_timeouts: u64,
+    scan_writer_changes: u64,
 }
 
 /// The cyclic executive: configuration, frame, ports and statistics.
@@ -196,6 +208,9 @@ pub struct Executive<S: Service> {
     recording: bool,
     dropped_records: u64,
     task_counts: [u64; MAX_TASKS],
+    epoch: u64,
+    scan_writer: Option<UniquePublisherId>,
+    stopped: bool,
 }
 
 /// An iterator over the IMU queue, bounded by the queue's capacity.
@@ -227,7 +242,8 @@ impl<S: Service> Executive<S> {
 
     /// As [`Executive::new`], with a frame built by the caller.
     pub fn with_frame(config: Config, frame: Box<Frame>, bus: &Bus<S>) -> Result<Self, RunError> {
-        let ports = Ports::open(bus, config.estimator.primary == Estimator::Truth)?;
+        let epoch = tunnel_ipc::random_epoch();
+        let ports = Ports::open(bus, config.estimator.primary == Estimator::Truth, epoch)?;
         let bounds = HistogramBounds::default();
         let stats = Stats {
             release_jitter: LatencyHistogram::new(bounds)?,
@@ -241,6 +257,7 @@ impl<S: Service> Executive<S> {
             transitions: 0,
             ipc_errors: 0,
             data_timeouts: 0,
+            scan_writer_changes: 0,
         };
         Ok(Self {
             config,
@@ -253,6 +270,9 @@ impl<S: Service> Executive<S> {
             recording: false,
             dropped_records: 0,
             task_counts: [0; MAX_TASKS],
+            epoch,
+            scan_writer: None,
+            stopped: false,
         })
     }
 
@@ -274,14 +294,46 @@ impl<S: Service> Executive<S> {
         self.dropped_records
     }
 
+    /// This run's epoch, in every command and telemetry sample it writes.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    /// Publishes the last command of the run: Hover, reason STOPPED (once;
+    /// [`Executive::run`] and dropping the executive call it).
+    pub fn stop(&mut self) {
+        if self.stopped {
+            return;
+        }
+        self.stopped = true;
+        let Some(mut loan) = self.ports.outputs.loan() else {
+            self.stats.ipc_errors += 1;
+            return;
+        };
+        let (command, _) = loan.payloads();
+        self.frame.hold(self.clock_ns, command);
+        command.reason = Reason::STOPPED.0;
+        command.epoch = self.epoch;
+        self.ports.outputs.publish_command(loan);
+        if self.ports.command_notifier.notify().is_err() {
+            self.stats.ipc_errors += 1;
+        }
+    }
+
     /// The frame (its budgets and last decision).
     pub fn frame(&self) -> &Frame {
         &self.frame
     }
 
     /// Runs until SIGINT/SIGTERM or `max_frames` frames, in the configured
-    /// release mode.
+    /// release mode, then publishes the run's last Hover ([`Executive::stop`]).
     pub fn run(&mut self, max_frames: Option<u64>) -> Result<RunSummary, RunError> {
+        let summary = self.run_frames(max_frames);
+        self.stop();
+        summary
+    }
+
+    fn run_frames(&mut self, max_frames: Option<u64>) -> Result<RunSummary, RunError> {
         self.frame.warm_up();
         match self.config.frame.release {
             ReleaseMode::Time => self.run_time_triggered(max_frames),
@@ -369,6 +421,7 @@ impl<S: Service> Executive<S> {
         };
         let (command, _) = loan.payloads();
         let decision = self.frame.hold(self.clock_ns, command);
+        command.epoch = self.epoch;
         // Not a frame: the telemetry entry keeps the last frame's.
         self.ports.outputs.publish_command(loan);
         if self.ports.command_notifier.notify().is_err() {
@@ -398,6 +451,9 @@ impl<S: Service> Executive<S> {
             }
         }
         let received_ns = now_ns();
+        if let Some(s) = &newest {
+            self.note_scan_writer(s.header().publisher_id());
+        }
         let scan: Option<&ScanSample> = newest.as_deref();
         let fresh = scan.is_some_and(|s| Some(s.seq) != self.last_scan_seq);
         if let Some(s) = scan {
@@ -458,6 +514,8 @@ impl<S: Service> Executive<S> {
         };
         let (command, telemetry) = loan.payloads();
         let decision = self.frame.run(&input, &mut imu, command, telemetry);
+        command.epoch = self.epoch;
+        telemetry.epoch = self.epoch;
         // Time mode: stamp the command as it is published (IPC latency at the
         // consumer is then `now − stamp_ns`); lock-step keeps simulated time.
         let publish_ns = now_ns();
@@ -504,6 +562,21 @@ impl<S: Service> Executive<S> {
         fresh_stamp
     }
 
+    /// Counts and logs a change of the scans' publisher (not on the first scan).
+    fn note_scan_writer(&mut self, id: UniquePublisherId) {
+        if self.scan_writer == Some(id) {
+            return;
+        }
+        if self.scan_writer.is_some() {
+            self.stats.scan_writer_changes += 1;
+            tracing::warn!(
+                changes = self.stats.scan_writer_changes,
+                "scans now come from another publisher (a restarted driver or plant)"
+            );
+        }
+        self.scan_writer = Some(id);
+    }
+
     /// Fills the task times (wall and CPU) of `rec` from the budget table (a
     /// task ran if its histogram grew) and keeps it. Frame path: no allocation
     /// (the buffer was reserved by `record_frames`), bounded by `MAX_TASKS`.
@@ -544,6 +617,7 @@ impl<S: Service> Executive<S> {
             transitions: s.transitions,
             ipc_errors: s.ipc_errors,
             data_timeouts: s.data_timeouts,
+            scan_writer_changes: s.scan_writer_changes,
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),
             frame_time_us: s.frame_time.summary(),
@@ -554,5 +628,12 @@ impl<S: Service> Executive<S> {
                 .filter_map(|(id, _)| budgets.summary(id))
                 .collect(),
         }
+    }
+}
+
+impl<S: Service> Drop for Executive<S> {
+    /// Every orderly exit, an error or unwinding included, ends in Hover.
+    fn drop(&mut self) {
+        self.stop();
     }
 }

@@ -23,6 +23,7 @@ use iceoryx2::port::writer::{EntryHandleMut, EntryValueUninit, Writer};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::blackboard::BlackboardCreateError;
 use iceoryx2::service::messaging_pattern::MessagingPattern;
+use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::blackboard::PortFactory;
 
 /// Leaf name of the output board.
@@ -117,6 +118,13 @@ impl<S: Service> OutputReader<S> {
     /// the board's initial Hover before the first frame).
     pub fn epoch(&self) -> u64 {
         self.command.get().epoch
+    }
+
+    /// True once the board has no writer: its executive stopped, or died and
+    /// iceoryx2's dead-node cleanup (run here) has freed its slot.
+    pub fn writer_gone(&self) -> bool {
+        self._board.try_cleanup_dead_nodes();
+        self._board.dynamic_config().number_of_writers() == 0
     }
 
     /// The newest telemetry (seq 0 before the first frame).

@@ -8,6 +8,11 @@
 //! without it: its own command watchdog then holds position, as a flight
 //! controller would. Real time (`realtime = true`): scans are released on the
 //! wall clock and the plant uses whatever command is newest.
+//!
+//! The plant lets go of the output board when its executive's run ends (a
+//! command with reason STOPPED, or no writer left after the executive was
+//! lost), so a restarted executive can create the board again; the plant's
+//! watchdog then takes up the new run ([`tunnel_ipc::RunFollower`]).
 
 use super::flight::{End, Flight};
 use anyhow::{Result, anyhow};
@@ -19,7 +24,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tunnel_executive::signals::termination_requested;
 use tunnel_ipc::{
-    Bus, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputReader, SCAN, SCAN_TOPIC, TRUTH_TOPIC,
+    Bus, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputReader, Reason, SCAN, SCAN_TOPIC, TRUTH_TOPIC,
     TruthSample, Zeroed,
 };
 use tunnel_sim::lidar::LidarPair;
@@ -279,9 +284,16 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
             if board.is_none() {
                 board = bus.open_output_board().ok();
             }
+            let mut run_ended = false;
             if let Some(b) = &board {
                 let c = b.command();
                 if c.seq > last_command_seq {
+                    // The run's last command: hold at once, then let go of
+                    // the board (below) for the next run.
+                    run_ended = c.reason().contains(Reason::STOPPED);
+                    if run_ended && plant.set_command(&c) {
+                        mode = c.mode;
+                    }
                     last_command_seq = c.seq;
                     // Real time: a time-triggered executive stamps its command
                     // as it sends it, on CLOCK_MONOTONIC like the scan's stamp:
@@ -312,6 +324,11 @@ pub fn run_plant(flight: &Flight, opt: &PlantOptions) -> Result<FlightRecord> {
                     }
                     answered = true;
                 }
+                run_ended |= executive_lost && b.writer_gone();
+            }
+            if run_ended {
+                board = None;
+                (last_command_seq, last_telemetry_seq) = (0, 0);
             }
             if answered || opt.realtime {
                 break;

@@ -96,7 +96,8 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         return Ok(());
     }
     super::outputs::check_files(&[("--summary", args.summary.as_deref())])?;
-    let bus = Bus::<ipc::Service>::open("tunnel-exec", &cfg.ipc.prefix)?;
+    let bus =
+        Bus::<ipc::Service>::open_at("tunnel-exec", &cfg.ipc.prefix, cfg.ipc.root_path.as_deref())?;
     let mut exec =
         Executive::new(cfg.clone(), &bus).with_context(|| "building the executive".to_string())?;
     let rt = tunnel_timing::rt::apply(&cfg.rt)?;
@@ -107,6 +108,7 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         prefix = %cfg.ipc.prefix,
         release = ?cfg.frame.release,
         estimator = cfg.estimator.primary.name(),
+        epoch = exec.epoch(),
         "executive running"
     );
     let summary = exec.run(args.frames)?;
@@ -115,7 +117,8 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         hover = summary.hover_frames,
         overruns = summary.overruns,
         stalls = summary.stalls,
-        "executive stopped"
+        scan_writer_changes = summary.scan_writer_changes,
+        "executive stopped (last command: Hover, stopped)"
     );
     if let Some(path) = &args.summary {
         let json = serde_json::json!({ "summary": summary, "rt": rt });

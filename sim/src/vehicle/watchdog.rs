@@ -9,6 +9,12 @@
 //! than the last accepted one (a stuck publisher re-sending) does not refresh
 //! the watchdog.
 //!
+//! The watchdog follows one executive run (the command's `epoch`,
+//! [`tunnel_ipc::RunFollower`]): commands of another run are refused while
+//! the followed one is alive; once it has stopped (its last command says
+//! STOPPED) or gone stale, the next run is taken up at its first command,
+//! whatever its `seq`.
+//!
 //! ```
 //! use tunnel_ipc::{CommandSample, Mode};
 //! use tunnel_sim::vehicle::{CommandWatchdog, Guidance, HoldReason};
@@ -22,7 +28,7 @@
 //! assert_eq!(wd.guidance(300_000_000), Guidance::Hold(HoldReason::StaleCommand));
 //! ```
 
-use tunnel_ipc::{CommandSample, Mode, Reason};
+use tunnel_ipc::{Admission, CommandSample, Mode, Reason, RunFollower};
 
 /// Why the plant is holding position instead of following velocity commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -81,6 +87,7 @@ pub enum Guidance {
 pub struct CommandWatchdog {
     timeout_ns: u64,
     newest: Option<(CommandSample, u64)>,
+    run: RunFollower,
 }
 
 impl CommandWatchdog {
@@ -89,19 +96,37 @@ impl CommandWatchdog {
         Self {
             timeout_ns,
             newest: None,
+            run: RunFollower::new(),
         }
     }
 
     /// Takes a command that arrived at plant time `now_ns`. Returns false (and
-    /// keeps the previous one) when its `seq` is not newer than the last.
+    /// keeps the previous one) when it belongs to another executive run than
+    /// the one followed while that one is alive, or when its `seq` is not
+    /// newer than the last of the same run.
     pub fn accept(&mut self, cmd: &CommandSample, now_ns: u64) -> bool {
-        if let Some((last, _)) = &self.newest
-            && cmd.seq <= last.seq
-        {
-            return false;
+        let stale = self
+            .newest
+            .as_ref()
+            .is_some_and(|(_, t)| now_ns.saturating_sub(*t) > self.timeout_ns);
+        match self.run.admit(cmd, stale) {
+            Admission::OtherRun => return false,
+            Admission::NewRun => {}
+            Admission::SameRun => {
+                if let Some((last, _)) = &self.newest
+                    && cmd.seq <= last.seq
+                {
+                    return false;
+                }
+            }
         }
         self.newest = Some((*cmd, now_ns));
         true
+    }
+
+    /// The executive run followed and the commands of other runs refused.
+    pub fn run(&self) -> &RunFollower {
+        &self.run
     }
 
     /// The newest accepted command, if any.
@@ -165,6 +190,27 @@ mod tests {
         assert!(wd.accept(&c, 0));
         assert!(matches!(wd.guidance(100), Guidance::Velocity { .. }));
         assert_eq!(wd.guidance(101), Guidance::Hold(HoldReason::StaleCommand));
+    }
+
+    #[test]
+    fn a_second_run_is_refused_until_the_first_stops_or_goes_stale() {
+        let mut wd = CommandWatchdog::new(100);
+        assert!(wd.accept(&nominal(50, 1.0).with_epoch(1), 0));
+        // A restarted executive counts from 1 again, with a new epoch.
+        assert!(!wd.accept(&nominal(1, 2.0).with_epoch(2), 10));
+        assert_eq!(wd.run().refused(), 1);
+        // The first run's last command: Hover, STOPPED.
+        let mut stop = CommandSample::hover(51, 0, 0, 0).with_epoch(1);
+        stop.reason = Reason::STOPPED.0;
+        assert!(wd.accept(&stop, 20));
+        assert_eq!(wd.guidance(20), Guidance::Hold(HoldReason::HoverCommanded));
+        // The new run is taken up at once, seq 1 and all.
+        assert!(wd.accept(&nominal(1, 2.0).with_epoch(2), 30));
+        assert!(matches!(wd.guidance(30), Guidance::Velocity { .. }));
+        // A dead run (stale) gives way too; the old one is refused after.
+        assert!(wd.accept(&nominal(1, 3.0).with_epoch(3), 200));
+        assert!(!wd.accept(&nominal(52, 1.0).with_epoch(2), 210));
+        assert_eq!(wd.newest().unwrap().epoch, 3);
     }
 
     #[test]

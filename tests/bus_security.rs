@@ -1,0 +1,358 @@
+//! The bus between processes: one writer per input (a killed plant is
+//! replaced, a second live one is refused), runs that are never mixed (a
+//! stopped executive's restart is taken up at once), and a private bus that
+//! another user can neither open nor read.
+
+use iceoryx2::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tunnel_ipc::*;
+use tunnel_tasks::synthetic::SyntheticTunnel;
+
+fn tunnel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tunnel"))
+}
+
+fn prefix(test: &str) -> String {
+    format!("e2e-sec/{}/{test}", std::process::id())
+}
+
+fn temp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("tunnel-e2e-sec-{}-{name}", std::process::id()))
+}
+
+/// Kills the child when dropped, so a failing test leaves nothing behind.
+struct Proc(Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Proc {
+    fn signal(&self, sig: libc::c_int) {
+        // SAFETY: kill(2) on this test's own child.
+        unsafe { libc::kill(self.0.id() as libc::pid_t, sig) };
+    }
+}
+
+fn exec(prefix: &str, release: &str, extra: &[&str]) -> Proc {
+    Proc(
+        tunnel()
+            .args(["exec", "--release", release, "--estimator", "geometric"])
+            .args(["--prefix", prefix])
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+fn plant(prefix: &str, max_time: &str, extra: &[&str]) -> Command {
+    let mut c = tunnel();
+    c.args(["sim", "--scenario", "straight", "--prefix", prefix])
+        .args(["--max-time", max_time])
+        .args(extra)
+        .stdout(Stdio::null());
+    c
+}
+
+fn open_board(bus: &Bus<ipc::Service>, not_epoch: Option<u64>) -> OutputReader<ipc::Service> {
+    let start = Instant::now();
+    loop {
+        if let Ok(b) = bus.open_output_board()
+            && Some(b.epoch()) != not_epoch
+        {
+            return b;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "no executive came up"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Waits until the board's command satisfies `until`; that command.
+fn wait_for(
+    board: &OutputReader<ipc::Service>,
+    limit: Duration,
+    what: &str,
+    mut until: impl FnMut(&CommandSample) -> bool,
+) -> CommandSample {
+    let start = Instant::now();
+    loop {
+        let c = board.command();
+        if until(&c) {
+            return c;
+        }
+        assert!(start.elapsed() < limit, "{what}: last command {c:?}");
+        std::thread::sleep(Duration::from_micros(500));
+    }
+}
+
+#[test]
+fn a_killed_plant_is_replaced_at_once_and_a_second_live_plant_is_refused() {
+    let p = prefix("replace");
+    let summary = temp("replace-summary.json");
+    let summary_arg = summary.to_str().unwrap();
+    let exec = exec(&p, "data", &["--summary", summary_arg]);
+    let bus = Bus::<ipc::Service>::open("observer", &p).unwrap();
+    let board = open_board(&bus, None);
+    let mut first = Proc(plant(&p, "60", &[]).spawn().unwrap());
+    let flying = wait_for(&board, Duration::from_secs(20), "first plant", |c| {
+        c.mode() == Some(Mode::Nominal) && c.scan_seq > 60
+    });
+    first.0.kill().unwrap();
+    first.0.wait().unwrap();
+    // A restarted plant takes the dead one's publisher slots (dead-node
+    // cleanup) and is flown on: its scans count from 1 again.
+    let _second = Proc(plant(&p, "60", &[]).spawn().unwrap());
+    let taken_up = wait_for(&board, Duration::from_secs(20), "second plant", |c| {
+        c.scan_seq < flying.scan_seq && c.scan_seq > 0
+    });
+    assert!(taken_up.scan_seq < 30, "{taken_up:?}");
+    wait_for(
+        &board,
+        Duration::from_secs(20),
+        "second plant Nominal",
+        |c| c.mode() == Some(Mode::Nominal) && c.scan_seq > taken_up.scan_seq,
+    );
+    // A third plant while the second runs: refused when it connects.
+    let third = plant(&p, "2", &[]).stderr(Stdio::piped()).output().unwrap();
+    let err = String::from_utf8_lossy(&third.stderr);
+    assert!(!third.status.success(), "a second live plant was accepted");
+    assert!(err.contains("ExceedsMaxSupportedPublishers"), "{err}");
+    // The second plant still flies.
+    let before = board.command().scan_seq;
+    wait_for(&board, Duration::from_secs(10), "flying on", |c| {
+        c.mode() == Some(Mode::Nominal) && c.scan_seq > before + 30
+    });
+    // An orderly stop: the last command is Hover, reason STOPPED, and the
+    // executive saw the scans' writer change once.
+    exec.signal(libc::SIGTERM);
+    let last = wait_for(&board, Duration::from_secs(10), "stop", |c| {
+        c.reason().contains(Reason::STOPPED)
+    });
+    assert_eq!(last.mode(), Some(Mode::Hover));
+    assert_eq!(
+        [last.vx_mps, last.vy_mps, last.vz_mps, last.yaw_rate_radps],
+        [0.0; 4]
+    );
+    let start = Instant::now();
+    while !summary.exists() && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    std::fs::remove_file(&summary).ok();
+    assert_eq!(v["summary"]["scan_writer_changes"], 1, "{:#}", v["summary"]);
+}
+
+#[test]
+fn a_stopped_executive_is_followed_at_once_by_its_restart() {
+    let p = prefix("restart-exec");
+    let record = temp("restart-exec.json");
+    // Real time, so the flight lasts long enough for the restart.
+    let first = exec(&p, "time", &[]);
+    let mut plant = Proc(
+        plant(
+            &p,
+            "16",
+            &["--realtime", "--record", record.to_str().unwrap()],
+        )
+        .spawn()
+        .unwrap(),
+    );
+    let bus = Bus::<ipc::Service>::open("observer", &p).unwrap();
+    let board = open_board(&bus, None);
+    let epoch_a = board.epoch();
+    let a = wait_for(&board, Duration::from_secs(20), "first run", |c| {
+        c.mode() == Some(Mode::Nominal) && c.seq > 150
+    });
+    first.signal(libc::SIGTERM);
+    let stop = wait_for(&board, Duration::from_secs(5), "stop", |c| {
+        c.reason().contains(Reason::STOPPED)
+    });
+    assert_eq!((stop.mode(), stop.epoch), (Some(Mode::Hover), epoch_a));
+    // Let go of the old board so the new run can create its own.
+    drop(board);
+    drop(first);
+    std::thread::sleep(Duration::from_millis(300));
+    let _second = exec(&p, "time", &[]);
+    let board = open_board(&bus, Some(epoch_a));
+    let b = wait_for(&board, Duration::from_secs(20), "second run", |c| {
+        c.mode() == Some(Mode::Nominal)
+    });
+    assert_ne!(b.epoch, epoch_a);
+    assert!(b.seq < a.seq, "the new run counts from 1 again");
+    drop(board);
+    assert!(plant.0.wait().unwrap().success());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    std::fs::remove_file(&record).ok();
+    let rows = v["rows"].as_array().unwrap();
+    // The plant held on the stop, then flew the new run's commands although
+    // their seq were below the old run's.
+    let stop_row = rows
+        .iter()
+        .position(|r| r["mode"] == Mode::Hover as u8)
+        .expect("the plant held on the stop");
+    let after = &rows[stop_row..];
+    let resumed = after
+        .iter()
+        .position(|r| r["mode"] == Mode::Nominal as u8)
+        .expect("the plant never flew the new run");
+    let progress = |r: &serde_json::Value| r["progress_m"].as_f64().unwrap();
+    let gained = progress(rows.last().unwrap()) - progress(&after[resumed]);
+    assert!(gained > 2.0, "flew {gained} m on the new run");
+    // Taken up at once: within 2 s (120 scans) of the new run's first
+    // Nominal being possible, not after the old run's seq is passed.
+    assert!(resumed < 240, "{resumed} scans between stop and new run");
+}
+
+/// Whether this test runs as root with `runuser` at hand (CI does).
+fn root_with_runuser() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    let root = unsafe { libc::geteuid() } == 0;
+    root && ["/usr/sbin/runuser", "/sbin/runuser", "/usr/bin/runuser"]
+        .iter()
+        .any(|p| Path::new(p).exists())
+}
+
+/// Run by `another_user_can_neither_open_nor_read_the_private_bus` as
+/// `nobody`: tries to join the bus under `TUNNEL_PROBE_ROOT` and to read
+/// every shared-memory object of root's; prints what it could do.
+#[test]
+#[ignore = "run as another user by the private-bus test"]
+fn probe_as_another_user() {
+    let root = PathBuf::from(std::env::var("TUNNEL_PROBE_ROOT").unwrap());
+    let prefix = std::env::var("TUNNEL_PROBE_PREFIX").unwrap();
+    // iceoryx2 itself, without this project's own check of the root.
+    let mut config = Config::default();
+    let text = format!("{}/", root.display());
+    config
+        .global
+        .set_root_path(&iceoryx2::prelude::Path::new(text.as_bytes()).unwrap());
+    match NodeBuilder::new().config(&config).create::<ipc::Service>() {
+        Ok(node) => {
+            let name = ServiceName::new(&service_name(&prefix, SCAN).unwrap()).unwrap();
+            let opened = node
+                .service_builder(&name)
+                .publish_subscribe::<ScanSample>()
+                .open();
+            println!(
+                "PROBE node created; scan service opened: {}",
+                opened.is_ok()
+            );
+        }
+        Err(e) => println!("PROBE bus refused: {e:?}"),
+    }
+    std::fs::read_dir(&root).map_or_else(
+        |e| println!("PROBE root unreadable: {e}"),
+        |_| println!("PROBE root listed"),
+    );
+    let mut readable = 0;
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        use std::os::unix::fs::MetadataExt;
+        let owned_by_root = entry.metadata().is_ok_and(|m| m.uid() == 0);
+        if owned_by_root && std::fs::File::open(entry.path()).is_ok() {
+            println!("PROBE read {}", entry.path().display());
+            readable += 1;
+        }
+    }
+    println!("PROBE readable shm objects of root: {readable}");
+}
+
+#[test]
+fn another_user_can_neither_open_nor_read_the_private_bus() {
+    if !root_with_runuser() {
+        eprintln!("skipped: needs root and runuser (CI runs as root)");
+        return;
+    }
+    let p = prefix("private");
+    let dir = temp("private");
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = dir.join("iceoryx2");
+    let cfg = dir.join("exec.toml");
+    std::fs::write(
+        &cfg,
+        format!("[ipc]\nroot_path = {:?}\n", root.to_str().unwrap()),
+    )
+    .unwrap();
+    let _exec = exec(&p, "data", &["--config", cfg.to_str().unwrap()]);
+    // This process is the plant, on the private bus.
+    let start = Instant::now();
+    let bus = loop {
+        if root.exists()
+            && let Ok(b) = Bus::<ipc::Service>::open_at("plant", &p, Some(&root))
+            && b.open_output_board().is_ok()
+        {
+            break b;
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "no executive");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let board = bus.open_output_board().unwrap();
+    let scans = bus.publisher(&SCAN_TOPIC).unwrap();
+    let imu = bus.publisher(&IMU_TOPIC).unwrap();
+    let notifier = bus.notifier(SCAN).unwrap();
+    let good = SyntheticTunnel::circle(2.0).scan();
+    let mut fly = |from: u64, to: u64| {
+        for k in from..=to {
+            let stamp = 1_000_000_000 + k * 16_666_667;
+            let mut s = ImuSample::zeroed();
+            (s.seq, s.stamp_ns, s.accel_mps2) = (k, stamp, [0.0, 0.0, 9.806_65]);
+            imu.send_copy(s).unwrap();
+            let mut scan = good;
+            (scan.seq, scan.stamp_ns) = (k, stamp);
+            scans.send_copy(scan).unwrap();
+            notifier.notify().unwrap();
+            let t = Instant::now();
+            while board.command().scan_seq < k && t.elapsed() < Duration::from_secs(5) {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            assert_eq!(board.command().scan_seq, k, "frame {k} unanswered");
+        }
+        board.command()
+    };
+    assert_eq!(fly(1, 120).mode(), Some(Mode::Nominal));
+    // The probe runs as nobody from a copy of this test binary that nobody
+    // can execute.
+    let probe_bin = std::env::temp_dir().join(format!("tunnel-probe-{}", std::process::id()));
+    std::fs::copy(std::env::current_exe().unwrap(), &probe_bin).unwrap();
+    let out = Command::new("runuser")
+        .args(["-u", "nobody", "--"])
+        .arg(&probe_bin)
+        .args([
+            "--ignored",
+            "--exact",
+            "probe_as_another_user",
+            "--nocapture",
+        ])
+        .env("TUNNEL_PROBE_ROOT", &root)
+        .env("TUNNEL_PROBE_PREFIX", &p)
+        .output()
+        .unwrap();
+    std::fs::remove_file(&probe_bin).ok();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("PROBE bus refused"), "{text}");
+    assert!(text.contains("PROBE root unreadable"), "{text}");
+    assert!(
+        text.contains("PROBE readable shm objects of root: 0"),
+        "{text}"
+    );
+    // The executive flew on, undisturbed.
+    assert_eq!(fly(121, 180).mode(), Some(Mode::Nominal));
+    drop((board, scans, imu, notifier, bus));
+    std::fs::remove_dir_all(&dir).ok();
+}
