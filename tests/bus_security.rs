@@ -260,7 +260,10 @@ fn probe_as_another_user() {
     for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
         use std::os::unix::fs::MetadataExt;
         let owned_by_root = entry.metadata().is_ok_and(|m| m.uid() == 0);
-        if owned_by_root && std::fs::File::open(entry.path()).is_ok() {
+        // iceoryx2's 16-byte node-id counter is readable by everyone; it
+        // holds no service and no sample.
+        let counter = entry.file_name().to_string_lossy().ends_with("global_mgmt");
+        if owned_by_root && !counter && std::fs::File::open(entry.path()).is_ok() {
             println!("PROBE read {}", entry.path().display());
             readable += 1;
         }
