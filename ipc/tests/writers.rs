@@ -15,7 +15,9 @@ fn a_second_publisher_of_an_input_is_refused() {
     let bus = Bus::<ipc::Service>::open("plant", &unique_prefix("second-pub")).unwrap();
     let intruder = Bus::<ipc::Service>::open("intruder", bus.prefix()).unwrap();
     let scan = bus.publisher(&SCAN_TOPIC).unwrap();
-    let err = intruder.publisher(&SCAN_TOPIC).err().expect("refused");
+    let Err(err) = intruder.publisher(&SCAN_TOPIC) else {
+        panic!("accepted")
+    };
     assert!(
         err.to_string().contains("ExceedsMaxSupportedPublishers"),
         "{err}"
@@ -23,7 +25,9 @@ fn a_second_publisher_of_an_input_is_refused() {
     let imu = bus.publisher(&IMU_TOPIC).unwrap();
     assert!(intruder.publisher(&IMU_TOPIC).is_err());
     let notifier = bus.notifier(SCAN).unwrap();
-    let err = intruder.notifier(SCAN).err().expect("refused");
+    let Err(err) = intruder.notifier(SCAN) else {
+        panic!("accepted")
+    };
     assert!(err.to_string().contains("notifier"), "{err}");
     // Once the writer is gone, its slot is free again.
     drop((scan, imu, notifier));
@@ -47,7 +51,9 @@ fn a_service_created_with_room_for_two_writers_is_refused() {
         .create()
         .unwrap();
     let exec = Bus::<ipc::Service>::open("exec", &prefix).unwrap();
-    let err = exec.subscriber(&SCAN_TOPIC).err().expect("refused");
+    let Err(err) = exec.subscriber(&SCAN_TOPIC) else {
+        panic!("accepted")
+    };
     assert!(
         matches!(err, BusError::Writers { max: 2, .. }),
         "{err}: want Writers"
@@ -61,7 +67,9 @@ fn a_board_that_exists_before_the_executive_is_an_error_naming_its_holder() {
     let intruder = Bus::<ipc::Service>::open("intruder", &prefix).unwrap();
     let _board = intruder.create_output_board(7).unwrap();
     let exec = Bus::<ipc::Service>::open("tunnel-exec", &prefix).unwrap();
-    let err = exec.create_output_board(8).err().expect("refused");
+    let Err(err) = exec.create_output_board(8) else {
+        panic!("accepted")
+    };
     let text = err.to_string();
     assert!(matches!(err, BusError::BoardExists { .. }), "{text}");
     let pid = format!("intruder (pid {}, alive)", std::process::id());
@@ -93,9 +101,9 @@ fn the_private_root_must_belong_to_this_user_and_be_unwritable_by_others() {
     drop((publisher, subscriber, bus));
     // Group- or world-writable: refused.
     std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o777)).unwrap();
-    let err = Bus::<ipc::Service>::open_at("rooted", "rooted", Some(&dir))
-        .err()
-        .expect("refused");
+    let Err(err) = Bus::<ipc::Service>::open_at("rooted", "rooted", Some(&dir)) else {
+        panic!("accepted")
+    };
     assert!(
         err.to_string().contains("lets group or others write"),
         "{err}"
