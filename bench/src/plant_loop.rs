@@ -25,7 +25,7 @@ use crate::row::Row;
 use nalgebra::{Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use tunnel_ipc::{CommandSample, ImuSample, Mode, TruthSample, Zeroed};
+use tunnel_ipc::{CommandSample, ImuSample, Mode, Reason, TruthSample, Zeroed};
 use tunnel_sim::lidar::{LidarModel, LidarModelError, LidarPair};
 use tunnel_sim::scenario::Progress;
 use tunnel_sim::vehicle::{CrashRecord, ImuConfig, Plant, PlantConfig};
@@ -353,19 +353,38 @@ impl<'a> PlantLoop<'a> {
     }
 
     /// Reads the output board once: applies a new command (real time) or the answer to
-    /// this scan (lock-step). True when this scan is answered (lock-step only).
+    /// this scan (lock-step). True when this scan is answered (lock-step only). When the
+    /// executive's run ends (a command with reason STOPPED, or no writer left after the
+    /// executive was lost) the plant lets go of the board, so a restarted executive can
+    /// create it again and the plant's watchdog takes up the new run.
     fn take_outputs(&mut self) -> bool {
         let Some(c) = self.ports.open_board().map(|b| b.command()) else {
             return false;
         };
+        let mut run_ended = false;
         if c.seq > self.seen.command_seq {
             self.seen.command_seq = c.seq;
+            // The run's last command: hold at once, then let go of the board (below).
+            run_ended = c.reason().contains(Reason::STOPPED);
+            if run_ended {
+                self.apply(&c);
+            }
             self.take_command(&c);
         }
-        // Lock-step: the answer is what the frame that ran on this
-        // scan sent, kept in its telemetry: a Hover the executive
-        // published since, while it waited in vain for this scan (the
-        // plant was late), must not replace it.
+        let answered = self.take_answer();
+        run_ended |= self.link.lost && self.ports.board().is_some_and(|b| b.writer_gone());
+        if run_ended {
+            self.ports.release_board();
+            self.seen.command_seq = 0;
+            self.seen.telemetry_seq = 0;
+        }
+        answered
+    }
+
+    /// Lock-step: the answer is what the frame that ran on this scan sent, kept in its
+    /// telemetry: a Hover the executive published since, while it waited in vain for this
+    /// scan (the plant was late), must not replace it. True when this scan is answered.
+    fn take_answer(&mut self) -> bool {
         let Some(t) = self.ports.board().map(|b| b.telemetry()) else {
             return false;
         };

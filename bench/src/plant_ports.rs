@@ -52,6 +52,11 @@ impl PlantPorts {
         self.board.as_ref()
     }
 
+    /// Closes the output board: the executive's run has ended.
+    pub fn release_board(&mut self) {
+        self.board = None;
+    }
+
     /// The output board if it is open.
     pub fn board(&self) -> Option<&OutputReader<ipc::Service>> {
         self.board.as_ref()

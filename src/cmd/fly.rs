@@ -333,6 +333,7 @@ mod tests {
             transitions: 0,
             ipc_errors: 0,
             data_timeouts: 5,
+            scan_writer_changes: 0,
             max_consecutive_overrun_frames: 3,
             release_jitter_us: Default::default(),
             frame_time_us: Default::default(),
