@@ -13,6 +13,8 @@
 //! assert!(!opt.realtime);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod child;
 pub mod ended_by;
 pub mod flight;

@@ -19,6 +19,8 @@
 //! table's own [`tunnel_timing::TaskSummary`], and the executive's summary travels as its
 //! own [`tunnel_executive::RunSummary`].
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 pub mod consumer;
 pub mod cyclictest;

@@ -4,6 +4,8 @@
 //! [`schedule::Schedule`] and run every frame; the watchdog that falls back to
 //! hover; and the configuration that fixes both.
 
+#![warn(missing_docs)]
+
 pub mod config;
 pub mod fallback;
 pub mod frame;

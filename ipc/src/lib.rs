@@ -15,6 +15,8 @@
 //! assert_eq!(hover.vx_mps, 0.0);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod board;
 mod bus;
 mod command;

@@ -21,6 +21,8 @@
 //! # Ok::<(), tunnel_models::weights::WeightsError>(())
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod arch;
 pub mod geometric;
 pub mod infer;

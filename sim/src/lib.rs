@@ -19,6 +19,8 @@
 //! assert!(world.axis().unwrap().psi_d(&pose).abs() < 1e-9);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod lidar;
 pub mod mesh;
 pub mod scenario;

@@ -18,6 +18,8 @@
 //! assert!(out.circle.radius_m > 1.0);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod attitude;
 pub mod chain;
 pub mod control;
