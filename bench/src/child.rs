@@ -1,10 +1,31 @@
 //! Child processes of the bench (`fly`, `certify`): killed when dropped, so a
 //! failed run leaves nothing behind, and stopped with SIGTERM then SIGKILL.
 
-use anyhow::{Result, bail};
 use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
 use tunnel_timing::signals::termination_requested;
+
+/// Why waiting for, stopping or preparing a child process failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ChildError {
+    /// Waiting for or signalling the child failed.
+    #[error(transparent)]
+    Wait(#[from] std::io::Error),
+    /// This process was asked to stop (SIGINT or SIGTERM) while waiting; the child was stopped.
+    #[error("stopped by a signal")]
+    Stopped,
+    /// The child had already been waited for.
+    #[error("the child process was already reaped")]
+    AlreadyReaped,
+    /// The scratch directory could not be created.
+    #[error("creating {path}: {io_error}")]
+    ScratchDir {
+        /// The directory.
+        path: std::path::PathBuf,
+        /// Why it could not be created.
+        io_error: std::io::Error,
+    },
+}
 
 /// A per-run service-name prefix: `"{what}/{pid}/{nanoseconds}"`.
 pub fn unique_prefix(what: &str) -> String {
@@ -41,7 +62,7 @@ impl Reaped {
     }
 
     /// Waits for the child to exit.
-    pub fn wait(&mut self) -> Result<Option<ExitStatus>> {
+    pub fn wait(&mut self) -> Result<Option<ExitStatus>, ChildError> {
         match self.0.take() {
             None => Ok(None),
             Some(mut c) => Ok(Some(c.wait()?)),
@@ -49,7 +70,7 @@ impl Reaped {
     }
 
     /// Exit status if the child has exited (it is then forgotten).
-    pub fn try_wait(&mut self) -> Result<Option<ExitStatus>> {
+    pub fn try_wait(&mut self) -> Result<Option<ExitStatus>, ChildError> {
         match self.0.as_mut() {
             None => Ok(None),
             Some(c) => {
@@ -65,14 +86,14 @@ impl Reaped {
     /// Waits for the child to exit. When this process is asked to stop
     /// (SIGINT or SIGTERM with `signals::install_termination_handler`), stops
     /// the child first ([`Reaped::terminate`]) and fails.
-    pub fn wait_unless_stopped(&mut self, grace: Duration) -> Result<ExitStatus> {
+    pub fn wait_unless_stopped(&mut self, grace: Duration) -> Result<ExitStatus, ChildError> {
         loop {
             if termination_requested() {
                 self.terminate(grace)?;
-                bail!("stopped by a signal");
+                return Err(ChildError::Stopped);
             }
             if self.0.is_none() {
-                bail!("the child process was already reaped");
+                return Err(ChildError::AlreadyReaped);
             }
             if let Some(s) = self.try_wait()? {
                 return Ok(s);
@@ -82,7 +103,7 @@ impl Reaped {
     }
 
     /// SIGTERM, then wait up to `grace` (SIGKILL after it).
-    pub fn terminate(&mut self, grace: Duration) -> Result<Option<ExitStatus>> {
+    pub fn terminate(&mut self, grace: Duration) -> Result<Option<ExitStatus>, ChildError> {
         let Some(c) = self.0.as_mut() else {
             return Ok(None);
         };
@@ -111,10 +132,14 @@ pub struct ScratchDir(std::path::PathBuf);
 
 impl ScratchDir {
     /// Creates `std::env::temp_dir()/name`.
-    pub fn create(name: &str) -> Result<Self> {
+    pub fn create(name: &str) -> Result<Self, ChildError> {
         let dir = std::env::temp_dir().join(name);
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+        if let Err(io_error) = std::fs::create_dir_all(&dir) {
+            return Err(ChildError::ScratchDir {
+                path: dir,
+                io_error,
+            });
+        }
         Ok(Self(dir))
     }
 

@@ -1,7 +1,7 @@
 //! What a flight is: the world, the start pose, when it ends, and how the
 //! sensors are set up. Built from a scenario preset or an imported mesh.
 
-use anyhow::{Context, Result, bail};
+use crate::flight_error::{AxisCheckError, FlightError};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use std::path::PathBuf;
 use tunnel_sim::lidar::LidarModel;
@@ -55,21 +55,22 @@ pub enum End {
 
 impl Flight {
     /// Builds the flight for `course`; `laps` overrides a circuit's lap count.
-    pub fn new(course: &Course, laps: Option<u32>) -> Result<Flight> {
+    pub fn new(course: &Course, laps: Option<u32>) -> Result<Flight, FlightError> {
         if laps == Some(0) {
-            bail!("--laps must be at least 1");
+            return Err(FlightError::ZeroLaps);
         }
         match course {
             Course::Scenario(name) => {
                 let sc = Scenario::by_name(name)?;
-                let tunnel = sc
-                    .generate()
-                    .with_context(|| format!("generating the tunnel of scenario {name}"))?;
+                let tunnel = sc.generate().map_err(|source| FlightError::Generate {
+                    name: name.clone(),
+                    source,
+                })?;
                 let start = sc.start_pose(&tunnel.axis);
                 let world = World::from_tunnel(&tunnel)?;
                 let end = match sc.end {
                     EndCondition::DistanceAlongAxis { .. } if laps.is_some() => {
-                        bail!("--laps applies to a closed circuit (eight), not to {name}")
+                        return Err(FlightError::LapsOnOpenScenario { name: name.clone() });
                     }
                     EndCondition::DistanceAlongAxis { s_m } => End::Distance(s_m - sc.start_s_m),
                     EndCondition::Laps { laps: l } => End::Laps(laps.unwrap_or(l)),
@@ -90,7 +91,7 @@ impl Flight {
                 distance_m,
             } => {
                 if !(distance_m.is_finite() && *distance_m > 0.0) {
-                    bail!("--distance must be a positive number of metres");
+                    return Err(FlightError::Distance);
                 }
                 let mut m = tunnel_sim::mesh::read_mesh(mesh)?;
                 let mut axis = match axis {
@@ -116,16 +117,14 @@ impl Flight {
                 }
                 let closed = axis.as_ref().is_some_and(|a| a.is_closed());
                 if laps.is_some() && !closed {
-                    bail!(
-                        "--laps needs a closed circuit: an axis file whose last point comes \
-                         back to its first"
-                    );
+                    return Err(FlightError::LapsWithoutCircuit);
                 }
                 let has_axis = axis.is_some();
                 let world = World::new(&m, axis)?;
                 if has_axis {
-                    check_axis_inside(&world).with_context(|| {
-                        format!("the axis does not run inside {}", mesh.display())
+                    check_axis_inside(&world).map_err(|source| FlightError::AxisOutsideMesh {
+                        mesh: mesh.clone(),
+                        source,
                     })?;
                 }
                 let pose = Isometry3::from_parts(
@@ -134,15 +133,11 @@ impl Flight {
                 );
                 let p = Point3::from(pose.translation.vector);
                 if !world.encloses(&p, start[3]) {
-                    bail!(
-                        "the start {},{},{} is not inside the tunnel of {}: no wall to the left, \
-                         right, above or below it within {} m",
-                        given[0],
-                        given[1],
-                        given[2],
-                        mesh.display(),
-                        tunnel_sim::world::ENCLOSURE_RANGE_M
-                    );
+                    return Err(FlightError::StartOutside {
+                        start: [given[0], given[1], given[2]],
+                        mesh: mesh.clone(),
+                        range_m: tunnel_sim::world::ENCLOSURE_RANGE_M,
+                    });
                 }
                 if let Some(a) = world.axis() {
                     check_start_on_axis(a, &pose, start[3], *distance_m)?;
@@ -166,7 +161,7 @@ impl Flight {
 
 /// Fails unless at least 90 % of 20 stations spread along the axis lie inside
 /// the tunnel ([`World::encloses`]; a scanned mesh may have a hole or two).
-pub fn check_axis_inside(world: &World) -> Result<()> {
+pub fn check_axis_inside(world: &World) -> Result<(), AxisCheckError> {
     let axis = world.require_axis()?;
     const STATIONS: usize = 20;
     let outside: Vec<f64> = (0..STATIONS)
@@ -177,11 +172,11 @@ pub fn check_axis_inside(world: &World) -> Result<()> {
         })
         .collect();
     if outside.len() * 10 > STATIONS {
-        bail!(
-            "{} of {STATIONS} stations are outside it (first at s = {:.1} m)",
-            outside.len(),
-            outside[0]
-        );
+        return Err(AxisCheckError::Outside {
+            outside: outside.len(),
+            stations: STATIONS,
+            first_s_m: outside[0],
+        });
     }
     Ok(())
 }
@@ -193,22 +188,21 @@ fn check_start_on_axis(
     pose: &Isometry3<f64>,
     yaw_rad: f64,
     distance_m: f64,
-) -> Result<()> {
+) -> Result<(), FlightError> {
     let q = axis.nearest(&Point3::from(pose.translation.vector));
     let t = axis.at(q.s_m).tangent;
     if t.x * yaw_rad.cos() + t.y * yaw_rad.sin() < 0.0 {
-        bail!(
-            "the start heading (yaw {yaw_rad} rad) points against the axis, which runs \
-             toward {:.0}° there: turn the start by π or reverse the axis file",
-            t.y.atan2(t.x).to_degrees()
-        );
+        return Err(FlightError::AgainstAxis {
+            yaw_rad,
+            axis_deg: t.y.atan2(t.x).to_degrees(),
+        });
     }
     let ahead = axis.length_m() - q.s_m;
     if !axis.is_closed() && distance_m > ahead {
-        bail!(
-            "--distance {distance_m} m runs past the end of the axis: {ahead:.1} m of it lie \
-             ahead of the start"
-        );
+        return Err(FlightError::PastAxisEnd {
+            distance_m,
+            ahead_m: ahead,
+        });
     }
     Ok(())
 }

@@ -16,6 +16,7 @@
 pub mod child;
 pub mod ended_by;
 pub mod flight;
+pub mod flight_error;
 pub mod local_frame;
 pub mod nan;
 pub mod plant_error;

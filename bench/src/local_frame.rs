@@ -2,7 +2,7 @@
 //! coordinates, say) is flown in a frame shifted next to it: parry3d holds the
 //! mesh and casts rays in f32, which 9 000 km from the origin resolves only 1 m.
 
-use anyhow::{Context, Result};
+use crate::flight_error::FlightError;
 use nalgebra::{Point3, Vector3};
 use tunnel_sim::mesh::Mesh;
 use tunnel_sim::tunnel::Axis;
@@ -27,7 +27,11 @@ pub fn local_origin(mesh: &Mesh) -> Option<Vector3<f64>> {
 }
 
 /// Moves `mesh` and `axis` by −`origin`.
-pub fn shift(mesh: &mut Mesh, axis: Option<Axis>, origin: &Vector3<f64>) -> Result<Option<Axis>> {
+pub fn shift(
+    mesh: &mut Mesh,
+    axis: Option<Axis>,
+    origin: &Vector3<f64>,
+) -> Result<Option<Axis>, FlightError> {
     for v in &mut mesh.vertices {
         for k in 0..3 {
             v[k] -= origin[k];
@@ -36,7 +40,7 @@ pub fn shift(mesh: &mut Mesh, axis: Option<Axis>, origin: &Vector3<f64>) -> Resu
     axis.map(|a| {
         let points: Vec<Point3<f64>> = a.samples().iter().map(|s| s.position - origin).collect();
         let radii: Option<Vec<f64>> = a.samples().iter().map(|s| s.radius_m).collect();
-        Axis::from_points(&points, radii.as_deref(), a.is_closed()).context("shifting the axis")
+        Axis::from_points(&points, radii.as_deref(), a.is_closed()).map_err(FlightError::ShiftAxis)
     })
     .transpose()
 }

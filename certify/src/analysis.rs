@@ -11,12 +11,12 @@
 
 use super::consumer::ConsumerOutput;
 use super::cyclictest::CyclictestReport;
+use super::error::{CertifyError, Result};
 use super::exec_child::ExecOutput;
 use super::load::LoadReport;
 use super::report::{
     CertifyReport, Check, Files, FramePhase, IpcCounts, JitterRatios, PlantReport, RtSection,
 };
-use anyhow::{Context, Result};
 use tunnel_executive::FrameRecord;
 use tunnel_timing::{
     HistogramBounds, LatencyHistogram, NS_PER_US, PercentilesUs, TaskSummary, verdict,
@@ -228,7 +228,7 @@ pub fn analyse(
         series
             .iter()
             .find(|s| s.name == name)
-            .with_context(|| format!("no series {name}"))?
+            .ok_or_else(|| CertifyError::NoSeries(name.to_string()))?
             .percentiles()
     };
     let frames = recs.len() as u64 + exec.dropped_records;
@@ -252,7 +252,7 @@ pub fn analyse(
         let s = series
             .iter()
             .find(|s| s.name == format!("task_{name}"))
-            .with_context(|| format!("no series for task {name}"))?;
+            .ok_or_else(|| CertifyError::NoTaskSeries(name.clone()))?;
         let c = budget_counts(recs, i, u64::from(budget_us) * NS_PER_US);
         tasks.push(TaskSummary {
             name: name.clone().into(),

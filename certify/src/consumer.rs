@@ -8,7 +8,7 @@
 //! priority when the configuration asks for one (not pinned), so its wake-up
 //! is what a real-time consumer would see.
 
-use anyhow::{Result, anyhow};
+use super::error::{CertifyError, Result};
 use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::sync::Arc;
@@ -67,7 +67,7 @@ impl Consumer {
         self.stop.store(true, Ordering::SeqCst);
         self.handle
             .join()
-            .map_err(|_| anyhow!("the command consumer thread panicked"))?
+            .map_err(|_| CertifyError::ConsumerPanicked)?
     }
 }
 

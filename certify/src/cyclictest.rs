@@ -10,7 +10,7 @@
 //! JSON output (`--json`) gives min/avg/max and the latency histogram (1 µs
 //! bins, `-h`).
 
-use anyhow::{Context, Result, bail};
+use super::error::{CertifyError, Result};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use tunnel_bench::child::Reaped;
@@ -98,8 +98,10 @@ impl CyclictestPlan {
         let args = self.args(&json, &hist);
         let mut cmd = Command::new(&self.program);
         let errors = dir.join("cyclictest.err");
-        let stderr = std::fs::File::create(&errors)
-            .with_context(|| format!("creating {}", errors.display()))?;
+        let stderr = std::fs::File::create(&errors).map_err(|source| CertifyError::Create {
+            path: errors.clone(),
+            source,
+        })?;
         cmd.args(&args).stdout(Stdio::null()).stderr(stderr);
         // SAFETY: prctl is async-signal-safe; the measurement thread inherits
         // the timer slack the executive runs with.
@@ -113,17 +115,26 @@ impl CyclictestPlan {
             });
         }
         // A signal to certify stops cyclictest too.
-        let status = Reaped::new(cmd.spawn().context("running cyclictest")?)
-            .wait_unless_stopped(std::time::Duration::from_secs(5))?;
+        let child = cmd.spawn().map_err(|source| CertifyError::Start {
+            step: "running cyclictest",
+            source,
+        })?;
+        let status = Reaped::new(child).wait_unless_stopped(std::time::Duration::from_secs(5))?;
         let command = format!("cyclictest {}", args.join(" "));
         if !status.success() {
-            bail!(
-                "{command} exited with {status}: {}",
-                std::fs::read_to_string(&errors).unwrap_or_default().trim()
-            );
+            return Err(CertifyError::CyclictestFailed {
+                command,
+                status,
+                stderr: std::fs::read_to_string(&errors)
+                    .unwrap_or_default()
+                    .trim()
+                    .to_string(),
+            });
         }
-        let text = std::fs::read_to_string(&json)
-            .with_context(|| format!("reading {}", json.display()))?;
+        let text = std::fs::read_to_string(&json).map_err(|source| CertifyError::Read {
+            path: json.clone(),
+            source,
+        })?;
         let mut r = parse_json(&text)?;
         r.policy = if self.fifo_priority.is_some() {
             "SCHED_FIFO"
@@ -141,11 +152,15 @@ impl CyclictestPlan {
 
 /// Parses cyclictest's `--json` output (thread 0).
 pub fn parse_json(text: &str) -> Result<CyclictestReport> {
-    let v: serde_json::Value = serde_json::from_str(text).context("cyclictest JSON")?;
+    let v: serde_json::Value =
+        serde_json::from_str(text).map_err(|source| CertifyError::Parse {
+            what: "cyclictest JSON",
+            source,
+        })?;
     let t = &v["thread"]["0"];
     let num = |k: &str| {
         t[k].as_f64()
-            .with_context(|| format!("cyclictest JSON has no thread.0.{k}"))
+            .ok_or_else(|| CertifyError::CyclictestField(k.to_string()))
     };
     let mut histogram: Vec<(u64, u64)> = t["histogram"]
         .as_object()

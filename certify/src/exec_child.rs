@@ -4,7 +4,7 @@
 //! be applied unless `rt.required`), runs `frames` time-triggered frames and
 //! writes [`ExecOutput`] as JSON.
 
-use anyhow::{Context, Result, bail};
+use super::error::{CertifyError, Result};
 use iceoryx2::prelude::*;
 use std::path::Path;
 use tunnel_executive::config::Config;
@@ -65,7 +65,10 @@ pub fn drop_rt_capabilities() -> Result<()> {
     // version 3.
     let rc = unsafe { libc::syscall(libc::SYS_capget, &mut header, data.as_mut_ptr()) };
     if rc != 0 {
-        bail!("capget failed: {}", std::io::Error::last_os_error());
+        return Err(CertifyError::Capabilities {
+            call: "capget",
+            os_error: std::io::Error::last_os_error(),
+        });
     }
     for cap in [CAP_IPC_LOCK, CAP_SYS_NICE] {
         let (word, bit) = ((cap / 32) as usize, 1u32 << (cap % 32));
@@ -78,7 +81,10 @@ pub fn drop_rt_capabilities() -> Result<()> {
     // SAFETY: as above; capset only lowers capabilities here.
     let rc = unsafe { libc::syscall(libc::SYS_capset, &mut header, data.as_ptr()) };
     if rc != 0 {
-        bail!("capset failed: {}", std::io::Error::last_os_error());
+        return Err(CertifyError::Capabilities {
+            call: "capset",
+            os_error: std::io::Error::last_os_error(),
+        });
     }
     Ok(())
 }
@@ -88,8 +94,7 @@ pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: b
     signals::install_termination_handler();
     let cfg = Config::from_file(config)?;
     let bus = Bus::<ipc::Service>::open("tunnel-certify-exec", &cfg.ipc.prefix)?;
-    let mut exec =
-        Executive::new(cfg.clone(), &bus).context("building the executive for certification")?;
+    let mut exec = Executive::new(cfg.clone(), &bus).map_err(CertifyError::BuildExecutive)?;
     exec.record_frames(
         usize::try_from(frames)
             .unwrap_or(usize::MAX)
@@ -116,7 +121,9 @@ pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: b
         dropped_records: exec.dropped_records(),
         period_ns: cfg.frame.period_ns(),
     };
-    std::fs::write(out, serde_json::to_vec(&output)?)
-        .with_context(|| format!("writing {}", out.display()))?;
+    std::fs::write(out, serde_json::to_vec(&output)?).map_err(|source| CertifyError::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
     Ok(())
 }

@@ -6,7 +6,7 @@
 
 use super::analysis::Series;
 use super::cyclictest::CyclictestReport;
-use anyhow::{Context, Result};
+use super::error::{CertifyError, Result};
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
@@ -35,8 +35,10 @@ pub fn write_series(
     wall_start: SystemTime,
 ) -> Result<PathBuf> {
     let path = dir.join(format!("{}.hlog", s.name));
-    let file =
-        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let file = std::fs::File::create(&path).map_err(|source| CertifyError::Create {
+        path: path.clone(),
+        source,
+    })?;
     let comment = format!("tunnel certify: {}, ns", s.label);
     let mut w = HlogWriter::new(BufWriter::new(file), &comment, wall_start)?;
     let mut h = LatencyHistogram::new(HistogramBounds::default())?;
@@ -75,8 +77,10 @@ pub fn write_cyclictest(
     wall_start: SystemTime,
 ) -> Result<PathBuf> {
     let path = dir.join("cyclictest.hlog");
-    let file =
-        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let file = std::fs::File::create(&path).map_err(|source| CertifyError::Create {
+        path: path.clone(),
+        source,
+    })?;
     let comment = format!(
         "tunnel certify: cyclictest wake-up latency, ns ({})",
         c.command

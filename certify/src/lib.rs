@@ -22,6 +22,7 @@
 pub mod analysis;
 pub mod consumer;
 pub mod cyclictest;
+pub mod error;
 pub mod exec_child;
 pub mod hlog_out;
 pub mod load;

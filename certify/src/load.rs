@@ -9,7 +9,7 @@
 //! file of at most 64 MiB each (`io`). Both are bounded: by a timeout, and by
 //! [`RunningLoad::stop`] at the end of the run.
 
-use anyhow::{Context, Result};
+use super::error::{CertifyError, Result};
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -134,9 +134,7 @@ impl RunningLoad {
             LoadTool::BuiltIn => false,
         };
         let running = if use_stress_ng {
-            let exe = stress_ng.context(
-                "--load-tool stress-ng: stress-ng is not installed (apt-get install stress-ng)",
-            )?;
+            let exe = stress_ng.ok_or(CertifyError::NoStressNg)?;
             let n = report.workers.to_string();
             let mut args: Vec<String> = match kind {
                 LoadKind::Cpu => vec!["--cpu".into(), n],
@@ -169,7 +167,10 @@ impl RunningLoad {
             let mut cmd = Command::new(exe);
             cmd.args(&args).stdout(Stdio::null()).stderr(Stdio::null());
             std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-            Running::StressNg(cmd.spawn().context("starting stress-ng")?)
+            Running::StressNg(cmd.spawn().map_err(|source| CertifyError::Start {
+                step: "starting stress-ng",
+                source,
+            })?)
         } else {
             report.tool = "built-in".into();
             let stop = Arc::new(AtomicBool::new(false));
@@ -192,7 +193,10 @@ impl RunningLoad {
                                 LoadKind::None => {}
                             }
                         })
-                        .context("starting a load thread")?,
+                        .map_err(|source| CertifyError::Start {
+                            step: "starting a load thread",
+                            source,
+                        })?,
                 );
             }
             Running::BuiltIn(stop, handles)

@@ -2,7 +2,7 @@
 //! usual percentile chart — x is the percentile on a log-scaled tail axis
 //! (x = 1/(1 − q): 0 %, 90 %, 99 %, 99.9 %, ...), y the value in µs (log).
 
-use anyhow::{Context, Result};
+use super::error::{CertifyError, Result};
 use plotters::prelude::*;
 use std::path::Path;
 use tunnel_timing::LatencyHistogram;
@@ -103,8 +103,10 @@ pub fn write_percentile_svg(file: &Path, title: &str, curves: &[Curve<'_>]) -> R
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()?;
-    root.present()
-        .with_context(|| format!("writing {}", file.display()))?;
+    root.present().map_err(|source| CertifyError::PlotWrite {
+        path: file.to_path_buf(),
+        source,
+    })?;
     Ok(())
 }
 

@@ -5,13 +5,13 @@
 use super::analysis::{self, Criteria, RunContext};
 use super::consumer::Consumer;
 use super::cyclictest::{CyclictestPlan, CyclictestReport};
+use super::error::{CertifyError, Result, with_causes};
 use super::exec_child::ExecOutput;
 use super::hlog_out;
 use super::load::{self, LoadKind, LoadTool, RunningLoad};
 use super::markdown;
 use super::plot::{self, Curve};
 use super::report::{CertifyReport, PlantReport};
-use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -98,10 +98,10 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
         Some(s) => s,
         None => sim
             .terminate(Duration::from_secs(10))?
-            .context("the plant process vanished")?,
+            .ok_or(CertifyError::PlantVanished)?,
     };
     if !exec_status.success() {
-        bail!("the executive process exited with {exec_status}");
+        return Err(CertifyError::ExecutiveFailed(exec_status));
     }
     let exec_output = read_exec_output(&exec_out)?;
     let rt = super::report::RtSection::from_rt(&exec_output.rt);
@@ -112,8 +112,15 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
     let noise_s = opt.duration_s.clamp(1, 10);
     let (platform_noise, platform_noise_note) = match platform_noise(&opt.exe, &rt, noise_s, dir) {
         Ok(n) => (Some(n), None),
-        Err(_) if termination_requested() => bail!("stopped by a signal during tunnel noise"),
-        Err(e) => (None, Some(format!("tunnel noise failed: {e:#}"))),
+        Err(_) if termination_requested() => {
+            return Err(CertifyError::StoppedDuring {
+                step: "tunnel noise",
+            });
+        }
+        Err(e) => (
+            None,
+            Some(format!("tunnel noise failed: {}", with_causes(&e))),
+        ),
     };
     let load_report = load.stop();
 
@@ -148,17 +155,16 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
 /// and the number of frames; refuses a run whose CNN weights are missing.
 fn prepare_config(opt: &CertifyOptions) -> Result<(Config, String, u64)> {
     if opt.duration_s == 0 {
-        bail!("--duration must be at least 1 s");
+        return Err(CertifyError::ZeroDuration);
     }
     let mut cfg = opt.config.clone();
     let e = &cfg.estimator;
     let uses_cnn =
         e.primary == Estimator::Cnn || (e.primary == Estimator::Geometric && e.cross_check);
     if uses_cnn && !e.weights.is_file() {
-        bail!(
-            "the CNN weights {} are missing: train them (`tunnel train`) or certify with --estimator geometric",
-            cfg.estimator.weights.display()
-        );
+        return Err(CertifyError::MissingWeights {
+            weights: cfg.estimator.weights.clone(),
+        });
     }
     let prefix = tunnel_bench::child::unique_prefix("certify");
     cfg.ipc.prefix = prefix.clone();
@@ -201,9 +207,12 @@ fn spawn_plant(opt: &CertifyOptions, cfg: &Config, prefix: &str) -> Result<Reape
             });
         }
     }
-    Ok(Reaped::new(
-        sim_cmd.spawn().context("starting the plant process")?,
-    ))
+    Ok(Reaped::new(sim_cmd.spawn().map_err(|source| {
+        CertifyError::Start {
+            step: "starting the plant process",
+            source,
+        }
+    })?))
 }
 
 /// Starts the executive's process (`tunnel certify --exec-child`) for `frames` frames.
@@ -226,9 +235,12 @@ fn spawn_executive(
     if opt.drop_privileges {
         exec_cmd.arg("--drop-privileges");
     }
-    Ok(Reaped::new(
-        exec_cmd.spawn().context("starting the executive process")?,
-    ))
+    Ok(Reaped::new(exec_cmd.spawn().map_err(|source| {
+        CertifyError::Start {
+            step: "starting the executive process",
+            source,
+        }
+    })?))
 }
 
 /// Waits for the executive to finish its frames, watching the plant; the executive's exit
@@ -245,7 +257,7 @@ fn await_executive(
     loop {
         if termination_requested() {
             // The load, the plant, the executive and the consumer stop as they drop.
-            bail!("stopped by a signal; the run's processes and load were stopped");
+            return Err(CertifyError::Stopped);
         }
         if let Some(s) = exec.try_wait()? {
             return Ok((s, plant_status));
@@ -255,7 +267,7 @@ fn await_executive(
         }
         if start.elapsed() > limit {
             let _ = exec.terminate(Duration::from_secs(5));
-            bail!("the executive did not finish {frames} frames within {limit:?}");
+            return Err(CertifyError::ExecutiveTimeout { frames, limit });
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -263,10 +275,14 @@ fn await_executive(
 
 /// Reads what the executive's process handed back.
 fn read_exec_output(path: &Path) -> Result<ExecOutput> {
-    serde_json::from_slice(
-        &std::fs::read(path).with_context(|| format!("reading {}", path.display()))?,
-    )
-    .context("parsing the executive's output")
+    let bytes = std::fs::read(path).map_err(|source| CertifyError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_slice(&bytes).map_err(|source| CertifyError::Parse {
+        what: "parsing the executive's output",
+        source,
+    })
 }
 
 /// cyclictest under the executive's priority, CPU, memory lock and period, when asked and
@@ -297,8 +313,13 @@ fn os_floor(
     };
     match plan.run(dir) {
         Ok(r) => Ok((Some(r), None)),
-        Err(_) if termination_requested() => bail!("stopped by a signal during cyclictest"),
-        Err(e) => Ok((None, Some(format!("cyclictest failed: {e:#}")))),
+        Err(_) if termination_requested() => {
+            Err(CertifyError::StoppedDuring { step: "cyclictest" })
+        }
+        Err(e) => Ok((
+            None,
+            Some(format!("cyclictest failed: {}", with_causes(&e))),
+        )),
     }
 }
 
@@ -320,7 +341,10 @@ fn write_files(
     let t0 = exec.records.first().map_or(0, |r| r.scheduled_ns);
     let wall_start = hlog_out::wall_time_of(t0);
     if let Some(dir) = &opt.hlog_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| CertifyError::Create {
+            path: dir.to_path_buf(),
+            source,
+        })?;
         for s in series {
             let p = hlog_out::write_series(dir, s, t0, wall_start)?;
             report.files.hlog.push(p.display().to_string());
@@ -390,7 +414,10 @@ fn write_plot(path: &Path, report: &CertifyReport, series: &[analysis::Series]) 
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
-    std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, bytes).map_err(|source| CertifyError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Runs `tunnel noise` for `seconds` at the priority and on the CPU the
@@ -415,14 +442,22 @@ fn platform_noise(
     if let (StepStatus::Applied, [c]) = (&rt.affinity, rt.cpus.as_slice()) {
         cmd.arg("--cpu").arg(c.to_string());
     }
-    let status = Reaped::new(cmd.spawn().context("starting tunnel noise")?)
-        .wait_unless_stopped(Duration::from_secs(5))?;
+    let child = cmd.spawn().map_err(|source| CertifyError::Start {
+        step: "starting tunnel noise",
+        source,
+    })?;
+    let status = Reaped::new(child).wait_unless_stopped(Duration::from_secs(5))?;
     if !status.success() {
-        bail!("tunnel noise exited with {status}");
+        return Err(CertifyError::NoiseFailed(status));
     }
-    let file: tunnel_timing::noise_report::NoiseFile = serde_json::from_slice(
-        &std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?,
-    )
-    .context("parsing the noise report")?;
+    let bytes = std::fs::read(&path).map_err(|source| CertifyError::Read {
+        path: path.clone(),
+        source,
+    })?;
+    let file: tunnel_timing::noise_report::NoiseFile =
+        serde_json::from_slice(&bytes).map_err(|source| CertifyError::Parse {
+            what: "parsing the noise report",
+            source,
+        })?;
     Ok(file.figures)
 }

@@ -80,7 +80,7 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
             .config
             .as_ref()
             .context("--exec-child needs --config")?;
-        return run_exec_child(cfg, args.frames, out, args.drop_privileges);
+        return Ok(run_exec_child(cfg, args.frames, out, args.drop_privileges)?);
     }
     super::outputs::check_files(&[
         ("--report", args.report.as_deref()),

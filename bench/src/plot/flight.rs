@@ -2,11 +2,11 @@
 //! and the diameter of circle C drawn across it as a brush (as the paper's
 //! rough-tunnel figure does), and the heading error against time below.
 
+use super::error::{PlotError, Result};
 use super::top_view::{PathPoint, TopView, draw_speed_path, draw_tunnel};
 use crate::flight::Flight;
 use crate::report::FlightReport;
 use crate::row::Row;
-use anyhow::{Context, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -37,7 +37,9 @@ pub fn write_flight_svg(
         y0 = y0.min(p.y_m);
         y1 = y1.max(p.y_m);
     }
-    anyhow::ensure!(x0.is_finite() && x1 >= x0, "nothing to plot");
+    if !(x0.is_finite() && x1 >= x0) {
+        return Err(PlotError::Empty);
+    }
     let pad = 0.05 * (x1 - x0).max(y1 - y0).max(1.0);
     let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
     let width = 1200u32;
@@ -141,7 +143,9 @@ pub fn write_flight_svg(
         .border_style(BLACK)
         .background_style(WHITE.mix(0.8))
         .draw()?;
-    root.present()
-        .with_context(|| format!("cannot write plot {}", file.display()))?;
+    root.present().map_err(|source| PlotError::Write {
+        path: file.to_path_buf(),
+        source,
+    })?;
     Ok(())
 }

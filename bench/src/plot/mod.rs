@@ -5,9 +5,11 @@
 //! features, so no system font library (fontconfig, freetype) and no font file is needed.
 //! Label sizes are estimated by plotters' built-in approximation, which only affects layout.
 
+pub mod error;
 pub mod flight;
 pub mod top_view;
 
+pub use error::PlotError;
 pub use top_view::{
     PathPoint, TopChart, TopView, draw_speed_path, draw_tunnel, speed_colour, write_top_view_svg,
 };

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use super::error::{PlotError, Result};
 use nalgebra::Vector3;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -178,7 +178,9 @@ pub fn write_top_view_svg(
     title: &str,
 ) -> Result<()> {
     let (x0, x1, y0, y1) = view.bounds(path);
-    anyhow::ensure!(x0.is_finite() && x1 > x0 - 1e-9, "nothing to plot");
+    if !(x0.is_finite() && x1 > x0 - 1e-9) {
+        return Err(PlotError::Empty);
+    }
     let pad = 0.05 * (x1 - x0).max(y1 - y0).max(1.0);
     let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
     let width = 1200u32;
@@ -234,8 +236,10 @@ pub fn write_top_view_svg(
             style,
         ))?;
     }
-    root.present()
-        .with_context(|| format!("cannot write plot {}", file.display()))?;
+    root.present().map_err(|source| PlotError::Write {
+        path: file.to_path_buf(),
+        source,
+    })?;
     Ok(())
 }
 
