@@ -107,3 +107,59 @@ pub fn analytic_raster(tunnel: &tunnel_tasks::synthetic::SyntheticTunnel) -> Vec
     }
     img
 }
+
+/// `v` as a boxed raster image (panics unless it has `IMAGE_LEN` values).
+pub fn to_image(v: &[f32]) -> Box<tunnel_tasks::raster::Image> {
+    let mut b: Box<tunnel_tasks::raster::Image> = Box::new([0.0; IMAGE_LEN]);
+    b.copy_from_slice(v);
+    b
+}
+
+/// Rasters of analytic two-LiDAR scans, as the executive makes them.
+pub fn analytic_rasters() -> Vec<Vec<f32>> {
+    let tunnels = [
+        tunnel_tasks::synthetic::SyntheticTunnel::circle(1.0),
+        tunnel_tasks::synthetic::SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4),
+        tunnel_tasks::synthetic::SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1),
+        tunnel_tasks::synthetic::SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0),
+        tunnel_tasks::synthetic::SyntheticTunnel::circle(1.5)
+            .with_offset(0.0, 0.6)
+            .with_noise(0.02, 7),
+    ];
+    tunnels
+        .iter()
+        .map(|t| {
+            let img = analytic_raster(t);
+            let lit = img.iter().filter(|v| **v != 0.0).count();
+            assert!(lit > 60, "{lit} lit values");
+            img
+        })
+        .collect()
+}
+
+/// One lit pixel (all three channels) at corners, edges and the centre.
+pub fn single_pixels() -> Vec<Vec<f32>> {
+    let (h, w) = (IMAGE_HEIGHT - 1, IMAGE_WIDTH - 1);
+    [
+        (0, 0),
+        (0, w),
+        (h, 0),
+        (h, w),
+        (1, 1),
+        (h - 1, w - 1),
+        (0, 40),
+        (h, 41),
+        (30, 0),
+        (29, w),
+        (30, 40),
+    ]
+    .iter()
+    .map(|&(y, x)| {
+        let mut img = vec![0.0f32; IMAGE_LEN];
+        for c in 0..3 {
+            img[c * IMAGE_HEIGHT * IMAGE_WIDTH + y * IMAGE_WIDTH + x] = 0.3 + 0.2 * c as f32;
+        }
+        img
+    })
+    .collect()
+}

@@ -5,65 +5,11 @@
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::testutil::{
-    analytic_raster, random_sparse_image, save_seeded_weights, temp_dir,
+    analytic_raster, analytic_rasters, random_sparse_image, save_seeded_weights, single_pixels,
+    temp_dir, to_image,
 };
-use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH, Image};
+use tunnel_tasks::raster::IMAGE_LEN;
 use tunnel_tasks::synthetic::SyntheticTunnel;
-
-fn to_image(v: &[f32]) -> Box<Image> {
-    let mut b: Box<Image> = Box::new([0.0; IMAGE_LEN]);
-    b.copy_from_slice(v);
-    b
-}
-
-/// Rasters of analytic two-LiDAR scans, as the executive makes them.
-fn analytic_rasters() -> Vec<Vec<f32>> {
-    let tunnels = [
-        SyntheticTunnel::circle(1.0),
-        SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4),
-        SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1),
-        SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0),
-        SyntheticTunnel::circle(1.5)
-            .with_offset(0.0, 0.6)
-            .with_noise(0.02, 7),
-    ];
-    tunnels
-        .iter()
-        .map(|t| {
-            let img = analytic_raster(t);
-            let lit = img.iter().filter(|v| **v != 0.0).count();
-            assert!(lit > 60, "{lit} lit values");
-            img
-        })
-        .collect()
-}
-
-/// One lit pixel (all three channels) at corners, edges and the centre.
-fn single_pixels() -> Vec<Vec<f32>> {
-    let (h, w) = (IMAGE_HEIGHT - 1, IMAGE_WIDTH - 1);
-    [
-        (0, 0),
-        (0, w),
-        (h, 0),
-        (h, w),
-        (1, 1),
-        (h - 1, w - 1),
-        (0, 40),
-        (h, 41),
-        (30, 0),
-        (29, w),
-        (30, 40),
-    ]
-    .iter()
-    .map(|&(y, x)| {
-        let mut img = vec![0.0f32; IMAGE_LEN];
-        for c in 0..3 {
-            img[c * IMAGE_HEIGHT * IMAGE_WIDTH + y * IMAGE_WIDTH + x] = 0.3 + 0.2 * c as f32;
-        }
-        img
-    })
-    .collect()
-}
 
 #[test]
 fn partial_inference_equals_dense_bit_for_bit() {
