@@ -11,50 +11,18 @@
 //! A failing task never stops the frame: it becomes a health observation,
 //! and the watchdog turns it into a safe command.
 
+pub use crate::angle::wrap_pi;
 use crate::config::{Config, Estimator};
+pub use crate::frame_error::FrameError;
+pub use crate::frame_input::FrameInput;
 use crate::health::{Decision, FrameObservation, Watchdog};
 use crate::schedule::Schedule;
 use crate::table::TASK_COUNT;
+pub use crate::task::fusion::lidar_scan_of;
 use crate::task::{Build, FrameData, Step};
-use tunnel_ipc::{
-    CommandSample, ImuSample, LidarGeometry, LidarScan, MAX_TASKS, Mode, Reason, ScanSample,
-    TelemetrySample, Zeroed,
-};
+use tunnel_ipc::{CommandSample, ImuSample, MAX_TASKS, Mode, Reason, TelemetrySample, Zeroed};
 use tunnel_models::YawNet;
 use tunnel_timing::{BudgetTable, TaskRecord, now_ns};
-
-/// Why a [`Frame`] could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum FrameError {
-    /// The configuration is invalid.
-    #[error(transparent)]
-    Config(#[from] crate::config::ConfigError),
-    /// The CNN's weights could not be loaded.
-    #[error("loading the yaw CNN")]
-    Weights(#[from] Box<tunnel_models::weights::WeightsError>),
-    /// The budget table could not be built.
-    #[error("building the budget table")]
-    Budget(#[from] tunnel_timing::BudgetAddError),
-    /// The controller rejected its configuration.
-    #[error("configuring the controller")]
-    Control(#[from] tunnel_tasks::control::ControlConfigError),
-}
-
-/// What the runner hands to one frame.
-#[derive(Debug, Clone, Copy)]
-pub struct FrameInput<'a> {
-    /// Frame clock, ns: CLOCK_MONOTONIC when time-triggered; the scan's own
-    /// clock when data-triggered (so simulated time drives the controller).
-    pub now_ns: u64,
-    /// Scheduled release of the frame, ns (equal to `now_ns` in lock-step).
-    pub release_ns: u64,
-    /// A scan newer than the last frame's, read in place from shared memory.
-    pub scan: Option<&'a ScanSample>,
-    /// When the runner took that scan from its subscriber, CLOCK_MONOTONIC ns.
-    pub scan_received_ns: u64,
-    /// Ground-truth ψd for that scan, rad (bench only).
-    pub truth_psi_rad: Option<f32>,
-}
 
 /// The executive's per-frame state: every buffer, filter and task, built once.
 pub struct Frame {
@@ -74,35 +42,6 @@ pub struct Frame {
     scan_stamp_ns: u64,
     scan_received_ns: u64,
     last_control_ns: Option<u64>,
-}
-
-/// An empty scan (no ranges) declaring `geometry`.
-pub fn lidar_scan_of(geometry: LidarGeometry) -> LidarScan {
-    let mut s = LidarScan::zeroed();
-    s.geometry = geometry;
-    s
-}
-
-/// Whether a scan declares the expected beams, angles and mount (within
-/// 1e-4 rad or m, in the frame path's `f32`); range limits may differ.
-pub(crate) fn geometry_matches(expected: &LidarGeometry, s: &LidarScan) -> bool {
-    let close = |a: f64, b: f64| ((a as f32) - (b as f32)).abs() <= 1e-4;
-    let g = &s.geometry;
-    g.beam_count == expected.beam_count
-        && close(g.angle_min_rad, expected.angle_min_rad)
-        && close(g.angle_increment_rad, expected.angle_increment_rad)
-        && close(g.tilt_rad, expected.tilt_rad)
-        && (0..3).all(|k| close(g.mount_offset_m[k], expected.mount_offset_m[k]))
-}
-
-/// Wraps an angle to (−π, π], rad.
-pub fn wrap_pi(a: f32) -> f32 {
-    use core::f32::consts::{PI, TAU};
-    if !a.is_finite() {
-        return a;
-    }
-    let w = a - TAU * (a / TAU).round();
-    if w <= -PI { w + TAU } else { w }
 }
 
 impl Frame {
@@ -383,25 +322,5 @@ impl core::fmt::Debug for Frame {
             .field("frames", &self.seq)
             .field("decision", &self.watchdog.last())
             .finish_non_exhaustive()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wrap_pi_maps_into_the_half_open_interval() {
-        use core::f32::consts::PI;
-        for (a, w) in [
-            (0.0, 0.0),
-            (PI, PI),
-            (-PI, PI),
-            (3.0 * PI, PI),
-            (0.5 - 2.0 * PI, 0.5),
-        ] {
-            assert!((wrap_pi(a) - w).abs() < 1e-5, "{a} -> {}", wrap_pi(a));
-        }
-        assert!(wrap_pi(f32::NAN).is_nan());
     }
 }

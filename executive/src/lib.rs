@@ -6,9 +6,12 @@
 
 #![warn(missing_docs)]
 
+pub mod angle;
 pub mod config;
 pub mod fallback;
 pub mod frame;
+pub mod frame_error;
+pub mod frame_input;
 pub mod health;
 pub mod runner;
 pub mod schedule;

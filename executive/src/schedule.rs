@@ -4,7 +4,7 @@
 //! record of each task's latest execution is kept for the runner's frame
 //! records and the telemetry, so nothing downstream has to recompute it.
 
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use crate::table::{Runs, TABLE};
 use crate::task::{Build, FrameTask, Step};
 use tunnel_timing::{BudgetTable, HistogramBounds, MAX_TASKS, TaskId, TaskRecord};

@@ -13,7 +13,7 @@
 //! assert_eq!(index_of("control"), Some(TABLE.len() - 1));
 //! ```
 
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use crate::task::attitude::AttitudeTask;
 use crate::task::cnn::CnnTask;
 use crate::task::control::ControlTask;

@@ -21,7 +21,8 @@ pub mod section;
 pub mod simplify;
 
 use crate::config::Config;
-use crate::frame::{FrameError, FrameInput};
+use crate::frame_error::FrameError;
+use crate::frame_input::FrameInput;
 use tunnel_ipc::{ImuSample, PsiSource};
 use tunnel_models::YawNet;
 use tunnel_tasks::PointCloud;

@@ -3,7 +3,7 @@
 //! raster stabilize with.
 
 use super::{Build, FrameTask, Step};
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use tunnel_tasks::attitude::AttitudeFilter;
 
 /// Most IMU samples drained in one frame: a guard against a misbehaving

@@ -3,7 +3,8 @@
 //! estimator).
 
 use super::{Build, FrameTask, Step};
-use crate::frame::{FrameError, wrap_pi};
+use crate::angle::wrap_pi;
+use crate::frame_error::FrameError;
 use tunnel_models::YawNet;
 
 /// Image → ψd(CNN), in frames with a new scan.

@@ -4,7 +4,7 @@
 //! overrides it.
 
 use super::{Build, FrameTask, Step};
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use tunnel_tasks::control::Controller;
 
 /// Estimate → command, every frame.

@@ -4,8 +4,8 @@
 //! instead of being fused with rebuilt tables.
 
 use super::{Build, FrameTask, Step};
-use crate::frame::{FrameError, geometry_matches, lidar_scan_of};
-use tunnel_ipc::{LidarGeometry, ScanSample, Zeroed};
+use crate::frame_error::FrameError;
+use tunnel_ipc::{LidarGeometry, LidarScan, ScanSample, Zeroed};
 use tunnel_tasks::fusion::Fusion;
 
 /// Scans → points, in frames with a new scan.
@@ -58,4 +58,23 @@ impl FusionTask {
         geometry_matches(&self.expected[0], &scan.top)
             && geometry_matches(&self.expected[1], &scan.bottom)
     }
+}
+
+/// An empty scan (no ranges) declaring `geometry`.
+pub fn lidar_scan_of(geometry: LidarGeometry) -> LidarScan {
+    let mut s = LidarScan::zeroed();
+    s.geometry = geometry;
+    s
+}
+
+/// Whether a scan declares the expected beams, angles and mount (within
+/// 1e-4 rad or m, in the frame path's `f32`); range limits may differ.
+pub(crate) fn geometry_matches(expected: &LidarGeometry, s: &LidarScan) -> bool {
+    let close = |a: f64, b: f64| ((a as f32) - (b as f32)).abs() <= 1e-4;
+    let g = &s.geometry;
+    g.beam_count == expected.beam_count
+        && close(g.angle_min_rad, expected.angle_min_rad)
+        && close(g.angle_increment_rad, expected.angle_increment_rad)
+        && close(g.tilt_rad, expected.tilt_rad)
+        && (0..3).all(|k| close(g.mount_offset_m[k], expected.mount_offset_m[k]))
 }

@@ -3,9 +3,10 @@
 //! on (CNN, geometric or truth, with the CNN's fallback).
 
 use super::{Build, FrameTask, Step};
+use crate::angle::wrap_pi;
 use crate::config::Estimator;
 use crate::fallback::Fallback;
-use crate::frame::{FrameError, wrap_pi};
+use crate::frame_error::FrameError;
 use crate::task::Estimate;
 use tunnel_ipc::PsiSource;
 use tunnel_models::GeometricYaw;

@@ -2,7 +2,7 @@
 //! circle C (`tunnel_tasks::polylabel`).
 
 use super::{Build, FrameTask, Step};
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use tunnel_tasks::polylabel::Polylabel;
 
 /// Simplified polygon → circle C, in frames with a new scan.

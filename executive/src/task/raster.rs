@@ -2,7 +2,7 @@
 //! (`tunnel_tasks::raster`), when a CNN is loaded and used.
 
 use super::{Build, FrameTask, Step};
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use tunnel_tasks::raster::raster;
 
 /// Points → image, in frames with a new scan.

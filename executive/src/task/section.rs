@@ -2,7 +2,7 @@
 //! (`tunnel_tasks::section`).
 
 use super::{Build, FrameTask, Step};
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use tunnel_tasks::section::SectionExtractor;
 
 /// Points and ψd → section polygon, in frames with a new scan.

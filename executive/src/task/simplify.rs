@@ -2,7 +2,7 @@
 //! (`tunnel_tasks::rdp`) over the section polygon.
 
 use super::{Build, FrameTask, Step};
-use crate::frame::FrameError;
+use crate::frame_error::FrameError;
 use tunnel_tasks::rdp::Rdp;
 
 /// Section polygon → simplified polygon, in frames with a new scan.

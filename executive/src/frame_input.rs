@@ -1,0 +1,19 @@
+//! What the runner hands to one frame: the clocks and the newest scan, read in place.
+
+use tunnel_ipc::ScanSample;
+
+/// What the runner hands to one frame.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameInput<'a> {
+    /// Frame clock, ns: CLOCK_MONOTONIC when time-triggered; the scan's own
+    /// clock when data-triggered (so simulated time drives the controller).
+    pub now_ns: u64,
+    /// Scheduled release of the frame, ns (equal to `now_ns` in lock-step).
+    pub release_ns: u64,
+    /// A scan newer than the last frame's, read in place from shared memory.
+    pub scan: Option<&'a ScanSample>,
+    /// When the runner took that scan from its subscriber, CLOCK_MONOTONIC ns.
+    pub scan_received_ns: u64,
+    /// Ground-truth ψd for that scan, rad (bench only).
+    pub truth_psi_rad: Option<f32>,
+}
