@@ -224,53 +224,6 @@ fn root_with_runuser() -> bool {
         .any(|p| Path::new(p).exists())
 }
 
-/// Run by `another_user_can_neither_open_nor_read_the_private_bus` as
-/// `nobody`: tries to join the bus under `TUNNEL_PROBE_ROOT` and to read
-/// every shared-memory object of root's; prints what it could do.
-#[test]
-#[ignore = "run as another user by the private-bus test"]
-fn probe_as_another_user() {
-    let root = PathBuf::from(std::env::var("TUNNEL_PROBE_ROOT").unwrap());
-    let prefix = std::env::var("TUNNEL_PROBE_PREFIX").unwrap();
-    // iceoryx2 itself, without this project's own check of the root.
-    let mut config = Config::default();
-    let text = format!("{}/", root.display());
-    config
-        .global
-        .set_root_path(&iceoryx2::prelude::Path::new(text.as_bytes()).unwrap());
-    match NodeBuilder::new().config(&config).create::<ipc::Service>() {
-        Ok(node) => {
-            let name = ServiceName::new(&service_name(&prefix, SCAN).unwrap()).unwrap();
-            let opened = node
-                .service_builder(&name)
-                .publish_subscribe::<ScanSample>()
-                .open();
-            println!(
-                "PROBE node created; scan service opened: {}",
-                opened.is_ok()
-            );
-        }
-        Err(e) => println!("PROBE bus refused: {e:?}"),
-    }
-    std::fs::read_dir(&root).map_or_else(
-        |e| println!("PROBE root unreadable: {e}"),
-        |_| println!("PROBE root listed"),
-    );
-    let mut readable = 0;
-    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
-        use std::os::unix::fs::MetadataExt;
-        let owned_by_root = entry.metadata().is_ok_and(|m| m.uid() == 0);
-        // iceoryx2's 16-byte node-id counter is readable by everyone; it
-        // holds no service and no sample.
-        let counter = entry.file_name().to_string_lossy().ends_with("global_mgmt");
-        if owned_by_root && !counter && std::fs::File::open(entry.path()).is_ok() {
-            println!("PROBE read {}", entry.path().display());
-            readable += 1;
-        }
-    }
-    println!("PROBE readable shm objects of root: {readable}");
-}
-
 #[test]
 fn another_user_can_neither_open_nor_read_the_private_bus() {
     // Another user exists only for root to switch to: this test needs root and runuser
@@ -326,19 +279,13 @@ fn another_user_can_neither_open_nor_read_the_private_bus() {
         board.command()
     };
     assert_eq!(fly(1, 120).mode(), Some(Mode::Nominal));
-    // The probe runs as nobody from a copy of this test binary that nobody
-    // can execute.
+    // The probe (`src/bin/bus_probe.rs`) runs as nobody from a copy that
+    // nobody can execute.
     let probe_bin = std::env::temp_dir().join(format!("tunnel-probe-{}", std::process::id()));
-    std::fs::copy(std::env::current_exe().unwrap(), &probe_bin).unwrap();
+    std::fs::copy(env!("CARGO_BIN_EXE_tunnel-bus-probe"), &probe_bin).unwrap();
     let out = Command::new("runuser")
         .args(["-u", "nobody", "--"])
         .arg(&probe_bin)
-        .args([
-            "--ignored",
-            "--exact",
-            "probe_as_another_user",
-            "--nocapture",
-        ])
         .env("TUNNEL_PROBE_ROOT", &root)
         .env("TUNNEL_PROBE_PREFIX", &p)
         .output()
