@@ -163,3 +163,30 @@ pub fn single_pixels() -> Vec<Vec<f32>> {
     })
     .collect()
 }
+
+/// Checks `net` on `imgs` (with `spread`, the (min, max) of its outputs on them): the
+/// partial pass equals the dense one bit for bit, image after image in both orders, the
+/// outputs depend on the image, and no state leaks between calls. Needs ≥ 62 images.
+pub fn assert_partial_equals_dense(net: &mut crate::YawNet, imgs: &[Vec<f32>], spread: (f32, f32)) {
+    // Computing only the pixels the lit ones reach is exact, bit for bit,
+    // also image after image (each partial pass restores what the previous
+    // one changed), in both orders and after a dense pass.
+    let dense: Vec<u32> = imgs
+        .iter()
+        .map(|img| net.infer_dense(&to_image(img)).to_bits())
+        .collect();
+    let order: Vec<usize> = (0..imgs.len()).chain((0..imgs.len()).rev()).collect();
+    for &i in &order {
+        assert_eq!(
+            net.infer(&to_image(&imgs[i])).to_bits(),
+            dense[i],
+            "image {i}: partial vs dense"
+        );
+    }
+    // The outputs really depend on the image.
+    assert!(spread.1 - spread.0 > 1e-4, "{spread:?}");
+    // Same input twice: same answer (no state leaks between calls).
+    let a = net.infer(&to_image(&imgs[3]));
+    let _ = net.infer(&to_image(&imgs[61]));
+    assert_eq!(a, net.infer(&to_image(&imgs[3])));
+}

@@ -5,8 +5,8 @@
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::testutil::{
-    analytic_raster, analytic_rasters, random_sparse_image, save_seeded_weights, single_pixels,
-    temp_dir, to_image,
+    analytic_raster, analytic_rasters, assert_partial_equals_dense, random_sparse_image,
+    save_seeded_weights, single_pixels, temp_dir, to_image,
 };
 use tunnel_models::weights::load_weights;
 use tunnel_tasks::raster::IMAGE_LEN;
@@ -66,27 +66,7 @@ fn yawnet_matches_candle_on_many_images() {
         );
         spread = (spread.0.min(got), spread.1.max(got));
     }
-    // Computing only the pixels the lit ones reach is exact, bit for bit,
-    // also image after image (each partial pass restores what the previous
-    // one changed), in both orders and after a dense pass.
-    let dense: Vec<u32> = imgs
-        .iter()
-        .map(|img| net.infer_dense(&to_image(img)).to_bits())
-        .collect();
-    let order: Vec<usize> = (0..imgs.len()).chain((0..imgs.len()).rev()).collect();
-    for &i in &order {
-        assert_eq!(
-            net.infer(&to_image(&imgs[i])).to_bits(),
-            dense[i],
-            "image {i}: partial vs dense"
-        );
-    }
-    // The outputs really depend on the image.
-    assert!(spread.1 - spread.0 > 1e-4, "{spread:?}");
-    // Same input twice: same answer (no state leaks between calls).
-    let a = net.infer(&to_image(&imgs[3]));
-    let _ = net.infer(&to_image(&imgs[61]));
-    assert_eq!(a, net.infer(&to_image(&imgs[3])));
+    assert_partial_equals_dense(&mut net, &imgs, spread);
 }
 
 const SHIPPED: &str = concat!(
