@@ -103,9 +103,16 @@ impl Reason {
     /// The executive stopped in order (a signal or its frame limit): the last
     /// command of its run. A consumer may take up a new run at once.
     pub const STOPPED: Reason = Reason(1 << 10);
+    /// The scan is outside the envelope the executive was built and trained
+    /// for: the section is not closed around the vehicle, rc is beyond what
+    /// the sensor reaches or the CNN was trained on, or an estimator is invalid.
+    pub const ENVELOPE: Reason = Reason(1 << 11);
+    /// A scan contradicts the configured sensors: its declared beams, angles,
+    /// mounting or range limits differ from the configuration's.
+    pub const IMPLAUSIBLE_SCAN: Reason = Reason(1 << 12);
 
     /// Every defined reason with its name, in bit order.
-    pub const ALL: [(Reason, &'static str); 11] = [
+    pub const ALL: [(Reason, &'static str); 13] = [
         (Self::STALE_SCAN, "stale_scan"),
         (Self::STALE_IMU, "stale_imu"),
         (Self::OVERRUN, "overrun"),
@@ -117,6 +124,8 @@ impl Reason {
         (Self::STALE_COMMAND, "stale_command"),
         (Self::STARTUP, "startup"),
         (Self::STOPPED, "stopped"),
+        (Self::ENVELOPE, "envelope"),
+        (Self::IMPLAUSIBLE_SCAN, "implausible_scan"),
     ];
 
     /// True when every bit of `other` is set in `self`.
