@@ -15,6 +15,7 @@
 //! assert!(err.to_string().contains("vmax"));
 //! ```
 
+use crate::envelope::EnvelopeConfig;
 use crate::health::HealthConfig;
 use crate::table::{TABLE, TASK_COUNT};
 use serde::{Deserialize, Serialize};
@@ -336,8 +337,11 @@ pub struct LidarConfig {
     pub top: LidarMount,
     /// The LiDAR below the body.
     pub bottom: LidarMount,
-    /// A scan declaring other geometry is refused (Hover, invalid estimate)
-    /// instead of being fused with rebuilt tables.
+    /// A scan declaring other geometry (beams, angles, tilt, mounting or
+    /// range limits) than this configuration's is refused (Hover, reason
+    /// IMPLAUSIBLE_SCAN). On by default; `false` fuses whatever geometry each
+    /// scan declares (benches that swap sensors mid-run), which lets a sample
+    /// redefine the mounting.
     pub strict: bool,
 }
 
@@ -355,7 +359,7 @@ impl Default for LidarConfig {
         Self {
             top: mount(45.0, 0.1),
             bottom: mount(-45.0, -0.1),
-            strict: false,
+            strict: true,
         }
     }
 }
@@ -401,6 +405,8 @@ pub struct Config {
     pub control: ControlConfig,
     /// `[health]`: watchdog thresholds.
     pub health: HealthConfig,
+    /// `[envelope]`: the scans the executive flies on.
+    pub envelope: EnvelopeConfig,
     /// `[budgets]`: per-task worst-case times.
     pub budgets: Budgets,
     /// `[lidar]`: expected LiDAR geometry.
@@ -579,6 +585,9 @@ impl Config {
                 ));
             }
         }
+        self.envelope
+            .validate()
+            .map_err(|e| invalid(&format!("envelope.{}", e.key), e.why))?;
         tunnel_ipc::service_name(&self.ipc.prefix, "x")
             .map_err(|e| invalid("ipc.prefix", e.to_string()))?;
         self.rt

@@ -143,7 +143,8 @@ impl Frame {
         self.last_control_ns = Some(input.now_ns);
 
         let frame_overrun = now_ns().saturating_sub(frame_start_ns) > self.frame_budget_ns;
-        let observation = self.observe(scan_fresh, task_overrun || frame_overrun);
+        let mut observation = self.observe(scan_fresh, task_overrun || frame_overrun);
+        observation.scan_stale_stamp = input.stale_scan;
         let watched = self.watchdog.update(&observation);
         let decision = self.publish(watched);
         let sent = self.allowed(decision.mode);
@@ -268,7 +269,9 @@ impl Frame {
         let Some(scan) = input.scan else {
             return false;
         };
-        if scan.seq == self.scan_seq && self.seq != 0 {
+        // The same sample again (a driver may keep its seq at 0: the stamp
+        // tells new from old, docs/DESIGN.md).
+        if (scan.seq, scan.stamp_ns) == (self.scan_seq, self.scan_stamp_ns) && self.scanned {
             return false;
         }
         self.scanned = true;
@@ -294,12 +297,19 @@ impl Frame {
         let e = &d.estimate;
         FrameObservation {
             scan_fresh,
+            scan_stale_stamp: false,
             imu_fresh: d.imu_fresh,
             overrun,
             estimates_valid: e.valid && d.control_ok && e.attitude.roll_rad.is_finite(),
             valid_points: e.valid_points,
-            disagreement_rad: wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs(),
+            disagreement_rad: if e.cnn_valid && e.geometric_valid {
+                wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs()
+            } else {
+                f32::NAN
+            },
             radius_m: e.circle.map_or(f32::NAN, |c| c.radius_m),
+            outside_envelope: e.outside_envelope,
+            implausible_scan: e.implausible_scan,
         }
     }
 

@@ -2,9 +2,10 @@
 //! frame observed, with the reason recorded (docs/DESIGN.md, "Health and fallback").
 //!
 //! Hover reasons (stale or missing scan, stale IMU, repeated overrun, invalid
-//! estimate, too few points, free radius below the UAV half span) stop the
-//! vehicle at once. Degraded reasons (CNN and geometric ψd disagreeing) make it
-//! fly on at vmin. After the last bad frame the watchdog waits for
+//! estimate, too few points, free radius below the UAV half span, a scan
+//! declaring other sensors) stop the vehicle at once. Degraded reasons (CNN
+//! and geometric ψd disagreeing, a scan outside the envelope) make it fly on
+//! at vmin. After the last bad frame the watchdog waits for
 //! `recovery_frames` good frames, flying Degraded, before it returns to Nominal.
 //!
 //! ```
@@ -29,6 +30,10 @@ pub struct HealthConfig {
     pub stale_scan_frames: u32,
     /// Frames in a row without a new IMU sample before Hover.
     pub stale_imu_frames: u32,
+    /// Oldest scan the frame takes, ms: time-triggered, its stamp against
+    /// the frame clock; lock-step, against the previous scan's stamp
+    /// ([`crate::freshness`]).
+    pub max_scan_age_ms: f32,
     /// Consecutive frames a task's CPU time may exceed its budget before Hover.
     pub overrun_frames: u32,
     /// Fewer valid LiDAR points than this is Hover.
@@ -48,6 +53,7 @@ impl Default for HealthConfig {
         Self {
             stale_scan_frames: 2,
             stale_imu_frames: 3,
+            max_scan_age_ms: 100.0,
             overrun_frames: 3,
             min_points: 100,
             disagree_rad: 0.35,
@@ -69,6 +75,11 @@ pub struct HealthConfigError {
 }
 
 impl HealthConfig {
+    /// `max_scan_age_ms` in ns.
+    pub fn max_scan_age_ns(&self) -> u64 {
+        (f64::from(self.max_scan_age_ms) * 1e6) as u64
+    }
+
     /// Checks every threshold is in range.
     pub fn validate(&self) -> Result<(), HealthConfigError> {
         let err = |key, why| Err(HealthConfigError { key, why });
@@ -93,6 +104,10 @@ impl HealthConfig {
         if !(self.half_span_m.is_finite() && self.half_span_m > 0.0) {
             return err("half_span_m", "must be a positive length in metres");
         }
+        // Above 1 s a frozen sensor flies a second on old walls.
+        if !(self.max_scan_age_ms >= 1.0 && self.max_scan_age_ms <= 1000.0) {
+            return err("max_scan_age_ms", "must be within 1..=1000 ms");
+        }
         Ok(())
     }
 }
@@ -102,6 +117,8 @@ impl HealthConfig {
 pub struct FrameObservation {
     /// A scan newer than the previous frame's arrived.
     pub scan_fresh: bool,
+    /// A new scan arrived with an implausible stamp (not used).
+    pub scan_stale_stamp: bool,
     /// An IMU sample newer than the previous frame's arrived.
     pub imu_fresh: bool,
     /// Some task's CPU time exceeded its budget, or the frame's wall time
@@ -115,6 +132,11 @@ pub struct FrameObservation {
     pub disagreement_rad: f32,
     /// Radius rc of circle C, m (NaN when the section failed).
     pub radius_m: f32,
+    /// The scan is outside the envelope for an estimator in use
+    /// ([`crate::envelope`]).
+    pub outside_envelope: bool,
+    /// The scan declares other sensors than the configuration's.
+    pub implausible_scan: bool,
 }
 
 impl FrameObservation {
@@ -122,12 +144,15 @@ impl FrameObservation {
     pub fn good() -> Self {
         Self {
             scan_fresh: true,
+            scan_stale_stamp: false,
             imu_fresh: true,
             overrun: false,
             estimates_valid: true,
             valid_points: 720,
             disagreement_rad: 0.0,
             radius_m: 2.0,
+            outside_envelope: false,
+            implausible_scan: false,
         }
     }
 }
@@ -221,7 +246,8 @@ impl Watchdog {
         if !self.seen_scan || !self.seen_imu {
             hover |= Reason::STARTUP;
         }
-        if self.seen_scan && self.frames_without_scan >= c.stale_scan_frames {
+        if (self.seen_scan && self.frames_without_scan >= c.stale_scan_frames) || o.scan_stale_stamp
+        {
             hover |= Reason::STALE_SCAN;
         }
         if self.seen_imu && self.frames_without_imu >= c.stale_imu_frames {
@@ -242,11 +268,18 @@ impl Watchdog {
             if o.radius_m.is_finite() && o.radius_m < c.half_span_m {
                 hover |= Reason::NARROW;
             }
+            if o.implausible_scan {
+                hover |= Reason::IMPLAUSIBLE_SCAN;
+            }
         }
         let mut degrade = Reason::NONE;
-        // NaN (one estimator absent) compares false: no disagreement claimed.
+        // NaN (one estimator absent or invalid) compares false: no
+        // disagreement claimed — the envelope judges that case.
         if o.disagreement_rad > c.disagree_rad {
             degrade |= Reason::ESTIMATOR_DISAGREE;
+        }
+        if self.seen_scan && o.outside_envelope {
+            degrade |= Reason::ENVELOPE;
         }
 
         let decision = if !hover.is_empty() {
@@ -425,6 +458,22 @@ mod tests {
                 },
                 Reason::ESTIMATOR_DISAGREE,
                 Mode::Degraded,
+            ),
+            (
+                FrameObservation {
+                    outside_envelope: true,
+                    ..FrameObservation::good()
+                },
+                Reason::ENVELOPE,
+                Mode::Degraded,
+            ),
+            (
+                FrameObservation {
+                    implausible_scan: true,
+                    ..FrameObservation::good()
+                },
+                Reason::IMPLAUSIBLE_SCAN,
+                Mode::Hover,
             ),
         ];
         for (o, reason, mode) in cases {

@@ -8,10 +8,12 @@
 
 pub mod angle;
 pub mod config;
+pub mod envelope;
 pub mod fallback;
 pub mod frame;
 pub mod frame_error;
 pub mod frame_input;
+pub mod freshness;
 pub mod health;
 pub mod runner;
 pub mod schedule;

@@ -23,6 +23,7 @@
 
 use crate::config::{Config, Estimator, ReleaseMode};
 use crate::frame::{Frame, FrameError, FrameInput};
+use crate::freshness::{ScanFreshness, Verdict};
 use crate::health::Decision;
 use crate::signals::termination_requested;
 use core::time::Duration;
@@ -113,6 +114,10 @@ pub struct RunSummary {
     /// Lock-step waits that ended without a scan: each published a Hover
     /// command and ran no frame ([`Frame::hold`]).
     pub data_timeouts: u64,
+    /// New scans refused for their stamp (frozen, back, too old or ahead of
+    /// the frame clock: [`crate::freshness`]); each made the frame hover.
+    #[serde(default)]
+    pub stale_stamps: u64,
     /// Times the scans started coming from another publisher than before (a
     /// restarted driver or plant, or a writer that replaced a dead one).
     pub scan_writer_changes: u64,
@@ -193,6 +198,7 @@ struct Stats {
     transitions: u64,
     ipc_errors: u64,
     data_timeouts: u64,
+    stale_stamps: u64,
     scan_writer_changes: u64,
 }
 
@@ -203,7 +209,7 @@ pub struct Executive<S: Service> {
     ports: Ports<S>,
     stats: Stats,
     clock_ns: u64,
-    last_scan_seq: Option<u64>,
+    freshness: ScanFreshness,
     records: Vec<FrameRecord>,
     recording: bool,
     dropped_records: u64,
@@ -256,15 +262,17 @@ impl<S: Service> Executive<S> {
             transitions: 0,
             ipc_errors: 0,
             data_timeouts: 0,
+            stale_stamps: 0,
             scan_writer_changes: 0,
         };
+        let freshness = ScanFreshness::new(config.health.max_scan_age_ns());
         Ok(Self {
             config,
             frame,
             ports,
             stats,
             clock_ns: 0,
-            last_scan_seq: None,
+            freshness,
             records: Vec::new(),
             recording: false,
             dropped_records: 0,
@@ -451,9 +459,15 @@ impl<S: Service> Executive<S> {
             self.note_scan_writer(s.header().publisher_id());
         }
         let scan: Option<&ScanSample> = newest.as_deref();
-        let fresh = scan.is_some_and(|s| Some(s.seq) != self.last_scan_seq);
-        if let Some(s) = scan {
-            self.last_scan_seq = Some(s.seq);
+        // Judged against the frame clock in time mode; lock-step judges the
+        // stamp against the previous one (the stamp is the clock there).
+        let verdict = scan.map_or(Verdict::Repeat, |s| {
+            let clock = (!lock_step).then_some(start_ns);
+            self.freshness.judge(s.seq, s.stamp_ns, clock)
+        });
+        let fresh = verdict == Verdict::Fresh;
+        if verdict == Verdict::Stale {
+            self.stats.stale_stamps += 1;
         }
         let mut truth_psi = None;
         if let Some(truth) = &self.ports.truth {
@@ -495,6 +509,7 @@ impl<S: Service> Executive<S> {
             now_ns: self.clock_ns,
             release_ns: if lock_step { self.clock_ns } else { release_ns },
             scan: if fresh { scan } else { None },
+            stale_scan: verdict == Verdict::Stale,
             scan_received_ns: received_ns,
             truth_psi_rad: truth_psi,
         };
@@ -607,6 +622,7 @@ impl<S: Service> Executive<S> {
             transitions: s.transitions,
             ipc_errors: s.ipc_errors,
             data_timeouts: s.data_timeouts,
+            stale_stamps: s.stale_stamps,
             scan_writer_changes: s.scan_writer_changes,
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),

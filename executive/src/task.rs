@@ -153,6 +153,13 @@ impl FrameData {
         e.valid_points = 0;
         e.vertices_before = 0;
         e.vertices_after = 0;
+        e.in_window_points = 0;
+        e.min_sector_returns = 0.0;
+        e.wall_distance_m = f32::NAN;
+        e.cnn_valid = false;
+        e.geometric_valid = false;
+        e.outside_envelope = false;
+        e.implausible_scan = false;
     }
 }
 
@@ -179,6 +186,24 @@ pub struct Estimate {
     pub vertices_before: u32,
     /// Vertices after Ramer–Douglas–Peucker.
     pub vertices_after: u32,
+    /// Points inside the CNN's image window.
+    pub in_window_points: u32,
+    /// Fraction of returns in the worst sector of either LiDAR
+    /// ([`crate::envelope::min_sector_returns`]).
+    pub min_sector_returns: f32,
+    /// The tunnel's radius as the scan sees it
+    /// ([`crate::envelope::mean_wall_distance_m`]), m (NaN when no point).
+    pub wall_distance_m: f32,
+    /// ψd(CNN) is finite and its input inside the envelope.
+    pub cnn_valid: bool,
+    /// ψd(geometric) is finite, its fit close and its input inside the envelope.
+    pub geometric_valid: bool,
+    /// The scan is outside the envelope ([`crate::envelope`]) for an
+    /// estimator the configuration uses, or rc is beyond the sensors' reach.
+    pub outside_envelope: bool,
+    /// The scan declares other sensors than the configuration's (strict
+    /// geometry).
+    pub implausible_scan: bool,
     /// Every perception task of the newest scan succeeded so far.
     pub valid: bool,
 }
@@ -197,6 +222,13 @@ impl Estimate {
             valid_points: 0,
             vertices_before: 0,
             vertices_after: 0,
+            in_window_points: 0,
+            min_sector_returns: 0.0,
+            wall_distance_m: f32::NAN,
+            cnn_valid: false,
+            geometric_valid: false,
+            outside_envelope: false,
+            implausible_scan: false,
             valid: false,
         }
     }

@@ -215,6 +215,7 @@ impl Subject {
             // Lock-step takes the frame clock from the scan's own stamp.
             let now_ns = scan.as_ref().map_or(1_000_000_000, |s| s.stamp_ns);
             let input = FrameInput {
+                stale_scan: false,
                 now_ns,
                 release_ns: now_ns,
                 scan: scan.as_ref(),

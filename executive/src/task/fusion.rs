@@ -1,9 +1,13 @@
 //! The fusion task: both scans → stabilized 3D points
-//! (`tunnel_tasks::fusion`). With `lidar.strict`, a scan declaring other
-//! geometry than the configuration's is refused (the estimate is invalid)
-//! instead of being fused with rebuilt tables.
+//! (`tunnel_tasks::fusion`), and the first envelope check: the worst
+//! sector's share of returns of either LiDAR ([`crate::envelope`]). With
+//! `lidar.strict` (the default), a scan declaring other geometry than the
+//! configuration's — beams, angles, tilt, mounting or range limits — is
+//! refused (the estimate is invalid, reason IMPLAUSIBLE_SCAN) instead of
+//! being fused with rebuilt tables.
 
 use super::{Build, FrameTask, Step};
+use crate::envelope::{mean_wall_distance_m, min_sector_returns};
 use crate::frame_error::FrameError;
 use tunnel_ipc::{LidarGeometry, LidarScan, ScanSample, Zeroed};
 use tunnel_tasks::fusion::Fusion;
@@ -36,15 +40,20 @@ impl FrameTask for FusionTask {
         let e = &mut d.estimate;
         if self.strict_lidar && !self.declares_expected(scan) {
             e.valid = false;
+            e.implausible_scan = true;
             d.cloud.clear();
             return;
         }
+        e.min_sector_returns = min_sector_returns(&scan.top).min(min_sector_returns(&scan.bottom));
         let a = e.attitude;
         match self
             .fusion
             .step(scan, a.roll_rad, a.pitch_rad, &mut d.cloud)
         {
-            Ok(r) => e.valid_points = r.points as u32,
+            Ok(r) => {
+                e.valid_points = r.points as u32;
+                e.wall_distance_m = mean_wall_distance_m(d.cloud.points());
+            }
             Err(_) => {
                 e.valid = false;
                 e.valid_points = 0;
@@ -67,8 +76,9 @@ pub fn lidar_scan_of(geometry: LidarGeometry) -> LidarScan {
     s
 }
 
-/// Whether a scan declares the expected beams, angles and mount (within
-/// 1e-4 rad or m, in the frame path's `f32`); range limits may differ.
+/// Whether a scan declares the expected beams, angles, mount and range
+/// limits (within 1e-4 rad or m, in the frame path's `f32`): a scan cannot
+/// widen its own valid range.
 pub(crate) fn geometry_matches(expected: &LidarGeometry, s: &LidarScan) -> bool {
     let close = |a: f64, b: f64| ((a as f32) - (b as f32)).abs() <= 1e-4;
     let g = &s.geometry;
@@ -76,5 +86,7 @@ pub(crate) fn geometry_matches(expected: &LidarGeometry, s: &LidarScan) -> bool 
         && close(g.angle_min_rad, expected.angle_min_rad)
         && close(g.angle_increment_rad, expected.angle_increment_rad)
         && close(g.tilt_rad, expected.tilt_rad)
+        && close(g.range_min_m, expected.range_min_m)
+        && close(g.range_max_m, expected.range_max_m)
         && (0..3).all(|k| close(g.mount_offset_m[k], expected.mount_offset_m[k]))
 }

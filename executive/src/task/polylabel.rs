@@ -1,5 +1,7 @@
 //! The polylabel task: the pole of inaccessibility of the simplified section,
-//! circle C (`tunnel_tasks::polylabel`).
+//! circle C (`tunnel_tasks::polylabel`). A circle C wider than
+//! `envelope.max_rc_fraction` of the shorter LiDAR range is outside the
+//! envelope: the walls it rests on are near the limit of what the sensors see.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -9,6 +11,7 @@ use tunnel_tasks::polylabel::Polylabel;
 pub struct PolylabelTask {
     polylabel: Polylabel,
     precision_m: f32,
+    max_rc_m: f32,
 }
 
 impl FrameTask for PolylabelTask {
@@ -17,6 +20,7 @@ impl FrameTask for PolylabelTask {
         Ok(Self {
             polylabel: Polylabel::with_probe_cap(g.max_cells),
             precision_m: g.precision_m,
+            max_rc_m: max_rc_m(b.config),
         })
     }
 
@@ -25,9 +29,19 @@ impl FrameTask for PolylabelTask {
         let e = &mut d.estimate;
         if e.valid {
             match self.polylabel.step(&d.simplified, self.precision_m) {
-                Ok(c) => e.circle = Some(c),
+                Ok(c) => {
+                    let within = c.radius_m.is_finite() && c.radius_m <= self.max_rc_m;
+                    e.outside_envelope |= !within;
+                    e.circle = Some(c);
+                }
                 Err(_) => e.valid = false,
             }
         }
     }
+}
+
+/// The largest rc inside the envelope: a fraction of the shorter range limit.
+fn max_rc_m(config: &crate::config::Config) -> f32 {
+    let l = &config.lidar;
+    config.envelope.max_rc_fraction * l.top.range_max_m.min(l.bottom.range_max_m)
 }

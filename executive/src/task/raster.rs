@@ -1,5 +1,6 @@
 //! The raster task: points → the 3×60×80 network image
-//! (`tunnel_tasks::raster`), when a CNN is loaded and used.
+//! (`tunnel_tasks::raster`), when a CNN is loaded and used; it keeps how
+//! many points fell inside the image window (the CNN's envelope).
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -21,7 +22,8 @@ impl FrameTask for RasterTask {
         if self.wanted {
             let d = &mut *step.data;
             let a = d.estimate.attitude;
-            raster(d.cloud.points(), a.roll_rad, a.pitch_rad, &mut d.image);
+            let drawn = raster(d.cloud.points(), a.roll_rad, a.pitch_rad, &mut d.image);
+            d.estimate.in_window_points = u32::try_from(drawn).unwrap_or(u32::MAX);
         }
     }
 }

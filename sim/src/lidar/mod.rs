@@ -3,7 +3,7 @@
 //! Gaussian range noise and random dropouts,
 //! written straight into a [`tunnel_ipc::ScanSample`].
 //!
-//! A beam with no return (nothing hit within `range_max_m`, a hit closer than
+//! A beam with no return (nothing hit closer than `range_max_m`, a hit closer than
 //! `range_min_m`, a dropout, or a noisy range leaving the limits) is `f32::NAN`.
 //!
 //! ```
@@ -83,7 +83,7 @@ impl Lidar {
             if dropout > 0.0 && rng.random::<f64>() < dropout {
                 r = f32::NAN;
             }
-            *out = if r >= min && r <= max { r } else { f32::NAN };
+            *out = if r >= min && r < max { r } else { f32::NAN };
         }
     }
 }
