@@ -11,7 +11,7 @@ use safetensors::Dtype;
 use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_LEN, IMAGE_WIDTH};
 
 use crate::arch::{Normalisation, var_shapes};
-use crate::weights::{Manifest, TrainingInfo, WeightTensor, manifest_path};
+use crate::weights::{Manifest, TrainingInfo, WeightTensor};
 
 /// A CHW image with `nonzero` random pixels (of 60×80) set in all three
 /// channels: channel 0 in (0, 1], channels 1 and 2 one random value each (as
@@ -86,8 +86,7 @@ pub fn save_seeded_weights(dir: &Path, seed: u64, norm: Normalisation) -> PathBu
         method: "seeded init, untrained (test)".into(),
         ..Default::default()
     };
-    let json = serde_json::to_string_pretty(&Manifest::new(norm, info)).expect("manifest");
-    std::fs::write(manifest_path(&path), json).expect("write manifest");
+    crate::weights::write_manifest(&path, &Manifest::new(norm, info)).expect("write manifest");
     path
 }
 

@@ -1,10 +1,13 @@
 //! Weights on disk: `NAME.safetensors` (the 16 variables of
 //! [`crate::arch::var_shapes`], f32) with a JSON manifest `NAME.json` beside
-//! it ([`Manifest`]: architecture version, normalisation, how it was trained).
+//! it ([`Manifest`]: architecture version, normalisation, how it was trained,
+//! and the SHA-256 of the safetensors file).
 //!
-//! Loading checks both files exist, the manifest's architecture version, and
-//! that every tensor is present with its expected shape; each failure is a
-//! [`WeightsError`] naming the file. The values are read as they are stored
+//! Loading checks both files exist, the manifest's architecture version, that
+//! the safetensors file's SHA-256 is the manifest's, and that every tensor is
+//! present with its expected shape; each failure is a [`WeightsError`] naming
+//! the file. A manifest is written with [`write_manifest`], which hashes the
+//! weights file beside it. The values are read as they are stored
 //! (little-endian f32), bit for bit.
 //!
 //! ```
@@ -59,6 +62,10 @@ pub struct Manifest {
     pub normalisation: Normalisation,
     /// How the weights were produced.
     pub training: TrainingInfo,
+    /// SHA-256 of the safetensors file, lower-case hex (set by
+    /// [`write_manifest`]); weights that do not match are refused.
+    #[serde(default)]
+    pub sha256: String,
 }
 
 impl Manifest {
@@ -69,8 +76,39 @@ impl Manifest {
             param_count: PARAM_COUNT,
             normalisation,
             training,
+            sha256: String::new(),
         }
     }
+}
+
+/// SHA-256 of `bytes`, lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Writes `manifest` beside the safetensors file `weights` (`x.json`), with
+/// the SHA-256 of that file as it is on disk now.
+pub fn write_manifest(weights: &Path, manifest: &Manifest) -> Result<(), WeightsError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| WeightsError::Io { path, source }
+    };
+    let bytes = std::fs::read(weights).map_err(io(weights))?;
+    let manifest = Manifest {
+        sha256: sha256_hex(&bytes),
+        ..manifest.clone()
+    };
+    let mpath = manifest_path(weights);
+    let json =
+        serde_json::to_string_pretty(&manifest).map_err(|source| WeightsError::Manifest {
+            path: mpath.clone(),
+            source,
+        })?;
+    std::fs::write(&mpath, json + "\n").map_err(io(&mpath))
 }
 
 /// Errors of loading weights.
@@ -110,6 +148,22 @@ pub enum WeightsError {
         path: PathBuf,
         /// The parser's error.
         source: safetensors::SafeTensorError,
+    },
+    /// The manifest names no SHA-256 of the weights.
+    #[error("{path}: the manifest has no sha256 of the weights (write it with write_manifest)")]
+    NoHash {
+        /// The manifest file.
+        path: PathBuf,
+    },
+    /// The weights file is not the one the manifest describes.
+    #[error("{path}: SHA-256 {found} is not the manifest's {expected}")]
+    HashMismatch {
+        /// The safetensors file.
+        path: PathBuf,
+        /// SHA-256 in the manifest.
+        expected: String,
+        /// SHA-256 of the file.
+        found: String,
     },
     /// A variable of the network is not in the file.
     #[error("{path}: tensor `{name}` is missing")]
@@ -186,12 +240,36 @@ pub fn load_weights(path: impl AsRef<Path>) -> Result<LoadedWeights, WeightsErro
         path: path.clone(),
         source,
     })?;
+    check_hash(&path, &mpath, &manifest, &bytes)?;
     let tensors = read_tensors(&path, &bytes)?;
     Ok(LoadedWeights {
         tensors,
         manifest,
         path,
     })
+}
+
+/// Checks the weights' `bytes` are the file the manifest describes.
+fn check_hash(
+    path: &Path,
+    mpath: &Path,
+    manifest: &Manifest,
+    bytes: &[u8],
+) -> Result<(), WeightsError> {
+    if manifest.sha256.is_empty() {
+        return Err(WeightsError::NoHash {
+            path: mpath.to_path_buf(),
+        });
+    }
+    let found = sha256_hex(bytes);
+    if found != manifest.sha256.to_ascii_lowercase() {
+        return Err(WeightsError::HashMismatch {
+            path: path.to_path_buf(),
+            expected: manifest.sha256.clone(),
+            found,
+        });
+    }
+    Ok(())
 }
 
 /// Parses the manifest `mpath` and checks its architecture version.

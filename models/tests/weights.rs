@@ -5,7 +5,9 @@ use std::collections::HashMap;
 use tunnel_models::YawNet;
 use tunnel_models::arch::{ARCH_VERSION, Normalisation, var_shapes};
 use tunnel_models::testutil::{save_seeded_weights, seeded_tensors, temp_dir, write_tensors};
-use tunnel_models::weights::{WeightTensor, WeightsError, load_weights, manifest_path};
+use tunnel_models::weights::{
+    Manifest, WeightTensor, WeightsError, load_weights, manifest_path, sha256_hex, write_manifest,
+};
 
 #[test]
 fn round_trip_keeps_values_and_manifest() {
@@ -28,11 +30,47 @@ fn round_trip_keeps_values_and_manifest() {
 }
 
 /// Rewrites `path` with the variables of `save_seeded_weights(.., 1, ..)`
-/// as `edit` leaves them.
+/// as `edit` leaves them, and its manifest with the new file's hash.
 fn rewrite_tensors(path: &std::path::Path, edit: impl FnOnce(&mut HashMap<String, WeightTensor>)) {
     let mut t = seeded_tensors(1);
     edit(&mut t);
     write_tensors(path, &t);
+    write_manifest(path, &read_manifest(path)).unwrap();
+}
+
+fn read_manifest(weights: &std::path::Path) -> Manifest {
+    serde_json::from_str(&std::fs::read_to_string(manifest_path(weights)).unwrap()).unwrap()
+}
+
+#[test]
+fn weights_that_are_not_the_manifest_s_are_refused() {
+    let dir = temp_dir("w-hash");
+    let path = save_seeded_weights(&dir, 1, Normalisation::default());
+    let manifest = read_manifest(&path);
+    assert_eq!(manifest.sha256, sha256_hex(&std::fs::read(&path).unwrap()));
+    assert!(load_weights(&path).is_ok());
+    // One value changed, shapes intact: only the hash can tell.
+    let mut t = seeded_tensors(1);
+    t.get_mut("l4.bias").unwrap().values[0] += 0.5;
+    write_tensors(&path, &t);
+    let e = load_weights(&path).err().unwrap();
+    assert!(matches!(&e, WeightsError::HashMismatch { .. }), "{e}");
+    assert!(e.to_string().contains(&manifest.sha256), "{e}");
+    // A manifest without a hash is refused, naming the manifest.
+    let unhashed = Manifest {
+        sha256: String::new(),
+        ..manifest
+    };
+    std::fs::write(
+        manifest_path(&path),
+        serde_json::to_string(&unhashed).unwrap(),
+    )
+    .unwrap();
+    let e = load_weights(&path).err().unwrap();
+    assert!(
+        matches!(&e, WeightsError::NoHash { path } if path.ends_with("yaw_cnn.json")),
+        "{e}"
+    );
 }
 
 fn zeros(shape: &[usize]) -> WeightTensor {
@@ -111,6 +149,7 @@ fn wrong_or_missing_tensors_are_named() {
         "{e}"
     );
     std::fs::write(&path, b"garbage").unwrap();
+    write_manifest(&path, &read_manifest(&path)).unwrap();
     assert!(matches!(
         load_weights(&path),
         Err(WeightsError::Safetensors { .. })

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::VarMap;
 use tunnel_models::arch::var_shapes;
-use tunnel_models::weights::{LoadedWeights, Manifest, manifest_path};
+use tunnel_models::weights::{LoadedWeights, Manifest, write_manifest};
 
 /// Errors of [`save_weights`].
 #[derive(Debug, thiserror::Error)]
@@ -49,14 +49,9 @@ pub enum SaveError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// The manifest could not be serialised.
-    #[error("manifest {path}: {source}")]
-    Manifest {
-        /// The manifest file.
-        path: PathBuf,
-        /// The serialisation error.
-        source: serde_json::Error,
-    },
+    /// The manifest could not be hashed, serialised or written.
+    #[error(transparent)]
+    Manifest(tunnel_models::weights::WeightsError),
 }
 
 /// Saves the network variables of `vm` to `path` (safetensors, f32) and the
@@ -95,15 +90,7 @@ pub fn save_weights(
             },
         )?;
     }
-    let mpath = manifest_path(path);
-    let json = serde_json::to_string_pretty(manifest).map_err(|source| SaveError::Manifest {
-        path: mpath.clone(),
-        source,
-    })?;
-    std::fs::write(&mpath, json).map_err(|source| SaveError::Io {
-        path: mpath.clone(),
-        source,
-    })
+    write_manifest(path, manifest).map_err(SaveError::Manifest)
 }
 
 /// A fresh `VarMap` holding copies of the loaded weights (f32, on the CPU,
