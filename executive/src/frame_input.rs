@@ -16,4 +16,8 @@ pub struct FrameInput<'a> {
     pub scan_received_ns: u64,
     /// Ground-truth ψd for that scan, rad (bench only).
     pub truth_psi_rad: Option<f32>,
+    /// The IMU samples of this frame come from another publisher than the
+    /// last frame's (a restarted driver or plant, whose clock began again):
+    /// the attitude filter starts over instead of refusing its stamps.
+    pub imu_restarted: bool,
 }

@@ -219,6 +219,7 @@ impl Subject {
                 release_ns: now_ns,
                 scan: scan.as_ref(),
                 scan_received_ns: now_ns,
+                imu_restarted: false,
                 truth_psi_rad: Some(truth.psi_d_rad),
             };
             let start = Instant::now();

@@ -9,6 +9,33 @@
 //! estimate. Yaw is integrated but never corrected (nothing observes it here);
 //! only roll and pitch are reported.
 //!
+//! The inclinometer, when the IMU carries one, is the more precise source,
+//! but a sensor field that steers the vehicle is never taken on trust. Its
+//! roll and pitch are used only when they are finite, within
+//! [`AttitudeConfig::inclinometer_max_rad`] of level (no tunnel flight tilts
+//! further; beyond it the scans could not be stabilized anyway) and each
+//! within [`AttitudeConfig::inclinometer_gate_rad`] of the filter's own
+//! gyro-propagated prediction for this sample
+//! ([`AttitudeConfig::inclinometer_acquire_rad`] of the accelerometer's tilt
+//! on a sample that (re)initialises the filter). Then they are the reported
+//! attitude, and they correct the filter in place of the accelerometer, with
+//! the same gain `kp`; the filter is never overwritten by them. Otherwise the
+//! reading is refused and counted ([`AttitudeFilter::inclinometer_rejections`])
+//! and the filter's estimate is reported. One IMU period of gyro integration
+//! moves the prediction by far less than the gate, so a jump or garbage is
+//! refused at once; a reading that sticks (or drifts) while the gyro turns
+//! is refused once the gyro has carried the filter a gate away from it,
+//! which it does for any rate above `kp × gate` (0.2 rad/s by default). A
+//! drift slower than that is not detected; the tilt bound caps its effect.
+//!
+//! Time only moves forward: a sample stamped at or before the previous one is
+//! refused and counted ([`AttitudeFilter::stamp_rejections`]) — it never
+//! resets the filter, whatever it says. A gap forward longer than
+//! `max_dt_s` is not integrated across: the filter starts again from the
+//! accelerometer. A source that really restarted (a new publisher, whose
+//! clock began again) is announced by the transport, not guessed from
+//! stamps: [`AttitudeFilter::restart`].
+//!
 //! ```
 //! use tunnel_ipc::ImuSample;
 //! use tunnel_tasks::attitude::{AttitudeConfig, AttitudeFilter};
@@ -21,15 +48,12 @@
 //! assert!(est.valid && est.roll_rad.abs() < 1e-6 && est.pitch_rad.abs() < 1e-6);
 //! ```
 
+use crate::angle::wrap_pi;
 use nalgebra::{UnitQuaternion, Vector3};
 use tunnel_ipc::ImuSample;
 
 /// Standard gravity, m/s².
 pub const GRAVITY_MPS2: f32 = 9.806_65;
-
-/// A sample stamped this much before the previous one means its source
-/// restarted (its clock began again), not a late sample, ns (1 s).
-pub const SOURCE_RESTART_NS: u64 = 1_000_000_000;
 
 /// Gains and guards of the [`AttitudeFilter`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -47,6 +71,16 @@ pub struct AttitudeConfig {
     pub max_dt_s: f32,
     /// Bound on the estimated gyro bias per axis, rad/s.
     pub max_bias_radps: f32,
+    /// An inclinometer roll or pitch beyond this (in magnitude) is refused, rad.
+    pub inclinometer_max_rad: f32,
+    /// An inclinometer roll or pitch farther than this from the
+    /// gyro-propagated estimate is refused, rad.
+    pub inclinometer_gate_rad: f32,
+    /// On a sample that (re)initialises the filter, an inclinometer roll or
+    /// pitch farther than this from the accelerometer's tilt is refused, rad
+    /// (wider than the gate: the accelerometer also sees the vehicle's own
+    /// acceleration).
+    pub inclinometer_acquire_rad: f32,
 }
 
 impl Default for AttitudeConfig {
@@ -57,7 +91,81 @@ impl Default for AttitudeConfig {
             accel_gate_mps2: 1.5,
             max_dt_s: 0.1,
             max_bias_radps: 0.1,
+            // 40°: far beyond any tunnel manoeuvre (≈ 10° in the tightest bend at 3 m/s).
+            inclinometer_max_rad: 0.7,
+            // ≈ 6°: one IMU period (5 ms) of gyro integration at the 2.5 rad/s
+            // yaw-rate limit moves the estimate by 0.0125 rad.
+            inclinometer_gate_rad: 0.1,
+            // 20°: covers the tilt of a 2 m/s² acceleration the accelerometer cannot tell from gravity.
+            inclinometer_acquire_rad: 0.35,
         }
+    }
+}
+
+/// Why an [`AttitudeConfig`] is unusable; names the offending key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("attitude.{key}: {why}")]
+pub struct AttitudeConfigError {
+    /// Key under `[attitude]`.
+    pub key: &'static str,
+    /// What is wrong with its value.
+    pub why: &'static str,
+}
+
+impl AttitudeConfig {
+    /// Checks every gain and guard is in range. Upper bounds: `kp` ≤ 50 /s
+    /// (a 20 ms time constant, about the IMU period; beyond it the correction
+    /// oscillates), `ki` ≤ 1 /s² (the bias loop stays slow against kp),
+    /// `accel_gate_mps2` ≤ g/2 (a wider gate trusts the accelerometer while
+    /// it mostly sees the vehicle's own acceleration), `max_dt_s` ≤ 0.5 s
+    /// (longer gyro integration is no estimate), `max_bias_radps` ≤ 0.5 rad/s
+    /// (beyond any MEMS gyro's bias), tilt bound ≤ 80° (Euler angles degrade
+    /// near 90°), gate < acquisition gate ≤ tilt bound.
+    pub fn validate(&self) -> Result<(), AttitudeConfigError> {
+        let err = |key, why| Err(AttitudeConfigError { key, why });
+        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
+        if !within(self.kp, 0.0, 50.0) || self.kp == 0.0 {
+            return err("kp", "must be within (0, 50] rad/s");
+        }
+        if !within(self.ki, 0.0, 1.0) {
+            return err("ki", "must be within [0, 1] rad/s²");
+        }
+        if !within(self.accel_gate_mps2, 0.0, GRAVITY_MPS2 / 2.0) || self.accel_gate_mps2 == 0.0 {
+            return err("accel_gate_mps2", "must be within (0, g/2] m/s²");
+        }
+        if !within(self.max_dt_s, 0.001, 0.5) {
+            return err("max_dt_s", "must be within [0.001, 0.5] s");
+        }
+        if !within(self.max_bias_radps, 0.0, 0.5) {
+            return err("max_bias_radps", "must be within [0, 0.5] rad/s");
+        }
+        if !within(self.inclinometer_max_rad, 0.05, 80f32.to_radians()) {
+            return err(
+                "inclinometer_max_rad",
+                "must be within [0.05, 1.396] rad (80°)",
+            );
+        }
+        if !within(
+            self.inclinometer_acquire_rad,
+            0.001,
+            self.inclinometer_max_rad,
+        ) {
+            return err(
+                "inclinometer_acquire_rad",
+                "must be within [0.001 rad, inclinometer_max_rad]",
+            );
+        }
+        if !within(
+            self.inclinometer_gate_rad,
+            0.001,
+            self.inclinometer_acquire_rad,
+        ) {
+            return err(
+                "inclinometer_gate_rad",
+                "must be within [0.001 rad, inclinometer_acquire_rad]",
+            );
+        }
+        Ok(())
     }
 }
 
@@ -98,6 +206,8 @@ pub struct AttitudeFilter {
     bias: Vector3<f32>,
     last_stamp_ns: Option<u64>,
     last: AttitudeEstimate,
+    inclinometer_rejections: u64,
+    stamp_rejections: u64,
 }
 
 impl AttitudeFilter {
@@ -114,6 +224,8 @@ impl AttitudeFilter {
                 valid: false,
                 source: AttitudeSource::None,
             },
+            inclinometer_rejections: 0,
+            stamp_rejections: 0,
         }
     }
 
@@ -122,97 +234,189 @@ impl AttitudeFilter {
         self.last
     }
 
+    /// Inclinometer readings refused so far (non-finite, beyond the tilt
+    /// bound, or outside the gate around the filter's estimate).
+    pub fn inclinometer_rejections(&self) -> u64 {
+        self.inclinometer_rejections
+    }
+
+    /// Samples refused so far for a stamp at or before the previous one.
+    pub fn stamp_rejections(&self) -> u64 {
+        self.stamp_rejections
+    }
+
+    /// The IMU source restarted (the transport saw a new publisher, whose
+    /// clock began again): forget its stamps and estimate, so its next usable
+    /// sample initialises the filter. The rejection counts are kept.
+    pub fn restart(&mut self) {
+        *self = Self {
+            inclinometer_rejections: self.inclinometer_rejections,
+            stamp_rejections: self.stamp_rejections,
+            ..Self::new(self.config)
+        };
+    }
+
     /// Consumes one IMU sample and returns roll and pitch. Never panics: a
-    /// sample with non-finite values, or a stamp not after the previous one,
-    /// leaves the state untouched and returns the last estimate with
-    /// `valid = false`. A stamp more than [`SOURCE_RESTART_NS`] before the
-    /// previous one is a restarted source (a plant or IMU driver started
-    /// again, its clock with it): the filter starts over from that sample.
+    /// sample with non-finite gyro or accelerometer values, or a stamp not
+    /// after the previous one, leaves the state untouched and returns the
+    /// last estimate with `valid = false`. The inclinometer is used only
+    /// through its gate (module doc).
     pub fn update(&mut self, imu: &ImuSample) -> AttitudeEstimate {
+        if self.last_stamp_ns.is_some_and(|t| imu.stamp_ns <= t) {
+            self.stamp_rejections = self.stamp_rejections.saturating_add(1);
+            return self.invalid();
+        }
+        let claimed = (imu.inclinometer_valid == 1).then_some(imu.inclinometer_rad);
         let gyro = Vector3::from(imu.gyro_radps);
         let accel = Vector3::from(imu.accel_mps2);
-        if self
-            .last_stamp_ns
-            .is_some_and(|t| imu.stamp_ns.saturating_add(SOURCE_RESTART_NS) < t)
-        {
-            *self = Self::new(self.config);
-        }
-        let fresh = self.last_stamp_ns.is_none_or(|t| imu.stamp_ns > t);
-        if !fresh {
+        if !gyro.iter().chain(accel.iter()).all(|v| v.is_finite()) {
+            self.count_rejection(claimed.is_some());
             return self.invalid();
         }
         let dt_s = self
             .last_stamp_ns
-            .map(|t| (imu.stamp_ns - t) as f64 * 1e-9)
+            .map(|t| imu.stamp_ns.saturating_sub(t) as f64 * 1e-9)
             .unwrap_or(0.0) as f32;
-
-        if imu.inclinometer_valid == 1 {
-            let [roll, pitch] = imu.inclinometer_rad;
-            if roll.is_finite() && pitch.is_finite() {
-                let (_, _, yaw) = self.q.euler_angles();
-                self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
-                self.last_stamp_ns = Some(imu.stamp_ns);
-                return self.publish(AttitudeSource::Inclinometer);
-            }
-        }
-        if !gyro.iter().chain(accel.iter()).all(|v| v.is_finite()) {
-            return self.invalid();
-        }
         let a_norm = accel.norm();
         let accel_ok = (a_norm - GRAVITY_MPS2).abs() <= self.config.accel_gate_mps2;
         let dt_ok = dt_s > 0.0 && dt_s <= self.config.max_dt_s;
-
-        if !dt_ok || self.last.source == AttitudeSource::None {
-            // First sample, or a gap too long to integrate across.
-            if !accel_ok {
-                if self.last.source == AttitudeSource::None {
-                    return self.invalid();
-                }
-                // Keep the previous attitude; just resynchronise the clock.
-                self.last_stamp_ns = Some(imu.stamp_ns);
-                return self.publish(AttitudeSource::GyroOnly);
+        let stepped = if !dt_ok || self.last.source == AttitudeSource::None {
+            self.initialise(accel, accel_ok, claimed)
+        } else {
+            self.integrate(gyro, accel, accel_ok, dt_s, claimed)
+        };
+        let Some((q, source, inclinometer)) = stepped else {
+            self.count_rejection(claimed.is_some());
+            return self.invalid();
+        };
+        self.q = q;
+        self.last_stamp_ns = Some(imu.stamp_ns);
+        match inclinometer {
+            Some([roll, pitch]) => self.publish_angles(roll, pitch, AttitudeSource::Inclinometer),
+            None => {
+                self.count_rejection(claimed.is_some());
+                self.publish(source)
             }
-            let roll = accel.y.atan2(accel.z);
-            let pitch = (-accel.x).atan2((accel.y * accel.y + accel.z * accel.z).sqrt());
-            let (_, _, yaw) = self.q.euler_angles();
-            self.q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
-            self.last_stamp_ns = Some(imu.stamp_ns);
-            return self.publish(AttitudeSource::AccelInit);
         }
+    }
 
-        let mut omega = gyro - self.bias;
-        let source = if accel_ok {
+    /// Counts a claimed inclinometer reading that was not used.
+    fn count_rejection(&mut self, claimed: bool) {
+        if claimed {
+            self.inclinometer_rejections = self.inclinometer_rejections.saturating_add(1);
+        }
+    }
+
+    /// The inclinometer's roll and pitch, if finite, within the tilt bound and
+    /// each within `gate_rad` of the estimate `q`.
+    fn gated(
+        &self,
+        claimed: Option<[f32; 2]>,
+        q: &UnitQuaternion<f32>,
+        gate_rad: f32,
+    ) -> Option<[f32; 2]> {
+        let [roll, pitch] = claimed?;
+        let bound = self.config.inclinometer_max_rad;
+        let in_bound = |a: f32| a.is_finite() && a.abs() <= bound;
+        let (est_roll, est_pitch, _) = q.euler_angles();
+        let near = |a: f32, b: f32| wrap_pi(a - b).abs() <= gate_rad;
+        (in_bound(roll) && in_bound(pitch) && near(roll, est_roll) && near(pitch, est_pitch))
+            .then_some([roll, pitch])
+    }
+
+    /// First sample, or a gap forward too long to integrate across: the
+    /// accelerometer's tilt (the inclinometer's, if it agrees with it within
+    /// the acquisition gate); without a usable accelerometer the previous
+    /// attitude is kept (`None` before any estimate).
+    fn initialise(
+        &self,
+        accel: Vector3<f32>,
+        accel_ok: bool,
+        claimed: Option<[f32; 2]>,
+    ) -> Option<(UnitQuaternion<f32>, AttitudeSource, Option<[f32; 2]>)> {
+        let (_, _, yaw) = self.q.euler_angles();
+        if !accel_ok {
+            if self.last.source == AttitudeSource::None {
+                return None;
+            }
+            // Keep the previous attitude; just resynchronise the clock.
+            return Some((self.q, AttitudeSource::GyroOnly, None));
+        }
+        let roll = accel.y.atan2(accel.z);
+        let pitch = (-accel.x).atan2((accel.y * accel.y + accel.z * accel.z).sqrt());
+        let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        match self.gated(claimed, &q, self.config.inclinometer_acquire_rad) {
+            Some([r, p]) => Some((
+                UnitQuaternion::from_euler_angles(r, p, yaw),
+                AttitudeSource::AccelInit,
+                Some([r, p]),
+            )),
+            None => Some((q, AttitudeSource::AccelInit, None)),
+        }
+    }
+
+    /// One gyro step of `dt_s`, corrected towards the measured "up": the
+    /// inclinometer's when it passes the gate around the gyro-only
+    /// prediction, else the accelerometer's when |a| is near g.
+    fn integrate(
+        &mut self,
+        gyro: Vector3<f32>,
+        accel: Vector3<f32>,
+        accel_ok: bool,
+        dt_s: f32,
+        claimed: Option<[f32; 2]>,
+    ) -> Option<(UnitQuaternion<f32>, AttitudeSource, Option<[f32; 2]>)> {
+        let omega = gyro - self.bias;
+        let predicted_q = self.q * UnitQuaternion::from_scaled_axis(omega * dt_s);
+        let inclinometer = self.gated(claimed, &predicted_q, self.config.inclinometer_gate_rad);
+        let measured_up = match inclinometer {
+            Some([roll, pitch]) => Some(
+                UnitQuaternion::from_euler_angles(roll, pitch, 0.0)
+                    .inverse_transform_vector(&Vector3::z()),
+            ),
+            None if accel_ok => Some(accel / accel.norm()),
+            None => None,
+        };
+        let mut omega = omega;
+        let mut bias = self.bias;
+        let source = if let Some(measured) = measured_up {
             // Measured "up" direction vs. the estimate's up in the body frame.
-            let measured = accel / a_norm;
             let predicted = self.q.inverse_transform_vector(&Vector3::z());
             let error = measured.cross(&predicted);
             let bound = self.config.max_bias_radps;
-            self.bias -= error * (self.config.ki * dt_s);
-            self.bias = self.bias.map(|b| b.clamp(-bound, bound));
+            bias -= error * (self.config.ki * dt_s);
+            bias = bias.map(|b| b.clamp(-bound, bound));
             omega += error * self.config.kp;
             AttitudeSource::GyroAccel
         } else {
             AttitudeSource::GyroOnly
         };
-        let dq = UnitQuaternion::from_scaled_axis(omega * dt_s);
-        let q = self.q * dq;
+        let q = self.q * UnitQuaternion::from_scaled_axis(omega * dt_s);
         if !q.coords.iter().all(|v| v.is_finite()) {
-            return self.invalid();
+            return None;
         }
-        self.q = q;
-        self.last_stamp_ns = Some(imu.stamp_ns);
-        self.publish(source)
+        self.bias = bias;
+        Some((q, source, inclinometer))
     }
 
-    fn publish(&mut self, source: AttitudeSource) -> AttitudeEstimate {
-        let (roll, pitch, _) = self.q.euler_angles();
+    fn publish_angles(
+        &mut self,
+        roll_rad: f32,
+        pitch_rad: f32,
+        source: AttitudeSource,
+    ) -> AttitudeEstimate {
         self.last = AttitudeEstimate {
-            roll_rad: roll,
-            pitch_rad: pitch,
+            roll_rad,
+            pitch_rad,
             valid: true,
             source,
         };
         self.last
+    }
+
+    fn publish(&mut self, source: AttitudeSource) -> AttitudeEstimate {
+        let (roll, pitch, _) = self.q.euler_angles();
+        self.publish_angles(roll, pitch, source)
     }
 
     fn invalid(&self) -> AttitudeEstimate {
@@ -246,31 +450,229 @@ mod tests {
         [a.x, a.y, a.z]
     }
 
-    #[test]
-    fn a_late_sample_is_rejected_and_a_restarted_source_is_taken_up_again() {
+    /// 11 s of samples at a static tilt, every 10 ms: the filter tracks it.
+    fn tracking(tilt: [f32; 3]) -> AttitudeFilter {
         let mut f = AttitudeFilter::new(AttitudeConfig::default());
-        let tilt = rest_accel(0.1, 0.05);
         for k in 0..=1000u64 {
-            assert!(
-                f.update(&imu(1_000_000_000 + k * 10_000_000, [0.0; 3], tilt))
-                    .valid
-                    || k == 0
+            f.update(&imu(1_000_000_000 + k * 10_000_000, [0.0; 3], tilt));
+        }
+        assert!(f.estimate().valid);
+        f
+    }
+
+    fn with_inclinometer(mut s: ImuSample, roll: f32, pitch: f32) -> ImuSample {
+        s.inclinometer_valid = 1;
+        s.inclinometer_rad = [roll, pitch];
+        s
+    }
+
+    #[test]
+    fn a_stamp_going_back_is_refused_however_far_and_never_resets_the_filter() {
+        let tilt = rest_accel(0.1, 0.05);
+        let mut f = tracking(tilt);
+        let before = f.estimate();
+        assert!((before.roll_rad - 0.1).abs() < 2e-3, "{before:?}");
+        let level = [0.0, 0.0, GRAVITY_MPS2];
+        // 10 ms back, 10 s back, and back to the very start of time: each
+        // refused, and a level sample does not become the attitude.
+        for stamp_ns in [10_990_000_000, 1_000_000_000, 0] {
+            let e = f.update(&imu(stamp_ns, [0.0; 3], level));
+            assert!(!e.valid, "stamp {stamp_ns}");
+            assert_eq!(
+                (e.roll_rad, e.pitch_rad),
+                (before.roll_rad, before.pitch_rad)
             );
         }
-        // 11 s of stamps so far. A sample from 10 ms ago is late: rejected.
-        assert!(!f.update(&imu(10_990_000_000, [0.0; 3], tilt)).valid);
-        // Exactly the restart gap back is still a late sample.
-        assert!(
-            !f.update(&imu(11_000_000_000 - SOURCE_RESTART_NS, [0.0; 3], tilt))
-                .valid
-        );
-        // The source started again with its clock: taken up, and it goes on.
+        // The same stamp again is not news either.
+        assert!(!f.update(&imu(11_000_000_000, [0.0; 3], tilt)).valid);
+        assert_eq!(f.stamp_rejections(), 4);
+        // Time going on is taken up where it was.
+        let next = f.update(&imu(11_010_000_000, [0.0; 3], tilt));
+        assert!(next.valid && next.source == AttitudeSource::GyroAccel);
+        assert!((next.roll_rad - before.roll_rad).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_restarted_source_is_taken_up_only_when_announced() {
+        let mut f = tracking(rest_accel(0.1, 0.05));
         let level = [0.0, 0.0, GRAVITY_MPS2];
+        assert!(!f.update(&imu(1_000_000_000, [0.0; 3], level)).valid);
+        f.restart();
         let first = f.update(&imu(1_000_000_000, [0.0; 3], level));
         assert!(first.valid);
         assert_eq!(first.source, AttitudeSource::AccelInit);
         assert!(first.roll_rad.abs() < 1e-6 && first.pitch_rad.abs() < 1e-6);
         assert!(f.update(&imu(1_010_000_000, [0.0; 3], level)).valid);
+        assert_eq!(f.stamp_rejections(), 1, "the count survives the restart");
+    }
+
+    #[test]
+    fn a_long_gap_forward_starts_again_from_the_accelerometer() {
+        let mut f = tracking(rest_accel(0.1, 0.05));
+        // 0.2 s later (max_dt_s = 0.1 s), rolling fast: not integrated across.
+        let e = f.update(&imu(11_200_000_000, [5.0, 0.0, 0.0], rest_accel(-0.2, 0.0)));
+        assert!(e.valid);
+        assert_eq!(e.source, AttitudeSource::AccelInit);
+        assert!((e.roll_rad + 0.2).abs() < 1e-4, "{e:?}");
+    }
+
+    #[test]
+    fn an_inclinometer_beyond_the_tilt_bound_is_refused_and_counted() {
+        let mut f = tracking(rest_accel(0.0, 0.0));
+        for (roll, pitch) in [
+            (1.2, 0.0),
+            (0.0, -0.9),
+            (f32::NAN, 0.0),
+            (0.0, f32::INFINITY),
+        ] {
+            let s = with_inclinometer(
+                imu(11_010_000_000, [0.0; 3], rest_accel(0.0, 0.0)),
+                roll,
+                pitch,
+            );
+            let mut f = f.clone();
+            let e = f.update(&s);
+            assert!(e.valid, "the filter's own estimate flies");
+            assert_eq!(e.source, AttitudeSource::GyroAccel, "({roll}, {pitch})");
+            assert!(e.roll_rad.abs() < 1e-3 && e.pitch_rad.abs() < 1e-3, "{e:?}");
+            assert_eq!(f.inclinometer_rejections(), 1);
+        }
+        // Within the bound and the gate: taken.
+        let s = with_inclinometer(
+            imu(11_010_000_000, [0.0; 3], rest_accel(0.0, 0.0)),
+            0.05,
+            -0.04,
+        );
+        let e = f.update(&s);
+        assert_eq!(e.source, AttitudeSource::Inclinometer);
+        assert!((e.roll_rad - 0.05).abs() < 1e-5 && (e.pitch_rad + 0.04).abs() < 1e-5);
+        assert_eq!(f.inclinometer_rejections(), 0);
+    }
+
+    #[test]
+    fn an_inclinometer_far_from_the_gyro_estimate_is_refused() {
+        let mut f = tracking(rest_accel(0.0, 0.0));
+        // Level and still by gyro and accelerometer; the inclinometer claims
+        // 0.3 rad of roll (inside the 0.7 rad bound, outside the 0.1 rad gate).
+        let mut stamp = 11_000_000_000;
+        for _ in 0..50 {
+            stamp += 5_000_000;
+            let s = with_inclinometer(imu(stamp, [0.0; 3], rest_accel(0.0, 0.0)), 0.3, 0.0);
+            let e = f.update(&s);
+            assert_eq!(e.source, AttitudeSource::GyroAccel);
+            assert!(e.roll_rad.abs() < 1e-3, "{e:?}");
+        }
+        assert_eq!(f.inclinometer_rejections(), 50);
+    }
+
+    #[test]
+    fn the_inclinometer_is_followed_through_a_roll_but_not_when_it_sticks() {
+        let mut f = AttitudeFilter::new(AttitudeConfig::default());
+        f.update(&imu(0, [0.0; 3], [0.0, 0.0, GRAVITY_MPS2]));
+        // Rolling at 0.5 rad/s for 0.4 s with the accelerometer gated out
+        // (2 g): the inclinometer reports the true roll and is taken.
+        let mut e = f.estimate();
+        for k in 1..=80u64 {
+            let roll = 0.5 * k as f32 * 0.005;
+            let s = with_inclinometer(
+                imu(k * 5_000_000, [0.5, 0.0, 0.0], [0.0, 0.0, 19.6]),
+                roll,
+                0.0,
+            );
+            e = f.update(&s);
+            assert_eq!(e.source, AttitudeSource::Inclinometer, "sample {k}");
+        }
+        assert!((e.roll_rad - 0.2).abs() < 1e-5, "{e:?}");
+        // It sticks at 0.2 rad while the gyro goes on rolling: taken while
+        // within the gate, refused once the gyro estimate is 0.1 rad away.
+        let mut refused_at = None;
+        for k in 81..=200u64 {
+            let s = with_inclinometer(
+                imu(k * 5_000_000, [0.5, 0.0, 0.0], [0.0, 0.0, 19.6]),
+                0.2,
+                0.0,
+            );
+            e = f.update(&s);
+            if e.source != AttitudeSource::Inclinometer && refused_at.is_none() {
+                refused_at = Some(k);
+            }
+        }
+        let k = refused_at.expect("a stuck inclinometer is refused");
+        assert!(k <= 81 + 60, "refused at sample {k}");
+        assert!(e.roll_rad > 0.25, "the gyro carries on: {e:?}");
+        assert!(f.inclinometer_rejections() > 70);
+    }
+
+    #[test]
+    fn config_errors_name_the_key() {
+        assert!(AttitudeConfig::default().validate().is_ok());
+        let d = AttitudeConfig::default();
+        for (bad, key) in [
+            (AttitudeConfig { kp: f32::NAN, ..d }, "kp"),
+            (AttitudeConfig { kp: 0.0, ..d }, "kp"),
+            (AttitudeConfig { kp: 500.0, ..d }, "kp"),
+            (AttitudeConfig { ki: -1.0, ..d }, "ki"),
+            (
+                AttitudeConfig {
+                    accel_gate_mps2: 20.0,
+                    ..d
+                },
+                "accel_gate_mps2",
+            ),
+            (
+                AttitudeConfig {
+                    max_dt_s: -1.0,
+                    ..d
+                },
+                "max_dt_s",
+            ),
+            (
+                AttitudeConfig {
+                    max_dt_s: 10.0,
+                    ..d
+                },
+                "max_dt_s",
+            ),
+            (
+                AttitudeConfig {
+                    max_bias_radps: f32::INFINITY,
+                    ..d
+                },
+                "max_bias_radps",
+            ),
+            (
+                AttitudeConfig {
+                    inclinometer_max_rad: 1.6,
+                    ..d
+                },
+                "inclinometer_max_rad",
+            ),
+            (
+                AttitudeConfig {
+                    inclinometer_acquire_rad: 0.9,
+                    ..d
+                },
+                "inclinometer_acquire_rad",
+            ),
+            (
+                AttitudeConfig {
+                    inclinometer_gate_rad: 0.5,
+                    ..d
+                },
+                "inclinometer_gate_rad",
+            ),
+            (
+                AttitudeConfig {
+                    inclinometer_gate_rad: f32::NAN,
+                    ..d
+                },
+                "inclinometer_gate_rad",
+            ),
+        ] {
+            let e = bad.validate().unwrap_err();
+            assert_eq!(e.key, key, "{bad:?}");
+            assert!(e.to_string().starts_with(&format!("attitude.{key}: ")));
+        }
     }
 
     #[test]

@@ -23,6 +23,9 @@ impl FrameTask for AttitudeTask {
     }
 
     fn process(&mut self, step: &mut Step<'_, '_>) {
+        if step.input.imu_restarted {
+            self.filter.restart();
+        }
         for sample in step.imu.take(MAX_IMU_SAMPLES) {
             if self.filter.update(&sample).valid {
                 step.data.imu_fresh = true;

@@ -1,0 +1,36 @@
+//! Angles on the circle.
+//!
+//! ```
+//! use tunnel_tasks::angle::wrap_pi;
+//! assert!((wrap_pi(3.0 * core::f32::consts::PI) - core::f32::consts::PI).abs() < 1e-5);
+//! ```
+
+/// Wraps an angle to (−π, π], rad.
+pub fn wrap_pi(a: f32) -> f32 {
+    use core::f32::consts::{PI, TAU};
+    if !a.is_finite() {
+        return a;
+    }
+    let w = a - TAU * (a / TAU).round();
+    if w <= -PI { w + TAU } else { w }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_pi_maps_into_the_half_open_interval() {
+        use core::f32::consts::PI;
+        for (a, w) in [
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI, PI),
+            (3.0 * PI, PI),
+            (0.5 - 2.0 * PI, 0.5),
+        ] {
+            assert!((wrap_pi(a) - w).abs() < 1e-5, "{a} -> {}", wrap_pi(a));
+        }
+        assert!(wrap_pi(f32::NAN).is_nan());
+    }
+}
