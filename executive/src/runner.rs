@@ -34,7 +34,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use tunnel_ipc::{
     Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, Mode, OutputWriter, Reason, SCAN, SCAN_TOPIC,
-    ScanSample, TRUTH_TOPIC, TruthSample,
+    ScanSample, TRUTH_TOPIC, TruthSample, Zeroed,
 };
 use tunnel_timing::{
     HistogramBounds, LatencyHistogram, MAX_TASKS, PercentilesUs, PeriodicRelease, TaskSummary,
@@ -193,6 +193,7 @@ struct Stats {
     transitions: u64,
     ipc_errors: u64,
     data_timeouts: u64,
+    spurious_wakeups: u64,
     scan_writer_changes: u64,
 }
 
@@ -209,28 +210,17 @@ pub struct Executive<S: Service> {
     dropped_records: u64,
     epoch: u64,
     scan_writer: Option<UniquePublisherId>,
+    imu_writer: Option<UniquePublisherId>,
+    imu_batch: Box<[ImuSample; IMU_BATCH]>,
     stopped: bool,
 }
 
-/// An iterator over the IMU queue, bounded by the queue's capacity.
-struct ImuQueue<'a, S: Service> {
-    subscriber: &'a Subscriber<S, ImuSample, ()>,
-    left: usize,
-}
+/// Most wake-ups of the scan event one lock-step wait goes through (a bound
+/// on the loop; a notifier gone mad ends the wait as a timeout).
+const MAX_WAKEUPS: u32 = 64;
 
-impl<S: Service> Iterator for ImuQueue<'_, S> {
-    type Item = ImuSample;
-    fn next(&mut self) -> Option<ImuSample> {
-        if self.left == 0 {
-            return None;
-        }
-        self.left -= 1;
-        match self.subscriber.receive() {
-            Ok(Some(sample)) => Some(*sample),
-            _ => None,
-        }
-    }
-}
+/// Most IMU samples one frame takes: the subscriber's whole queue.
+const IMU_BATCH: usize = IMU_TOPIC.buffer + 1;
 
 impl<S: Service> Executive<S> {
     /// Builds the frame and opens the ports; allocates every buffer.
@@ -256,6 +246,7 @@ impl<S: Service> Executive<S> {
             transitions: 0,
             ipc_errors: 0,
             data_timeouts: 0,
+            spurious_wakeups: 0,
             scan_writer_changes: 0,
         };
         Ok(Self {
@@ -270,6 +261,8 @@ impl<S: Service> Executive<S> {
             dropped_records: 0,
             epoch,
             scan_writer: None,
+            imu_writer: None,
+            imu_batch: Box::new([ImuSample::zeroed(); IMU_BATCH]),
             stopped: false,
         })
     }
@@ -316,6 +309,12 @@ impl<S: Service> Executive<S> {
         if self.ports.command_notifier.notify().is_err() {
             self.stats.ipc_errors += 1;
         }
+    }
+
+    /// Lock-step wake-ups of the scan event without a scan, before the data
+    /// timeout, so far: waited through, not timeouts.
+    pub fn spurious_wakeups(&self) -> u64 {
+        self.stats.spurious_wakeups
     }
 
     /// The frame (its budgets and last decision).
@@ -377,24 +376,11 @@ impl<S: Service> Executive<S> {
     /// Lock-step: waits for a scan (at most `data_timeout_periods`), then runs
     /// one frame; without one, publishes a Hover command and runs no frame
     /// ([`Frame::hold`]): the plant may be dead, or only slow, and a slow plant
-    /// then resumes the same flight. Returns the decision of what was published.
+    /// then resumes the same flight. A wake-up of the scan event without a
+    /// sample is not a timeout: the wait goes on for the time left.
+    /// Returns the decision of what was published.
     pub fn step_data_triggered(&mut self) -> Decision {
-        let timeout = Duration::from_nanos(self.config.frame.data_timeout_ns());
-        let mut arrived = self.ports.scan.has_samples().unwrap_or(false);
-        if !arrived {
-            if self
-                .ports
-                .scan_listener
-                .timed_wait(|_| {}, timeout)
-                .is_err()
-            {
-                self.stats.ipc_errors += 1;
-            }
-            arrived = self.ports.scan.has_samples().unwrap_or(false);
-        }
-        // Consume any further wake-ups so the next wait really waits.
-        let _ = self.ports.scan_listener.try_wait(|_| {});
-        if !arrived {
+        if !self.wait_for_scan() {
             self.hold();
             return self.frame.last_decision();
         }
@@ -407,6 +393,35 @@ impl<S: Service> Executive<S> {
         };
         self.step(info, true);
         self.frame.last_decision()
+    }
+
+    /// Lock-step: whether a scan arrived within the data timeout from now.
+    /// Wake-ups without a sample before the deadline are counted and waited
+    /// through (at most [`MAX_WAKEUPS`] of them).
+    fn wait_for_scan(&mut self) -> bool {
+        let deadline_ns = now_ns().saturating_add(self.config.frame.data_timeout_ns());
+        let mut arrived = self.ports.scan.has_samples().unwrap_or(false);
+        for _ in 0..MAX_WAKEUPS {
+            let left_ns = deadline_ns.saturating_sub(now_ns());
+            if arrived || left_ns == 0 {
+                break;
+            }
+            if self
+                .ports
+                .scan_listener
+                .timed_wait(|_| {}, Duration::from_nanos(left_ns))
+                .is_err()
+            {
+                self.stats.ipc_errors += 1;
+            }
+            arrived = self.ports.scan.has_samples().unwrap_or(false);
+            if !arrived && now_ns() < deadline_ns {
+                self.stats.spurious_wakeups += 1;
+            }
+        }
+        // Consume any further wake-ups so the next wait really waits.
+        let _ = self.ports.scan_listener.try_wait(|_| {});
+        arrived
     }
 
     /// Lock-step without a scan: publishes the Hover of [`Frame::hold`].
@@ -491,17 +506,17 @@ impl<S: Service> Executive<S> {
         if let Some(age) = scan_age {
             self.stats.scan_age.record(age);
         }
+        let (imu_count, imu_restarted) = self.drain_imu();
         let input = FrameInput {
             now_ns: self.clock_ns,
             release_ns: if lock_step { self.clock_ns } else { release_ns },
             scan: if fresh { scan } else { None },
             scan_received_ns: received_ns,
             truth_psi_rad: truth_psi,
+            imu_restarted,
         };
-        let mut imu = ImuQueue {
-            subscriber: &self.ports.imu,
-            left: IMU_TOPIC.buffer + 1,
-        };
+        let batch = self.imu_batch.get(..imu_count).unwrap_or(&[]);
+        let mut imu = batch.iter().copied();
 
         let Some(mut loan) = self.ports.outputs.loan() else {
             // Unreachable (the loan is always returned below); counted, not fatal.
@@ -556,6 +571,41 @@ impl<S: Service> Executive<S> {
             crate::transition_log::log(self.frame.frames(), &decision);
         }
         fresh_stamp
+    }
+
+    /// Takes the IMU queue into the batch (bounded by its capacity): the
+    /// number of samples kept, and whether their publisher differs from the
+    /// last one's (a restarted source: the samples of the old one before it
+    /// are dropped, and the attitude filter starts over).
+    fn drain_imu(&mut self) -> (usize, bool) {
+        let mut n = 0;
+        let mut restarted = false;
+        for _ in 0..IMU_BATCH {
+            let sample = match self.ports.imu.receive() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => {
+                    self.stats.ipc_errors += 1;
+                    break;
+                }
+            };
+            let id = sample.header().publisher_id();
+            if self.imu_writer != Some(id) {
+                if self.imu_writer.is_some() {
+                    restarted = true;
+                    n = 0;
+                    tracing::warn!(
+                        "IMU samples now come from another publisher (a restarted driver or plant)"
+                    );
+                }
+                self.imu_writer = Some(id);
+            }
+            if let Some(slot) = self.imu_batch.get_mut(n) {
+                *slot = *sample;
+                n += 1;
+            }
+        }
+        (n, restarted)
     }
 
     /// Counts and logs a change of the scans' publisher (not on the first scan).

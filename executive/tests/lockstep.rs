@@ -206,3 +206,38 @@ fn a_lidar_slower_than_the_frame_does_not_trip_the_watchdog() {
     }
     assert_eq!(exec.summary().data_timeouts, 0);
 }
+
+#[test]
+fn a_wake_up_without_a_scan_is_waited_through_not_a_timeout() {
+    let p = prefix("spurious");
+    let bus = Bus::<local::Service>::open("exec", &p).unwrap();
+    let mut cfg = truth_config(&p);
+    // A long data timeout (0.5 s), so a wait cut short shows.
+    cfg.frame.data_timeout_periods = 30.0;
+    let timeout = std::time::Duration::from_nanos(cfg.frame.data_timeout_ns());
+    let mut exec = Executive::new(cfg, &bus).unwrap();
+    let mut plant = FakePlant::new(&bus);
+    for _ in 0..60 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+    }
+    // The event fires, but no scan was sent.
+    plant.scan_notifier.notify().unwrap();
+    let start = std::time::Instant::now();
+    let d = exec.step_data_triggered();
+    let waited = start.elapsed();
+    assert!(
+        waited >= timeout,
+        "the wait ended after {waited:?}, before the {timeout:?} data timeout"
+    );
+    assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::STALE_SCAN));
+    assert_eq!(exec.summary().data_timeouts, 1);
+    assert!(exec.spurious_wakeups() >= 1);
+    // A wake-up without a scan, then the scan: one frame, no timeout.
+    plant.scan_notifier.notify().unwrap();
+    plant.publish(offset_scan(), 0.0);
+    exec.step_data_triggered();
+    plant.assert_answered();
+    assert_eq!(exec.summary().data_timeouts, 1);
+    assert_eq!(exec.summary().frames, 61);
+}
