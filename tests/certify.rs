@@ -47,8 +47,19 @@ fn run_certify(cmd: &mut Command, report: &Path) -> (Output, Value) {
         out.status,
         r["pass"]
     );
-    if !out.status.success() {
-        assert!(stderr.contains("FAILED its checks"), "{stderr}");
+    // A verdict that is not PASS exits non-zero: 1 for FAIL, 2 for INCOMPLETE.
+    let verdict = str_at(&r, "verdict");
+    match verdict {
+        "PASS" => assert_eq!(out.status.code(), Some(0), "{stderr}"),
+        "FAIL" => {
+            assert_eq!(out.status.code(), Some(1), "{stderr}");
+            assert!(stderr.contains("FAILED its checks"), "{stderr}");
+        }
+        "INCOMPLETE" => {
+            assert_eq!(out.status.code(), Some(2), "{stderr}");
+            assert!(stderr.contains("INCOMPLETE"), "{stderr}");
+        }
+        other => panic!("verdict {other:?}"),
     }
     (out, r)
 }
@@ -288,8 +299,9 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
             .any(|c| c["name"] == "release jitter max / cyclictest max")
     );
 
-    // pass is the conjunction of the checks.
+    // With every check run, pass is the conjunction of the checks.
     let checks = r["checks"].as_array().unwrap();
+    assert_eq!(r["skipped"].as_array().unwrap().len(), 0);
     assert_eq!(
         r["pass"].as_bool().unwrap(),
         checks.iter().all(|c| c["pass"] == true)
@@ -351,7 +363,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
         text.contains("## Platform noise") && text.contains("| 200 µs |"),
         "{text}"
     );
-    let verdict = if bool_at(&r, "pass") { "PASS" } else { "FAIL" };
+    let verdict = str_at(&r, "verdict");
     assert!(
         text.starts_with(&format!("# Jitter and latency certification: {verdict}")),
         "{text}"
@@ -387,7 +399,7 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
                 "2",
                 "--estimator",
                 "geometric",
-                "--no-cyclictest",
+                "--skip-os-floor",
                 "--drop-privileges",
             ])
             .args(["--load", "memory", "--load-tool", "built-in"])
@@ -449,8 +461,66 @@ fn an_impossible_budget_fails_and_unapplied_rt_steps_are_named() {
         "{rt}"
     );
     assert!(r["cyclictest"].is_null());
-    assert!(r["cyclictest_note"].as_str().unwrap().contains("disabled"));
+    assert!(
+        r["cyclictest_note"]
+            .as_str()
+            .unwrap()
+            .contains("skipped by request")
+    );
+    // The skip was asked for: listed as such, and the verdict is the checks'.
+    let skipped = r["skipped"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1, "{skipped:?}");
+    assert!(str_at(&skipped[0], "check").contains("OS floor"));
+    assert_eq!(skipped[0]["by_request"], true);
+    assert_eq!(r["verdict"], "FAIL");
     assert_eq!(r["load"]["tool"], "built-in");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn without_cyclictest_on_path_the_verdict_is_incomplete_never_pass() {
+    let d = scratch("no-floor");
+    // An empty PATH: no cyclictest (the children start from the executable's own path).
+    let empty = d.join("bin");
+    std::fs::create_dir_all(&empty).unwrap();
+    let report = d.join("r.json");
+    let md = d.join("r.md");
+    let (out, r) = run_certify(
+        tunnel()
+            .env("PATH", &empty)
+            .args(["certify", "--duration", "2", "--estimator", "geometric"])
+            // Loose limits: only the floor's absence may keep this from a PASS
+            // (frame-time checks on a shared machine are not what is tested).
+            .args(["--max-frame-time-p999-us", "1e6"])
+            .args(["--max-processing-p999-us", "1e6"])
+            .arg("--report")
+            .arg(&report)
+            .arg("--markdown")
+            .arg(&md),
+        &report,
+    );
+    assert!(!out.status.success(), "a run without its OS floor passed");
+    assert_eq!(r["pass"], false);
+    assert!(r["cyclictest"].is_null());
+    let skipped = r["skipped"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1, "{skipped:?}");
+    assert!(str_at(&skipped[0], "check").contains("OS floor"));
+    assert!(str_at(&skipped[0], "why").contains("not installed"));
+    assert_eq!(skipped[0]["by_request"], false);
+    let checks_pass = r["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c["pass"] == true);
+    // Not a failure of a check: INCOMPLETE (a check that failed on this
+    // machine makes it FAIL, which is not a PASS either).
+    let want = if checks_pass { "INCOMPLETE" } else { "FAIL" };
+    assert_eq!(r["verdict"], want);
+    let text = std::fs::read_to_string(&md).unwrap();
+    assert!(text.starts_with(&format!("# Jitter and latency certification: {want}")));
+    if checks_pass {
+        assert!(text.contains("the verdict is INCOMPLETE"), "{text}");
+    }
     let _ = std::fs::remove_dir_all(&d);
 }
 

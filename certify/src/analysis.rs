@@ -16,6 +16,7 @@ use super::exec_child::ExecOutput;
 use super::load::LoadReport;
 use super::report::{
     CertifyReport, Check, Files, FramePhase, IpcCounts, JitterRatios, PlantReport, RtSection,
+    Skipped, Verdict,
 };
 use tunnel_executive::FrameRecord;
 use tunnel_timing::{
@@ -192,6 +193,8 @@ pub struct RunContext {
     pub cyclictest: Option<CyclictestReport>,
     /// Why it did not, if it did not.
     pub cyclictest_note: Option<String>,
+    /// The OS floor was skipped because the user asked (`--skip-os-floor`).
+    pub os_floor_skipped_by_request: bool,
     /// `tunnel noise` on the executive's CPU and priority after cyclictest, if it ran.
     pub platform_noise: Option<tunnel_timing::noise::NoiseFigures>,
     /// Why it did not, if it did not.
@@ -205,6 +208,9 @@ pub struct RunContext {
     /// Limits.
     pub criteria: Criteria,
 }
+
+/// The checks against cyclictest, as a skipped entry names them.
+pub const OS_FLOOR_CHECK: &str = "OS floor: release jitter / cyclictest (avg and max)";
 
 fn check(name: &str, value: f64, limit: f64) -> Check {
     Check {
@@ -336,7 +342,18 @@ pub fn analyse(
             cr.jitter_ratio,
         ));
     }
-    let pass = checks.iter().all(|c| c.pass);
+    let mut skipped = Vec::new();
+    if jitter_vs_cyclictest.is_none() {
+        skipped.push(Skipped {
+            check: OS_FLOOR_CHECK.to_string(),
+            why: ctx
+                .cyclictest_note
+                .clone()
+                .unwrap_or_else(|| "cyclictest did not run".to_string()),
+            by_request: ctx.os_floor_skipped_by_request,
+        });
+    }
+    let verdict = Verdict::of(&checks, &skipped);
     Ok(CertifyReport {
         duration_s,
         requested_duration_s: ctx.requested_duration_s,
@@ -375,7 +392,9 @@ pub fn analyse(
         fresh_scan_frames,
         executive_summary: exec.summary.clone(),
         checks,
-        pass,
+        skipped,
+        verdict,
+        pass: verdict == Verdict::Pass,
         files: Files::default(),
     })
 }

@@ -44,7 +44,7 @@ pub fn render(r: &CertifyReport) -> String {
 
 /// The title, the run in one line and every check.
 fn verdict(o: &mut String, r: &CertifyReport) {
-    let verdict = if r.pass { "PASS" } else { "FAIL" };
+    let verdict = r.verdict.name();
     let _ = writeln!(o, "# Jitter and latency certification: {verdict}\n");
     let _ = writeln!(
         o,
@@ -62,6 +62,14 @@ fn verdict(o: &mut String, r: &CertifyReport) {
             c.limit,
             if c.pass { "pass" } else { "**FAIL**" }
         );
+    }
+    for s in &r.skipped {
+        let how = if s.by_request {
+            "skipped by request"
+        } else {
+            "**not run: the verdict is INCOMPLETE**"
+        };
+        let _ = writeln!(o, "| {} | — | — | {how} ({}) |", s.check, s.why);
     }
     let _ = writeln!(
         o,

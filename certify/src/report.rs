@@ -141,6 +141,53 @@ pub struct Files {
     pub hlog: Vec<String>,
 }
 
+/// The verdict of a certification run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "UPPERCASE")]
+pub enum Verdict {
+    /// Every check ran and passed (checks skipped on request are listed).
+    Pass,
+    /// A check failed.
+    Fail,
+    /// No check failed, but one was skipped without being asked to (e.g.
+    /// cyclictest is not installed): not a pass.
+    Incomplete,
+}
+
+impl Verdict {
+    /// As the report prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Pass => "PASS",
+            Self::Fail => "FAIL",
+            Self::Incomplete => "INCOMPLETE",
+        }
+    }
+
+    /// The verdict of checks that all ran or not: a failure first, then a
+    /// skip that was not asked for.
+    pub fn of(checks: &[Check], skipped: &[Skipped]) -> Self {
+        if checks.iter().any(|c| !c.pass) {
+            Self::Fail
+        } else if skipped.iter().any(|s| !s.by_request) {
+            Self::Incomplete
+        } else {
+            Self::Pass
+        }
+    }
+}
+
+/// A check the run did not make.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Skipped {
+    /// The check (or group of checks).
+    pub check: String,
+    /// Why it did not run.
+    pub why: String,
+    /// The user asked for the skip (`--skip-os-floor`).
+    pub by_request: bool,
+}
+
 /// The whole certification report.
 #[derive(Debug, Clone, Serialize)]
 pub struct CertifyReport {
@@ -212,8 +259,49 @@ pub struct CertifyReport {
     pub executive_summary: tunnel_executive::RunSummary,
     /// Every criterion behind `pass`.
     pub checks: Vec<Check>,
-    /// All checks passed.
+    /// Checks that did not run, and whether that was asked for.
+    pub skipped: Vec<Skipped>,
+    /// PASS, FAIL or INCOMPLETE ([`Verdict::of`]).
+    pub verdict: Verdict,
+    /// The verdict is PASS: every check ran (or was skipped on request) and passed.
     pub pass: bool,
     /// Files written.
     pub files: Files,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(pass: bool) -> Check {
+        Check {
+            name: "c".into(),
+            value: 0.0,
+            limit: 0.0,
+            pass,
+        }
+    }
+
+    fn skipped(by_request: bool) -> Skipped {
+        Skipped {
+            check: "OS floor".into(),
+            why: "not installed".into(),
+            by_request,
+        }
+    }
+
+    #[test]
+    fn a_skip_not_asked_for_is_incomplete_and_a_failure_is_a_failure() {
+        let ok = [check(true), check(true)];
+        let bad = [check(true), check(false)];
+        assert_eq!(Verdict::of(&ok, &[]), Verdict::Pass);
+        assert_eq!(Verdict::of(&ok, &[skipped(true)]), Verdict::Pass);
+        assert_eq!(Verdict::of(&ok, &[skipped(false)]), Verdict::Incomplete);
+        assert_eq!(Verdict::of(&bad, &[skipped(false)]), Verdict::Fail);
+        assert_eq!(Verdict::of(&bad, &[]), Verdict::Fail);
+        assert_eq!(
+            serde_json::to_string(&Verdict::Incomplete).unwrap(),
+            "\"INCOMPLETE\""
+        );
+    }
 }

@@ -34,7 +34,9 @@ pub struct CertifyOptions {
     pub config: Config,
     /// Scenario the plant flies (a circuit is flown for as many laps as it takes).
     pub scenario: String,
-    /// Run cyclictest when it is installed.
+    /// Run cyclictest (the OS floor); false only when the user asked to skip
+    /// it (`--skip-os-floor`). When it is asked for but cannot run (not
+    /// installed, failed) the verdict is INCOMPLETE.
     pub cyclictest: bool,
     /// Drop CAP_SYS_NICE and CAP_IPC_LOCK in the executive's process.
     pub drop_privileges: bool,
@@ -133,6 +135,7 @@ pub fn certify(opt: &CertifyOptions) -> Result<CertifyReport> {
         scan_phase_offset_us: cfg.frame.scan_phase_offset_us,
         cyclictest,
         cyclictest_note,
+        os_floor_skipped_by_request: !opt.cyclictest,
         platform_noise,
         platform_noise_note,
         load: load_report,
@@ -294,7 +297,10 @@ fn os_floor(
     dir: &Path,
 ) -> Result<(Option<CyclictestReport>, Option<String>)> {
     if !opt.cyclictest {
-        return Ok((None, Some("disabled (--no-cyclictest)".to_string())));
+        return Ok((
+            None,
+            Some("skipped by request (--skip-os-floor)".to_string()),
+        ));
     }
     let Some(program) = load::on_path("cyclictest") else {
         let why = "cyclictest is not installed (apt-get install rt-tests)";
@@ -407,7 +413,7 @@ fn write_plot(path: &Path, report: &CertifyReport, series: &[analysis::Series]) 
         report.load.kind,
         report.rt.policy,
         report.rt.priority,
-        if report.pass { "PASS" } else { "FAIL" }
+        report.verdict.name()
     );
     plot::write_percentile_svg(path, &title, &curves)?;
     Ok(())

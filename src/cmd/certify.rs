@@ -11,9 +11,13 @@ use std::path::PathBuf;
 use tunnel_certify::analysis::Criteria;
 use tunnel_certify::exec_child::run_exec_child;
 use tunnel_certify::load::{LoadKind, LoadTool};
+use tunnel_certify::report::Verdict;
 use tunnel_certify::run::{CertifyOptions, certify};
 use tunnel_executive::config::Config;
 use tunnel_timing::signals;
+
+/// Exit status of a run whose verdict is INCOMPLETE (a FAIL exits 1).
+pub const INCOMPLETE_EXIT: i32 = 2;
 
 /// Arguments of `tunnel certify`.
 #[derive(Debug, clap::Args)]
@@ -49,9 +53,11 @@ pub struct CertifyArgs {
     /// Draw the latency percentile distributions (SVG) here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Do not run cyclictest even when it is installed.
-    #[arg(long)]
-    pub no_cyclictest: bool,
+    /// Skip the OS floor (cyclictest) on purpose: the report lists it as
+    /// skipped by request. Without this flag a run whose OS floor could not
+    /// be measured (cyclictest missing or failing) is INCOMPLETE, not PASS.
+    #[arg(long = "skip-os-floor", alias = "no-cyclictest")]
+    pub skip_os_floor: bool,
     /// Drop CAP_SYS_NICE and CAP_IPC_LOCK in the executive's process first,
     /// to certify what an unprivileged deployment obtains.
     #[arg(long)]
@@ -113,7 +119,7 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
         load_tool: args.load_tool,
         config,
         scenario: args.scenario.clone(),
-        cyclictest: !args.no_cyclictest,
+        cyclictest: !args.skip_os_floor,
         drop_privileges: args.drop_privileges,
         criteria: Criteria {
             frame_time_p999_us: args.max_frame_time_p999_us,
@@ -129,8 +135,21 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
     };
     let report = certify(&opt)?;
     print!("{}", tunnel_certify::markdown::render(&report));
-    if !report.pass {
-        bail!("the certification run FAILED its checks (the report says which)");
+    match report.verdict {
+        Verdict::Pass => Ok(()),
+        Verdict::Fail => bail!("the certification run FAILED its checks (the report says which)"),
+        Verdict::Incomplete => {
+            let skipped: Vec<&str> = report
+                .skipped
+                .iter()
+                .filter(|s| !s.by_request)
+                .map(|s| s.check.as_str())
+                .collect();
+            eprintln!(
+                "the certification run is INCOMPLETE: not run: {} (install what is missing, or pass --skip-os-floor to skip it on purpose)",
+                skipped.join("; ")
+            );
+            std::process::exit(INCOMPLETE_EXIT)
+        }
     }
-    Ok(())
 }
