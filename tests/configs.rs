@@ -43,3 +43,48 @@ fn rt_configs_ask_for_fifo_pinning_and_locked_memory() {
     }
     assert!(load("certify.toml").frame.align_to_scan);
 }
+
+#[test]
+fn the_executive_refuses_an_out_of_range_configuration_naming_the_key() {
+    let dir = std::env::temp_dir().join(format!("tunnel-configs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text, key) in [
+        ("kp.toml", "[attitude]\nkp = nan\n", "attitude.kp"),
+        (
+            "stale.toml",
+            "[health]\nstale_scan_frames = 4294967295\n",
+            "health.stale_scan_frames",
+        ),
+        (
+            "disagree.toml",
+            "[health]\ndisagree_rad = 1e9\n",
+            "health.disagree_rad",
+        ),
+        (
+            "dt.toml",
+            "[control]\nmax_dt_s = 0.001\n",
+            "control.max_dt_s",
+        ),
+        (
+            "section.toml",
+            "[section]\nmax_gap_bins = 360\n",
+            "section.max_gap_bins",
+        ),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        // Were it accepted, one time-triggered frame would run and exit.
+        let prefix = format!("configs-test/{}/{name}", std::process::id()).replace(".toml", "");
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .arg("exec")
+            .arg("--config")
+            .arg(&path)
+            .args(["--frames", "1", "--release", "time", "--prefix", &prefix])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name} was accepted");
+        assert!(stderr.contains(&format!("{key}: ")), "{name}: {stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

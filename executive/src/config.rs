@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tunnel_ipc::LidarGeometry;
 use tunnel_tasks::attitude::AttitudeConfig;
-use tunnel_tasks::control::{ControlConfig, ControlConfigError};
+use tunnel_tasks::control::ControlConfig;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, MAX_PROBED_CELLS};
 use tunnel_tasks::rdp::DEFAULT_EPSILON_M;
 use tunnel_tasks::section::SectionConfig;
@@ -440,13 +440,6 @@ pub enum ConfigError {
     },
 }
 
-fn invalid(key: &str, why: impl Into<String>) -> ConfigError {
-    ConfigError::Invalid {
-        key: key.to_string(),
-        why: why.into(),
-    }
-}
-
 impl Config {
     /// Reads and validates a TOML file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
@@ -483,119 +476,11 @@ impl Config {
         toml::to_string_pretty(self).unwrap_or_default()
     }
 
-    /// Checks every value is in range; the error names the key.
+    /// Checks every value is in range; the error names the key
+    /// (`section.key: why`). The ranges are [`crate::validate`]'s.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let f = &self.frame;
-        if !(f.rate_hz.is_finite() && f.rate_hz >= 1.0 && f.rate_hz <= 1000.0) {
-            return Err(invalid("frame.rate_hz", "must be within 1..=1000 Hz"));
-        }
-        if !(f.data_timeout_periods.is_finite() && f.data_timeout_periods >= 0.5) {
-            return Err(invalid(
-                "frame.data_timeout_periods",
-                "must be at least 0.5 periods",
-            ));
-        }
-        if u64::from(f.scan_phase_offset_us) * 1000 >= f.period_ns() {
-            return Err(invalid(
-                "frame.scan_phase_offset_us",
-                "must be shorter than one frame period",
-            ));
-        }
-        let g = &self.geometry;
-        if !(g.epsilon_m.is_finite() && g.epsilon_m > 0.0) {
-            return Err(invalid(
-                "geometry.epsilon_m",
-                "must be a positive length in metres",
-            ));
-        }
-        if !(g.precision_m.is_finite() && g.precision_m > 0.0) {
-            return Err(invalid(
-                "geometry.precision_m",
-                "must be a positive length in metres",
-            ));
-        }
-        if g.max_cells < 16 || g.max_cells > MAX_PROBED_CELLS {
-            return Err(invalid(
-                "geometry.max_cells",
-                format!("must be within 16..={MAX_PROBED_CELLS}"),
-            ));
-        }
-        self.control.validate().map_err(control_key)?;
-        self.health
-            .validate()
-            .map_err(|e| invalid(&format!("health.{}", e.key), e.why))?;
-        if !(self.health.degraded_speed_mps.is_finite()
-            && self.health.degraded_speed_mps >= 0.0
-            && self.health.degraded_speed_mps <= self.control.vmax_mps)
-        {
-            return Err(invalid(
-                "health.degraded_speed_mps",
-                "must be within 0..=control.vmax_mps",
-            ));
-        }
-        let b = &self.budgets;
-        let frame = (FRAME_KEY.to_string(), b.frame_us);
-        for (key, v) in b.iter_keys().chain([frame]) {
-            if v == 0 {
-                return Err(invalid(&format!("budgets.{key}"), "must be at least 1 µs"));
-            }
-        }
-        if u64::from(b.frame_us) * 1000 > f.period_ns() {
-            return Err(invalid(
-                "budgets.frame_us",
-                "must not exceed the frame period",
-            ));
-        }
-        for (name, m) in [("top", &self.lidar.top), ("bottom", &self.lidar.bottom)] {
-            if m.beams < 3 || m.beams as usize > tunnel_ipc::MAX_BEAMS {
-                return Err(invalid(
-                    &format!("lidar.{name}.beams"),
-                    format!("must be within 3..={}", tunnel_ipc::MAX_BEAMS),
-                ));
-            }
-            if !(m.angle_increment_deg.is_finite() && m.angle_increment_deg > 0.0) {
-                return Err(invalid(
-                    &format!("lidar.{name}.angle_increment_deg"),
-                    "must be a positive angle",
-                ));
-            }
-            if !(m.tilt_deg.is_finite() && m.tilt_deg.abs() < 90.0) {
-                return Err(invalid(
-                    &format!("lidar.{name}.tilt_deg"),
-                    "must be within (-90, 90) degrees",
-                ));
-            }
-            if !(m.range_min_m >= 0.0 && m.range_max_m > m.range_min_m && m.range_max_m.is_finite())
-            {
-                return Err(invalid(
-                    &format!("lidar.{name}.range_max_m"),
-                    "need 0 <= range_min_m < range_max_m < inf",
-                ));
-            }
-            if !m.angle_min_deg.is_finite() || m.mount_offset_m.iter().any(|v| !v.is_finite()) {
-                return Err(invalid(
-                    &format!("lidar.{name}"),
-                    "angle_min_deg and mount_offset_m must be finite",
-                ));
-            }
-        }
-        tunnel_ipc::service_name(&self.ipc.prefix, "x")
-            .map_err(|e| invalid("ipc.prefix", e.to_string()))?;
-        self.rt
-            .validate()
-            .map_err(|e| invalid("rt", e.to_string()))?;
-        Ok(())
+        crate::validate::config(self)
     }
-}
-
-fn control_key(e: ControlConfigError) -> ConfigError {
-    let key = match e {
-        ControlConfigError::NotFiniteNonNegative(k) | ControlConfigError::ZeroLimit(k) => k,
-        ControlConfigError::ZeroSafetyRadius => "rsc_m",
-        ControlConfigError::SpeedOrder => "vmin_mps",
-        ControlConfigError::Threshold => "th",
-    };
-    invalid(&format!("control.{key}"), e.to_string())
 }
 
 #[cfg(test)]
@@ -648,6 +533,171 @@ mod tests {
             let e = Config::from_toml_str(text).unwrap_err();
             assert!(matches!(e, ConfigError::Invalid { .. }), "{text:?} -> {e}");
             assert!(e.to_string().starts_with(key), "{text:?} -> {e}");
+        }
+    }
+
+    /// A full `[lidar.<name>]` table of the default mount with `key = value`.
+    fn lidar_with(name: &str, key: &str, value: &str) -> String {
+        let mut fields = vec![
+            ("beams", "360".to_string()),
+            ("angle_min_deg", "-180.0".to_string()),
+            ("angle_increment_deg", "1.0".to_string()),
+            ("tilt_deg", "45.0".to_string()),
+            ("mount_offset_m", "[0.0, 0.0, 0.1]".to_string()),
+            ("range_min_m", "0.1".to_string()),
+            ("range_max_m", "30.0".to_string()),
+        ];
+        for f in &mut fields {
+            if f.0 == key {
+                f.1 = value.to_string();
+            }
+        }
+        let body: Vec<String> = fields.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        format!("[lidar.{name}]\n{}\n", body.join("\n"))
+    }
+
+    /// One out-of-range value per key of every section; each must be an
+    /// `Invalid` error that starts with its dotted key.
+    fn bad_values() -> Vec<(String, String)> {
+        let mut rows: Vec<(String, String)> = [
+            ("frame", "rate_hz", "0.0"),
+            ("frame", "rate_hz", "5000.0"),
+            ("frame", "data_timeout_periods", "100.0"),
+            ("frame", "data_timeout_periods", "nan"),
+            ("frame", "scan_phase_offset_us", "20000"),
+            ("estimator", "weights", "\"\""),
+            ("attitude", "kp", "nan"),
+            ("attitude", "kp", "500.0"),
+            ("attitude", "ki", "-1.0"),
+            ("attitude", "accel_gate_mps2", "100.0"),
+            ("attitude", "max_dt_s", "-1.0"),
+            ("attitude", "max_bias_radps", "9.0"),
+            ("attitude", "inclinometer_max_rad", "2.0"),
+            ("attitude", "inclinometer_gate_rad", "0.5"),
+            ("attitude", "inclinometer_acquire_rad", "1.0"),
+            ("section", "min_filled_bins", "2"),
+            ("section", "max_gap_bins", "200"),
+            ("geometry", "epsilon_m", "5.0"),
+            ("geometry", "precision_m", "0.0"),
+            ("geometry", "max_cells", "4"),
+            ("control", "vmax_mps", "50.0"),
+            ("control", "vmin_mps", "5.0"),
+            ("control", "rsc_m", "0.0"),
+            ("control", "th", "1.5"),
+            ("control", "k_psi", "100.0"),
+            ("control", "ky", "100.0"),
+            ("control", "kz", "-1.0"),
+            ("control", "max_vy_mps", "0.0"),
+            ("control", "max_vz_mps", "50.0"),
+            ("control", "max_yaw_rate_radps", "100.0"),
+            ("control", "max_accel_x_mps2", "0.0"),
+            ("control", "max_accel_yz_mps2", "1000.0"),
+            ("control", "max_yaw_accel_radps2", "1000.0"),
+            ("control", "max_dt_s", "0.01"),
+            ("health", "stale_scan_frames", "4294967295"),
+            ("health", "stale_imu_frames", "0"),
+            ("health", "overrun_frames", "1000"),
+            ("health", "min_points", "2"),
+            ("health", "min_points", "1000"),
+            ("health", "disagree_rad", "1e9"),
+            ("health", "recovery_frames", "100000"),
+            ("health", "half_span_m", "0.9"),
+            ("health", "degraded_speed_mps", "5.0"),
+            ("budgets", "frame_us", "20000"),
+            ("budgets", "frame_us", "0"),
+            ("ipc", "prefix", "\"a b\""),
+            ("ipc", "root_path", "\"relative/dir\""),
+            ("rt", "priority", "120"),
+            ("rt", "cpu", "100000"),
+        ]
+        .iter()
+        .map(|(sec, key, v)| (format!("[{sec}]\n{key} = {v}\n"), format!("{sec}.{key}")))
+        .collect();
+        rows.push((
+            "[estimator]\nprimary = \"truth\"\ncross_check = true\n".into(),
+            "estimator.cross_check".into(),
+        ));
+        for t in &TABLE {
+            let key = t.budget_key();
+            rows.push((format!("[budgets]\n{key} = 0\n"), format!("budgets.{key}")));
+            rows.push((
+                format!("[budgets]\n{key} = 6000\n"),
+                format!("budgets.{key}"),
+            ));
+        }
+        for name in ["top", "bottom"] {
+            for (key, v) in [
+                ("beams", "2"),
+                ("angle_min_deg", "400.0"),
+                ("angle_increment_deg", "2.0"),
+                ("angle_increment_deg", "0.0"),
+                ("tilt_deg", "90.0"),
+                ("range_min_m", "-1.0"),
+                ("range_max_m", "1000.0"),
+                ("range_max_m", "0.05"),
+                ("mount_offset_m", "[0.0, 0.0, 5.0]"),
+            ] {
+                rows.push((lidar_with(name, key, v), format!("lidar.{name}.{key}")));
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn every_key_has_a_range_and_its_error_names_it() {
+        let rows = bad_values();
+        for (text, key) in &rows {
+            let e = Config::from_toml_str(text).unwrap_err();
+            assert!(matches!(e, ConfigError::Invalid { .. }), "{text:?} -> {e}");
+            assert!(
+                e.to_string().starts_with(&format!("{key}: ")),
+                "{text:?} -> {e}"
+            );
+        }
+        // Every numeric key of every section appears in the table.
+        let defaults: toml::Table = toml::from_str(&Config::default().to_toml()).unwrap();
+        for (section, table) in &defaults {
+            let mut keys = Vec::new();
+            collect_numeric_keys(section, table, &mut keys);
+            for key in keys {
+                assert!(
+                    rows.iter().any(|(_, k)| *k == key),
+                    "{key} has no out-of-range case"
+                );
+            }
+        }
+    }
+
+    /// The dotted keys of every number (or array of numbers) under `value`.
+    fn collect_numeric_keys(prefix: &str, value: &toml::Value, out: &mut Vec<String>) {
+        match value {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    collect_numeric_keys(&format!("{prefix}.{k}"), v, out);
+                }
+            }
+            toml::Value::Integer(_) | toml::Value::Float(_) | toml::Value::Array(_) => {
+                out.push(prefix.to_string())
+            }
+            _ => {}
+        }
+    }
+
+    #[test]
+    fn keys_of_the_wrong_kind_are_parse_errors_naming_the_key() {
+        for (text, key) in [
+            ("[frame]\nrelease = \"later\"\n", "release"),
+            ("[frame]\nalign_to_scan = 3\n", "align_to_scan"),
+            ("[estimator]\nprimary = \"magic\"\n", "primary"),
+            ("[estimator]\ncross_check = \"yes\"\n", "cross_check"),
+            ("[lidar]\nstrict = 1\n", "strict"),
+            ("[rt]\nmlockall = 3\n", "mlockall"),
+            ("[rt]\nrequired = \"no\"\n", "required"),
+            ("[health]\nstale_scan_frames = -1\n", "stale_scan_frames"),
+        ] {
+            let e = Config::from_toml_str(text).unwrap_err();
+            assert!(matches!(e, ConfigError::Parse { .. }), "{text:?} -> {e}");
+            assert!(e.to_string().contains(key), "{text:?} -> {e}");
         }
     }
 

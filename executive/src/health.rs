@@ -69,29 +69,48 @@ pub struct HealthConfigError {
 }
 
 impl HealthConfig {
-    /// Checks every threshold is in range.
+    /// Checks every threshold is in range. The upper bounds keep every check
+    /// able to trip: `stale_scan_frames`, `stale_imu_frames` and
+    /// `overrun_frames` ≤ 30 (0.5 s at 60 Hz: a dead sensor or a starved
+    /// frame must stop the vehicle within half a second); `disagree_rad` ≤
+    /// π/4 (a CNN 45° off steers into the wall of a 1 m tunnel within a
+    /// second at 3 m/s; beyond it the cross-check could never engage in
+    /// time); `recovery_frames` within 1..=600 (at least one good frame
+    /// before Nominal, at most 10 s at 60 Hz); `half_span_m` ≤ 5 m (no
+    /// airframe of this class is wider; a larger one would hover in every
+    /// tunnel); `degraded_speed_mps` finite and ≥ 0 (its bound by vmax is
+    /// checked with `[control]`).
     pub fn validate(&self) -> Result<(), HealthConfigError> {
         let err = |key, why| Err(HealthConfigError { key, why });
-        if self.stale_scan_frames < 2 {
+        if !(2..=30).contains(&self.stale_scan_frames) {
             return err(
                 "stale_scan_frames",
-                "must be at least 2 (a 40 Hz LiDAR skips one 60 Hz frame)",
+                "must be within 2..=30 (a 40 Hz LiDAR skips one 60 Hz frame; 30 = 0.5 s at 60 Hz)",
             );
         }
-        if self.stale_imu_frames < 1 {
-            return err("stale_imu_frames", "must be at least 1");
+        if !(1..=30).contains(&self.stale_imu_frames) {
+            return err("stale_imu_frames", "must be within 1..=30 (0.5 s at 60 Hz)");
         }
-        if self.overrun_frames < 1 {
-            return err("overrun_frames", "must be at least 1");
+        if !(1..=30).contains(&self.overrun_frames) {
+            return err("overrun_frames", "must be within 1..=30 (0.5 s at 60 Hz)");
         }
         if self.min_points < 3 {
             return err("min_points", "must be at least 3 (a polygon)");
         }
-        if !(self.disagree_rad.is_finite() && self.disagree_rad > 0.0) {
-            return err("disagree_rad", "must be a positive angle in radians");
+        if !(self.disagree_rad.is_finite()
+            && self.disagree_rad > 0.0
+            && self.disagree_rad <= core::f32::consts::FRAC_PI_4)
+        {
+            return err("disagree_rad", "must be within (0, π/4] rad");
         }
-        if !(self.half_span_m.is_finite() && self.half_span_m > 0.0) {
-            return err("half_span_m", "must be a positive length in metres");
+        if !(1..=600).contains(&self.recovery_frames) {
+            return err("recovery_frames", "must be within 1..=600 (10 s at 60 Hz)");
+        }
+        if !(self.half_span_m.is_finite() && self.half_span_m > 0.0 && self.half_span_m <= 5.0) {
+            return err("half_span_m", "must be within (0, 5] m");
+        }
+        if !(self.degraded_speed_mps.is_finite() && self.degraded_speed_mps >= 0.0) {
+            return err("degraded_speed_mps", "must be a speed >= 0 in m/s");
         }
         Ok(())
     }

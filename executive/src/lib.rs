@@ -19,6 +19,7 @@ pub use tunnel_timing::signals;
 pub mod table;
 pub mod task;
 mod transition_log;
+pub mod validate;
 
 pub use config::Config;
 pub use frame::{Frame, FrameInput};

@@ -5,9 +5,11 @@
 //! - vy = ky·yc, vz = kz·zc, except in the deadband: while the safety circle
 //!   (radius rsc, centred on the UAV at the origin) lies inside C, i.e.
 //!   |c| + rsc ≤ rc, there is no lateral or vertical correction;
-//! - vx by Eq. (1) with **R = rc / rsc**: vmax if R ≥ 1, vmax·R⁴ if
-//!   th < R < 1, vmin if R ≤ th. The paper prints R = rsc/rc, but it also
-//!   states rsc < rc and "vmax if R ≥ 1", which only read consistently as
+//! - vx by Eq. (1) with **R = rc / rsc**: vmax if R ≥ 1, vmax·R⁴ (never
+//!   below vmin) if th < R < 1, vmin if R ≤ th. vmin is the law's floor, so
+//!   vmin = vmax is a constant speed by Eq. (1) itself (what `tunnel fly
+//!   --speed V` asks for), with its branch still reported. The paper prints
+//!   R = rsc/rc, but it also states rsc < rc and "vmax if R ≥ 1", which only read consistently as
 //!   rc/rsc (docs/DESIGN.md) — a bigger free circle must mean a faster flight;
 //! - every output is clamped to its limit and slew-limited by its
 //!   acceleration limit (relative to the previous command).
@@ -94,7 +96,7 @@ impl Default for ControlConfig {
 }
 
 /// Errors of [`ControlConfig::validate`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
 pub enum ControlConfigError {
     /// A field is NaN, infinite or negative (all must be finite and ≥ 0).
     #[error("field `{0}` must be finite and >= 0")]
@@ -111,6 +113,9 @@ pub enum ControlConfigError {
     /// Every limit and max_dt_s must be > 0 (a zero limit freezes the output).
     #[error("field `{0}` must be > 0")]
     ZeroLimit(&'static str),
+    /// A field is above its upper bound ([`ControlConfig::UPPER_BOUNDS`]).
+    #[error("field `{0}` must be at most {1}")]
+    AboveBound(&'static str, f32),
 }
 
 impl ControlConfig {
@@ -147,8 +152,35 @@ impl ControlConfig {
         if let Some((name, _)) = fields[7..].iter().find(|(_, v)| *v <= 0.0) {
             return Err(ControlConfigError::ZeroLimit(name));
         }
+        for (name, bound) in Self::UPPER_BOUNDS {
+            if let Some((_, v)) = fields.iter().find(|(n, _)| *n == name)
+                && *v > bound
+            {
+                return Err(ControlConfigError::AboveBound(name, bound));
+            }
+        }
         Ok(())
     }
+
+    /// Upper bounds of the speeds, limits and time step. vmax ≤ 10 m/s: the
+    /// 30 m LiDAR range covers the 25 m a 2 m/s² deceleration needs from it;
+    /// |vy|, |vz| ≤ 5 m/s (a lateral correction faster than that crosses a
+    /// 2 m tunnel in under a second); yaw rate ≤ 2π rad/s; accelerations
+    /// ≤ 20 m/s² (2 g, beyond a quadrotor's authority); yaw acceleration ≤
+    /// 50 rad/s²; max_dt_s ≤ 1 s (a longer step is no control). The gains'
+    /// bounds depend on the frame rate and are the executive's
+    /// (`Config::validate`).
+    pub const UPPER_BOUNDS: [(&'static str, f32); 9] = [
+        ("vmax_mps", 10.0),
+        ("rsc_m", 5.0),
+        ("max_vy_mps", 5.0),
+        ("max_vz_mps", 5.0),
+        ("max_yaw_rate_radps", core::f32::consts::TAU),
+        ("max_accel_x_mps2", 20.0),
+        ("max_accel_yz_mps2", 20.0),
+        ("max_yaw_accel_radps2", 50.0),
+        ("max_dt_s", 1.0),
+    ];
 }
 
 /// Which branch of Eq. (1) set vx.
@@ -252,7 +284,10 @@ impl Controller {
         if r_ratio >= 1.0 {
             (c.vmax_mps, SpeedBranch::Max)
         } else if r_ratio > c.th {
-            (c.vmax_mps * r_ratio.powi(4), SpeedBranch::Scaled)
+            // vmin is the law's floor: vmax·R⁴ dips below it just above th
+            // unless vmax·th⁴ = vmin exactly.
+            let v = (c.vmax_mps * r_ratio.powi(4)).max(c.vmin_mps);
+            (v, SpeedBranch::Scaled)
         } else {
             (c.vmin_mps, SpeedBranch::Min)
         }
@@ -336,6 +371,35 @@ mod tests {
             cmd = ctl.step(psi, c, 1.0 / 60.0).unwrap();
         }
         cmd
+    }
+
+    #[test]
+    fn vmin_is_the_floor_of_eq1_so_vmin_equal_to_vmax_is_a_constant_speed() {
+        // th = 0.7: just above it, vmax·R⁴ = 3·0.72⁴ ≈ 0.81 < vmin = 1.
+        let low_th = ControlConfig {
+            th: 0.7,
+            ..ControlConfig::default()
+        };
+        let ctl = Controller::new(low_th).unwrap();
+        for k in 0..=1000 {
+            let r = k as f32 * 0.002;
+            let (v, _) = ctl.speed_target(r);
+            assert!(v >= 1.0, "R = {r}: vx {v} below vmin");
+        }
+        let (v, branch) = ctl.speed_target(0.72);
+        assert_eq!((v, branch), (1.0, SpeedBranch::Scaled));
+        // vmin = vmax = 2: every R gives 2 m/s, by Eq. (1), no override.
+        let constant = ControlConfig {
+            vmin_mps: 2.0,
+            vmax_mps: 2.0,
+            ..ControlConfig::default()
+        };
+        let ctl = Controller::new(constant).unwrap();
+        for r in [0.1, 0.76, 0.8, 0.9, 0.99, 1.0, 3.0] {
+            let (v, branch) = ctl.speed_target(r);
+            assert_eq!(v, 2.0, "R = {r}");
+            assert_ne!(branch, SpeedBranch::Override);
+        }
     }
 
     #[test]
@@ -453,6 +517,14 @@ mod tests {
         assert_eq!(
             bad.validate(),
             Err(ControlConfigError::ZeroLimit("max_accel_x_mps2"))
+        );
+        let bad = ControlConfig {
+            vmax_mps: 30.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            bad.validate(),
+            Err(ControlConfigError::AboveBound("vmax_mps", 10.0))
         );
         assert!(ControlConfig::default().validate().is_ok());
     }

@@ -14,12 +14,9 @@ pub struct ControlTask {
 
 impl FrameTask for ControlTask {
     fn new(b: &mut Build<'_>) -> Result<Self, FrameError> {
-        let c = b.config.control;
-        let mut controller = Controller::new(c)?;
-        if c.vmin_mps == c.vmax_mps {
-            // Constant-speed trial: vx = V whatever R (watchdog still slows it).
-            let _ = controller.set_speed_override(Some(c.vmax_mps));
-        }
+        // No special case for vmin = vmax: Eq. (1) with its vmin floor is
+        // then a constant speed by itself (`tunnel_tasks::control`).
+        let controller = Controller::new(b.config.control)?;
         Ok(Self { controller })
     }
 
