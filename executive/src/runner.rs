@@ -171,6 +171,13 @@ pub struct FrameRecord {
     pub mode: u8,
 }
 
+/// The frame clock of a time-triggered run ([`Executive::time_trigger`]).
+#[derive(Debug)]
+pub struct TimeTrigger {
+    release: PeriodicRelease,
+    aligned: bool,
+}
+
 /// What the loop knows of a frame's release before running it.
 #[derive(Debug, Clone, Copy)]
 struct ReleaseInfo {
@@ -345,32 +352,50 @@ impl<S: Service> Executive<S> {
     }
 
     fn run_time_triggered(&mut self, max_frames: Option<u64>) -> Result<RunSummary, RunError> {
-        let period = self.config.frame.period_ns();
-        let mut release = PeriodicRelease::starting_now(period)?;
-        let mut aligned = false;
+        let mut trigger = self.time_trigger()?;
         while !termination_requested() && max_frames.is_none_or(|m| self.frame.frames() < m) {
-            let r = release.wait_next();
-            self.stats.release_jitter.record(r.jitter_ns());
-            self.stats.cycle_slips += r.missed;
-            if r.called_late {
-                self.stats.deadline_misses += 1;
-            }
-            let info = ReleaseInfo {
-                scheduled_ns: r.scheduled_ns,
-                actual_ns: r.actual_ns,
-                missed: r.missed,
-                called_late: r.called_late,
-            };
-            let stamp = self.step(info, false);
-            if self.config.frame.align_to_scan
-                && !aligned
-                && let Some(stamp) = stamp
-            {
-                release.align_to(stamp + u64::from(self.config.frame.scan_phase_offset_us) * 1000);
-                aligned = true;
-            }
+            self.step_time_triggered(&mut trigger);
         }
         Ok(self.summary())
+    }
+
+    /// The frame clock of a time-triggered run, its first release one period
+    /// from now (setup: call before the loop).
+    pub fn time_trigger(&self) -> Result<TimeTrigger, RunError> {
+        Ok(TimeTrigger {
+            release: PeriodicRelease::starting_now(self.config.frame.period_ns())?,
+            aligned: false,
+        })
+    }
+
+    /// Time-triggered: waits for the next release of `trigger`, then runs one
+    /// frame on whatever the subscribers hold (with `align_to_scan`, the
+    /// first fresh scan shifts the clock to its phase). The loop of
+    /// [`Executive::run`] in time mode is exactly this, repeated. Returns the
+    /// decision of the frame.
+    pub fn step_time_triggered(&mut self, trigger: &mut TimeTrigger) -> Decision {
+        let r = trigger.release.wait_next();
+        self.stats.release_jitter.record(r.jitter_ns());
+        self.stats.cycle_slips += r.missed;
+        if r.called_late {
+            self.stats.deadline_misses += 1;
+        }
+        let info = ReleaseInfo {
+            scheduled_ns: r.scheduled_ns,
+            actual_ns: r.actual_ns,
+            missed: r.missed,
+            called_late: r.called_late,
+        };
+        let stamp = self.step(info, false);
+        if self.config.frame.align_to_scan
+            && !trigger.aligned
+            && let Some(stamp) = stamp
+        {
+            let offset_ns = u64::from(self.config.frame.scan_phase_offset_us) * 1000;
+            trigger.release.align_to(stamp.saturating_add(offset_ns));
+            trigger.aligned = true;
+        }
+        self.frame.last_decision()
     }
 
     /// Lock-step: waits for a scan (at most `data_timeout_periods`), then runs

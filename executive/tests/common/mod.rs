@@ -26,6 +26,28 @@ pub fn truth_config(prefix: &str) -> Config {
     c
 }
 
+/// What flies: the CNN with the shipped weights (the configuration's
+/// default), cross-checked by the geometric estimator, released as `release`.
+pub fn flying_config(prefix: &str, release: ReleaseMode) -> Config {
+    let mut c = Config::default();
+    assert_eq!(
+        (c.estimator.primary, c.estimator.cross_check),
+        (Estimator::Cnn, true)
+    );
+    assert!(
+        c.estimator
+            .weights
+            .ends_with("models/weights/yaw_cnn.safetensors")
+    );
+    assert!(
+        c.estimator.weights.is_file(),
+        "the shipped weights are missing"
+    );
+    c.frame.release = release;
+    c.ipc.prefix = prefix.to_string();
+    c
+}
+
 /// The plant side of the test bench, on either service variant.
 pub struct FakePlant<S: Service> {
     pub scan: Publisher<S, ScanSample, ()>,
@@ -38,6 +60,9 @@ pub struct FakePlant<S: Service> {
     pub stamp_ns: u64,
     /// Scan period of the plant's clock, ns (60 Hz unless a test sets it).
     pub period_ns: u64,
+    /// Stamp scans and IMU samples with CLOCK_MONOTONIC (a real-time
+    /// plant, for time-triggered tests) instead of the simulated clock.
+    pub wall_clock: bool,
 }
 
 impl<S: Service> FakePlant<S> {
@@ -53,6 +78,7 @@ impl<S: Service> FakePlant<S> {
             imu_seq: 0,
             stamp_ns: 1_000_000_000,
             period_ns: 16_666_667,
+            wall_clock: false,
         }
     }
 
@@ -60,6 +86,9 @@ impl<S: Service> FakePlant<S> {
     /// (with its seq and stamp set) and its truth ψd.
     pub fn publish(&mut self, mut scan: ScanSample, psi_d: f32) {
         let frame_ns = self.period_ns;
+        if self.wall_clock {
+            self.stamp_ns = tunnel_timing::now_ns().saturating_sub(frame_ns);
+        }
         for k in 1..=4u64 {
             self.imu_seq += 1;
             let mut s = ImuSample::zeroed();
