@@ -9,21 +9,7 @@ use iceoryx2::prelude::*;
 use tunnel_executive::config::Estimator;
 use tunnel_executive::{Config, Executive, Frame};
 use tunnel_ipc::*;
-use tunnel_models::YawNet;
-use tunnel_models::weights::load_weights;
 use tunnel_tasks::synthetic::SyntheticTunnel;
-
-/// The shipped CNN with `bias_deg` added to its output: a network that is
-/// wrong by the same angle on every image.
-fn biased_cnn(config: &Config, bias_deg: f32) -> YawNet {
-    let mut w = load_weights(&config.estimator.weights).unwrap();
-    let unit = w.manifest.normalisation.output_scale_rad;
-    let b = w.tensors.get_mut("l4.bias").unwrap();
-    for v in &mut b.values {
-        *v += bias_deg.to_radians() / unit;
-    }
-    YawNet::new(&w).unwrap()
-}
 
 /// Telemetry after 60 frames from the axis of a straight 2 m tunnel, heading
 /// along it (ψd = 0), flying on a CNN biased by `bias_deg`.
