@@ -118,6 +118,10 @@ pub struct RunSummary {
     /// the frame clock: [`crate::freshness`]); each made the frame hover.
     #[serde(default)]
     pub stale_stamps: u64,
+    /// Lock-step wake-ups of the scan event without a scan, waited through
+    /// (not timeouts).
+    #[serde(default)]
+    pub spurious_wakeups: u64,
     /// Times the scans started coming from another publisher than before (a
     /// restarted driver or plant, or a writer that replaced a dead one).
     pub scan_writer_changes: u64,
@@ -698,6 +702,7 @@ impl<S: Service> Executive<S> {
             ipc_errors: s.ipc_errors,
             data_timeouts: s.data_timeouts,
             stale_stamps: s.stale_stamps,
+            spurious_wakeups: s.spurious_wakeups,
             scan_writer_changes: s.scan_writer_changes,
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),

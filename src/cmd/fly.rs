@@ -333,6 +333,8 @@ mod tests {
             transitions: 0,
             ipc_errors: 0,
             data_timeouts: 5,
+            stale_stamps: 0,
+            spurious_wakeups: 0,
             scan_writer_changes: 0,
             max_consecutive_overrun_frames: 3,
             release_jitter_us: Default::default(),
