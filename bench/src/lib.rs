@@ -15,8 +15,13 @@
 
 #![warn(missing_docs)]
 
+pub mod campaign;
 pub mod child;
 pub mod ended_by;
+pub mod fault;
+pub mod fault_expect;
+pub mod fault_inject;
+pub mod fault_table;
 pub mod flight;
 pub mod flight_error;
 pub mod local_frame;

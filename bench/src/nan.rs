@@ -14,6 +14,11 @@ pub fn f32_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
     Ok(Option::<f32>::deserialize(d)?.unwrap_or(f32::NAN))
 }
 
+/// An `[f32; 4]` field whose elements may have been written as `null`.
+pub fn f32x4_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<[f32; 4], D::Error> {
+    Ok(<[Option<f32>; 4]>::deserialize(d)?.map(|v| v.unwrap_or(f32::NAN)))
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(serde::Serialize, serde::Deserialize)]

@@ -48,6 +48,9 @@ pub enum PlantError {
     /// The real-time scan clock could not be created.
     #[error(transparent)]
     Release(#[from] ReleaseCreateError),
+    /// A fault of the campaign could not be injected.
+    #[error(transparent)]
+    Fault(#[from] crate::fault_inject::InjectError),
 }
 
 /// Turns a transport error into [`PlantError::Ipc`], naming what failed.

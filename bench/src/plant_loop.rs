@@ -17,6 +17,7 @@
 //! (`LidarModel::rate_hz`, 60 Hz by default).
 
 use crate::ended_by::EndedBy;
+use crate::fault_inject::{FaultPlan, Injector};
 use crate::flight::{End, Flight};
 use crate::plant_error::{IpcContext, PlantError};
 use crate::plant_ports::PlantPorts;
@@ -49,6 +50,8 @@ pub struct PlantOptions {
     pub startup_timeout_s: f64,
     /// Lock-step: how long to wait for each later command, s.
     pub command_timeout_s: f64,
+    /// A fault of the campaign to inject (`tunnel faults`), if any.
+    pub fault: Option<FaultPlan>,
 }
 
 impl Default for PlantOptions {
@@ -61,6 +64,7 @@ impl Default for PlantOptions {
             max_time_s: 600.0,
             startup_timeout_s: 30.0,
             command_timeout_s: 1.0,
+            fault: None,
         }
     }
 }
@@ -70,6 +74,11 @@ impl Default for PlantOptions {
 /// plant's own watchdog holds position; long enough to catch an executive that is only
 /// late (one lock-step frame takes well under 2 ms).
 pub const LOST_EXECUTIVE_WAIT_S: f64 = 0.002;
+
+/// Lock-step: how long the plant waits for the executive's next command when a fault
+/// withheld the scan, s: about two frames, in which the executive's scan wait times out
+/// and it answers on its own.
+pub const WITHHELD_SCAN_WAIT_S: f64 = 0.035;
 
 /// The longest single wait on the command event, s: the wait is sliced so the loop checks
 /// for termination at least this often.
@@ -165,6 +174,13 @@ pub struct PlantLoop<'a> {
     last_pos: Vector3<f64>,
     latency: LatencyHistogram,
     rec: FlightRecord,
+    injector: Option<Injector>,
+    /// The fault withheld this turn's scan: the answer is whatever the executive sends.
+    withheld: bool,
+    /// The newest command the plant took.
+    applied: Option<CommandSample>,
+    /// The fault is in force this turn (from the scan's time).
+    fault_in_force: bool,
 }
 
 /// Runs the plant against an executive on the same prefix until the flight
@@ -211,6 +227,10 @@ impl<'a> PlantLoop<'a> {
             last_pos: start_pos,
             latency: LatencyHistogram::new(HistogramBounds::default())?,
             rec: FlightRecord::new(rows)?,
+            injector: opt.fault.clone().map(Injector::new),
+            withheld: false,
+            applied: None,
+            fault_in_force: false,
         };
         if let Some(c) = this.plant.check(flight.world.trimesh()) {
             return Err(PlantError::StartInWall {
@@ -252,6 +272,11 @@ impl<'a> PlantLoop<'a> {
         let stamp_ns = rel.map_or(self.clock.base_ns + self.plant.time_ns(), |r| {
             r.scheduled_ns
         });
+        let t_s = self.plant.time_ns() as f64 * 1e-9;
+        if let Some(inj) = self.injector.as_mut() {
+            inj.on_time(t_s)?;
+            self.fault_in_force = inj.active(t_s);
+        }
         let sent_ns = self.publish_scans(stamp_ns)?;
         let answered = self.await_answer()?;
         if let Some(end) = self.judge_answer(answered, sent_ns) {
@@ -267,13 +292,25 @@ impl<'a> PlantLoop<'a> {
     /// Casts both LiDARs at the current pose into shared memory and publishes the scan and
     /// its ground truth; returns when the scan was sent (wall clock, ns).
     pub fn publish_scans(&mut self, stamp_ns: u64) -> Result<u64, PlantError> {
+        let t_s = self.plant.time_ns() as f64 * 1e-9;
+        // A withheld scan still takes its slot on the scan clock (the sensor's seq goes on).
         self.seq += 1;
+        self.withheld = self
+            .injector
+            .as_ref()
+            .is_some_and(|i| i.withholds_scan(t_s));
+        if self.withheld {
+            return Ok(now_ns());
+        }
         let pose = self.plant.state().pose;
         let mut loan = self.ports.scan_pub.loan_uninit().ipc("loaning a scan")?;
         let scan = tunnel_ipc::ScanSample::zeroed_in_place(loan.payload_mut());
         let (world, rng) = (&self.flight.world, &mut self.rng);
         self.lidars
             .cast(world, &pose, stamp_ns, self.seq, rng, scan);
+        if let Some(inj) = self.injector.as_mut() {
+            inj.on_scan(t_s, scan);
+        }
         // SAFETY: zeroed and then filled by `cast`.
         let loan = unsafe { loan.assume_init() };
         self.ports
@@ -323,7 +360,9 @@ impl<'a> PlantLoop<'a> {
 
     /// How long lock-step waits for this scan's answer, s.
     fn wait_limit_s(&self) -> f64 {
-        if !self.link.answered_once {
+        if self.withheld {
+            WITHHELD_SCAN_WAIT_S
+        } else if !self.link.answered_once {
             self.opt.startup_timeout_s
         } else if self.link.lost {
             LOST_EXECUTIVE_WAIT_S
@@ -362,16 +401,19 @@ impl<'a> PlantLoop<'a> {
             return false;
         };
         let mut run_ended = false;
+        let mut answered = false;
         if c.seq > self.seen.command_seq {
             self.seen.command_seq = c.seq;
             // The run's last command: hold at once, then let go of the board (below).
             run_ended = c.reason().contains(Reason::STOPPED);
-            if run_ended {
+            // Without a scan to answer (a fault withheld it) any new command answers.
+            answered = self.withheld && !self.opt.realtime;
+            if run_ended || answered {
                 self.apply(&c);
             }
             self.take_command(&c);
         }
-        let answered = self.take_answer();
+        answered |= !run_ended && self.take_answer();
         run_ended |= self.link.lost && self.ports.board().is_some_and(|b| b.writer_gone());
         if run_ended {
             self.ports.release_board();
@@ -419,6 +461,7 @@ impl<'a> PlantLoop<'a> {
     fn apply(&mut self, c: &CommandSample) {
         if self.plant.set_command(c) {
             self.mode = Mode::from_code(c.mode);
+            self.applied = Some(*c);
         }
     }
 
@@ -436,7 +479,7 @@ impl<'a> PlantLoop<'a> {
         if termination_requested() {
             return Some(EndedBy::Signal);
         }
-        if !self.opt.realtime {
+        if !self.opt.realtime && !self.withheld {
             self.rec.unanswered += 1;
             self.link.lost = self.link.answered_once;
             if !self.link.answered_once {
@@ -477,6 +520,10 @@ impl<'a> PlantLoop<'a> {
             let mut s = ImuSample::zeroed();
             self.plant.imu_sample(&mut self.rng, &mut s);
             s.stamp_ns += self.clock.base_ns;
+            let t_s = due as f64 * 1e-9;
+            if !self.injector.as_ref().is_none_or(|i| i.on_imu(t_s, &mut s)) {
+                continue;
+            }
             self.ports
                 .imu_pub
                 .send_copy(s)
@@ -490,6 +537,7 @@ impl<'a> PlantLoop<'a> {
         let axis = self.flight.world.axis();
         let st = self.plant.state();
         let pos = st.pose.translation.vector;
+        let t_s = self.plant.time_ns() as f64 * 1e-9;
         self.flown_m += (pos - self.last_pos).norm();
         self.last_pos = pos;
         let q = axis.map(|a| a.nearest(&Point3::from(pos)));
@@ -498,7 +546,7 @@ impl<'a> PlantLoop<'a> {
             _ => self.flown_m,
         };
         self.rec.rows.push(Row {
-            t_s: self.plant.time_ns() as f64 * 1e-9,
+            t_s,
             position_m: [pos.x, pos.y, pos.z],
             speed_mps: st.velocity_world_mps.norm(),
             psi_d_rad: axis.map_or(f64::NAN, |a| a.psi_d(&st.pose)),
@@ -511,6 +559,13 @@ impl<'a> PlantLoop<'a> {
             plant_hold: st.hold.is_some(),
             rc_m: self.latest.rc_m_for(self.seq),
             psi_est_rad: self.latest.psi_d_rad,
+            reason: self.applied.map_or(0, |c| c.reason),
+            command: self.applied.map_or([0.0; 4], |c| {
+                [c.vx_mps, c.vy_mps, c.vz_mps, c.yaw_rate_radps]
+            }),
+            epoch: self.applied.map_or(0, |c| c.epoch),
+            hold_reason: st.hold.map_or(0, |h| h.reason().0),
+            fault_active: self.fault_in_force,
         });
         progressed_m
     }

@@ -373,6 +373,11 @@ mod tests {
             plant_hold: false,
             rc_m: 1.0,
             psi_est_rad: 0.1,
+            reason: 0,
+            command: [1.0, 0.0, 0.0, 0.0],
+            epoch: 1,
+            hold_reason: 0,
+            fault_active: false,
         }
     }
 

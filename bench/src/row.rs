@@ -45,6 +45,22 @@ pub struct Row {
     /// ψd the executive used, rad.
     #[serde(deserialize_with = "crate::nan::f32_or_nan")]
     pub psi_est_rad: f32,
+    /// Health reasons of the command in force (a `Reason` bit set; 0 without one).
+    #[serde(default)]
+    pub reason: u32,
+    /// The command in force: vx, vy, vz (m/s, heading frame) and yaw rate (rad/s).
+    #[serde(default, deserialize_with = "crate::nan::f32x4_or_nan")]
+    pub command: [f32; 4],
+    /// The executive run ([`tunnel_ipc::CommandSample::epoch`]) of the command in force.
+    #[serde(default)]
+    pub epoch: u64,
+    /// Why the plant's own watchdog holds, as health reasons (STALE_COMMAND for a stale or
+    /// missing command stream; 0 while it follows commands or holds because one asked to).
+    #[serde(default)]
+    pub hold_reason: u32,
+    /// A fault of the campaign was in force at this row (`tunnel faults`).
+    #[serde(default)]
+    pub fault_active: bool,
 }
 
 /// The code a row's `mode` has in JSON before any command arrived: outside the range of

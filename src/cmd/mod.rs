@@ -6,6 +6,7 @@ pub mod dataset;
 #[cfg(feature = "training")]
 pub mod eval_yaw;
 pub mod exec;
+pub mod faults;
 pub mod fly;
 pub mod r#gen;
 pub mod noise;

@@ -3,6 +3,8 @@
 
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
+use tunnel_bench::fault::Fault;
+use tunnel_bench::fault_inject::FaultPlan;
 use tunnel_bench::flight::{Course, Flight};
 use tunnel_bench::plant_loop::{PlantOptions, run_plant};
 use tunnel_bench::report::FlightReport;
@@ -99,6 +101,25 @@ pub struct SimArgs {
     /// Write the flight record (report and one row per frame) as JSON here.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Inject this fault of the campaign (`tunnel faults` names them).
+    #[arg(long, value_parser = parse_fault)]
+    pub fault: Option<Fault>,
+    /// Simulated time of the fault's injection, s.
+    #[arg(long, default_value_t = 2.0, requires = "fault")]
+    pub fault_at_s: f64,
+    /// The executive's pid, for the faults that signal it.
+    #[arg(long, requires = "fault")]
+    pub fault_pid: Option<u32>,
+    /// The CPU the CPU hog is pinned to.
+    #[arg(long, requires = "fault")]
+    pub fault_cpu: Option<usize>,
+    /// The CPU hog's SCHED_FIFO priority.
+    #[arg(long, default_value_t = 90, requires = "fault")]
+    pub fault_priority: i32,
+}
+
+fn parse_fault(name: &str) -> Result<Fault, String> {
+    Fault::from_name(name).map_err(|e| e.to_string())
 }
 
 /// The plant's options from the arguments.
@@ -110,6 +131,13 @@ pub fn plant_options(args: &SimArgs) -> PlantOptions {
         noise: !args.no_noise,
         max_time_s: args.max_time,
         command_timeout_s: args.command_timeout,
+        fault: args.fault.map(|fault| FaultPlan {
+            fault,
+            at_s: args.fault_at_s,
+            target_pid: args.fault_pid,
+            hog_cpu: args.fault_cpu,
+            hog_priority: args.fault_priority,
+        }),
         ..PlantOptions::default()
     }
 }
@@ -124,6 +152,9 @@ pub fn run(args: &SimArgs) -> Result<()> {
         if !(v.is_finite() && v > 0.0) {
             bail!("{name} must be a positive number of seconds");
         }
+    }
+    if !(args.fault_at_s.is_finite() && args.fault_at_s >= 0.0) {
+        bail!("--fault-at-s must be a time in seconds, at least 0");
     }
     let flight = Flight::new(&args.course.course()?, args.course.laps)?;
     let lap_len = flight
