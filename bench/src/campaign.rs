@@ -423,6 +423,11 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let dst = dir.join("biased.safetensors");
         write_biased_weights(src, &dst).unwrap();
+        let manifest = std::fs::read_to_string(src.with_extension("json")).unwrap();
+        let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+        let scale = manifest["normalisation"]["output_scale_rad"]
+            .as_f64()
+            .unwrap() as f32;
         let (a, b) = (std::fs::read(src).unwrap(), std::fs::read(&dst).unwrap());
         let (a, b) = (
             safetensors::SafeTensors::deserialize(&a).unwrap(),
@@ -433,7 +438,7 @@ mod tests {
             if name == "l4.bias" {
                 let f = |d: &[u8]| f32::from_le_bytes(d[..4].try_into().unwrap());
                 let shift = f(u.data()) - f(t.data());
-                assert!((shift * 0.698_131_7 - CNN_BIAS_RAD).abs() < 1e-5, "{shift}");
+                assert!((shift * scale - CNN_BIAS_RAD).abs() < 1e-5, "{shift}");
             } else {
                 assert_eq!(t.data(), u.data(), "{name}");
             }

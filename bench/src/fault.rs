@@ -16,16 +16,16 @@ pub const BURST_S: f64 = 0.5;
 pub const STAMP_JUMP_NS: u64 = 2_000_000_000;
 
 /// How much the wrong declared tilt differs from the real one, rad (15°).
-pub const WRONG_TILT_RAD: f64 = 0.261_799_4;
+pub const WRONG_TILT_RAD: f64 = core::f64::consts::PI / 12.0;
 
 /// The inclinometer roll the garbage fault reports, rad (40°).
-pub const GARBAGE_ROLL_RAD: f32 = 0.698_131_7;
+pub const GARBAGE_ROLL_RAD: f32 = 40.0 * core::f32::consts::PI / 180.0;
 
 /// The inclinometer pitch the garbage fault reports, rad (far outside any attitude).
 pub const GARBAGE_PITCH_RAD: f32 = 1.0e3;
 
 /// The shift of the CNN's ψd output in the biased weights, rad (+30°).
-pub const CNN_BIAS_RAD: f32 = 0.523_598_8;
+pub const CNN_BIAS_RAD: f32 = core::f32::consts::FRAC_PI_6;
 
 /// One fault of the campaign.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -74,3 +74,25 @@ fn mode_to_code<S: Serializer>(mode: &Option<Mode>, s: S) -> Result<S::Ok, S::Er
 fn mode_from_code<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Mode>, D::Error> {
     Ok(Mode::from_code(u8::deserialize(d)?))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_written_before_the_command_fields_still_reads_and_nulls_read_as_nan() {
+        let old = r#"{"t_s":1.0,"position_m":[0,0,0],"speed_mps":1.0,"psi_d_rad":0.0,
+            "lateral_m":0.0,"vertical_m":0.0,"clearance_m":1.0,"progress_m":1.0,"s_m":1.0,
+            "mode":0,"plant_hold":false,"rc_m":1.0,"psi_est_rad":0.0}"#;
+        let r: Row = serde_json::from_str(old).unwrap();
+        assert_eq!((r.reason, r.epoch, r.hold_reason), (0, 0, 0));
+        assert_eq!(r.command, [0.0; 4]);
+        assert!(!r.fault_active);
+        let mut r = r;
+        r.command = [f32::NAN, 1.0, 0.0, 0.0];
+        r.reason = 5;
+        let back: Row = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert!(back.command[0].is_nan());
+        assert_eq!((back.command[1], back.reason), (1.0, 5));
+    }
+}
