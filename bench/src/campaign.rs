@@ -155,6 +155,10 @@ impl Campaign {
                 exec = self.spawn_exec(fault, &prefix, &summary)?;
                 restarted = true;
             }
+            // Dropping the children on the way out kills them.
+            if tunnel_timing::signals::termination_requested() {
+                return Err(ChildError::Stopped.into());
+            }
             if start.elapsed() > FLIGHT_WALL_LIMIT {
                 return Err(CampaignError::Timeout(fault.name()));
             }

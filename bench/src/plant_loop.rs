@@ -404,7 +404,8 @@ impl<'a> PlantLoop<'a> {
         let mut answered = false;
         if c.seq > self.seen.command_seq {
             self.seen.command_seq = c.seq;
-            // The run's last command: hold at once, then let go of the board (below).
+            // The run's last command: hold at once, then let go of the board (below); an
+            // answer the run gave this scan before it stopped does not replace it.
             run_ended = c.reason().contains(Reason::STOPPED);
             // Without a scan to answer (a fault withheld it) any new command answers.
             answered = self.withheld && !self.opt.realtime;
