@@ -40,6 +40,8 @@ pub enum Then {
     Recovers,
     /// No Hover (nor plant hold) from injection on: the flight goes on.
     FliesOn,
+    /// Only the new run is followed: no frame after its first carries the old epoch.
+    NewRunOnly,
     /// Nothing beyond 0 collisions and zero Hover commands.
     Anything,
 }
@@ -93,164 +95,34 @@ const fn any_of(a: Reason, b: Reason) -> Reason {
 /// The goal's bound: the mode within this many frames of the fault being detectable.
 pub const WITHIN_FRAMES: Option<u64> = Some(2);
 
-/// The safety case's demand on every fault, in [`Fault::ALL`] order.
+/// The safety case's demand on every fault, in [`Fault::ALL`] order: allowed modes,
+/// required reasons (any of), when detectable, frames allowed after that, what must follow.
+#[rustfmt::skip]
 pub const EXPECTATIONS: [Expectation; 19] = {
     use Detectable as D;
     use Fault as F;
+    use Reason as R;
     const W: Option<u64> = WITHIN_FRAMES;
     [
-        exp(
-            F::ScansStop,
-            HOVER,
-            Reason::STALE_SCAN,
-            D::AfterStaleScan,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::LidarStops,
-            NOT_NOMINAL,
-            any_of(Reason::ENVELOPE, Reason::TOO_FEW_POINTS),
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::ImuStops,
-            HOVER,
-            Reason::STALE_IMU,
-            D::AfterStaleImu,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::ScansFrozen,
-            HOVER,
-            Reason::STALE_SCAN,
-            D::AfterStaleScan,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::StampsBack,
-            HOVER,
-            Reason::STALE_SCAN,
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::StampsForward,
-            HOVER,
-            Reason::STALE_SCAN,
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::RangesHalf,
-            ANY,
-            Reason::NONE,
-            D::AtInjection,
-            None,
-            Then::Anything,
-        ),
-        exp(
-            F::RangesDouble,
-            NOT_NOMINAL,
-            Reason::ENVELOPE,
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::RangesAtMax,
-            HOVER,
-            Reason::TOO_FEW_POINTS,
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::NanBurst,
-            HOVER,
-            any_of(Reason::TOO_FEW_POINTS, Reason::INVALID_ESTIMATE),
-            D::AtInjection,
-            W,
-            Then::Recovers,
-        ),
-        exp(
-            F::WrongTilt,
-            HOVER,
-            Reason::IMPLAUSIBLE_SCAN,
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::InclinometerGarbage,
-            FLYING,
-            Reason::NONE,
-            D::AtInjection,
-            None,
-            Then::FliesOn,
-        ),
-        exp(
-            F::CnnBias,
-            DEGRADED,
-            Reason::ESTIMATOR_DISAGREE,
-            D::AfterStartup,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::CpuHog,
-            HOVER,
-            any_of(Reason::OVERRUN, Reason::STALE_COMMAND),
-            D::AfterOverrun,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::PlantKill,
-            HOVER,
-            Reason::STALE_SCAN,
-            D::AfterStaleScan,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::ExecKill,
-            HOVER,
-            Reason::STALE_COMMAND,
-            D::AfterCommandTimeout,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::ExecTerm,
-            HOVER,
-            Reason::STOPPED,
-            D::AtInjection,
-            W,
-            Then::Holds,
-        ),
-        exp(
-            F::ExecRestart,
-            NOMINAL,
-            Reason::NONE,
-            D::NewRun,
-            None,
-            Then::Anything,
-        ),
-        exp(
-            F::WideTunnel,
-            NOT_NOMINAL,
-            Reason::ENVELOPE,
-            D::AfterStartup,
-            W,
-            Then::Holds,
-        ),
+        exp(F::ScansStop,           HOVER,       R::STALE_SCAN,                               D::AfterStaleScan,      W,    Then::Holds),
+        exp(F::LidarStops,          NOT_NOMINAL, any_of(R::ENVELOPE, R::TOO_FEW_POINTS),      D::AtInjection,         W,    Then::Holds),
+        exp(F::ImuStops,            HOVER,       R::STALE_IMU,                                D::AfterStaleImu,       W,    Then::Holds),
+        exp(F::ScansFrozen,         HOVER,       R::STALE_SCAN,                               D::AfterStaleScan,      W,    Then::Holds),
+        exp(F::StampsBack,          HOVER,       R::STALE_SCAN,                               D::AtInjection,         W,    Then::Holds),
+        exp(F::StampsForward,       HOVER,       R::STALE_SCAN,                               D::AtInjection,         W,    Then::Holds),
+        exp(F::RangesHalf,          ANY,         R::NONE,                                     D::AtInjection,         None, Then::Anything),
+        exp(F::RangesDouble,        NOT_NOMINAL, R::ENVELOPE,                                 D::AtInjection,         W,    Then::Holds),
+        exp(F::RangesAtMax,         HOVER,       R::TOO_FEW_POINTS,                           D::AtInjection,         W,    Then::Holds),
+        exp(F::NanBurst,            HOVER,       any_of(R::TOO_FEW_POINTS, R::INVALID_ESTIMATE), D::AtInjection,      W,    Then::Recovers),
+        exp(F::WrongTilt,           HOVER,       R::IMPLAUSIBLE_SCAN,                         D::AtInjection,         W,    Then::Holds),
+        exp(F::InclinometerGarbage, FLYING,      R::NONE,                                     D::AtInjection,         None, Then::FliesOn),
+        exp(F::CnnBias,             DEGRADED,    R::ESTIMATOR_DISAGREE,                       D::AfterStartup,        W,    Then::Holds),
+        exp(F::CpuHog,              HOVER,       any_of(R::OVERRUN, R::STALE_COMMAND),        D::AfterOverrun,        W,    Then::Holds),
+        exp(F::PlantKill,           HOVER,       R::STALE_SCAN,                               D::AfterStaleScan,      W,    Then::Holds),
+        exp(F::ExecKill,            HOVER,       R::STALE_COMMAND,                            D::AfterCommandTimeout, W,    Then::Holds),
+        exp(F::ExecTerm,            HOVER,       R::STOPPED,                                  D::AtInjection,         W,    Then::Holds),
+        exp(F::ExecRestart,         NOMINAL,     R::NONE,                                     D::NewRun,              None, Then::NewRunOnly),
+        exp(F::WideTunnel,          NOT_NOMINAL, R::ENVELOPE,                                 D::AfterStartup,        W,    Then::Holds),
     ]
 };
 
@@ -298,6 +170,7 @@ impl Expectation {
         match self.then {
             Then::Recovers => s.push_str(", nominal after"),
             Then::FliesOn => s.push_str(", never hover"),
+            Then::NewRunOnly => s.push_str(", old run never again"),
             _ => {}
         }
         s
@@ -527,6 +400,13 @@ fn check_then(exp: &Expectation, after: &[Frame], all: &[Frame], failures: &mut 
                 failures.push("hovered after the fault".into());
             }
         }
+        Then::NewRunOnly => {
+            let first = all.iter().position(|f| f.fault_active).unwrap_or(0);
+            let old = all.get(first).map_or(0, |f| f.epoch);
+            if after.iter().any(|f| f.epoch == old) {
+                failures.push("the old run was followed after the new one".into());
+            }
+        }
         Then::Anything => {}
     }
 }
@@ -647,6 +527,27 @@ mod tests {
         ));
         assert!(judge(e, &TH, &f, Some(0), None).pass);
         f.push(frame(Mode::Hover, Reason::TOO_FEW_POINTS, false));
+        assert!(!judge(e, &TH, &f, Some(0), None).pass);
+    }
+
+    #[test]
+    fn a_restart_passes_once_the_new_run_flies_nominal_and_fails_if_the_old_one_returns() {
+        let e = expectation(Fault::ExecRestart);
+        let mut f = vec![frame(Mode::Nominal, Reason::NONE, false); 5];
+        f.extend(std::iter::repeat_n(
+            frame(Mode::Hover, Reason::STOPPED, true),
+            3,
+        ));
+        let mut new = frame(Mode::Degraded, Reason::RECOVERING, true);
+        new.epoch = 8;
+        f.extend(std::iter::repeat_n(new, 10));
+        new.mode = Some(Mode::Nominal);
+        new.reason = Reason::NONE;
+        f.extend(std::iter::repeat_n(new, 5));
+        let v = judge(e, &TH, &f, Some(0), None);
+        assert!(v.pass, "{v:?}");
+        assert_eq!(v.frames, Some(13));
+        f.push(frame(Mode::Nominal, Reason::NONE, true));
         assert!(!judge(e, &TH, &f, Some(0), None).pass);
     }
 
