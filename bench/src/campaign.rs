@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_ipc::{Bus, CommandSample};
+use tunnel_models::weights::{load_weights, write_manifest};
 
 /// The radius of the tunnel wider than the envelope, m.
 pub const WIDE_RADIUS_M: f64 = 8.0;
@@ -375,20 +376,14 @@ fn read_policy(path: &Path) -> Option<String> {
     ))
 }
 
-/// Writes a copy of the CNN weights `src` (with its manifest) to `dst` whose ψd output is
-/// shifted by [`CNN_BIAS_RAD`]: the final layer's bias moves by that angle over the
-/// manifest's `output_scale_rad`.
+/// Writes a copy of the CNN weights `src` (with its manifest, hashed anew) to `dst` whose ψd
+/// output is shifted by [`CNN_BIAS_RAD`]: the final layer's bias moves by that angle over
+/// the manifest's `output_scale_rad`. The executive loads it as it would any weights whose
+/// manifest names them: the campaign stands for whoever may write both files.
 pub fn write_biased_weights(src: &Path, dst: &Path) -> Result<(), CampaignError> {
+    let manifest = load_weights(src).map_err(|e| file_err(src, e))?.manifest;
+    let shift = CNN_BIAS_RAD / manifest.normalisation.output_scale_rad;
     let bytes = std::fs::read(src).map_err(|e| file_err(src, e))?;
-    let manifest_src = src.with_extension("json");
-    let manifest =
-        std::fs::read_to_string(&manifest_src).map_err(|e| file_err(&manifest_src, e))?;
-    let m: serde_json::Value =
-        serde_json::from_str(&manifest).map_err(|e| file_err(&manifest_src, e))?;
-    let scale = m["normalisation"]["output_scale_rad"]
-        .as_f64()
-        .ok_or_else(|| file_err(&manifest_src, "no normalisation.output_scale_rad"))?;
-    let shift = CNN_BIAS_RAD / scale as f32;
     let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| file_err(src, e))?;
     let mut tensors: Vec<(String, safetensors::Dtype, Vec<usize>, Vec<u8>)> = st
         .tensors()
@@ -409,8 +404,7 @@ pub fn write_biased_weights(src: &Path, dst: &Path) -> Result<(), CampaignError>
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| file_err(dst, e))?;
     safetensors::serialize_to_file(views, None, dst).map_err(|e| file_err(dst, e))?;
-    let manifest_dst = dst.with_extension("json");
-    std::fs::write(&manifest_dst, manifest).map_err(|e| file_err(&manifest_dst, e))
+    write_manifest(dst, &manifest).map_err(|e| file_err(dst, e))
 }
 
 #[cfg(test)]
@@ -427,6 +421,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let dst = dir.join("biased.safetensors");
         write_biased_weights(src, &dst).unwrap();
+        // Its manifest names it: the executive loads it.
+        load_weights(&dst).expect("the biased copy loads with its own hash");
         let manifest = std::fs::read_to_string(src.with_extension("json")).unwrap();
         let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
         let scale = manifest["normalisation"]["output_scale_rad"]
