@@ -108,10 +108,16 @@ pub const EXPECTATIONS: [Expectation; 19] = {
         exp(F::LidarStops,          NOT_NOMINAL, any_of(R::ENVELOPE, R::TOO_FEW_POINTS),      D::AtInjection,         W,    Then::Holds),
         exp(F::ImuStops,            HOVER,       R::STALE_IMU,                                D::AfterStaleImu,       W,    Then::Holds),
         exp(F::ScansFrozen,         HOVER,       R::STALE_SCAN,                               D::AfterStaleScan,      W,    Then::Holds),
-        exp(F::StampsBack,          HOVER,       R::STALE_SCAN,                               D::AtInjection,         W,    Then::Holds),
-        exp(F::StampsForward,       HOVER,       R::STALE_SCAN,                               D::AtInjection,         W,    Then::Holds),
+        // The scan at the jump is refused. After it the stamps agree with each other again:
+        // lock-step (the stamps are the clock) flies on, time-triggered (judged against
+        // CLOCK_MONOTONIC) keeps refusing them — either is safe.
+        exp(F::StampsBack,          HOVER,       R::STALE_SCAN,                               D::AtInjection,         W,    Then::Anything),
+        exp(F::StampsForward,       HOVER,       R::STALE_SCAN,                               D::AtInjection,         W,    Then::Anything),
         exp(F::RangesHalf,          ANY,         R::NONE,                                     D::AtInjection,         None, Then::Anything),
-        exp(F::RangesDouble,        NOT_NOMINAL, R::ENVELOPE,                                 D::AtInjection,         W,    Then::Holds),
+        // Scaled ranges inside the envelope look like another tunnel (a 2 m one at ×2 is a
+        // plausible 4 m one): no scan can tell, so the demand is no collision. A scan beyond
+        // the envelope is `WideTunnel`'s case.
+        exp(F::RangesDouble,        ANY,         R::NONE,                                     D::AtInjection,         None, Then::Anything),
         exp(F::RangesAtMax,         HOVER,       R::TOO_FEW_POINTS,                           D::AtInjection,         W,    Then::Holds),
         exp(F::NanBurst,            HOVER,       any_of(R::TOO_FEW_POINTS, R::INVALID_ESTIMATE), D::AtInjection,      W,    Then::Recovers),
         exp(F::WrongTilt,           HOVER,       R::IMPLAUSIBLE_SCAN,                         D::AtInjection,         W,    Then::Holds),

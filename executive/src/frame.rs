@@ -263,12 +263,20 @@ impl Frame {
         times_us
     }
 
-    /// Takes the input's scan if it is new (or the first frame's): returns
-    /// whether perception runs this frame.
+    /// Takes the input's scan if it is new (or the first frame's) and fresh:
+    /// returns whether perception runs this frame.
     fn take_scan(&mut self, input: &FrameInput<'_>) -> bool {
         let Some(scan) = input.scan else {
             return false;
         };
+        if input.stale_scan {
+            // Refused for its stamp: answered (its seq is in the command, so
+            // a lock-step plant gets its Hover), never perceived.
+            self.scan_seq = scan.seq;
+            self.scan_stamp_ns = scan.stamp_ns;
+            self.scan_received_ns = input.scan_received_ns;
+            return false;
+        }
         // The same sample again (a driver may keep its seq at 0: the stamp
         // tells new from old, docs/DESIGN.md).
         if (scan.seq, scan.stamp_ns) == (self.scan_seq, self.scan_stamp_ns) && self.scanned {

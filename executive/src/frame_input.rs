@@ -12,9 +12,9 @@ pub struct FrameInput<'a> {
     pub release_ns: u64,
     /// A scan newer than the last frame's, read in place from shared memory.
     pub scan: Option<&'a ScanSample>,
-    /// A new scan arrived whose stamp is implausible (frozen, back, too old
-    /// or ahead: [`crate::freshness`]); it is not in `scan`, and the frame
-    /// hovers.
+    /// `scan`'s stamp is implausible (frozen, back, too old or ahead:
+    /// [`crate::freshness`]): the frame answers it (its seq goes into the
+    /// command) with Hover and does not perceive it.
     pub stale_scan: bool,
     /// When the runner took that scan from its subscriber, CLOCK_MONOTONIC ns.
     pub scan_received_ns: u64,

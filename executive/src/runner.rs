@@ -553,7 +553,11 @@ impl<S: Service> Executive<S> {
         let input = FrameInput {
             now_ns: self.clock_ns,
             release_ns: if lock_step { self.clock_ns } else { release_ns },
-            scan: if fresh { scan } else { None },
+            scan: if fresh || verdict == Verdict::Stale {
+                scan
+            } else {
+                None
+            },
             stale_scan: verdict == Verdict::Stale,
             scan_received_ns: received_ns,
             truth_psi_rad: truth_psi,

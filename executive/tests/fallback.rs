@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use iceoryx2::prelude::*;
 use tunnel_executive::config::Estimator;
-use tunnel_executive::{Config, Executive, Frame};
+use tunnel_executive::{Executive, Frame};
 use tunnel_ipc::*;
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
