@@ -1,6 +1,8 @@
 //! The fault campaign through the real `tunnel faults` binary: a subset that fits CI (both
 //! scans stop, the IMU stops, a NaN/inf burst, the executive stopped with SIGTERM, the plant
-//! killed), each injected by the bench and judged against the safety case's table.
+//! killed, frozen scans, stamps 2 s back, every beam at range_max, a wrong declared tilt,
+//! one LiDAR blind, a tunnel wider than the envelope), each injected by the bench and judged
+//! against the safety case's table; every one of them ends in Hover.
 
 mod common;
 
@@ -8,12 +10,18 @@ use common::json::{array_at, bool_at, str_at, u64_at};
 use std::process::Command;
 
 /// The faults of the CI subset with the reason each must report.
-const SUBSET: [(&str, &str); 5] = [
+const SUBSET: [(&str, &str); 11] = [
     ("scans-stop", "stale_scan"),
     ("imu-stops", "stale_imu"),
     ("nan-burst", "too_few_points"),
     ("exec-term", "stopped"),
     ("plant-kill", "stale_scan"),
+    ("scans-frozen", "stale_scan"),
+    ("stamps-back", "stale_scan"),
+    ("ranges-at-max", "too_few_points"),
+    ("wrong-tilt", "implausible_scan"),
+    ("lidar-stops", "envelope"),
+    ("wide-tunnel", "envelope"),
 ];
 
 #[test]

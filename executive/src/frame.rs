@@ -7,7 +7,8 @@
 //! and writes the command the decision allows.
 //!
 //! Nothing here allocates, panics or loops without a bound; the counting
-//! allocator test (`executive/tests/alloc.rs`) runs 10 000 frames with none.
+//! allocator test (`executive/tests/alloc.rs`) runs thousands of frames of the
+//! flying configuration, in both release modes, with none.
 //! A failing task never stops the frame: it becomes a health observation,
 //! and the watchdog turns it into a safe command.
 
