@@ -39,6 +39,7 @@
 //! ```
 
 use tunnel_ipc::LidarScan;
+use tunnel_tasks::key_error::KeyError;
 
 /// Sectors each LiDAR's field of view is divided into (45° of a 360° LiDAR).
 pub const SECTORS: usize = 8;
@@ -76,19 +77,9 @@ impl Default for EnvelopeConfig {
     }
 }
 
-/// Why an [`EnvelopeConfig`] is unusable; names the offending key.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("envelope.{key}: {why}")]
-pub struct EnvelopeConfigError {
-    /// Key under `[envelope]`.
-    pub key: &'static str,
-    /// What is wrong with its value.
-    pub why: &'static str,
-}
-
 impl EnvelopeConfig {
     /// Checks every bound is in range.
-    pub fn validate(&self) -> Result<(), EnvelopeConfigError> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         let fraction = |v: f32| v > 0.0 && v <= 1.0;
         let checks = [
             (
@@ -123,7 +114,7 @@ impl EnvelopeConfig {
             ),
         ];
         match checks.into_iter().find(|(_, ok, _)| !ok) {
-            Some((key, _, why)) => Err(EnvelopeConfigError { key, why }),
+            Some((key, _, why)) => Err(KeyError::new("envelope", key, why)),
             None => Ok(()),
         }
     }

@@ -20,6 +20,7 @@
 //! ```
 
 use tunnel_ipc::{Mode, Reason};
+use tunnel_tasks::key_error::KeyError;
 
 /// Thresholds of the watchdog.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -64,16 +65,6 @@ impl Default for HealthConfig {
     }
 }
 
-/// Why a [`HealthConfig`] is unusable; names the offending key.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("health.{key}: {why}")]
-pub struct HealthConfigError {
-    /// Key under `[health]`.
-    pub key: &'static str,
-    /// What is wrong with its value.
-    pub why: &'static str,
-}
-
 impl HealthConfig {
     /// `max_scan_age_ms` in ns.
     pub fn max_scan_age_ns(&self) -> u64 {
@@ -92,8 +83,8 @@ impl HealthConfig {
     /// tunnel); `degraded_speed_mps` finite and ≥ 0 (its bound by vmax is
     /// checked with `[control]`); `max_scan_age_ms` ≤ 1000 (above 1 s a
     /// frozen sensor flies a second on old walls).
-    pub fn validate(&self) -> Result<(), HealthConfigError> {
-        let err = |key, why| Err(HealthConfigError { key, why });
+    pub fn validate(&self) -> Result<(), KeyError> {
+        let err = |key, why| Err(KeyError::new("health", key, why));
         if !(2..=30).contains(&self.stale_scan_frames) {
             return err(
                 "stale_scan_frames",

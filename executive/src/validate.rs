@@ -8,24 +8,19 @@
 use crate::config::{Config, ConfigError, Estimator, LidarMount};
 use crate::table::TABLE;
 use tunnel_tasks::control::ControlConfigError;
+use tunnel_tasks::key_error::KeyError;
 use tunnel_tasks::polylabel::MAX_PROBED_CELLS;
 
 /// Every section of `c`, in file order.
 pub(crate) fn config(c: &Config) -> Result<(), ConfigError> {
     frame(c)?;
     estimator(c)?;
-    c.attitude
-        .validate()
-        .map_err(|e| invalid(&format!("attitude.{}", e.key), e.why))?;
-    c.section
-        .validate()
-        .map_err(|e| invalid(&format!("section.{}", e.key), e.why))?;
+    c.attitude.validate().map_err(key_error)?;
+    c.section.validate().map_err(key_error)?;
     geometry(c)?;
     control(c)?;
     health(c)?;
-    c.envelope
-        .validate()
-        .map_err(|e| invalid(&format!("envelope.{}", e.key), e.why))?;
+    c.envelope.validate().map_err(key_error)?;
     budgets(c)?;
     lidar("top", &c.lidar.top)?;
     lidar("bottom", &c.lidar.bottom)?;
@@ -40,6 +35,11 @@ pub(crate) fn config(c: &Config) -> Result<(), ConfigError> {
         let why = text.split_once(": ").map_or(text.as_str(), |(_, w)| w);
         invalid(key, why)
     })
+}
+
+/// A section's own range error as the configuration's.
+fn key_error(e: KeyError) -> ConfigError {
+    invalid(&e.dotted_key(), e.why)
 }
 
 pub(crate) fn invalid(key: &str, why: impl Into<String>) -> ConfigError {
@@ -165,8 +165,7 @@ fn control_key(e: ControlConfigError) -> ConfigError {
 /// two LiDARs have beams.
 fn health(c: &Config) -> Result<(), ConfigError> {
     let h = &c.health;
-    h.validate()
-        .map_err(|e| invalid(&format!("health.{}", e.key), e.why))?;
+    h.validate().map_err(key_error)?;
     if !within(h.degraded_speed_mps, 0.0, f64::from(c.control.vmax_mps)) {
         return Err(invalid(
             "health.degraded_speed_mps",

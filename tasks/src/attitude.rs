@@ -49,6 +49,7 @@
 //! ```
 
 use crate::angle::wrap_pi;
+use crate::key_error::KeyError;
 use nalgebra::{UnitQuaternion, Vector3};
 use tunnel_ipc::ImuSample;
 
@@ -102,16 +103,6 @@ impl Default for AttitudeConfig {
     }
 }
 
-/// Why an [`AttitudeConfig`] is unusable; names the offending key.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error("attitude.{key}: {why}")]
-pub struct AttitudeConfigError {
-    /// Key under `[attitude]`.
-    pub key: &'static str,
-    /// What is wrong with its value.
-    pub why: &'static str,
-}
-
 impl AttitudeConfig {
     /// Checks every gain and guard is in range. Upper bounds: `kp` ≤ 50 /s
     /// (a 20 ms time constant, about the IMU period; beyond it the correction
@@ -121,8 +112,8 @@ impl AttitudeConfig {
     /// (longer gyro integration is no estimate), `max_bias_radps` ≤ 0.5 rad/s
     /// (beyond any MEMS gyro's bias), tilt bound ≤ 80° (Euler angles degrade
     /// near 90°), gate < acquisition gate ≤ tilt bound.
-    pub fn validate(&self) -> Result<(), AttitudeConfigError> {
-        let err = |key, why| Err(AttitudeConfigError { key, why });
+    pub fn validate(&self) -> Result<(), KeyError> {
+        let err = |key, why| Err(KeyError::new("attitude", key, why));
         let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
         if !within(self.kp, 0.0, 50.0) || self.kp == 0.0 {
             return err("kp", "must be within (0, 50] rad/s");

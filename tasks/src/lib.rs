@@ -25,6 +25,7 @@ pub mod attitude;
 pub mod chain;
 pub mod control;
 pub mod fusion;
+pub mod key_error;
 pub mod points;
 pub mod polylabel;
 pub mod raster;

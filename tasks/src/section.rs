@@ -34,6 +34,7 @@
 //! assert!(polygon.iter().all(|v| ((v[0] + 0.5).hypot(v[1]) - 2.0).abs() < 0.02));
 //! ```
 
+use crate::key_error::KeyError;
 use core::f32::consts::{PI, TAU};
 use thiserror::Error;
 
@@ -67,33 +68,25 @@ impl Default for SectionConfig {
     }
 }
 
-/// Why a [`SectionConfig`] is unusable; names the offending key.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
-#[error("section.{key}: {why}")]
-pub struct SectionConfigError {
-    /// Key under `[section]`.
-    pub key: &'static str,
-    /// What is wrong with its value.
-    pub why: &'static str,
-}
-
 impl SectionConfig {
     /// Checks both keys are in range: at least a twelfth of the bins (30°)
     /// must hold a point for a section to be judged at all, and a gap of
     /// more than a quarter of them (90°) can never be "not sparse" — beyond
     /// that the sparse flag would never be raised.
-    pub fn validate(&self) -> Result<(), SectionConfigError> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         if !(SECTION_BINS / 12..=SECTION_BINS).contains(&self.min_filled_bins) {
-            return Err(SectionConfigError {
-                key: "min_filled_bins",
-                why: "must be within 30..=360 bins (a twelfth of the section to all of it)",
-            });
+            return Err(KeyError::new(
+                "section",
+                "min_filled_bins",
+                "must be within 30..=360 bins (a twelfth of the section to all of it)",
+            ));
         }
         if !(1..=SECTION_BINS / 4).contains(&self.max_gap_bins) {
-            return Err(SectionConfigError {
-                key: "max_gap_bins",
-                why: "must be within 1..=90 bins (at most a quarter of the section)",
-            });
+            return Err(KeyError::new(
+                "section",
+                "max_gap_bins",
+                "must be within 1..=90 bins (at most a quarter of the section)",
+            ));
         }
         Ok(())
     }
