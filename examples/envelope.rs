@@ -114,6 +114,7 @@ fn fly_case(world: &World, pose: &Isometry3<f64>) -> Result<(f32, TelemetrySampl
             release_ns: stamp_ns,
             scan: Some(&scan),
             stale_scan: false,
+            late_release: false,
             imu_restarted: false,
             scan_received_ns: stamp_ns,
             truth_psi_rad: None,

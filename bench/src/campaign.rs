@@ -8,7 +8,9 @@
 
 use crate::child::{ChildError, Reaped, ScratchDir, unique_prefix};
 use crate::fault::{CNN_BIAS_RAD, Fault, Injection};
-use crate::fault_expect::{Frame, Thresholds, Verdict, expectation, frames_after_last_scan, judge};
+use crate::fault_expect::{
+    Frame, Thresholds, Verdict, expectation_in, frames_after_last_scan, judge,
+};
 use crate::report::FlightReport;
 use crate::row::Row;
 use iceoryx2::prelude::*;
@@ -33,6 +35,10 @@ const FLIGHT_WALL_LIMIT: Duration = Duration::from_secs(180);
 
 /// How long the observer keeps watching the executive after the plant died, wall clock.
 const AFTER_PLANT_DEATH: Duration = Duration::from_secs(1);
+
+/// The most executives a restart flight starts after the stopped one (each exits at once
+/// while the plant still holds the old run's board).
+const MAX_RESTARTS: u32 = 50;
 
 /// Extra simulated time a restart flight gets: the plant flies on while the new executive
 /// starts, s.
@@ -142,7 +148,7 @@ impl Campaign {
         };
         let sim_log = dir.path().join("sim.log");
         let mut sim = self.spawn_sim(fault, &prefix, &record, &sim_log, exec.id())?;
-        let mut restarted = false;
+        let mut restarts = 0;
         let mut cmds = Vec::new();
         let start = Instant::now();
         loop {
@@ -152,9 +158,12 @@ impl Campaign {
             if sim.try_wait()?.is_some() {
                 break;
             }
-            if fault == Fault::ExecRestart && !restarted && exec.try_wait()?.is_some() {
+            // As a supervisor would: start the executive again whenever it has exited (the
+            // stopped one, then any that found the old board still held and gave up).
+            if fault == Fault::ExecRestart && restarts < MAX_RESTARTS && exec.try_wait()?.is_some()
+            {
                 exec = self.spawn_exec(fault, &prefix, &summary)?;
-                restarted = true;
+                restarts += 1;
             }
             // Dropping the children on the way out kills them.
             if tunnel_timing::signals::termination_requested() {
@@ -175,7 +184,7 @@ impl Campaign {
         }
         drop(observer);
         exec.terminate(Duration::from_secs(5))?;
-        let exp = expectation(fault);
+        let exp = expectation_in(fault, self.realtime);
         let verdict = if fault == Fault::PlantKill {
             let frames = frames_after_last_scan(&cmds);
             judge(exp, &self.thresholds, &frames, None, None)

@@ -132,6 +132,26 @@ pub const EXPECTATIONS: [Expectation; 19] = {
     ]
 };
 
+/// The CPU hog in lock-step: the plant waits for every answer, so an executive held off its
+/// CPU slows the run, not the simulated vehicle (lock-step has no release schedule to be
+/// late against). The demand is no collision; time-triggered, the hog must make it hover.
+pub const CPU_HOG_LOCK_STEP: Expectation = exp(
+    Fault::CpuHog,
+    ANY,
+    Reason::NONE,
+    Detectable::AtInjection,
+    None,
+    Then::Anything,
+);
+
+/// The demand on `fault` in the release mode flown (`realtime`: time-triggered).
+pub fn expectation_in(fault: Fault, realtime: bool) -> &'static Expectation {
+    if fault == Fault::CpuHog && !realtime {
+        return &CPU_HOG_LOCK_STEP;
+    }
+    expectation(fault)
+}
+
 /// The demand on `fault`.
 pub fn expectation(fault: Fault) -> &'static Expectation {
     EXPECTATIONS
@@ -420,6 +440,19 @@ fn check_then(exp: &Expectation, after: &[Frame], all: &[Frame], failures: &mut 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cpu_hog_must_hover_time_triggered_and_only_not_collide_in_lock_step() {
+        let rt = expectation_in(Fault::CpuHog, true);
+        assert_eq!(rt.modes, HOVER);
+        assert!(rt.reasons.contains(Reason::OVERRUN));
+        let ls = expectation_in(Fault::CpuHog, false);
+        assert_eq!((ls.modes, ls.then), (ANY, Then::Anything));
+        // Every other fault asks the same in both modes.
+        for f in Fault::ALL.into_iter().filter(|f| *f != Fault::CpuHog) {
+            assert_eq!(expectation_in(f, false), expectation_in(f, true), "{f:?}");
+        }
+    }
 
     const TH: Thresholds = Thresholds {
         stale_scan_frames: 2,

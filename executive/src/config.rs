@@ -610,6 +610,8 @@ mod tests {
             ("health", "half_span_m", "0.9"),
             ("health", "degraded_speed_mps", "5.0"),
             ("health", "max_scan_age_ms", "0.5"),
+            ("health", "max_release_lateness_ms", "0.5"),
+            ("health", "max_release_lateness_ms", "20.0"),
             ("health", "max_scan_age_ms", "5000.0"),
             ("envelope", "min_sector_returns", "0.0"),
             ("envelope", "min_sector_returns", "1.5"),

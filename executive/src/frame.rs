@@ -146,6 +146,7 @@ impl Frame {
         let frame_overrun = now_ns().saturating_sub(frame_start_ns) > self.frame_budget_ns;
         let mut observation = self.observe(scan_fresh, task_overrun || frame_overrun);
         observation.scan_stale_stamp = input.stale_scan;
+        observation.late_release = input.late_release;
         let watched = self.watchdog.update(&observation);
         let decision = self.publish(watched);
         let sent = self.allowed(decision.mode);
@@ -307,6 +308,7 @@ impl Frame {
         FrameObservation {
             scan_fresh,
             scan_stale_stamp: false,
+            late_release: false,
             imu_fresh: d.imu_fresh,
             overrun,
             estimates_valid: e.valid && d.control_ok && e.attitude.roll_rad.is_finite(),

@@ -1,7 +1,8 @@
 //! The watchdog: decides Nominal / Degraded / Hover every frame from what the
 //! frame observed, with the reason recorded (docs/DESIGN.md, "Health and fallback").
 //!
-//! Hover reasons (stale or missing scan, stale IMU, repeated overrun, invalid
+//! Hover reasons (stale or missing scan, stale IMU, repeated overrun or a
+//! late release, invalid
 //! estimate, too few points, free radius below the UAV half span, a scan
 //! declaring other sensors) stop the vehicle at once. Degraded reasons (CNN
 //! and geometric ψd disagreeing, a scan outside the envelope) make it fly on
@@ -35,6 +36,11 @@ pub struct HealthConfig {
     /// the frame clock; lock-step, against the previous scan's stamp
     /// ([`crate::freshness`]).
     pub max_scan_age_ms: f32,
+    /// Time-triggered on SCHED_FIFO: a frame released more than this late,
+    /// ms, was held off its CPU (a higher-priority thread, the platform):
+    /// Hover (OVERRUN) at once, until `recovery_frames` frames in a row are
+    /// released on time. At most one frame period (checked with `[frame]`).
+    pub max_release_lateness_ms: f32,
     /// Consecutive frames a task's CPU time may exceed its budget before Hover.
     pub overrun_frames: u32,
     /// Fewer valid LiDAR points than this is Hover.
@@ -55,6 +61,7 @@ impl Default for HealthConfig {
             stale_scan_frames: 2,
             stale_imu_frames: 3,
             max_scan_age_ms: 100.0,
+            max_release_lateness_ms: 8.0,
             overrun_frames: 3,
             min_points: 100,
             disagree_rad: 0.35,
@@ -66,6 +73,11 @@ impl Default for HealthConfig {
 }
 
 impl HealthConfig {
+    /// `max_release_lateness_ms` in ns.
+    pub fn max_release_lateness_ns(&self) -> u64 {
+        (f64::from(self.max_release_lateness_ms) * 1e6) as u64
+    }
+
     /// `max_scan_age_ms` in ns.
     pub fn max_scan_age_ns(&self) -> u64 {
         (f64::from(self.max_scan_age_ms) * 1e6) as u64
@@ -115,6 +127,9 @@ impl HealthConfig {
         if !(self.degraded_speed_mps.is_finite() && self.degraded_speed_mps >= 0.0) {
             return err("degraded_speed_mps", "must be a speed >= 0 in m/s");
         }
+        if !(self.max_release_lateness_ms >= 1.0 && self.max_release_lateness_ms <= 1000.0) {
+            return err("max_release_lateness_ms", "must be within 1..=1000 ms");
+        }
         if !(self.max_scan_age_ms >= 1.0 && self.max_scan_age_ms <= 1000.0) {
             return err("max_scan_age_ms", "must be within 1..=1000 ms");
         }
@@ -129,6 +144,9 @@ pub struct FrameObservation {
     pub scan_fresh: bool,
     /// A new scan arrived with an implausible stamp (not used).
     pub scan_stale_stamp: bool,
+    /// The frame was released later than `max_release_lateness_ms`
+    /// (time-triggered on SCHED_FIFO only).
+    pub late_release: bool,
     /// An IMU sample newer than the previous frame's arrived.
     pub imu_fresh: bool,
     /// Some task's CPU time exceeded its budget, or the frame's wall time
@@ -155,6 +173,7 @@ impl FrameObservation {
         Self {
             scan_fresh: true,
             scan_stale_stamp: false,
+            late_release: false,
             imu_fresh: true,
             overrun: false,
             estimates_valid: true,
@@ -186,6 +205,7 @@ pub struct Watchdog {
     frames_without_imu: u32,
     consecutive_overruns: u32,
     max_consecutive_overruns: u32,
+    late_hold_frames: u32,
     good_frames: u32,
     seen_scan: bool,
     seen_imu: bool,
@@ -201,6 +221,7 @@ impl Watchdog {
             frames_without_imu: 0,
             consecutive_overruns: 0,
             max_consecutive_overruns: 0,
+            late_hold_frames: 0,
             good_frames: 0,
             seen_scan: false,
             seen_imu: false,
@@ -264,6 +285,15 @@ impl Watchdog {
             hover |= Reason::STALE_IMU;
         }
         if self.consecutive_overruns >= c.overrun_frames {
+            hover |= Reason::OVERRUN;
+        }
+        // A late release holds Hover until recovery_frames on-time frames.
+        self.late_hold_frames = if o.late_release {
+            c.recovery_frames
+        } else {
+            self.late_hold_frames.saturating_sub(1)
+        };
+        if o.late_release || self.late_hold_frames > 0 {
             hover |= Reason::OVERRUN;
         }
         // Estimates of a frame without fresh data are last frame's: only judge
@@ -424,6 +454,30 @@ mod tests {
         let d = run(&mut w, over, 3);
         assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::OVERRUN));
         assert_eq!(w.max_consecutive_overrun_frames(), 3);
+    }
+
+    #[test]
+    fn a_late_release_hovers_at_once_until_enough_frames_are_on_time() {
+        let c = cfg();
+        let mut w = Watchdog::new(c);
+        run(&mut w, FrameObservation::good(), 10);
+        let late = FrameObservation {
+            late_release: true,
+            ..FrameObservation::good()
+        };
+        let d = w.update(&late);
+        assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::OVERRUN));
+        // On-time frames between late ones keep it in Hover.
+        for _ in 0..5 {
+            assert_eq!(w.update(&FrameObservation::good()).mode, Mode::Hover);
+            assert_eq!(w.update(&late).mode, Mode::Hover);
+        }
+        for k in 1..c.recovery_frames {
+            let d = w.update(&FrameObservation::good());
+            assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::OVERRUN), "{k}");
+        }
+        let d = w.update(&FrameObservation::good());
+        assert_eq!((d.mode, d.reason), (Mode::Degraded, Reason::RECOVERING));
     }
 
     #[test]

@@ -122,6 +122,11 @@ pub struct RunSummary {
     /// (not timeouts).
     #[serde(default)]
     pub spurious_wakeups: u64,
+    /// Time-triggered frames released later than
+    /// `health.max_release_lateness_ms` (judged on SCHED_FIFO only); each
+    /// made the frame hover.
+    #[serde(default)]
+    pub late_releases: u64,
     /// Times the scans started coming from another publisher than before (a
     /// restarted driver or plant, or a writer that replaced a dead one).
     pub scan_writer_changes: u64,
@@ -210,6 +215,7 @@ struct Stats {
     ipc_errors: u64,
     data_timeouts: u64,
     stale_stamps: u64,
+    late_releases: u64,
     spurious_wakeups: u64,
     scan_writer_changes: u64,
 }
@@ -222,6 +228,7 @@ pub struct Executive<S: Service> {
     stats: Stats,
     clock_ns: u64,
     freshness: ScanFreshness,
+    judge_lateness: bool,
     records: Vec<FrameRecord>,
     recording: bool,
     dropped_records: u64,
@@ -264,6 +271,7 @@ impl<S: Service> Executive<S> {
             ipc_errors: 0,
             data_timeouts: 0,
             stale_stamps: 0,
+            late_releases: 0,
             spurious_wakeups: 0,
             scan_writer_changes: 0,
         };
@@ -275,6 +283,7 @@ impl<S: Service> Executive<S> {
             stats,
             clock_ns: 0,
             freshness,
+            judge_lateness: false,
             records: Vec::new(),
             recording: false,
             dropped_records: 0,
@@ -378,6 +387,14 @@ impl<S: Service> Executive<S> {
             release: PeriodicRelease::starting_now(self.config.frame.period_ns())?,
             aligned: false,
         })
+    }
+
+    /// Judge each time-triggered frame's release lateness against
+    /// `health.max_release_lateness_ms` (Hover, OVERRUN, when late). Turn it on
+    /// when the frame thread runs SCHED_FIFO: only then does a late release
+    /// mean the executive was held off its CPU, not ordinary scheduling.
+    pub fn judge_release_lateness(&mut self, on: bool) {
+        self.judge_lateness = on;
     }
 
     /// Time-triggered: waits for the next release of `trigger`, then runs one
@@ -550,6 +567,12 @@ impl<S: Service> Executive<S> {
             self.stats.scan_age.record(age);
         }
         let (imu_count, imu_restarted) = self.drain_imu();
+        let late_release = !lock_step
+            && self.judge_lateness
+            && start_ns.saturating_sub(release_ns) > self.config.health.max_release_lateness_ns();
+        if late_release {
+            self.stats.late_releases += 1;
+        }
         let input = FrameInput {
             now_ns: self.clock_ns,
             release_ns: if lock_step { self.clock_ns } else { release_ns },
@@ -559,6 +582,7 @@ impl<S: Service> Executive<S> {
                 None
             },
             stale_scan: verdict == Verdict::Stale,
+            late_release,
             scan_received_ns: received_ns,
             truth_psi_rad: truth_psi,
             imu_restarted,
@@ -707,6 +731,7 @@ impl<S: Service> Executive<S> {
             data_timeouts: s.data_timeouts,
             stale_stamps: s.stale_stamps,
             spurious_wakeups: s.spurious_wakeups,
+            late_releases: s.late_releases,
             scan_writer_changes: s.scan_writer_changes,
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),

@@ -28,6 +28,7 @@ fn fly(scan: ScanSample) -> (CommandSample, TelemetrySample) {
             release_ns: s.stamp_ns,
             scan: Some(&s),
             stale_scan: false,
+            late_release: false,
             imu_restarted: false,
             scan_received_ns: s.stamp_ns,
             truth_psi_rad: None,

@@ -216,6 +216,7 @@ impl Subject {
             let now_ns = scan.as_ref().map_or(1_000_000_000, |s| s.stamp_ns);
             let input = FrameInput {
                 stale_scan: false,
+                late_release: false,
                 now_ns,
                 release_ns: now_ns,
                 scan: scan.as_ref(),

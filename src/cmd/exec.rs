@@ -116,6 +116,8 @@ pub fn run(args: &ExecArgs) -> Result<()> {
     for w in &rt.warnings {
         tracing::warn!("real-time setup: {w}");
     }
+    // A late release means starvation only on SCHED_FIFO.
+    exec.judge_release_lateness(rt.policy == "SCHED_FIFO");
     tracing::info!(
         prefix = %cfg.ipc.prefix,
         release = ?cfg.frame.release,

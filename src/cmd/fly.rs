@@ -335,6 +335,7 @@ mod tests {
             data_timeouts: 5,
             stale_stamps: 0,
             spurious_wakeups: 0,
+            late_releases: 0,
             scan_writer_changes: 0,
             max_consecutive_overrun_frames: 3,
             release_jitter_us: Default::default(),
