@@ -16,7 +16,7 @@ pub struct FrameInput<'a> {
     /// [`crate::freshness`]): the frame answers it (its seq goes into the
     /// command) with Hover and does not perceive it.
     pub stale_scan: bool,
-    /// The frame was released later than `health.max_release_lateness_ms`
+    /// The frame was released later than `health.max_release_lateness_periods`
     /// (judged only time-triggered on SCHED_FIFO: [`crate::Executive::judge_release_lateness`]).
     pub late_release: bool,
     /// When the runner took that scan from its subscriber, CLOCK_MONOTONIC ns.

@@ -36,11 +36,12 @@ pub struct HealthConfig {
     /// the frame clock; lock-step, against the previous scan's stamp
     /// ([`crate::freshness`]).
     pub max_scan_age_ms: f32,
-    /// Time-triggered on SCHED_FIFO: a frame released more than this late,
-    /// ms, was held off its CPU (a higher-priority thread, the platform):
-    /// Hover (OVERRUN) at once, until `recovery_frames` frames in a row are
-    /// released on time. At most one frame period (checked with `[frame]`).
-    pub max_release_lateness_ms: f32,
+    /// Time-triggered on SCHED_FIFO: a frame released more than this many
+    /// frame periods late was held off its CPU (a higher-priority thread, the
+    /// platform): Hover (OVERRUN) at once, until `recovery_frames` frames in a
+    /// row are released on time. Within 0.1..=1 (later than one period, the
+    /// frame has missed its deadline).
+    pub max_release_lateness_periods: f32,
     /// Consecutive frames a task's CPU time may exceed its budget before Hover.
     pub overrun_frames: u32,
     /// Fewer valid LiDAR points than this is Hover.
@@ -61,7 +62,7 @@ impl Default for HealthConfig {
             stale_scan_frames: 2,
             stale_imu_frames: 3,
             max_scan_age_ms: 100.0,
-            max_release_lateness_ms: 8.0,
+            max_release_lateness_periods: 0.5,
             overrun_frames: 3,
             min_points: 100,
             disagree_rad: 0.35,
@@ -73,9 +74,9 @@ impl Default for HealthConfig {
 }
 
 impl HealthConfig {
-    /// `max_release_lateness_ms` in ns.
-    pub fn max_release_lateness_ns(&self) -> u64 {
-        (f64::from(self.max_release_lateness_ms) * 1e6) as u64
+    /// `max_release_lateness_periods` in ns, for frames of `period_ns`.
+    pub fn max_release_lateness_ns(&self, period_ns: u64) -> u64 {
+        (f64::from(self.max_release_lateness_periods) * period_ns as f64) as u64
     }
 
     /// `max_scan_age_ms` in ns.
@@ -127,8 +128,11 @@ impl HealthConfig {
         if !(self.degraded_speed_mps.is_finite() && self.degraded_speed_mps >= 0.0) {
             return err("degraded_speed_mps", "must be a speed >= 0 in m/s");
         }
-        if !(self.max_release_lateness_ms >= 1.0 && self.max_release_lateness_ms <= 1000.0) {
-            return err("max_release_lateness_ms", "must be within 1..=1000 ms");
+        if !(self.max_release_lateness_periods >= 0.1 && self.max_release_lateness_periods <= 1.0) {
+            return err(
+                "max_release_lateness_periods",
+                "must be within 0.1..=1 frame periods (later than one, a frame missed its deadline)",
+            );
         }
         if !(self.max_scan_age_ms >= 1.0 && self.max_scan_age_ms <= 1000.0) {
             return err("max_scan_age_ms", "must be within 1..=1000 ms");
@@ -144,7 +148,7 @@ pub struct FrameObservation {
     pub scan_fresh: bool,
     /// A new scan arrived with an implausible stamp (not used).
     pub scan_stale_stamp: bool,
-    /// The frame was released later than `max_release_lateness_ms`
+    /// The frame was released later than `max_release_lateness_periods`
     /// (time-triggered on SCHED_FIFO only).
     pub late_release: bool,
     /// An IMU sample newer than the previous frame's arrived.

@@ -123,7 +123,7 @@ pub struct RunSummary {
     #[serde(default)]
     pub spurious_wakeups: u64,
     /// Time-triggered frames released later than
-    /// `health.max_release_lateness_ms` (judged on SCHED_FIFO only); each
+    /// `health.max_release_lateness_periods` (judged on SCHED_FIFO only); each
     /// made the frame hover.
     #[serde(default)]
     pub late_releases: u64,
@@ -390,7 +390,7 @@ impl<S: Service> Executive<S> {
     }
 
     /// Judge each time-triggered frame's release lateness against
-    /// `health.max_release_lateness_ms` (Hover, OVERRUN, when late). Turn it on
+    /// `health.max_release_lateness_periods` (Hover, OVERRUN, when late). Turn it on
     /// when the frame thread runs SCHED_FIFO: only then does a late release
     /// mean the executive was held off its CPU, not ordinary scheduling.
     pub fn judge_release_lateness(&mut self, on: bool) {
@@ -569,7 +569,11 @@ impl<S: Service> Executive<S> {
         let (imu_count, imu_restarted) = self.drain_imu();
         let late_release = !lock_step
             && self.judge_lateness
-            && start_ns.saturating_sub(release_ns) > self.config.health.max_release_lateness_ns();
+            && start_ns.saturating_sub(release_ns)
+                > self
+                    .config
+                    .health
+                    .max_release_lateness_ns(self.config.frame.period_ns());
         if late_release {
             self.stats.late_releases += 1;
         }

@@ -161,8 +161,8 @@ fn control_key(e: ControlConfigError) -> ConfigError {
 
 /// `[health]`: the watchdog's own ranges, then what ties it to the other
 /// sections: the degraded speed within vmax, the half span within rsc (the
-/// safety circle holds the airframe), the release lateness within a period,
-/// and no more points asked for than the two LiDARs have beams.
+/// safety circle holds the airframe), and no more points asked for than the
+/// two LiDARs have beams.
 fn health(c: &Config) -> Result<(), ConfigError> {
     let h = &c.health;
     h.validate().map_err(key_error)?;
@@ -176,12 +176,6 @@ fn health(c: &Config) -> Result<(), ConfigError> {
         return Err(invalid(
             "health.half_span_m",
             "must not exceed control.rsc_m (the safety circle holds the airframe)",
-        ));
-    }
-    if h.max_release_lateness_ns() > c.frame.period_ns() {
-        return Err(invalid(
-            "health.max_release_lateness_ms",
-            "must not exceed one frame period (a later frame has missed its deadline)",
         ));
     }
     let beams = u64::from(c.lidar.top.beams) + u64::from(c.lidar.bottom.beams);

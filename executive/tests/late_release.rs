@@ -1,5 +1,5 @@
 //! A time-triggered executive that is held off its CPU hovers: a frame
-//! released later than `health.max_release_lateness_ms` is Hover (OVERRUN) at
+//! released later than `health.max_release_lateness_periods` is Hover (OVERRUN) at
 //! once, and Hover holds until `recovery_frames` frames in a row were
 //! released on time. Judged only when the runner is told its thread runs
 //! SCHED_FIFO (`Executive::judge_release_lateness`).
@@ -13,14 +13,14 @@ use tunnel_executive::Executive;
 use tunnel_executive::config::ReleaseMode;
 use tunnel_ipc::*;
 
-/// 20 Hz with a 40 ms lateness bound, so an unloaded test thread is never
+/// 20 Hz with a 40 ms lateness bound (0.8 periods), so an unloaded test thread is never
 /// late by chance, and a 120 ms hold-off always is.
 fn executive(test: &str, judge: bool) -> Bench {
     let p = prefix(test);
     let mut config = truth_config(&p);
     config.frame.release = ReleaseMode::Time;
     config.frame.rate_hz = 20.0;
-    config.health.max_release_lateness_ms = 40.0;
+    config.health.max_release_lateness_periods = 0.8;
     let period_ns = config.frame.period_ns();
     let bus = Bus::<local::Service>::open("exec", &p).unwrap();
     let mut exec = Executive::new(config, &bus).unwrap();
