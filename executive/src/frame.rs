@@ -144,9 +144,7 @@ impl Frame {
         self.last_control_ns = Some(input.now_ns);
 
         let frame_overrun = now_ns().saturating_sub(frame_start_ns) > self.frame_budget_ns;
-        let mut observation = self.observe(scan_fresh, task_overrun || frame_overrun);
-        observation.scan_stale_stamp = input.stale_scan;
-        observation.late_release = input.late_release;
+        let observation = self.observe(input, scan_fresh, task_overrun || frame_overrun);
         let watched = self.watchdog.update(&observation);
         let decision = self.publish(watched);
         let sent = self.allowed(decision.mode);
@@ -271,23 +269,21 @@ impl Frame {
         let Some(scan) = input.scan else {
             return false;
         };
-        if input.stale_scan {
-            // Refused for its stamp: answered (its seq is in the command, so
-            // a lock-step plant gets its Hover), never perceived.
-            self.scan_seq = scan.seq;
-            self.scan_stamp_ns = scan.stamp_ns;
-            self.scan_received_ns = input.scan_received_ns;
-            return false;
-        }
         // The same sample again (a driver may keep its seq at 0: the stamp
         // tells new from old, docs/DESIGN.md).
         if (scan.seq, scan.stamp_ns) == (self.scan_seq, self.scan_stamp_ns) && self.scanned {
             return false;
         }
-        self.scanned = true;
+        // Answered either way: its seq goes into the command.
         self.scan_seq = scan.seq;
         self.scan_stamp_ns = scan.stamp_ns;
         self.scan_received_ns = input.scan_received_ns;
+        if input.stale_scan {
+            // Refused for its stamp: a lock-step plant gets its Hover, and
+            // perception never sees it.
+            return false;
+        }
+        self.scanned = true;
         self.data.start_perception();
         true
     }
@@ -302,22 +298,18 @@ impl Frame {
     }
 
     /// What the watchdog judges this frame by.
-    fn observe(&self, scan_fresh: bool, overrun: bool) -> FrameObservation {
+    fn observe(&self, input: &FrameInput<'_>, scan_fresh: bool, overrun: bool) -> FrameObservation {
         let d = &self.data;
         let e = &d.estimate;
         FrameObservation {
             scan_fresh,
-            scan_stale_stamp: false,
-            late_release: false,
+            scan_stale_stamp: input.stale_scan,
+            late_release: input.late_release,
             imu_fresh: d.imu_fresh,
             overrun,
             estimates_valid: e.valid && d.control_ok && e.attitude.roll_rad.is_finite(),
             valid_points: e.valid_points,
-            disagreement_rad: if e.cnn_valid && e.geometric_valid {
-                wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs()
-            } else {
-                f32::NAN
-            },
+            disagreement_rad: e.disagreement_rad,
             radius_m: e.circle.map_or(f32::NAN, |c| c.radius_m),
             outside_envelope: e.outside_envelope,
             implausible_scan: e.implausible_scan,

@@ -228,7 +228,8 @@ pub struct Executive<S: Service> {
     stats: Stats,
     clock_ns: u64,
     freshness: ScanFreshness,
-    judge_lateness: bool,
+    /// Release lateness that makes a frame hover, ns (`None`: not judged).
+    late_bound_ns: Option<u64>,
     records: Vec<FrameRecord>,
     recording: bool,
     dropped_records: u64,
@@ -283,7 +284,7 @@ impl<S: Service> Executive<S> {
             stats,
             clock_ns: 0,
             freshness,
-            judge_lateness: false,
+            late_bound_ns: None,
             records: Vec::new(),
             recording: false,
             dropped_records: 0,
@@ -394,7 +395,8 @@ impl<S: Service> Executive<S> {
     /// when the frame thread runs SCHED_FIFO: only then does a late release
     /// mean the executive was held off its CPU, not ordinary scheduling.
     pub fn judge_release_lateness(&mut self, on: bool) {
-        self.judge_lateness = on;
+        let h = &self.config.health;
+        self.late_bound_ns = on.then(|| h.max_release_lateness_ns(self.config.frame.period_ns()));
     }
 
     /// Time-triggered: waits for the next release of `trigger`, then runs one
@@ -568,23 +570,16 @@ impl<S: Service> Executive<S> {
         }
         let (imu_count, imu_restarted) = self.drain_imu();
         let late_release = !lock_step
-            && self.judge_lateness
-            && start_ns.saturating_sub(release_ns)
-                > self
-                    .config
-                    .health
-                    .max_release_lateness_ns(self.config.frame.period_ns());
+            && self
+                .late_bound_ns
+                .is_some_and(|bound| start_ns.saturating_sub(release_ns) > bound);
         if late_release {
             self.stats.late_releases += 1;
         }
         let input = FrameInput {
             now_ns: self.clock_ns,
             release_ns: if lock_step { self.clock_ns } else { release_ns },
-            scan: if fresh || verdict == Verdict::Stale {
-                scan
-            } else {
-                None
-            },
+            scan: scan.filter(|_| verdict != Verdict::Repeat),
             stale_scan: verdict == Verdict::Stale,
             late_release,
             scan_received_ns: received_ns,

@@ -149,6 +149,7 @@ impl FrameData {
         e.psi_cnn_rad = f32::NAN;
         e.psi_geometric_rad = f32::NAN;
         e.geometric_residual_m = f32::NAN;
+        e.disagreement_rad = f32::NAN;
         e.circle = None;
         e.valid_points = 0;
         e.vertices_before = 0;
@@ -178,6 +179,9 @@ pub struct Estimate {
     pub psi_geometric_rad: f32,
     /// Fit residual of the geometric estimator, m.
     pub geometric_residual_m: f32,
+    /// |ψd(CNN) − ψd(geometric)| when both are valid and compared, rad (NaN
+    /// otherwise).
+    pub disagreement_rad: f32,
     /// Circle C of the simplified section.
     pub circle: Option<InscribedCircle>,
     /// Valid 3D points after fusion.
@@ -218,6 +222,7 @@ impl Estimate {
             psi_cnn_rad: f32::NAN,
             psi_geometric_rad: f32::NAN,
             geometric_residual_m: f32::NAN,
+            disagreement_rad: f32::NAN,
             circle: None,
             valid_points: 0,
             vertices_before: 0,

@@ -94,6 +94,15 @@ impl LidarGeometry {
         (self.beam_count as usize).min(MAX_BEAMS)
     }
 
+    /// Whether range `r` counts as a return under these limits (taken in
+    /// `f32`, the precision of the ranges): finite, at least `range_min_m`
+    /// and below `range_max_m`. A reading of `range_max_m` is "no return" —
+    /// sensors report their maximum range for open space — so it never
+    /// counts as a wall.
+    pub fn is_return(&self, r: f32) -> bool {
+        r.is_finite() && r >= self.range_min_m as f32 && r < self.range_max_m as f32
+    }
+
     /// Beam angle β of beam `i`, rad.
     pub fn beam_angle_rad(&self, i: usize) -> f64 {
         self.angle_min_rad + i as f64 * self.angle_increment_rad

@@ -34,14 +34,10 @@ impl LidarScan {
         &self.ranges_m[..self.geometry.beams()]
     }
 
-    /// Whether range `r` counts as a return under this LiDAR's limits (taken
-    /// in `f32`, the precision of the ranges): finite, at least `range_min_m`
-    /// and below `range_max_m`. A reading of `range_max_m` is "no return" —
-    /// sensors report their maximum range for open space — so it never
-    /// counts as a wall.
+    /// Whether range `r` counts as a return under this LiDAR's limits
+    /// ([`LidarGeometry::is_return`]).
     pub fn is_return(&self, r: f32) -> bool {
-        let g = &self.geometry;
-        r.is_finite() && r >= g.range_min_m as f32 && r < g.range_max_m as f32
+        self.geometry.is_return(r)
     }
 }
 

@@ -83,8 +83,13 @@ impl GeometricTask {
     /// is, ψd is NaN (Hover).
     fn select_psi(&mut self, e: &mut Estimate, truth: Option<f32>) {
         let (cnn, geo) = (e.cnn_valid, e.geometric_valid && self.cross_check);
-        let disagree =
-            cnn && geo && wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs() > self.disagree_rad;
+        e.disagreement_rad = if cnn && geo {
+            wrap_pi(e.psi_cnn_rad - e.psi_geometric_rad).abs()
+        } else {
+            f32::NAN
+        };
+        // NaN (nothing to compare) is no disagreement.
+        let disagree = e.disagreement_rad > self.disagree_rad;
         let fall_back = self.fallback.update(disagree) && geo;
         let (psi, source) = match self.estimator {
             Estimator::Cnn if cnn && !fall_back => {

@@ -70,7 +70,7 @@ impl Lidar {
         let origin = pose * Point3::from(g.mount_offset_m);
         let o = to_parry(&origin.coords);
         let rot = pose.rotation.to_rotation_matrix();
-        let (min, max) = (g.range_min_m as f32, g.range_max_m as f32);
+        let max = g.range_max_m as f32;
         let sigma = m.range_noise_sigma_m as f32;
         let dropout = m.dropout_probability;
         let fan = world.ray_fan(o);
@@ -83,7 +83,7 @@ impl Lidar {
             if dropout > 0.0 && rng.random::<f64>() < dropout {
                 r = f32::NAN;
             }
-            *out = if r >= min && r < max { r } else { f32::NAN };
+            *out = if g.is_return(r) { r } else { f32::NAN };
         }
     }
 }
