@@ -219,9 +219,12 @@ fn a_pymavlink_autopilot_sees_our_setpoints_heartbeat_rates_and_the_end_of_strea
         "hover streamed at ≥ 10 Hz during the hold: {}",
         after.len()
     );
+    // Stale at 0.2 s, then hover for the 1 s hold, re-sent every 0.1 s: the last one within
+    // a re-send period of the hold's end (and the last command up to a frame before
+    // `until`).
     let last = f(&sp.last().unwrap()[0]) - until;
     assert!(
-        (1.1..1.4).contains(&last),
+        (1.05..1.4).contains(&last),
         "streaming stopped {last:.3} s after the last command"
     );
     let hb = rec["heartbeats"].as_array().unwrap();
@@ -275,6 +278,32 @@ fn a_pymavlink_autopilot_sees_our_setpoints_heartbeat_rates_and_the_end_of_strea
     assert_eq!((x.inclinometer_valid, x.inclinometer_rad), (1, [0.2, -0.1]));
     assert!(imu.windows(2).all(|p| p[1].stamp_ns > p[0].stamp_ns));
     assert!(x.stamp_ns > t0 && x.stamp_ns <= now_ns());
+
+    // TIMESYNC: the bridge asked at 10 Hz and took the autopilot's answers: the offset it
+    // found is the autopilot's boot on this clock, to within its round trip.
+    let requests = rec["timesync_requests"].as_array().unwrap();
+    assert!(requests.len() >= 40, "{} TIMESYNC requests", requests.len());
+    let boot_ns = rec["boot_ns"].as_i64().unwrap();
+    let offset_ns = stats["timesync_offset_ns"]
+        .as_i64()
+        .expect("a TIMESYNC offset");
+    let rtt_ns = (f(&stats["timesync_rtt_us"]) * 1e3) as i64;
+    assert!(
+        (offset_ns - boot_ns).abs() <= rtt_ns / 2 + 1_000_000,
+        "offset {offset_ns} for a boot at {boot_ns} (round trip {rtt_ns} ns)"
+    );
+    // And it answered the autopilot's: its CLOCK_MONOTONIC between the request's send and
+    // the answer's receipt, the request's stamp echoed.
+    let replies = rec["timesync_replies"].as_array().unwrap();
+    assert!(replies.len() >= 4, "{replies:?}");
+    for r in replies {
+        let [got, tc1, sent] = [0, 1, 2].map(|i| r[i].as_i64().unwrap());
+        assert!(sent <= tc1 && tc1 <= got, "{r:?}");
+    }
+    assert_eq!(
+        stats["timesync_requests_answered"].as_u64(),
+        Some(replies.len() as u64)
+    );
 }
 
 #[test]

@@ -68,6 +68,9 @@ pub enum Fault {
     ExecRestart,
     /// The tunnel is wider than the envelope (radius 8 m, vehicle off-centre; from the start).
     WideTunnel,
+    /// The MAVLink bridge is killed (SIGKILL): hardware in the loop only (`tunnel fly --hil
+    /// --kill bridge`), not one of the campaign's.
+    BridgeKill,
 }
 
 /// Where a fault is injected.
@@ -105,6 +108,10 @@ impl Fault {
         Fault::WideTunnel,
     ];
 
+    /// The faults of the hardware-in-the-loop bench (`tunnel fly --hil --kill`), beside the
+    /// campaign's.
+    pub const HIL: [Fault; 1] = [Fault::BridgeKill];
+
     /// The kebab-case name.
     pub fn name(self) -> &'static str {
         match self {
@@ -127,6 +134,7 @@ impl Fault {
             Fault::ExecTerm => "exec-term",
             Fault::ExecRestart => "exec-restart",
             Fault::WideTunnel => "wide-tunnel",
+            Fault::BridgeKill => "bridge-kill",
         }
     }
 
@@ -134,6 +142,7 @@ impl Fault {
     pub fn from_name(name: &str) -> Result<Fault, UnknownFault> {
         Fault::ALL
             .into_iter()
+            .chain(Fault::HIL)
             .find(|f| f.name() == name)
             .ok_or_else(|| UnknownFault(name.to_string()))
     }
@@ -154,7 +163,8 @@ impl Fault {
             | Fault::PlantKill
             | Fault::ExecKill
             | Fault::ExecTerm
-            | Fault::ExecRestart => Injection::Process,
+            | Fault::ExecRestart
+            | Fault::BridgeKill => Injection::Process,
             Fault::CnnBias | Fault::WideTunnel => Injection::Setup,
             _ => Injection::Sample,
         }

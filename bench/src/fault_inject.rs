@@ -23,7 +23,7 @@ pub struct FaultPlan {
     pub fault: Fault,
     /// Simulated time of injection, s.
     pub at_s: f64,
-    /// The executive's pid (signals).
+    /// The pid the signal faults signal: the executive's (the bridge's for `bridge-kill`).
     pub target_pid: Option<u32>,
     /// The CPU the hog is pinned to (the executive's).
     pub hog_cpu: Option<usize>,
@@ -35,7 +35,7 @@ pub struct FaultPlan {
 #[derive(Debug, thiserror::Error)]
 pub enum InjectError {
     /// A signal fault without the executive's pid.
-    #[error("the fault {0} needs the executive's pid (--fault-pid)")]
+    #[error("the fault {0} needs the pid of the process it signals (--fault-pid)")]
     NoTarget(&'static str),
     /// kill(2) failed.
     #[error("signalling pid {pid}: {io_error}")]
@@ -113,7 +113,7 @@ impl Injector {
         }
         self.fired = true;
         match self.plan.fault {
-            Fault::ExecKill => self.signal(libc::SIGKILL),
+            Fault::ExecKill | Fault::BridgeKill => self.signal(libc::SIGKILL),
             Fault::ExecTerm | Fault::ExecRestart => self.signal(libc::SIGTERM),
             Fault::PlantKill => {
                 // SAFETY: kill(2) on this very process.

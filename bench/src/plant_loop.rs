@@ -265,6 +265,7 @@ impl<'a> PlantLoop<'a> {
             }
         };
         self.rec.plant_held_s = self.plant.state().held_ns as f64 * 1e-9;
+        self.rec.autopilot = self.autopilot.as_ref().map(AutopilotLink::report);
         let wall_s = now_ns().saturating_sub(wall_start) as f64 * 1e-9;
         self.rec.speedup = self.plant.time_ns() as f64 * 1e-9 / wall_s.max(1e-9);
         self.rec.latency = self.latency;
@@ -620,7 +621,7 @@ impl<'a> PlantLoop<'a> {
             }
             if let Some(ap) = self.autopilot.as_mut() {
                 let attitude = self.plant.state().roll_pitch_yaw_rad();
-                let c = ap.step(s.stamp_ns, attitude, &s);
+                let c = ap.step(s.stamp_ns, t_s, attitude, &s);
                 self.follow(&c);
             }
             if let Some(imu) = &self.ports.imu_pub {

@@ -41,6 +41,8 @@ pub struct FlightRecord {
     pub plant_held_s: f64,
     /// Why the flight ended.
     pub ended_by: EndedBy,
+    /// The emulated autopilot's counts and what it flew (`--mavlink` only).
+    pub autopilot: Option<crate::autopilot::AutopilotReport>,
 }
 
 impl FlightRecord {
@@ -62,6 +64,7 @@ impl FlightRecord {
             max_frame_time_us: 0.0,
             plant_held_s: 0.0,
             ended_by: EndedBy::TimeLimit,
+            autopilot: None,
         })
     }
 

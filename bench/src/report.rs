@@ -3,7 +3,7 @@
 use crate::ended_by::EndedBy;
 use crate::record::FlightRecord;
 use crate::row::Row;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Max and RMS of a quantity.
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
@@ -122,6 +122,34 @@ pub struct FlightReport {
     pub plant_held_s: f64,
     /// Scans the executive did not answer in time (lock-step).
     pub unanswered_scans: u64,
+    /// Speed at the last row, m/s.
+    #[serde(default = "f64_nan", deserialize_with = "super::nan::f64_or_nan")]
+    pub final_speed_mps: f64,
+    /// The emulated flight controller (`--hil`): its counts and what it flew.
+    #[serde(default)]
+    pub autopilot: Option<crate::autopilot::AutopilotReport>,
+    /// The MAVLink bridge's figures (`--hil`, when it stopped cleanly).
+    #[serde(default)]
+    pub bridge: Option<BridgeFigures>,
+}
+
+/// The figures of the bridge a hardware-in-the-loop flight reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BridgeFigures {
+    /// Newest sweep's last beam (as its driver stamped it) → setpoint datagram sent, µs.
+    pub scan_to_setpoint_us: tunnel_timing::PercentilesUs,
+    /// Board command → setpoint datagram sent, µs.
+    pub command_to_setpoint_us: tunnel_timing::PercentilesUs,
+    /// Setpoints sent.
+    pub setpoints_sent: u64,
+    /// IMU samples the bridge published from the autopilot's.
+    pub imu_samples: u64,
+    /// Round trip of the TIMESYNC estimate at the end, µs.
+    pub timesync_rtt_us: Option<f64>,
+}
+
+fn f64_nan() -> f64 {
+    f64::NAN
 }
 
 impl MaxRms {
@@ -249,6 +277,9 @@ impl FlightReport {
             crash: rec.crash,
             plant_held_s: rec.plant_held_s,
             unanswered_scans: rec.unanswered,
+            final_speed_mps: rows.last().map_or(f64::NAN, |r| r.speed_mps),
+            autopilot: rec.autopilot.clone(),
+            bridge: None,
         }
     }
 

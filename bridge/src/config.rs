@@ -38,6 +38,10 @@ pub struct BridgeConfig {
     pub max_attitude_age_ms: u32,
     /// An IMU sample is stamped at most this long before it was received, ms.
     pub max_imu_lag_ms: u32,
+    /// TIMESYNC requests per second to the autopilot, Hz (PX4 and MAVROS use 10).
+    pub timesync_rate_hz: f64,
+    /// A TIMESYNC reply slower than this round trip is not used, ms.
+    pub timesync_max_rtt_ms: u32,
     /// The bridge's MAVLink system id.
     pub system_id: u8,
     /// The autopilot's MAVLink system id.
@@ -59,6 +63,8 @@ impl Default for BridgeConfig {
             set_mode_after_s: 1.0,
             max_attitude_age_ms: 50,
             max_imu_lag_ms: 20,
+            timesync_rate_hz: 10.0,
+            timesync_max_rtt_ms: 10,
             system_id: 1,
             target_system: 1,
             target_component: 1,
@@ -156,6 +162,20 @@ impl BridgeConfig {
             1000.0,
             "must be 1..=1000 ms",
         )?;
+        check(
+            "timesync_rate_hz",
+            self.timesync_rate_hz,
+            0.1,
+            100.0,
+            "must be 0.1..=100 Hz",
+        )?;
+        check(
+            "timesync_max_rtt_ms",
+            f64::from(self.timesync_max_rtt_ms),
+            1.0,
+            1000.0,
+            "must be 1..=1000 ms",
+        )?;
         if self.system_id == 0 || self.target_system == 0 {
             return Err(ConfigError {
                 key: if self.system_id == 0 {
@@ -209,6 +229,8 @@ mod tests {
             ("heartbeat_timeout_s = 0.5", "heartbeat_timeout_s"),
             ("imu_rate_hz = 0.0", "imu_rate_hz"),
             ("set_mode_after_s = 0.5", "set_mode_after_s"),
+            ("timesync_rate_hz = 0.0", "timesync_rate_hz"),
+            ("timesync_max_rtt_ms = 0", "timesync_max_rtt_ms"),
             ("target_system = 0", "target_system"),
         ] {
             let c: BridgeConfig = toml::from_str(text).unwrap();

@@ -21,6 +21,17 @@ pub enum LinkHealth {
     Lost,
 }
 
+impl LinkHealth {
+    /// The code the executive reads ([`tunnel_ipc::FcLinkSample::link`]).
+    pub fn code(self) -> tunnel_ipc::FcLink {
+        match self {
+            Self::NeverSeen => tunnel_ipc::FcLink::NeverSeen,
+            Self::Alive => tunnel_ipc::FcLink::Alive,
+            Self::Lost => tunnel_ipc::FcLink::Lost,
+        }
+    }
+}
+
 /// Tracks the newest heartbeat and counts losses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HeartbeatMonitor {
@@ -65,6 +76,11 @@ impl HeartbeatMonitor {
     /// Times the link was lost.
     pub fn losses(&self) -> u64 {
         self.losses
+    }
+
+    /// Time since the newest heartbeat at `now_ns` (`None`: none yet).
+    pub fn age_ns(&self, now_ns: u64) -> Option<u64> {
+        self.last_ns.map(|t| now_ns.saturating_sub(t))
     }
 }
 

@@ -104,6 +104,8 @@ pub struct Send {
     pub kind: SendKind,
     /// `stamp_ns` of the command forwarded (`New` only, else 0).
     pub command_stamp_ns: u64,
+    /// `scan_stamp_ns` of the command forwarded (`New` only, else 0).
+    pub scan_stamp_ns: u64,
 }
 
 /// Counts of what the watchdog saw and did.
@@ -235,6 +237,7 @@ impl SetpointWatchdog {
                     velocity: HeadingVelocity::HOVER,
                     kind: SendKind::Hover,
                     command_stamp_ns: 0,
+                    scan_stamp_ns: 0,
                 }
             }
             Phase::Following => {
@@ -252,6 +255,7 @@ impl SetpointWatchdog {
                     velocity: HeadingVelocity::from_command(&cmd),
                     kind: if new { SendKind::New } else { SendKind::Resend },
                     command_stamp_ns: if new { cmd.stamp_ns } else { 0 },
+                    scan_stamp_ns: if new { cmd.scan_stamp_ns } else { 0 },
                 }
             }
         };

@@ -107,10 +107,12 @@ fn commands_reach_the_emulator_and_a_dead_executive_ends_in_its_failsafe() {
         "hover streamed after the timeout ({hover_after_stop} polls)"
     );
     let lost_at = lost_at.expect("the emulator's failsafe took over");
-    // Stale at 0.2 s, hover held 1 s, then PX4's 1 s loss timeout.
+    // Stale at 0.2 s, hover held 1 s, then PX4's 1 s loss timeout after the last hover
+    // setpoint (which may be one 0.1 s re-send period before the release, and the last
+    // command one frame before `command_until`).
     let lost_after_ms = (lost_at - command_until) / MS;
     assert!(
-        (2_100..2_450).contains(&lost_after_ms),
+        (2_050..2_450).contains(&lost_after_ms),
         "failsafe {lost_after_ms} ms after the last command"
     );
     assert_eq!(es.failsafes, 1);
@@ -159,6 +161,75 @@ fn commands_reach_the_emulator_and_a_dead_executive_ends_in_its_failsafe() {
         stats.latency_us.count >= 100 && stats.latency_us.p50 < 5_000.0,
         "{stats:?}"
     );
+    assert!(
+        stats.scan_to_setpoint_us.count >= 100 && stats.scan_to_setpoint_us.p50 < 5_000.0,
+        "{stats:?}"
+    );
+    // TIMESYNC both ways: the bridge's requests at 10 Hz were answered with the
+    // emulator's time since its boot (its first poll, just after t0), so the offset found
+    // is that boot's companion time, to within the round trip.
+    assert!(
+        es.timesync_answered >= 30 && stats.timesync_replies >= 30,
+        "{stats:?} {es:?}"
+    );
+    let offset = stats.timesync_offset_ns.unwrap();
+    let rtt_ns = (stats.timesync_rtt_us.unwrap() * 1e3) as i64;
+    assert!(rtt_ns < 2 * MS as i64, "{stats:?}");
+    let boot = t0 as i64;
+    assert!(
+        (boot - 10 * MS as i64..boot + 50 * MS as i64).contains(&offset),
+        "offset {offset} for a boot at about {boot}"
+    );
+}
+
+#[test]
+fn a_silent_autopilot_is_reported_lost_to_the_executive() {
+    let port = free_udp_port();
+    let prefix = prefix("fc-link");
+    let bus = Bus::<ipc::Service>::open("test-executive", &prefix).unwrap();
+    let link = bus.subscriber(&tunnel_ipc::FC_LINK_TOPIC).unwrap();
+    let mut emu = AutopilotEmulator::connect(
+        &format!("udpin:127.0.0.1:{port}"),
+        EmulatorConfig::default(),
+    )
+    .unwrap();
+    let (stop, bridge) = spawn_bridge(port, &prefix, false);
+    let mut reports = Vec::new();
+    let mut watch = |until_ns: u64, emu: Option<&mut AutopilotEmulator>| {
+        let mut emu = emu;
+        while now_ns() < until_ns {
+            if let Some(e) = emu.as_deref_mut() {
+                e.poll(now_ns());
+            }
+            while let Ok(Some(s)) = link.receive() {
+                reports.push((now_ns(), *s));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    };
+    // 1.5 s of heartbeats, then the autopilot falls silent.
+    watch(now_ns() + 1_500 * MS, Some(&mut emu));
+    let silent_at = now_ns();
+    drop(emu);
+    watch(silent_at + 2_500 * MS, None);
+    stop.store(true, Ordering::Relaxed);
+    let stats = bridge.join().unwrap();
+
+    let alive = tunnel_ipc::FcLink::Alive as u8;
+    let before: Vec<_> = reports.iter().filter(|r| r.0 < silent_at).collect();
+    assert!(before.len() >= 10, "reports at 10 Hz: {}", before.len());
+    assert_eq!(before.last().unwrap().1.link, alive, "{:?}", before.last());
+    assert!(reports.windows(2).all(|w| w[1].1.seq == w[0].1.seq + 1));
+    let lost = reports
+        .iter()
+        .find(|r| r.1.lost())
+        .expect("the loss was reported");
+    // The heartbeat timeout is 1.5 s after the last heartbeat (≤ 1 s before the silence).
+    let after_ms = (lost.0 - silent_at) / MS;
+    assert!((400..1_700).contains(&after_ms), "lost {after_ms} ms after");
+    assert!(lost.1.heartbeat_age_ns > 1_500 * MS && lost.1.losses == 1);
+    assert!(reports.last().unwrap().1.lost(), "still lost at the end");
+    assert_eq!(stats.heartbeat_losses, 1);
 }
 
 /// Writes one command of run `epoch` with forward speed `vx_mps` (and `reason`).

@@ -300,6 +300,7 @@ impl Frame {
             scan_fresh,
             scan_stale_stamp: input.stale_scan,
             lidar_missing: input.lidar_missing,
+            fc_link_lost: input.fc_link_lost,
             late_release: input.late_release,
             imu_fresh: d.imu_fresh,
             overrun,

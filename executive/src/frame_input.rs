@@ -37,6 +37,9 @@ pub struct FrameInput<'a> {
     pub stale_scan: bool,
     /// No pair can be formed although a LiDAR speaks ([`crate::pairing`]).
     pub lidar_missing: bool,
+    /// The flight-controller bridge's newest report says the autopilot's heartbeat is
+    /// lost ([`tunnel_ipc::FcLinkSample`]).
+    pub fc_link_lost: bool,
     /// The frame was released later than `health.max_release_lateness_periods`
     /// (judged only time-triggered on SCHED_FIFO: [`crate::Executive::judge_release_lateness`]).
     pub late_release: bool,
@@ -54,7 +57,8 @@ impl<'a> FrameInput<'a> {
     /// The input of a frame at `now_ns` (released at `release_ns`) on the
     /// newest sweep of each LiDAR (top, bottom) and what pairing made of
     /// them; `received_ns` is when the runner took them. No late release, no
-    /// IMU restart and no truth: set those fields afterwards.
+    /// IMU restart, no lost flight-controller link and no truth: set those fields
+    /// afterwards.
     pub fn paired(
         now_ns: u64,
         release_ns: u64,
@@ -79,6 +83,7 @@ impl<'a> FrameInput<'a> {
             pair_skew_ns: p.skew_ns,
             stale_scan: p.stale,
             lidar_missing: p.missing,
+            fc_link_lost: false,
             late_release: false,
             scan_received_ns: received_ns,
             truth_psi_rad: None,

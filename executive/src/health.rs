@@ -151,6 +151,8 @@ pub struct FrameObservation {
     /// No pair of sweeps can be formed although a LiDAR speaks
     /// ([`crate::pairing`]).
     pub lidar_missing: bool,
+    /// The flight-controller bridge reports the autopilot's heartbeat lost.
+    pub fc_link_lost: bool,
     /// The frame was released later than `max_release_lateness_periods`
     /// (time-triggered on SCHED_FIFO only).
     pub late_release: bool,
@@ -181,6 +183,7 @@ impl FrameObservation {
             scan_fresh: true,
             scan_stale_stamp: false,
             lidar_missing: false,
+            fc_link_lost: false,
             late_release: false,
             imu_fresh: true,
             overrun: false,
@@ -291,6 +294,9 @@ impl Watchdog {
         }
         if o.lidar_missing {
             hover |= Reason::LIDAR_MISSING;
+        }
+        if o.fc_link_lost {
+            hover |= Reason::FC_LINK_LOST;
         }
         if self.seen_imu && self.frames_without_imu >= c.stale_imu_frames {
             hover |= Reason::STALE_IMU;
@@ -446,6 +452,20 @@ mod tests {
         };
         let d = run(&mut w, o, 3);
         assert!(d.reason.contains(Reason::STALE_IMU) && d.mode == Mode::Hover);
+    }
+
+    #[test]
+    fn a_lost_flight_controller_link_hovers_while_it_lasts() {
+        let mut w = Watchdog::new(cfg());
+        run(&mut w, FrameObservation::good(), 10);
+        let lost = FrameObservation {
+            fc_link_lost: true,
+            ..FrameObservation::good()
+        };
+        let d = run(&mut w, lost, 1);
+        assert_eq!((d.mode, d.reason), (Mode::Hover, Reason::FC_LINK_LOST));
+        let d = run(&mut w, FrameObservation::good(), 1);
+        assert!(d.mode != Mode::Nominal && d.reason.contains(Reason::RECOVERING));
     }
 
     #[test]

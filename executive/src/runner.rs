@@ -39,8 +39,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use tunnel_ipc::{
-    Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, LidarSample, Mode, Mount, OutputWriter, Reason,
-    SCAN, TRUTH_TOPIC, TruthSample, Zeroed,
+    Bus, BusError, COMMAND, FC_LINK_TOPIC, FcLinkSample, IMU_TOPIC, ImuSample, LidarSample, Mode,
+    Mount, OutputWriter, Reason, SCAN, TRUTH_TOPIC, TruthSample, Zeroed,
 };
 use tunnel_timing::{
     HistogramBounds, LatencyHistogram, MAX_TASKS, PercentilesUs, PeriodicRelease, TaskSummary,
@@ -68,6 +68,7 @@ pub enum RunError {
 pub struct Ports<S: Service> {
     scans: [Subscriber<S, LidarSample, ()>; 2],
     imu: Subscriber<S, ImuSample, ()>,
+    fc_link: Subscriber<S, FcLinkSample, ()>,
     truth: Option<Subscriber<S, TruthSample, ()>>,
     outputs: OutputWriter<S>,
     scan_listener: Listener<S>,
@@ -85,6 +86,7 @@ impl<S: Service> Ports<S> {
                 bus.subscriber(&Mount::Bottom.topic())?,
             ],
             imu: bus.subscriber(&IMU_TOPIC)?,
+            fc_link: bus.subscriber(&FC_LINK_TOPIC)?,
             truth: if with_truth {
                 Some(bus.subscriber(&TRUTH_TOPIC)?)
             } else {
@@ -142,6 +144,10 @@ pub struct RunSummary {
     /// too old or too far from the other: [`crate::pairing`]); each hovered.
     #[serde(default)]
     pub lidar_missing_frames: u64,
+    /// Frames in which the flight-controller bridge reported the autopilot's heartbeat
+    /// lost; each hovered.
+    #[serde(default)]
+    pub fc_link_lost_frames: u64,
     /// The longest run of consecutive frames with an overrun (any task over
     /// its CPU budget, or the frame over its wall budget): the watchdog
     /// hovers when it reaches `health.overrun_frames`.
@@ -231,6 +237,7 @@ struct Stats {
     spurious_wakeups: u64,
     scan_writer_changes: u64,
     lidar_missing_frames: u64,
+    fc_link_lost_frames: u64,
 }
 
 /// The cyclic executive: configuration, frame, ports and statistics.
@@ -251,6 +258,8 @@ pub struct Executive<S: Service> {
     epoch: u64,
     scan_writers: [Option<UniquePublisherId>; 2],
     imu_writer: Option<UniquePublisherId>,
+    /// The newest flight-controller link report said the link is lost.
+    fc_link_lost_now: bool,
     imu_batch: Box<[ImuSample; IMU_BATCH]>,
     stopped: bool,
 }
@@ -291,6 +300,7 @@ impl<S: Service> Executive<S> {
             spurious_wakeups: 0,
             scan_writer_changes: 0,
             lidar_missing_frames: 0,
+            fc_link_lost_frames: 0,
         };
         let pairing = PairJudge::new(
             config.lidar.max_pair_skew_ns(),
@@ -311,6 +321,7 @@ impl<S: Service> Executive<S> {
             epoch,
             scan_writers: [None, None],
             imu_writer: None,
+            fc_link_lost_now: false,
             imu_batch: Box::new([ImuSample::zeroed(); IMU_BATCH]),
             stopped: false,
         })
@@ -569,6 +580,7 @@ impl<S: Service> Executive<S> {
             self.stats.scan_age.record(age);
         }
         let (imu_count, imu_restarted) = self.drain_imu();
+        let fc_link_lost = self.fc_link_lost();
         let late_release = !lock_step
             && self
                 .late_bound_ns
@@ -582,6 +594,7 @@ impl<S: Service> Executive<S> {
             late_release,
             truth_psi_rad: truth_psi,
             imu_restarted,
+            fc_link_lost,
             ..FrameInput::paired(self.clock_ns, frame_release_ns, sweeps, &p, received_ns)
         };
         let batch = self.imu_batch.get(..imu_count).unwrap_or(&[]);
@@ -675,6 +688,23 @@ impl<S: Service> Executive<S> {
             }
         }
         (n, restarted)
+    }
+
+    /// Whether the newest flight-controller link report (kept from earlier frames when
+    /// none came) says the link is lost; such frames are counted.
+    fn fc_link_lost(&mut self) -> bool {
+        for _ in 0..=FC_LINK_TOPIC.buffer {
+            match self.ports.fc_link.receive() {
+                Ok(Some(s)) => self.fc_link_lost_now = s.lost(),
+                Ok(None) => break,
+                Err(_) => {
+                    self.stats.ipc_errors += 1;
+                    break;
+                }
+            }
+        }
+        self.stats.fc_link_lost_frames += u64::from(self.fc_link_lost_now);
+        self.fc_link_lost_now
     }
 
     /// Takes the newest sweep of `mount`'s subscriber in place (older queued
@@ -777,6 +807,7 @@ impl<S: Service> Executive<S> {
             late_releases: s.late_releases,
             scan_writer_changes: s.scan_writer_changes,
             lidar_missing_frames: s.lidar_missing_frames,
+            fc_link_lost_frames: s.fc_link_lost_frames,
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),
             frame_time_us: s.frame_time.summary(),

@@ -326,3 +326,43 @@ fn two_lidars_on_their_own_phases_are_paired_and_flown() {
         "only the first top sweep is alone"
     );
 }
+
+#[test]
+fn a_lost_flight_controller_link_hovers_until_the_bridge_reports_it_alive() {
+    let p = prefix("fc-link");
+    let (bus, mut exec, mut plant) = flying_nominal(&p);
+    let bridge = bus.publisher(&FC_LINK_TOPIC).unwrap();
+    let report = |seq: u64, link: u8| {
+        let mut s = FcLinkSample::zeroed();
+        (s.seq, s.link) = (seq, link);
+        bridge.send_copy(s).unwrap();
+    };
+    report(1, FcLink::Lost as u8);
+    for k in 0..5 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+        let c = plant.newest_command().unwrap();
+        assert_eq!(c.mode(), Some(Mode::Hover), "frame {k}");
+        assert!(c.reason().contains(Reason::FC_LINK_LOST), "{}", c.reason());
+    }
+    // A code this version does not know is taken as lost, too.
+    report(2, 9);
+    plant.publish(offset_scan(), 0.0);
+    exec.step_data_triggered();
+    assert!(
+        plant
+            .newest_command()
+            .unwrap()
+            .reason()
+            .contains(Reason::FC_LINK_LOST)
+    );
+    assert_eq!(exec.summary().fc_link_lost_frames, 6);
+    report(3, FcLink::Alive as u8);
+    for _ in 0..30 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+    }
+    let c = plant.newest_command().unwrap();
+    assert_eq!(c.mode(), Some(Mode::Nominal), "{}", c.reason());
+    assert_eq!(exec.summary().fc_link_lost_frames, 6);
+}

@@ -22,6 +22,7 @@ mod bus;
 mod command;
 mod driver_stats;
 pub mod epoch;
+mod fc_link;
 mod geometry;
 mod imu;
 mod mode;
@@ -39,6 +40,7 @@ pub use bus::{Bus, BusError, MAX_WRITERS};
 pub use command::CommandSample;
 pub use driver_stats::LidarDriverStats;
 pub use epoch::{Admission, RunFollower, random_epoch};
+pub use fc_link::{FC_LINK_PERIOD_NS, FcLink, FcLinkSample};
 pub use geometry::{LidarGeometry, LidarGeometryError};
 pub use imu::ImuSample;
 pub use mode::{Mode, PsiSource, Reason};
@@ -47,10 +49,11 @@ pub use mount::{
     SCAN_TOP_TOPIC,
 };
 pub use names::{
-    COMMAND, IMU, SCAN, SCAN_BOTTOM, SCAN_TOP, ServiceNameError, TELEMETRY, TRUTH, service_name,
+    COMMAND, FC_LINK, IMU, SCAN, SCAN_BOTTOM, SCAN_TOP, ServiceNameError, TELEMETRY, TRUTH,
+    service_name,
 };
 pub use scan::{LidarSample, LidarScan, MAX_BEAMS, ScanSample};
 pub use telemetry::{MAX_TASKS, TelemetrySample};
-pub use topic::{IMU_TOPIC, TRUTH_TOPIC, Topic};
+pub use topic::{FC_LINK_TOPIC, IMU_TOPIC, TRUTH_TOPIC, Topic};
 pub use truth::TruthSample;
 pub use zeroed::Zeroed;

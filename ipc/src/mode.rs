@@ -113,9 +113,12 @@ impl Reason {
     /// One LiDAR's sweeps are missing, refused for their stamps, or too far
     /// from the other's to pair: the frame cannot see both rings.
     pub const LIDAR_MISSING: Reason = Reason(1 << 13);
+    /// The flight-controller bridge reports the autopilot's heartbeat lost: setpoints may
+    /// not reach it, and when it is back it is first told to hover.
+    pub const FC_LINK_LOST: Reason = Reason(1 << 14);
 
     /// Every defined reason with its name, in bit order.
-    pub const ALL: [(Reason, &'static str); 14] = [
+    pub const ALL: [(Reason, &'static str); 15] = [
         (Self::STALE_SCAN, "stale_scan"),
         (Self::STALE_IMU, "stale_imu"),
         (Self::OVERRUN, "overrun"),
@@ -130,6 +133,7 @@ impl Reason {
         (Self::ENVELOPE, "envelope"),
         (Self::IMPLAUSIBLE_SCAN, "implausible_scan"),
         (Self::LIDAR_MISSING, "lidar_missing"),
+        (Self::FC_LINK_LOST, "fc_link_lost"),
     ];
 
     /// True when every bit of `other` is set in `self`.

@@ -11,6 +11,8 @@ pub const SCAN_BOTTOM: &str = "scan/bottom";
 pub const SCAN: &str = "scan";
 /// Leaf name of the IMU service.
 pub const IMU: &str = "imu";
+/// Leaf name of the flight-controller link's health, published by the bridge.
+pub const FC_LINK: &str = "fc/link";
 /// Leaf name of the command service.
 pub const COMMAND: &str = "command";
 /// Leaf name of the telemetry service.

@@ -2,7 +2,7 @@
 //! its subscribers need. The inputs of the executive travel on these; its
 //! outputs (command, telemetry) on the output board ([`crate::board`]).
 
-use crate::{ImuSample, TruthSample};
+use crate::{FcLinkSample, ImuSample, TruthSample};
 use core::marker::PhantomData;
 
 /// A publish–subscribe topic: payload type, leaf name and QoS.
@@ -32,5 +32,7 @@ impl<T> Topic<T> {
 /// IMU samples: up to 1 kHz against a 60 Hz frame, and the attitude filter
 /// wants every one, so the queue holds several frames' worth.
 pub const IMU_TOPIC: Topic<ImuSample> = Topic::new(crate::IMU, 1, 64);
+/// The flight-controller link (10 Hz and at each change): the newest one counts.
+pub const FC_LINK_TOPIC: Topic<FcLinkSample> = Topic::new(crate::FC_LINK, 1, 4);
 /// Simulator ground truth, one per LiDAR sweep published.
 pub const TRUTH_TOPIC: Topic<TruthSample> = Topic::new(crate::TRUTH, 1, 4);

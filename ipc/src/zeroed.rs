@@ -41,6 +41,7 @@ zeroed!(
     crate::LidarSample,
     crate::LidarDriverStats,
     crate::ImuSample,
+    crate::FcLinkSample,
     crate::CommandSample,
     crate::TelemetrySample,
     crate::TruthSample

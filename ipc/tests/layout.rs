@@ -12,6 +12,7 @@ fn sizes_and_alignments_are_fixed() {
     assert_eq!(size_of::<LidarSample>(), 4448);
     assert_eq!(size_of::<LidarDriverStats>(), 72);
     assert_eq!(size_of::<ImuSample>(), 56);
+    assert_eq!(size_of::<FcLinkSample>(), 40);
     assert_eq!(size_of::<CommandSample>(), 72);
     assert_eq!(size_of::<TelemetrySample>(), 208);
     assert_eq!(size_of::<TruthSample>(), 56);
@@ -21,6 +22,7 @@ fn sizes_and_alignments_are_fixed() {
         align_of::<ScanSample>(),
         align_of::<LidarSample>(),
         align_of::<ImuSample>(),
+        align_of::<FcLinkSample>(),
         align_of::<CommandSample>(),
         align_of::<TelemetrySample>(),
         align_of::<TruthSample>(),
@@ -146,6 +148,11 @@ fn samples_have_no_implicit_padding() {
             inclinometer_valid,
             _pad
         ]
+    );
+    assert_no_implicit_padding!(
+        FcLinkSample,
+        FcLinkSample::zeroed(),
+        [seq, stamp_ns, heartbeat_age_ns, losses, link, _pad]
     );
     assert_no_implicit_padding!(
         CommandSample,

@@ -11,7 +11,7 @@ use std::time::Duration;
 use tunnel_bench::child::{Reaped, ScratchDir, unique_prefix};
 use tunnel_bench::ended_by::EndedBy;
 use tunnel_bench::flight::{End, Flight};
-use tunnel_bench::report::FlightReport;
+use tunnel_bench::report::{BridgeFigures, FlightReport};
 use tunnel_bench::row::Row;
 use tunnel_executive::RunSummary;
 use tunnel_executive::config::{Config, LidarMount, ReleaseMode};
@@ -66,6 +66,23 @@ pub struct FlyArgs {
     /// loopback UDP and `tunnel bridge` links it to the executive (real time).
     #[arg(long)]
     pub hil: bool,
+    /// Kill a process of the loop mid-flight with SIGKILL at `--kill-at`: the executive,
+    /// or (with `--hil`) the bridge. The flight then runs to `--max-time` (default: the
+    /// kill + 8 s) and is judged by its report: 0 collisions, and what the autopilot flew.
+    #[arg(long, value_enum)]
+    pub kill: Option<KillArg>,
+    /// Simulated time of `--kill`, s.
+    #[arg(long, default_value_t = 5.0, requires = "kill")]
+    pub kill_at: f64,
+}
+
+/// `--kill`: the process killed mid-flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KillArg {
+    /// The executive.
+    Exec,
+    /// The MAVLink bridge (`--hil`).
+    Bridge,
 }
 
 impl FlyArgs {
@@ -77,6 +94,30 @@ impl FlyArgs {
     /// The LiDARs go through SCIP drivers.
     fn lidars_on_wire(&self) -> bool {
         self.lidar_wire || self.hil
+    }
+
+    /// The flight's simulated time limit, s.
+    fn max_time_s(&self, distance_m: f64, min_speed_mps: f64) -> f64 {
+        match (self.max_time, self.kill) {
+            (Some(t), _) => t,
+            (None, Some(_)) => self.kill_at + 8.0,
+            (None, None) => 30.0 + 2.0 * distance_m / min_speed_mps,
+        }
+    }
+
+    fn check(&self) -> Result<()> {
+        if let Some(t) = self.max_time
+            && !(t.is_finite() && t > 0.0)
+        {
+            bail!("--max-time must be a positive number of seconds");
+        }
+        if self.kill.is_some() && !(self.kill_at.is_finite() && self.kill_at > 0.0) {
+            bail!("--kill-at must be a positive number of seconds");
+        }
+        if self.kill == Some(KillArg::Bridge) && !self.hil {
+            bail!("--kill bridge needs --hil: only then is there a bridge");
+        }
+        Ok(())
     }
 }
 
@@ -132,11 +173,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         ("--report", args.report.as_deref()),
         ("--plot", args.plot.as_deref()),
     ])?;
-    if let Some(t) = args.max_time
-        && !(t.is_finite() && t > 0.0)
-    {
-        bail!("--max-time must be a positive number of seconds");
-    }
+    args.check()?;
     let course = args.course.course()?;
     let mut flight = Flight::new(&course, args.course.laps)?;
     flight.lidars = args.lidar.models()?;
@@ -170,7 +207,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         End::Distance(d) | End::Flown(d) => d,
         End::Laps(l) => f64::from(l) * lap_len.unwrap_or(100.0),
     };
-    let max_time = args.max_time.unwrap_or(30.0 + 2.0 * distance / min_speed);
+    let max_time = args.max_time_s(distance, min_speed);
     let mut sim_cmd = Command::new(&exe);
     sim_cmd
         .arg("sim")
@@ -189,6 +226,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         sim_cmd.arg("--realtime");
     }
     let mut drivers = Vec::new();
+    let bridge_stats_path = dir.path().join("bridge-stats.json");
     if args.hil {
         let port = free_udp_port()?;
         sim_cmd.arg(format!("--mavlink=udpin:127.0.0.1:{port}"));
@@ -198,10 +236,29 @@ pub fn run(args: &FlyArgs) -> Result<()> {
                 .arg(format!("udpout:127.0.0.1:{port}"))
                 .arg("--prefix")
                 .arg(&prefix)
+                .arg("--stats")
+                .arg(&bridge_stats_path)
                 .stdout(Stdio::null())
                 .spawn()
                 .context("starting the bridge")?,
         ));
+    }
+    if let Some(kill) = args.kill {
+        let pid = match kill {
+            KillArg::Exec => exec.id(),
+            // The bridge is the first process started beside the executive.
+            KillArg::Bridge => drivers.first().and_then(Reaped::id),
+        }
+        .context("the process to kill is not running")?;
+        let fault = match kill {
+            KillArg::Exec => "exec-kill",
+            KillArg::Bridge => "bridge-kill",
+        };
+        sim_cmd
+            .args(["--fault", fault, "--fault-at-s"])
+            .arg(args.kill_at.to_string())
+            .arg("--fault-pid")
+            .arg(pid.to_string());
     }
     if args.lidars_on_wire() {
         let ports = free_ports()?;
@@ -240,11 +297,19 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         if let Some(s) = sim.try_wait()? {
             break Ended::Plant(s);
         }
-        if let Some(s) = exec.try_wait()? {
+        // A process killed on purpose is not a lost one: the plant flies on.
+        if args.kill != Some(KillArg::Exec)
+            && let Some(s) = exec.try_wait()?
+        {
             sim.terminate(grace)?;
             break Ended::ExecutiveLost(s);
         }
-        if let Some(s) = drivers.iter_mut().find_map(|d| d.try_wait().ok().flatten()) {
+        let skip = usize::from(args.kill == Some(KillArg::Bridge));
+        if let Some(s) = drivers
+            .iter_mut()
+            .skip(skip)
+            .find_map(|d| d.try_wait().ok().flatten())
+        {
             sim.terminate(grace)?;
             exec.terminate(grace)?;
             bail!("a LiDAR driver or the bridge exited with {s}");
@@ -257,7 +322,9 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     let lost = match ended {
         Ended::Plant(status) => {
             match exec.terminate(grace)? {
-                Some(s) if !s.success() => bail!("the executive exited with {s}"),
+                Some(s) if !s.success() && args.kill != Some(KillArg::Exec) => {
+                    bail!("the executive exited with {s}")
+                }
                 _ => {}
             }
             if !status.success() {
@@ -291,6 +358,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if let Some(summary) = read_summary(&summary_path) {
         take_budget_counts(&mut report, &summary);
     }
+    report.bridge = read_bridge_figures(&bridge_stats_path);
     println!("{}", report.table());
     if let Some(path) = &args.report {
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
@@ -305,10 +373,36 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             report.plant_held_s
         );
     }
-    if !report.completed {
+    if report.collisions > 0 {
+        bail!("the vehicle hit a wall: {}", report.ended_by);
+    }
+    // A flight with a process killed is judged by its report, not by its end.
+    if !report.completed && args.kill.is_none() {
         bail!("the flight did not complete: {}", report.ended_by);
     }
     Ok(())
+}
+
+/// The bridge's `--stats` file as the report quotes it, or `None` if it is missing (the
+/// bridge was killed) or unreadable.
+fn read_bridge_figures(path: &Path) -> Option<BridgeFigures> {
+    #[derive(serde::Deserialize)]
+    struct Stats {
+        scan_to_setpoint_us: tunnel_timing::PercentilesUs,
+        latency_us: tunnel_timing::PercentilesUs,
+        setpoints_sent: u64,
+        imu_samples: u64,
+        timesync_rtt_us: Option<f64>,
+    }
+    let text = std::fs::read_to_string(path).ok()?;
+    let s: Stats = serde_json::from_str(&text).ok()?;
+    Some(BridgeFigures {
+        scan_to_setpoint_us: s.scan_to_setpoint_us,
+        command_to_setpoint_us: s.latency_us,
+        setpoints_sent: s.setpoints_sent,
+        imu_samples: s.imu_samples,
+        timesync_rtt_us: s.timesync_rtt_us,
+    })
 }
 
 /// Two loopback TCP ports free now (bound, read and released), for the SCIP sensors.
@@ -424,6 +518,7 @@ mod tests {
             late_releases: 0,
             scan_writer_changes: 0,
             lidar_missing_frames: 0,
+            fc_link_lost_frames: 0,
             max_consecutive_overrun_frames: 3,
             release_jitter_us: Default::default(),
             frame_time_us: Default::default(),

@@ -110,7 +110,8 @@ pub struct SimArgs {
     /// Simulated time of the fault's injection, s.
     #[arg(long, default_value_t = 2.0, requires = "fault")]
     pub fault_at_s: f64,
-    /// The executive's pid, for the faults that signal it.
+    /// The pid of the process the signal faults signal (the executive, or the bridge for
+    /// `bridge-kill`).
     #[arg(long, requires = "fault")]
     pub fault_pid: Option<u32>,
     /// The CPU the CPU hog is pinned to.

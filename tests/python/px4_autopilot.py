@@ -1,9 +1,12 @@
 """Plays a PX4 autopilot with pymavlink for tests/mavlink_pymavlink.rs.
 
 Listens on udpin:127.0.0.1:PORT, sends HEARTBEAT (PX4, quadrotor) at 1 Hz and ATTITUDE and
-HIGHRES_IMU at 50 Hz with fixed values (every other heartbeat as MAVLink 1), answers every COMMAND_LONG with ACCEPTED, and
+HIGHRES_IMU at 50 Hz with fixed values (every other heartbeat as MAVLink 1), answers every
+COMMAND_LONG with ACCEPTED, answers TIMESYNC requests with its time since boot in ns (the
+time base of its ATTITUDE and HIGHRES_IMU) and sends its own at 1 Hz as PX4 does, and
 records what the peer sends, decoded by pymavlink, as JSON (times are CLOCK_MONOTONIC
-seconds, as time.monotonic gives them on Linux). Prints "ready" once listening.
+seconds, as time.monotonic gives them on Linux; "boot_ns" is its boot on that clock).
+Prints "ready" once listening.
 """
 
 import argparse
@@ -31,11 +34,13 @@ def main():
     )
     mav = mavutil.mavlink
     print("ready", flush=True)
-    t0 = time.monotonic()
+    boot_ns = time.monotonic_ns()
+    t0 = boot_ns * 1e-9
     end = t0 + a.duration
-    next_hb = next_imu = t0
+    next_hb = next_imu = next_sync = t0
     beats = 0
-    rec = {"setpoints": [], "heartbeats": [], "commands": [], "other": {}}
+    rec = {"setpoints": [], "heartbeats": [], "commands": [], "other": {}, "boot_ns": boot_ns,
+           "timesync_requests": [], "timesync_replies": []}
     while time.monotonic() < end:
         now = time.monotonic()
         if now >= next_hb:
@@ -47,6 +52,9 @@ def main():
                 force_mavlink1=beats % 2 == 0,
             )
             beats += 1
+        if now >= next_sync:
+            next_sync += 1.0
+            m.mav.timesync_send(0, time.monotonic_ns() - boot_ns)
         if now >= next_imu:
             next_imu += 0.02
             m.mav.attitude_send(int((now - t0) * 1e3), ROLL, PITCH, YAW, 0.0, 0.0, 0.0)
@@ -68,6 +76,12 @@ def main():
         elif kind == "COMMAND_LONG":
             rec["commands"].append([t, msg.command, msg.param1, msg.param2])
             m.mav.command_ack_send(msg.command, mav.MAV_RESULT_ACCEPTED)
+        elif kind == "TIMESYNC" and msg.tc1 == 0:
+            rec["timesync_requests"].append([t, msg.ts1])
+            m.mav.timesync_send(time.monotonic_ns() - boot_ns, msg.ts1)
+        elif kind == "TIMESYNC":
+            # The companion's answer to ours: its clock, and our stamp echoed.
+            rec["timesync_replies"].append([time.monotonic_ns(), msg.tc1, msg.ts1 + boot_ns])
         elif kind != "BAD_DATA":
             rec["other"][kind] = rec["other"].get(kind, 0) + 1
     with open(a.out, "w") as f:

@@ -7,7 +7,10 @@
 //! drift apart) only slowly, at most [`SLEW_PPM`] of the autopilot time elapsed. Every
 //! stamp is bounded: never after its receive time, never more than `max_lag_ns` before
 //! it, and strictly after the previous stamp. An autopilot time that goes back (a reboot)
-//! starts the estimate again.
+//! starts the estimate again. Once the autopilot answers TIMESYNC
+//! ([`timesync`](super::timesync)) its round-trip offset replaces the one-way estimate
+//! ([`BootClock::set_sync_offset`]): a constant transport delay then no longer makes every
+//! stamp late by that delay.
 //!
 //! ```
 //! use tunnel_bridge::convert::clock::BootClock;
@@ -29,6 +32,7 @@ pub const SLEW_PPM: u64 = 200;
 pub struct BootClock {
     max_lag_ns: u64,
     offset_ns: Option<i128>,
+    sync_offset_ns: Option<i128>,
     last_fc_ns: u64,
     last_stamp_ns: u64,
     restarts: u64,
@@ -40,6 +44,7 @@ impl BootClock {
         Self {
             max_lag_ns,
             offset_ns: None,
+            sync_offset_ns: None,
             last_fc_ns: 0,
             last_stamp_ns: 0,
             restarts: 0,
@@ -50,17 +55,9 @@ impl BootClock {
     /// and received at companion time `recv_ns`.
     pub fn stamp_ns(&mut self, fc_ns: u64, recv_ns: u64) -> u64 {
         let candidate = i128::from(recv_ns) - i128::from(fc_ns);
-        let offset = match self.offset_ns {
-            Some(o) if fc_ns >= self.last_fc_ns => {
-                let slew = i128::from((fc_ns - self.last_fc_ns) / 1_000_000 * SLEW_PPM)
-                    + i128::from(SLEW_PPM * ((fc_ns - self.last_fc_ns) % 1_000_000) / 1_000_000);
-                candidate.min(o + slew)
-            }
-            Some(_) => {
-                self.restarts += 1;
-                candidate
-            }
-            None => candidate,
+        let offset = match (self.sync_offset_ns, self.offset_ns) {
+            (Some(sync), _) => sync,
+            (None, one_way) => self.one_way_offset(one_way, candidate, fc_ns),
         };
         let earliest = recv_ns.saturating_sub(self.max_lag_ns);
         let raw = (i128::from(fc_ns) + offset).clamp(i128::from(earliest), i128::from(recv_ns));
@@ -72,6 +69,27 @@ impl BootClock {
         self.last_fc_ns = fc_ns;
         self.last_stamp_ns = stamp;
         stamp
+    }
+
+    /// Takes the TIMESYNC estimate (companion minus autopilot, ns) from now on.
+    pub fn set_sync_offset(&mut self, offset_ns: i128) {
+        self.sync_offset_ns = Some(offset_ns);
+    }
+
+    /// The one-way estimate: the least-delayed `candidate` at once, a larger one slowly.
+    fn one_way_offset(&mut self, previous: Option<i128>, candidate: i128, fc_ns: u64) -> i128 {
+        match previous {
+            Some(o) if fc_ns >= self.last_fc_ns => {
+                let slew = i128::from((fc_ns - self.last_fc_ns) / 1_000_000 * SLEW_PPM)
+                    + i128::from(SLEW_PPM * ((fc_ns - self.last_fc_ns) % 1_000_000) / 1_000_000);
+                candidate.min(o + slew)
+            }
+            Some(_) => {
+                self.restarts += 1;
+                candidate
+            }
+            None => candidate,
+        }
     }
 
     /// How often the autopilot's time went back (a reboot) and the estimate restarted.
@@ -122,6 +140,20 @@ mod tests {
         // A sample delivered 500 ms late is stamped at most 20 ms before its arrival.
         let s = c.stamp_ns(2_010 * MS, 1_520 * MS);
         assert_eq!(s, 1_500 * MS);
+    }
+
+    #[test]
+    fn a_timesync_offset_removes_the_transport_delay() {
+        // Every message takes 3 ms: the one-way estimate stamps 3 ms late, the round-trip
+        // offset (autopilot 1000 s behind) stamps each at its send time.
+        let (mut one_way, mut synced) = (BootClock::new(20 * MS), BootClock::new(20 * MS));
+        synced.set_sync_offset(i128::from(1_000_000 * MS));
+        for i in 0..10u64 {
+            let fc = 10 * MS * i;
+            let sent = 1_000_000 * MS + fc;
+            assert_eq!(one_way.stamp_ns(fc, sent + 3 * MS), sent + 3 * MS);
+            assert_eq!(synced.stamp_ns(fc, sent + 3 * MS), sent);
+        }
     }
 
     #[test]

@@ -85,6 +85,11 @@ impl ImuAssembler {
         self.refused
     }
 
+    /// Stamps with the TIMESYNC offset (companion minus autopilot, ns) from now on.
+    pub fn set_sync_offset(&mut self, offset_ns: i128) {
+        self.clock.set_sync_offset(offset_ns);
+    }
+
     /// Restarts of the autopilot's clock seen.
     pub fn clock_restarts(&self) -> u64 {
         self.clock.restarts()

@@ -6,8 +6,9 @@
 //! ([`Guidance`]); it sends HEARTBEAT (`MAV_AUTOPILOT_PX4`, `MAV_TYPE_QUADROTOR`, custom
 //! mode OFFBOARD while setpoints stream, Position otherwise), and ATTITUDE and HIGHRES_IMU
 //! from the state the plant gives it at the rates asked; it answers
-//! `MAV_CMD_SET_MESSAGE_INTERVAL` and `MAV_CMD_DO_SET_MODE` with COMMAND_ACK; and it keeps
-//! PX4's offboard-loss failsafe ([`offboard`]).
+//! `MAV_CMD_SET_MESSAGE_INTERVAL` and `MAV_CMD_DO_SET_MODE` with COMMAND_ACK and TIMESYNC
+//! requests with its time since boot (ns, the time base of its ATTITUDE and HIGHRES_IMU);
+//! and it keeps PX4's offboard-loss failsafe ([`offboard`]).
 //!
 //! It never blocks and never starts a thread, so a plant drives it in lock-step or real
 //! time alike: each step it calls [`AutopilotEmulator::poll`] (read what arrived, get the
@@ -21,7 +22,7 @@ pub mod streams;
 use crate::convert::setpoint::HeadingVelocity;
 use mavlink::dialects::common::{
     COMMAND_ACK_DATA, COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage,
-    MavModeFlag, MavResult, MavState, MavType,
+    MavModeFlag, MavResult, MavState, MavType, TIMESYNC_DATA,
 };
 use mavlink::{MavConnection, MavHeader};
 pub use offboard::{FlightMode, Guidance, HoldCause, Offboard};
@@ -74,7 +75,8 @@ pub enum EmulatorError {
 }
 
 /// What the emulator received, sent and did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct EmulatorStats {
     /// Valid setpoints taken.
     pub setpoints: u64,
@@ -86,6 +88,8 @@ pub struct EmulatorStats {
     pub failsafes: u64,
     /// COMMAND_ACKs sent.
     pub acks: u64,
+    /// TIMESYNC requests answered.
+    pub timesync_answered: u64,
     /// Heartbeats sent.
     pub heartbeats_sent: u64,
     /// ATTITUDE messages sent.
@@ -230,6 +234,14 @@ impl AutopilotEmulator {
                 }
             }
             MavMessage::HEARTBEAT(_) => self.stats.peer_heartbeats += 1,
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
+                let since_boot_ns = now_ns.saturating_sub(self.boot_ns.unwrap_or(now_ns));
+                let reply = MavMessage::TIMESYNC(TIMESYNC_DATA {
+                    tc1: i64::try_from(since_boot_ns).unwrap_or(i64::MAX).max(1),
+                    ts1: t.ts1,
+                });
+                self.stats.timesync_answered += u64::from(self.send(&reply));
+            }
             MavMessage::COMMAND_LONG(c) => {
                 let result = self.command(c, now_ns);
                 let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {

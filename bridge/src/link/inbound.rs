@@ -2,10 +2,12 @@
 //! IMU samples on the bus) and the answers to the bridge's commands.
 
 use super::Bridge;
+use super::messages;
 use super::stats::Ack;
 use mavlink::MavConnection;
 use mavlink::MavHeader;
 use mavlink::dialects::common::{MavCmd, MavMessage};
+use tunnel_timing::now_ns;
 
 /// Most autopilot messages handled in one turn.
 const MAX_RECEIVED_PER_TURN: usize = 256;
@@ -57,7 +59,23 @@ impl Bridge {
                 }
             }
             MavMessage::COMMAND_ACK(a) => self.on_ack(a.command, a.result as u32),
+            MavMessage::TIMESYNC(t) => self.on_timesync(t.tc1, t.ts1),
             _ => {}
+        }
+    }
+
+    /// A request of the autopilot (`tc1` 0) is answered with this clock; a reply to ours
+    /// updates the offset the IMU samples are stamped with.
+    fn on_timesync(&mut self, tc1: i64, ts1: i64) {
+        let now = now_ns();
+        if tc1 == 0 {
+            let reply = messages::timesync_reply(ts1, now);
+            self.stats.timesync_requests_answered += u64::from(self.send(&reply));
+        } else if self.timesync.on_reply(tc1, ts1, now)
+            && let Some(offset) = self.timesync.offset_ns()
+        {
+            self.stats.timesync_replies += 1;
+            self.imu.set_sync_offset(offset);
         }
     }
 

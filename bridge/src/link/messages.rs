@@ -3,7 +3,7 @@
 
 use mavlink::dialects::common::{
     COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState,
-    MavType,
+    MavType, TIMESYNC_DATA,
 };
 
 /// MAVLink message id of ATTITUDE.
@@ -72,6 +72,22 @@ pub fn set_message_interval(target: (u8, u8), id: u32, rate_hz: f64) -> MavMessa
         id as f32,
         interval_us,
     )
+}
+
+/// A TIMESYNC request sent at `now_ns` (companion clock).
+pub fn timesync_request(now_ns: u64) -> MavMessage {
+    MavMessage::TIMESYNC(TIMESYNC_DATA {
+        tc1: 0,
+        ts1: i64::try_from(now_ns).unwrap_or(i64::MAX),
+    })
+}
+
+/// The answer to a TIMESYNC request whose sender stamped `ts1`, read at `now_ns`.
+pub fn timesync_reply(ts1: i64, now_ns: u64) -> MavMessage {
+    MavMessage::TIMESYNC(TIMESYNC_DATA {
+        tc1: i64::try_from(now_ns).unwrap_or(i64::MAX),
+        ts1,
+    })
 }
 
 /// `MAV_CMD_DO_SET_MODE` to the autopilot's setpoint-following mode.

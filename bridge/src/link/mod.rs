@@ -2,9 +2,9 @@
 //! autopilot's MAVLink link.
 //!
 //! Each turn it drains what the autopilot sent (heartbeat, ATTITUDE, HIGHRES_IMU,
-//! COMMAND_ACK), reads the newest board command and lets the [`watchdog`](crate::watchdog)
-//! decide which setpoint to send, sends its own 1 Hz heartbeat and the outstanding
-//! requests, then waits on the board's `command` event for at most [`POLL_SLICE_NS`]. IMU
+//! COMMAND_ACK, TIMESYNC), reads the newest board command and lets the [`watchdog`](crate::watchdog)
+//! decide which setpoint to send, sends its own 1 Hz heartbeat, its TIMESYNC requests and
+//! the outstanding requests, then waits on the board's `command` event for at most [`POLL_SLICE_NS`]. IMU
 //! samples go out on the bus's IMU topic (the bridge is its only publisher). The bridge
 //! never arms; it asks for the setpoint-following mode only when told to, after
 //! setpoints have streamed for `set_mode_after_s`.
@@ -15,9 +15,11 @@ mod outbound;
 mod periodic;
 pub mod requests;
 pub mod stats;
+mod wake;
 
 use crate::config::{BridgeConfig, s_to_ns};
 use crate::convert::imu::ImuAssembler;
+use crate::convert::timesync::TimeSync;
 use crate::heartbeat::{HeartbeatMonitor, LinkHealth};
 use crate::watchdog::SetpointWatchdog;
 use iceoryx2::port::listener::Listener;
@@ -28,7 +30,9 @@ use mavlink::{MavConnection, MavHeader};
 use messages::Autopilot;
 use requests::Requests;
 use stats::BridgeStats;
-use tunnel_ipc::{Bus, BusError, COMMAND, IMU_TOPIC, ImuSample, OutputReader};
+use tunnel_ipc::{
+    Bus, BusError, COMMAND, FC_LINK_TOPIC, FcLinkSample, IMU_TOPIC, ImuSample, OutputReader,
+};
 use tunnel_timing::{HistogramBounds, LatencyHistogram, now_ns, thread_cpu_ns};
 
 /// Longest wait for a board command before the loop turns again (to read the autopilot).
@@ -60,6 +64,14 @@ pub enum BridgeError {
     Histogram(#[from] tunnel_timing::HistogramCreateError),
 }
 
+/// What the bridge last told the executive of the autopilot link.
+#[derive(Debug, Clone, Copy, Default)]
+struct LinkReport {
+    seq: u64,
+    last: Option<LinkHealth>,
+    next_ns: u64,
+}
+
 /// Where and how the bridge runs.
 #[derive(Debug, Clone)]
 pub struct BridgeOptions {
@@ -84,19 +96,25 @@ pub struct Bridge {
     bus: Bus<ipc::Service>,
     board: Option<OutputReader<ipc::Service>>,
     listener: Listener<ipc::Service>,
+    wake: wake::Wake,
     imu_pub: Option<Publisher<ipc::Service, ImuSample, ()>>,
+    link_pub: Publisher<ipc::Service, FcLinkSample, ()>,
+    link_report: LinkReport,
     watchdog: SetpointWatchdog,
     heartbeat: HeartbeatMonitor,
     imu: ImuAssembler,
+    timesync: TimeSync,
     requests: Requests,
     latency: LatencyHistogram,
     wake_latency: LatencyHistogram,
+    scan_latency: LatencyHistogram,
     stats: BridgeStats,
     seen: Option<(u64, u64)>,
     writer_gone: bool,
     start_ns: u64,
     next_board_check_ns: u64,
     next_heartbeat_ns: u64,
+    next_timesync_ns: u64,
     streaming_since_ns: Option<u64>,
     mode_requested: bool,
     intervals_requested: bool,
@@ -108,7 +126,7 @@ impl Bridge {
     /// executive has made it).
     pub fn open(opts: BridgeOptions) -> Result<Self, BridgeError> {
         opts.config.validate()?;
-        let mut conn = connect(&opts.fc_url).map_err(|source| BridgeError::Connect {
+        let (mut conn, link_fd) = connect(&opts.fc_url).map_err(|source| BridgeError::Connect {
             url: opts.fc_url.clone(),
             source,
         })?;
@@ -117,20 +135,29 @@ impl Bridge {
         let bus =
             Bus::<ipc::Service>::open_at("tunnel-bridge", &opts.prefix, opts.root.as_deref())?;
         let listener = bus.listener(COMMAND)?;
+        // SAFETY: the descriptor stays open while the listener lives, and the bridge
+        // holds both.
+        let listener_fd = unsafe { listener.file_descriptor().native_handle() };
+        let wake = wake::Wake::new(listener_fd, link_fd);
         let imu_pub = if opts.config.publish_imu {
             Some(bus.publisher(&IMU_TOPIC)?)
         } else {
             None
         };
+        let link_pub = bus.publisher(&FC_LINK_TOPIC)?;
         let cfg = opts.config;
         let latency = LatencyHistogram::new(HistogramBounds::default())?;
         let wake_latency = latency.clone();
+        let scan_latency = latency.clone();
         let now = now_ns();
         Ok(Self {
             conn,
             board: None,
             listener,
+            wake,
             imu_pub,
+            link_pub,
+            link_report: LinkReport::default(),
             bus,
             watchdog: SetpointWatchdog::new(cfg.watchdog()),
             heartbeat: HeartbeatMonitor::new(s_to_ns(cfg.heartbeat_timeout_s)),
@@ -138,15 +165,18 @@ impl Bridge {
                 cfg.max_attitude_age_ms,
                 u64::from(cfg.max_imu_lag_ms) * 1_000_000,
             ),
+            timesync: TimeSync::new(u64::from(cfg.timesync_max_rtt_ms) * 1_000_000),
             requests: Requests::default(),
             latency,
             wake_latency,
+            scan_latency,
             stats: empty_stats(),
             seen: None,
             writer_gone: false,
             start_ns: now,
             next_board_check_ns: now,
             next_heartbeat_ns: now,
+            next_timesync_ns: now,
             streaming_since_ns: None,
             mode_requested: false,
             intervals_requested: false,
@@ -176,10 +206,11 @@ impl Bridge {
         self.housekeeping(now_ns);
     }
 
-    fn wait(&self) {
-        let slice = core::time::Duration::from_nanos(POLL_SLICE_NS);
-        if self.listener.timed_wait(|_| {}, slice).is_err() {
-            std::thread::sleep(slice);
+    /// Waits for the board's event, the autopilot or the slice, and takes the events.
+    fn wait(&mut self) {
+        if self.wake.wait(POLL_SLICE_NS) {
+            // The events only wake the loop: the turn reads the board itself.
+            let _ = self.listener.try_wait(|_| {});
         }
     }
 
@@ -211,9 +242,15 @@ impl Bridge {
         s.heartbeat_losses = self.heartbeat.losses();
         s.link = self.heartbeat.check(now_ns());
         s.imu_refused = self.imu.refused();
-        s.autopilot_clock_restarts = self.imu.clock_restarts();
+        s.autopilot_clock_restarts = self.imu.clock_restarts() + self.timesync.restarts();
+        s.timesync_rtt_us = self.timesync.rtt_ns().map(|ns| ns as f64 / 1e3);
+        s.timesync_offset_ns = self
+            .timesync
+            .offset_ns()
+            .and_then(|o| i64::try_from(o).ok());
         s.latency_us = self.latency.summary();
         s.wake_latency_us = self.wake_latency.summary();
+        s.scan_to_setpoint_us = self.scan_latency.summary();
         s.cpu_per_setpoint_ns = self.forward_cpu_ns / s.watchdog.forwarded.max(1);
         s
     }
@@ -224,12 +261,18 @@ impl Bridge {
     }
 }
 
+/// A MAVLink connection, and for a `udpout:` endpoint a duplicate of its socket to wait on.
+type Link = (
+    mavlink::Connection<MavMessage>,
+    Option<std::os::fd::OwnedFd>,
+);
+
 /// `mavlink::connect`, except that a `udpout:` endpoint gets a connected socket: it sends
 /// without a route lookup per datagram and hears only the flight controller.
-fn connect(url: &str) -> std::io::Result<mavlink::Connection<MavMessage>> {
+fn connect(url: &str) -> std::io::Result<Link> {
     use mavlink::Connectable as _;
     let Some(addr) = url.strip_prefix("udpout:") else {
-        return mavlink::connect::<MavMessage>(url);
+        return Ok((mavlink::connect::<MavMessage>(url)?, None));
     };
     let peer = std::net::ToSocketAddrs::to_socket_addrs(addr)?
         .next()
@@ -241,7 +284,10 @@ fn connect(url: &str) -> std::io::Result<mavlink::Connection<MavMessage>> {
     };
     let socket = std::net::UdpSocket::bind(local)?;
     socket.connect(peer)?;
-    mavlink::UdpConfig::from_socket(socket, mavlink::UdpMode::Udpout)?.connect::<MavMessage>()
+    let wait_fd = std::os::fd::OwnedFd::from(socket.try_clone()?);
+    let conn = mavlink::UdpConfig::from_socket(socket, mavlink::UdpMode::Udpout)?
+        .connect::<MavMessage>()?;
+    Ok((conn, Some(wait_fd)))
 }
 
 fn empty_stats() -> BridgeStats {
@@ -255,12 +301,17 @@ fn empty_stats() -> BridgeStats {
         imu_samples: 0,
         imu_refused: 0,
         autopilot_clock_restarts: 0,
+        timesync_replies: 0,
+        timesync_requests_answered: 0,
+        timesync_rtt_us: None,
+        timesync_offset_ns: None,
         acks: Vec::new(),
         mode_requests: 0,
         send_errors: 0,
         receive_errors: 0,
         latency_us: Default::default(),
         wake_latency_us: Default::default(),
+        scan_to_setpoint_us: Default::default(),
         cpu_per_setpoint_ns: 0,
         cpu_total_ns: 0,
         wall_ns: 0,

@@ -53,6 +53,10 @@ impl Bridge {
                     .record(now_ns().saturating_sub(send.command_stamp_ns));
                 self.wake_latency
                     .record(turn_ns.saturating_sub(send.command_stamp_ns));
+                if send.scan_stamp_ns > 0 {
+                    self.scan_latency
+                        .record(now_ns().saturating_sub(send.scan_stamp_ns));
+                }
             }
         }
     }

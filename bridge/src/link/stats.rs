@@ -32,8 +32,16 @@ pub struct BridgeStats {
     pub imu_samples: u64,
     /// HIGHRES_IMU messages refused (non-finite numbers).
     pub imu_refused: u64,
-    /// Times the autopilot's clock went back (reboots).
+    /// Times the autopilot's clock went back or jumped (reboots).
     pub autopilot_clock_restarts: u64,
+    /// TIMESYNC replies of the autopilot used for the clock offset.
+    pub timesync_replies: u64,
+    /// TIMESYNC requests of the autopilot answered.
+    pub timesync_requests_answered: u64,
+    /// Round trip of the TIMESYNC estimate in use at the end, µs (`None`: no reply).
+    pub timesync_rtt_us: Option<f64>,
+    /// Companion minus autopilot clock at the end, ns (`None`: no reply).
+    pub timesync_offset_ns: Option<i64>,
     /// COMMAND_ACKs received, in order (at most the first 32).
     pub acks: Vec<Ack>,
     /// Mode requests sent.
@@ -48,6 +56,10 @@ pub struct BridgeStats {
     /// `latency_us` spent before the bridge ran (the writer's publish and notify, the
     /// wake-up), µs.
     pub wake_latency_us: PercentilesUs,
+    /// The newest sweep's last beam of the command's pair (its `scan_stamp_ns`, as the
+    /// LiDAR driver stamped it on this clock) → setpoint datagram sent: sensor to
+    /// flight-controller link, µs. Forwarded commands only.
+    pub scan_to_setpoint_us: PercentilesUs,
     /// CPU time of reading, converting and sending each forwarded command, mean ns.
     pub cpu_per_setpoint_ns: u64,
     /// CPU time of the whole run (waiting included), ns.
