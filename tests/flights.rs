@@ -160,6 +160,57 @@ fn an_imported_tunnel_flies_from_a_start_given_as_x_y_z_yaw() {
         &["fly", "--mesh", m, "--axis", a, "--start", "5,8,0,0"],
         "not inside the tunnel",
     );
+    // Inside the tunnel but closer to its wall than the airframe's radius (0.4 m).
+    assert_refused(
+        &["fly", "--mesh", m, "--axis", a, "--start", "5,1.75,0,0"],
+        "closer than the airframe's radius (0.40 m)",
+    );
+    std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
+}
+
+/// `text` with the three numbers (separated by `sep`) of every line starting with `prefix`
+/// moved by `offset`.
+fn moved(text: &str, prefix: &str, sep: char, offset: [f64; 3]) -> String {
+    let mut out = String::new();
+    for line in text.lines() {
+        match line.strip_prefix(prefix) {
+            Some(rest) => {
+                let v: Vec<f64> = rest.split(sep).map(|w| w.trim().parse().unwrap()).collect();
+                let p: Vec<String> = (0..3).map(|k| (v[k] + offset[k]).to_string()).collect();
+                out.push_str(prefix);
+                out.push_str(&p.join(&sep.to_string()));
+            }
+            None => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_mesh_far_from_its_origin_is_flown_shifted_and_warned_of_once() {
+    let (mesh, axis) = generated_straight("far");
+    let offset = [500_000.0, 4_000_000.0, 300.0];
+    let (far_mesh, far_axis) = (
+        mesh.with_file_name("far.obj"),
+        axis.with_file_name("far.csv"),
+    );
+    let obj = std::fs::read_to_string(&mesh).unwrap();
+    std::fs::write(&far_mesh, moved(&obj, "v ", ' ', offset)).unwrap();
+    let csv = std::fs::read_to_string(&axis).unwrap();
+    std::fs::write(&far_axis, moved(&csv, "", ',', offset)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(["fly", "--mesh"])
+        .arg(&far_mesh)
+        .arg("--axis")
+        .arg(&far_axis)
+        .args(["--start", "500005,4000000,300,0", "--distance", "10"])
+        .args(["--estimator", "geometric"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(err.matches("km from its origin").count(), 1, "{err}");
     std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
 }
 
@@ -301,4 +352,29 @@ fn an_imported_axis_must_lead_from_the_start_and_a_circuit_flies_laps() {
     assert_eq!(r["laps"], 1, "{r:#}");
     assert_eq!(r["collisions"], 0, "{r:#}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn without_an_axis_progress_is_the_net_distance_along_the_start_heading() {
+    let (mesh, _axis) = generated_straight("no-axis");
+    let r = fly(
+        "no-axis",
+        &[
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--start",
+            "5,0.3,0,0.2",
+            "--distance",
+            "20",
+            "--estimator",
+            "geometric",
+        ],
+    );
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["ended_by"], "end condition", "{r:#}");
+    let d = r["distance_m"].as_f64().unwrap();
+    // Along the start heading (0.2 rad off the tunnel): 20 m of it is about 19.6 m of
+    // tunnel, never the path flown, which the centring manoeuvre makes longer.
+    assert!((20.0..20.5).contains(&d), "{r:#}");
+    std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
 }

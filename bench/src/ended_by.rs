@@ -30,6 +30,10 @@ pub enum EndedBy {
     EndCondition,
     /// The executive's process exited mid-flight (its exit status).
     ExecutiveLost(String),
+    /// Flown without an axis, the vehicle turned round: it came
+    /// [`REVERSAL_M`](crate::net_progress::REVERSAL_M) back from the furthest point it
+    /// reached along its start heading.
+    TurnedBack,
 }
 
 const TIME_LIMIT: &str = "time limit";
@@ -38,6 +42,7 @@ const NO_EXECUTIVE: &str = "no executive answered";
 const CRASH: &str = "crash";
 const END_CONDITION: &str = "end condition";
 const EXECUTIVE_LOST: &str = "executive lost (";
+const TURNED_BACK: &str = "turned back";
 
 impl fmt::Display for EndedBy {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -48,6 +53,7 @@ impl fmt::Display for EndedBy {
             EndedBy::Crash => f.write_str(CRASH),
             EndedBy::EndCondition => f.write_str(END_CONDITION),
             EndedBy::ExecutiveLost(status) => write!(f, "{EXECUTIVE_LOST}{status})"),
+            EndedBy::TurnedBack => f.write_str(TURNED_BACK),
         }
     }
 }
@@ -67,6 +73,7 @@ impl FromStr for EndedBy {
             NO_EXECUTIVE => EndedBy::NoExecutiveAnswered,
             CRASH => EndedBy::Crash,
             END_CONDITION => EndedBy::EndCondition,
+            TURNED_BACK => EndedBy::TurnedBack,
             _ => match s
                 .strip_prefix(EXECUTIVE_LOST)
                 .and_then(|r| r.strip_suffix(')'))

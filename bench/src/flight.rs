@@ -40,6 +40,9 @@ pub struct Flight {
     pub speed_law: (f64, f64),
     /// The LiDARs (top, bottom).
     pub lidars: (LidarModel, LidarModel),
+    /// How far an imported mesh far from its origin was shifted to be flown (the
+    /// report's positions are in the shifted frame), m; the plant warns of it.
+    pub origin_shift_m: Option<nalgebra::Vector3<f64>>,
 }
 
 /// When a flight is over.
@@ -49,7 +52,8 @@ pub enum End {
     Distance(f64),
     /// After this many laps of a closed circuit.
     Laps(u32),
-    /// After this distance flown (no axis), m.
+    /// After this net distance along the start heading (no axis), m
+    /// ([`crate::net_progress`]).
     Flown(f64),
 }
 
@@ -82,6 +86,7 @@ impl Flight {
                     end,
                     speed_law: (sc.speed.vmax_mps, sc.speed.vmin_mps),
                     lidars: (LidarModel::default_top(), LidarModel::default_bottom()),
+                    origin_shift_m: None,
                 })
             }
             Course::Mesh {
@@ -100,20 +105,12 @@ impl Flight {
                 };
                 let given = *start;
                 let mut start = given;
-                if let Some(o) = super::local_frame::local_origin(&m) {
+                let origin_shift_m = super::local_frame::local_origin(&m);
+                if let Some(o) = origin_shift_m {
                     axis = super::local_frame::shift(&mut m, axis, &o)?;
                     for k in 0..3 {
                         start[k] -= o[k];
                     }
-                    tracing::warn!(
-                        "{} lies {:.0} km from its origin: flown in a frame shifted by {},{},{} \
-                         m (positions in the report are in that frame)",
-                        mesh.display(),
-                        o.norm() * 1e-3,
-                        o.x,
-                        o.y,
-                        o.z
-                    );
                 }
                 let closed = axis.as_ref().is_some_and(|a| a.is_closed());
                 if laps.is_some() && !closed {
@@ -153,6 +150,7 @@ impl Flight {
                     },
                     speed_law: (3.0, 1.0),
                     lidars: (LidarModel::default_top(), LidarModel::default_bottom()),
+                    origin_shift_m,
                 })
             }
         }

@@ -27,6 +27,7 @@ pub mod flight;
 pub mod flight_error;
 pub mod local_frame;
 pub mod nan;
+pub mod net_progress;
 pub mod plant_error;
 pub mod plant_loop;
 pub mod plant_ports;

@@ -39,11 +39,16 @@ pub enum PlantError {
     /// The vehicle could not be built.
     #[error(transparent)]
     Vehicle(#[from] VehicleError),
-    /// The start pose touches a wall.
-    #[error("the start pose is inside a wall (clearance {clearance_m:.2} m)")]
+    /// The airframe at the start pose touches a wall.
+    #[error(
+        "the start pose is {clearance_m:.2} m from a wall, closer than the airframe's radius \
+         ({radius_m:.2} m): start further from the wall"
+    )]
     StartInWall {
         /// Distance from the airframe's centre to the wall, m.
         clearance_m: f64,
+        /// The airframe's radius, m.
+        radius_m: f64,
     },
     /// The latency histogram could not be created.
     #[error(transparent)]

@@ -22,13 +22,14 @@ use crate::autopilot::AutopilotLink;
 use crate::ended_by::EndedBy;
 use crate::fault_inject::{FaultPlan, Injector};
 use crate::flight::{End, Flight};
+use crate::net_progress::NetProgress;
 use crate::plant_error::{IpcContext, PlantError};
 use crate::plant_ports::PlantPorts;
 use crate::pose_history::PoseHistory;
 use crate::record::{FlightRecord, LatestEstimate, TruthRing};
 use crate::row::Row;
 use crate::sweep_clock::SweepClock;
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::net::SocketAddr;
@@ -160,8 +161,8 @@ pub struct PlantLoop<'a> {
     latest: LatestEstimate,
     mode: Option<Mode>,
     seq: u64,
-    flown_m: f64,
-    last_pos: Vector3<f64>,
+    /// Progress without an axis.
+    net: NetProgress,
     latency: LatencyHistogram,
     rec: FlightRecord,
     injector: Option<Injector>,
@@ -232,8 +233,7 @@ impl<'a> PlantLoop<'a> {
             latest: LatestEstimate::default(),
             mode: None,
             seq: 0,
-            flown_m: 0.0,
-            last_pos: start_pos,
+            net: NetProgress::new(&flight.start),
             latency: LatencyHistogram::new(HistogramBounds::default())?,
             rec: FlightRecord::new(rows)?,
             injector: opt.fault.clone().map(Injector::new),
@@ -244,6 +244,7 @@ impl<'a> PlantLoop<'a> {
         if let Some(c) = this.plant.check(flight.world.trimesh()) {
             return Err(PlantError::StartInWall {
                 clearance_m: c.contact.distance_m,
+                radius_m: c.contact.distance_m + c.contact.penetration_m,
             });
         }
         Ok(this)
@@ -637,12 +638,10 @@ impl<'a> PlantLoop<'a> {
         let st = self.plant.state();
         let pos = st.pose.translation.vector;
         let t_s = self.plant.time_ns() as f64 * 1e-9;
-        self.flown_m += (pos - self.last_pos).norm();
-        self.last_pos = pos;
         let q = axis.map(|a| a.nearest(&Point3::from(pos)));
         let progressed_m = match (axis, q) {
             (Some(a), Some(q)) => self.progress.update(q.s_m, a),
-            _ => self.flown_m,
+            _ => self.net.update(&pos),
         };
         self.rec.rows.push(Row {
             t_s,
@@ -680,6 +679,9 @@ impl<'a> PlantLoop<'a> {
         }
         if let (End::Laps(_), Some(a)) = (self.flight.end, self.flight.world.axis()) {
             self.rec.laps = (progressed_m / a.length_m()).floor().max(0.0) as u32;
+        }
+        if self.net.reversed() {
+            return Some(EndedBy::TurnedBack);
         }
         if progressed_m >= self.target_m {
             self.rec.completed = true;

@@ -182,8 +182,11 @@ fn bad_files_are_clear_errors() {
 
     let bad_index = dir.file("bad_index.obj");
     std::fs::write(&bad_index, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
-    let err = read_obj(&bad_index).unwrap_err();
-    assert!(err.to_string().contains("bad_index.obj"), "{err}");
+    let err = read_obj(&bad_index).unwrap_err().to_string();
+    assert!(
+        err.contains("bad_index.obj, line 4: face 1 refers to vertex 9"),
+        "{err}"
+    );
 
     let empty = dir.file("empty.obj");
     std::fs::write(&empty, "# nothing\nv 0 0 0\nv 1 0 0\n").unwrap();
@@ -191,22 +194,27 @@ fn bad_files_are_clear_errors() {
     assert!(matches!(err, MeshImportError::NoTriangles { .. }), "{err}");
     assert!(err.to_string().contains("empty.obj"));
 
+    // The file's own vertex number and line, even after another object's vertices.
     let nan = dir.file("nan.obj");
-    std::fs::write(&nan, "v 0 0 0\nv NaN 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let err = read_obj(&nan).unwrap_err();
+    std::fs::write(
+        &nan,
+        "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 0\nv NaN 0 0\nv 0 1 0\nf 4 5 6\n",
+    )
+    .unwrap();
+    let err = read_obj(&nan).unwrap_err().to_string();
     assert!(
-        matches!(
-            err,
-            MeshImportError::NonFiniteVertex { index: 1, .. } | MeshImportError::Malformed { .. }
-        ),
+        err.contains("nan.obj, line 8: vertex 5 is not finite"),
         "{err}"
     );
-    assert!(err.to_string().contains("nan.obj"));
     // Finite in f64, infinite in the f32 the ray caster holds.
     std::fs::write(&nan, "v 0 0 0\nv 1 1e39 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     assert!(matches!(
         read_obj(&nan),
-        Err(MeshImportError::NonFiniteVertex { index: 1, .. })
+        Err(MeshImportError::ObjNonFiniteVertex {
+            vertex: 2,
+            line: 2,
+            ..
+        })
     ));
 
     let garbage = dir.file("garbage.stl");

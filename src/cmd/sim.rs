@@ -247,6 +247,18 @@ pub fn run(args: &SimArgs) -> Result<()> {
         bail!("--fault-at-s must be a time in seconds, at least 0");
     }
     let mut flight = Flight::new(&args.course.course()?, args.course.laps)?;
+    if let Some(o) = flight.origin_shift_m {
+        // Warned by the plant only: `tunnel fly` builds the flight too.
+        tracing::warn!(
+            "{} lies {:.0} km from its origin: flown in a frame shifted by {},{},{} m \
+             (positions in the report are in that frame)",
+            flight.name,
+            o.norm() * 1e-3,
+            o.x,
+            o.y,
+            o.z
+        );
+    }
     flight.lidars = args.lidar.models()?;
     let lap_len = flight
         .world

@@ -10,6 +10,28 @@ use crate::row::Row;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// Pixels of the top view left and right of its plot area: two 15 px margins and the
+/// 60 px y label area.
+const TOP_VIEW_SIDES_PX: u32 = 2 * 15 + 60;
+/// Pixels of the top view above and below its plot area: two 15 px margins, the 40 px x
+/// label area and the caption (20 px font, about 25 px).
+const TOP_VIEW_ABOVE_BELOW_PX: u32 = 2 * 15 + 40 + 25;
+
+/// Widens the narrower of the x and y ranges about its centre so that a metre spans as
+/// many pixels across as up on a plot area of `w_px` × `h_px`.
+fn equal_scales(x: (f64, f64), y: (f64, f64), w_px: f64, h_px: f64) -> ((f64, f64), (f64, f64)) {
+    let (dx, dy) = (x.1 - x.0, y.1 - y.0);
+    let widen = |r: (f64, f64), span: f64| {
+        let c = 0.5 * (r.0 + r.1);
+        (c - 0.5 * span, c + 0.5 * span)
+    };
+    if dx / w_px > dy / h_px {
+        (x, widen(y, dx / w_px * h_px))
+    } else {
+        (widen(x, dy / h_px * w_px), y)
+    }
+}
+
 /// Writes the flight plot as SVG.
 pub fn write_flight_svg(
     file: &Path,
@@ -43,7 +65,16 @@ pub fn write_flight_svg(
     let pad = 0.05 * (x1 - x0).max(y1 - y0).max(1.0);
     let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
     let width = 1200u32;
-    let top_h = ((y1 - y0) / (x1 - x0) * f64::from(width - 120)).clamp(250.0, 1400.0) as u32 + 90;
+    let plot_w = f64::from(width - TOP_VIEW_SIDES_PX);
+    let plot_h = ((y1 - y0) / (x1 - x0) * plot_w).clamp(250.0, 1400.0);
+    let top_h = plot_h as u32 + TOP_VIEW_ABOVE_BELOW_PX;
+    // A height clamped to its bounds gets one of the ranges widened instead.
+    let ((x0, x1), (y0, y1)) = equal_scales(
+        (x0, x1),
+        (y0, y1),
+        plot_w,
+        f64::from(top_h - TOP_VIEW_ABOVE_BELOW_PX),
+    );
     let bottom_h = 300u32;
     let root = SVGBackend::new(file, (width, top_h + bottom_h)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -148,4 +179,30 @@ pub fn write_flight_svg(
         source,
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_metre_spans_as_many_pixels_across_as_up() {
+        // A long straight tunnel on a short plot, and a tall one on a wide plot.
+        for (x, y, w, h) in [
+            ((0.0, 1200.0), (-3.0, 3.0), 1110.0, 250.0),
+            ((0.0, 10.0), (-100.0, 100.0), 1110.0, 1400.0),
+        ] {
+            let ((x0, x1), (y0, y1)) = equal_scales(x, y, w, h);
+            let (sx, sy) = (w / (x1 - x0), h / (y1 - y0));
+            assert!((sx / sy - 1.0).abs() < 1e-12, "{sx} px/m across, {sy} up");
+            assert!(
+                x0 <= x.0 && x1 >= x.1 && y0 <= y.0 && y1 >= y.1,
+                "nothing cut off"
+            );
+            assert!(
+                (0.5 * (y0 + y1) - 0.5 * (y.0 + y.1)).abs() < 1e-9,
+                "centred"
+            );
+        }
+    }
 }

@@ -4,6 +4,7 @@
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+use super::obj_check::ObjDefect;
 use super::{Mesh, MeshError};
 
 /// Why a mesh file could not be imported.
@@ -51,6 +52,30 @@ pub enum MeshImportError {
         /// The missing vertex index.
         vertex: u32,
     },
+    /// An OBJ vertex has a coordinate that is not finite (as the ray caster's `f32`).
+    #[error("mesh file {path}, line {line}: vertex {vertex} is not finite")]
+    ObjNonFiniteVertex {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        line: usize,
+        /// The vertex's number in the file (1-based, as OBJ counts).
+        vertex: usize,
+    },
+    /// An OBJ face refers to a vertex not defined before it.
+    #[error(
+        "mesh file {path}, line {line}: face {face} refers to vertex {reference}, which is not defined before it"
+    )]
+    ObjMissingVertex {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        line: usize,
+        /// The face's number in the file (1-based).
+        face: usize,
+        /// The reference as written.
+        reference: i64,
+    },
     /// The file extension is neither `.obj` nor `.stl`.
     #[error("mesh file {path}: unknown extension (expected .obj or .stl)")]
     UnknownFormat {
@@ -81,6 +106,7 @@ pub fn read_obj(path: &Path) -> Result<Mesh, MeshImportError> {
         path: path.to_path_buf(),
         source,
     })?;
+    check_text(&bytes, path)?;
     let options = tobj::LoadOptions {
         single_index: false,
         triangulate: true,
@@ -110,6 +136,27 @@ pub fn read_obj(path: &Path) -> Result<Mesh, MeshImportError> {
         );
     }
     checked(mesh, path)
+}
+
+/// Refuses an OBJ text with a defect, naming the file's line, vertex or face.
+fn check_text(bytes: &[u8], path: &Path) -> Result<(), MeshImportError> {
+    let path = path.to_path_buf();
+    match super::obj_check::check_obj_text(&String::from_utf8_lossy(bytes)) {
+        None => Ok(()),
+        Some(ObjDefect::NonFiniteVertex { line, vertex }) => {
+            Err(MeshImportError::ObjNonFiniteVertex { path, line, vertex })
+        }
+        Some(ObjDefect::MissingVertex {
+            line,
+            face,
+            reference,
+        }) => Err(MeshImportError::ObjMissingVertex {
+            path,
+            line,
+            face,
+            reference,
+        }),
+    }
 }
 
 /// Imports an STL file (ASCII or binary); vertices shared by position are merged.

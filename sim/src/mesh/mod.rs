@@ -16,6 +16,7 @@
 mod axis_csv;
 mod import;
 mod obj;
+pub mod obj_check;
 
 pub use axis_csv::{
     AxisExportError, AxisImportError, export_axis_csv, read_axis_csv, read_axis_csv_detect,

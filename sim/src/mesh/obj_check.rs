@@ -1,0 +1,147 @@
+//! A check of an OBJ file's own text before it is parsed, so that an error names the
+//! file's vertex, face and line (the parser renumbers vertices per object).
+//!
+//! Each `v` line must hold finite coordinates that an `f32` can hold (the ray caster's
+//! precision); each `f` line's vertex references (`i`, `i/t`, `i//n`, `i/t/n`; 1-based,
+//! negative ones counting back from the last vertex) must name a vertex defined before
+//! it. Lines the check cannot read are left to the parser, which reports them.
+//!
+//! ```
+//! use tunnel_sim::mesh::obj_check::{check_obj_text, ObjDefect};
+//! assert_eq!(check_obj_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), None);
+//! assert_eq!(
+//!     check_obj_text("v 0 0 0\nv 1 nan 0\n"),
+//!     Some(ObjDefect::NonFiniteVertex { line: 2, vertex: 2 })
+//! );
+//! assert_eq!(
+//!     check_obj_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 3\nf 1 -1 7\n"),
+//!     Some(ObjDefect::MissingVertex { line: 6, face: 2, reference: 7 })
+//! );
+//! ```
+
+/// The first defect of an OBJ text, in the file's own numbering (all 1-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjDefect {
+    /// Vertex `vertex` (its `v` line `line`) has a coordinate that is not a finite `f32`.
+    NonFiniteVertex {
+        /// Line of the file.
+        line: usize,
+        /// The vertex's number in the file.
+        vertex: usize,
+    },
+    /// Face `face` (its `f` line `line`) refers to vertex `reference`, which is not defined
+    /// before it.
+    MissingVertex {
+        /// Line of the file.
+        line: usize,
+        /// The face's number in the file.
+        face: usize,
+        /// The reference as written.
+        reference: i64,
+    },
+}
+
+/// The first defect of `text`, or `None`.
+pub fn check_obj_text(text: &str) -> Option<ObjDefect> {
+    let (mut vertices, mut faces) = (0usize, 0usize);
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                vertices += 1;
+                if !finite_f32(words.take(3)) {
+                    return Some(ObjDefect::NonFiniteVertex {
+                        line: i + 1,
+                        vertex: vertices,
+                    });
+                }
+            }
+            Some("f") => {
+                faces += 1;
+                if let Some(reference) = words.find_map(|w| missing(w, vertices)) {
+                    return Some(ObjDefect::MissingVertex {
+                        line: i + 1,
+                        face: faces,
+                        reference,
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// False when a coordinate parses but is not finite as an `f32`; unreadable words are
+/// the parser's to report.
+fn finite_f32<'a>(words: impl Iterator<Item = &'a str>) -> bool {
+    words
+        .filter_map(|w| w.parse::<f64>().ok())
+        .all(|x| x.is_finite() && (x as f32).is_finite())
+}
+
+/// The reference of a face word (`i`, `i/t`, `i//n`, `i/t/n`) when it names no vertex
+/// among the `defined` ones.
+fn missing(word: &str, defined: usize) -> Option<i64> {
+    let r: i64 = word.split('/').next()?.parse().ok()?;
+    let defined = i64::try_from(defined).unwrap_or(i64::MAX);
+    let resolved = if r < 0 { defined + 1 + r } else { r };
+    (!(1..=defined).contains(&resolved)).then_some(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_files_own_vertex_number_is_named_across_objects() {
+        // Two objects: the parser numbers the second object's vertices from 1 again.
+        let text = "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 1\nv inf 0 1\n";
+        assert_eq!(
+            check_obj_text(text),
+            Some(ObjDefect::NonFiniteVertex { line: 8, vertex: 5 })
+        );
+    }
+
+    #[test]
+    fn coordinates_beyond_f32_are_not_finite() {
+        assert_eq!(
+            check_obj_text("v 0 0 1e39\n"),
+            Some(ObjDefect::NonFiniteVertex { line: 1, vertex: 1 })
+        );
+    }
+
+    #[test]
+    fn references_with_texture_and_normal_and_relative_ones_are_resolved() {
+        let ok = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1 2//2 -1\n";
+        assert_eq!(check_obj_text(ok), None);
+        for (face, reference) in [("f 1 2 0", 0), ("f 1 2 -4", -4), ("f 1/5 2 3", 1)] {
+            let text = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\n{face}\n");
+            let got = check_obj_text(&text);
+            if reference == 1 {
+                assert_eq!(got, None, "a texture index is not a vertex");
+            } else {
+                assert_eq!(
+                    got,
+                    Some(ObjDefect::MissingVertex {
+                        line: 4,
+                        face: 1,
+                        reference
+                    })
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_face_before_its_vertex_is_missing_it() {
+        assert_eq!(
+            check_obj_text("v 0 0 0\nf 1 2 3\nv 1 0 0\nv 0 1 0\n"),
+            Some(ObjDefect::MissingVertex {
+                line: 2,
+                face: 1,
+                reference: 2
+            })
+        );
+    }
+}
