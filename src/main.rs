@@ -24,6 +24,8 @@ enum Command {
     Fly(cmd::fly::FlyArgs),
     /// Run the executive alone (deployment, hardware in the loop).
     Exec(cmd::exec::ExecArgs),
+    /// Re-run a recorded flight's frames on its inputs and compare every output, bit for bit.
+    Replay(cmd::replay::ReplayArgs),
     /// Run the simulator plant alone.
     Sim(cmd::sim::SimArgs),
     /// Drive one Hokuyo SCIP 2.0 LiDAR and publish its sweeps.
@@ -66,6 +68,7 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Fly(a) => cmd::fly::run(&a),
         Command::Exec(a) => cmd::exec::run(&a),
+        Command::Replay(a) => cmd::replay::run(&a),
         Command::Sim(a) => cmd::sim::run(&a),
         Command::Lidar(a) => cmd::lidar::run(&a),
         Command::Faults(a) => cmd::faults::run(&a),

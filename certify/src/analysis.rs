@@ -15,8 +15,8 @@ use super::error::{CertifyError, Result};
 use super::exec_child::ExecOutput;
 use super::load::LoadReport;
 use super::report::{
-    CertifyReport, Check, Files, FramePhase, IpcCounts, JitterRatios, PlantReport, RtSection,
-    Skipped, Verdict,
+    CertifyReport, Check, Files, FramePhase, IpcCounts, JitterRatios, PlantReport, RecordingCost,
+    RtSection, Skipped, Verdict,
 };
 use tunnel_executive::FrameRecord;
 use tunnel_timing::{
@@ -375,6 +375,7 @@ pub fn analyse(
         rt: RtSection::from_rt(&exec.rt),
         cyclictest: ctx.cyclictest,
         cyclictest_note: ctx.cyclictest_note,
+        recording: recording_cost(recs, exec.summary.record_dropped_frames)?,
         platform_noise: ctx.platform_noise,
         platform_noise_note: ctx.platform_noise_note,
         jitter_vs_cyclictest,
@@ -397,6 +398,29 @@ pub fn analyse(
         pass: verdict == Verdict::Pass,
         files: Files::default(),
     })
+}
+
+/// The frame times of the recorded frames against the others' (`None`
+/// when no frame was recorded: a run without `--record`).
+fn recording_cost(recs: &[FrameRecord], dropped_frames: u64) -> Result<Option<RecordingCost>> {
+    if !recs.iter().any(|f| f.tapped) {
+        return Ok(None);
+    }
+    let mut with = LatencyHistogram::new(HistogramBounds::default())?;
+    let mut without = LatencyHistogram::new(HistogramBounds::default())?;
+    for f in recs {
+        let h = if f.tapped { &mut with } else { &mut without };
+        h.record(f.frame_time_ns);
+    }
+    let (a, b) = (with.summary(), without.summary());
+    Ok(Some(RecordingCost {
+        block_frames: super::exec_child::RECORD_BLOCK_FRAMES,
+        p999_ratio: a.p999 / b.p999,
+        p50_ratio: a.p50 / b.p50,
+        recorded_frame_time_us: a,
+        unrecorded_frame_time_us: b,
+        dropped_frames,
+    }))
 }
 
 #[cfg(test)]

@@ -13,6 +13,9 @@ use tunnel_timing::{HistogramCreateError, HlogWriteError, RtError};
 /// Why a certification run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum CertifyError {
+    /// The flight recorder of `--record` failed.
+    #[error("recording: {0}")]
+    Record(#[from] tunnel_recorder::RecordError),
     /// `--duration 0` was asked for.
     #[error("--duration must be at least 1 s")]
     ZeroDuration,

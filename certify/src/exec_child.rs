@@ -89,8 +89,21 @@ pub fn drop_rt_capabilities() -> Result<()> {
     Ok(())
 }
 
-/// Runs the executive's side of a certification run and writes `out`.
-pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: bool) -> Result<()> {
+/// Frames of each block with and without the flight recorder (`--record`):
+/// 1 s at 60 Hz, so slow drifts of the platform fall on both alike.
+pub const RECORD_BLOCK_FRAMES: u64 = 60;
+
+/// Runs the executive's side of a certification run and writes `out`; with
+/// `record`, the flight recorder records every other block of
+/// [`RECORD_BLOCK_FRAMES`] frames there (its thread started before the
+/// real-time setup, as `tunnel exec --record` does).
+pub fn run_exec_child(
+    config: &Path,
+    frames: u64,
+    out: &Path,
+    drop_privileges: bool,
+    record: Option<&Path>,
+) -> Result<()> {
     signals::install_termination_handler();
     let cfg = Config::from_file(config)?;
     let bus = Bus::<ipc::Service>::open("tunnel-certify-exec", &cfg.ipc.prefix)?;
@@ -104,6 +117,15 @@ pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: b
     let budgets = exec.frame().budgets();
     let task_names: Vec<String> = budgets.iter().map(|(_, t)| t.name.to_string()).collect();
     let task_budgets_us: Vec<u32> = budgets.iter().map(|(_, t)| t.budget_us).collect();
+    let recorder = match record {
+        Some(path) => {
+            let info = tunnel_recorder::RunInfo::of(&cfg, env!("CARGO_PKG_VERSION"))?;
+            let reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
+            exec.alternate_tap(RECORD_BLOCK_FRAMES);
+            Some(tunnel_recorder::Recorder::start(reader, path, &info)?)
+        }
+        None => None,
+    };
     if drop_privileges {
         drop_rt_capabilities()?;
     }
@@ -112,6 +134,9 @@ pub fn run_exec_child(config: &Path, frames: u64, out: &Path, drop_privileges: b
         tracing::warn!("real-time setup: {w}");
     }
     let summary = exec.run(Some(frames))?;
+    if let Some(r) = recorder {
+        r.finish()?;
+    }
     let output = ExecOutput {
         summary,
         rt,

@@ -34,6 +34,7 @@ pub fn render(r: &CertifyReport) -> String {
         distributions,
         tasks,
         os_floor,
+        recording,
         platform_noise,
         evidence_files,
     ] {
@@ -270,6 +271,27 @@ fn platform_noise(o: &mut String, r: &CertifyReport) {
             );
         }
     }
+}
+
+/// The flight recorder's cost, when `--record` was given.
+fn recording(o: &mut String, r: &CertifyReport) {
+    let Some(c) = &r.recording else { return };
+    let _ = writeln!(
+        o,
+        "\n## Flight recorder (`--record`)\n\nFrames in alternate blocks of {} with and without the recorder, in this run; {} frames dropped by a full queue.\n",
+        c.block_frames, c.dropped_frames
+    );
+    let _ = writeln!(
+        o,
+        "| frame time | frames | mean µs | p50 µs | p99 µs | p99.9 µs | p99.99 µs | max µs |\n|---|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    row(o, "recorded", &c.recorded_frame_time_us);
+    row(o, "not recorded", &c.unrecorded_frame_time_us);
+    let _ = writeln!(
+        o,
+        "\np99.9 recorded / not recorded: {:.3}; p50: {:.3}.",
+        c.p999_ratio, c.p50_ratio
+    );
 }
 
 /// The plot and interval logs written.

@@ -188,6 +188,24 @@ pub struct Skipped {
     pub by_request: bool,
 }
 
+/// What the flight recorder costs the frame, measured in one run: frames
+/// in alternate blocks with and without the tap and its recorder thread.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingCost {
+    /// Frames per block.
+    pub block_frames: u64,
+    /// Whole frame time of the frames that were recorded, µs.
+    pub recorded_frame_time_us: PercentilesUs,
+    /// Whole frame time of the frames that were not, µs.
+    pub unrecorded_frame_time_us: PercentilesUs,
+    /// p99.9 recorded / p99.9 not recorded.
+    pub p999_ratio: f64,
+    /// p50 recorded / p50 not recorded.
+    pub p50_ratio: f64,
+    /// Frames the recorder's full queue dropped.
+    pub dropped_frames: u64,
+}
+
 /// The whole certification report.
 #[derive(Debug, Clone, Serialize)]
 pub struct CertifyReport {
@@ -236,6 +254,9 @@ pub struct CertifyReport {
     pub cyclictest: Option<CyclictestReport>,
     /// Why cyclictest is null, when it is.
     pub cyclictest_note: Option<String>,
+    /// The flight recorder's cost (`--record`): every other block of
+    /// frames recorded, those frames' time against the others'.
+    pub recording: Option<RecordingCost>,
     /// Platform noise (`tunnel noise`) on the executive's CPU and priority,
     /// under the same load, right after cyclictest: evidence, not a check.
     pub platform_noise: Option<tunnel_timing::noise::NoiseFigures>,

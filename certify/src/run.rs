@@ -52,6 +52,9 @@ pub struct CertifyOptions {
     pub plot: Option<PathBuf>,
     /// The `tunnel` executable to start the children from.
     pub exe: PathBuf,
+    /// `--record`: the executive records every other block of frames here,
+    /// and the report compares the frames with and without the recorder.
+    pub record: Option<PathBuf>,
 }
 
 /// The plant runs this many SCHED_FIFO priority levels below the executive.
@@ -237,6 +240,9 @@ fn spawn_executive(
         .stdout(Stdio::null());
     if opt.drop_privileges {
         exec_cmd.arg("--drop-privileges");
+    }
+    if let Some(path) = &opt.record {
+        exec_cmd.arg("--record").arg(path);
     }
     Ok(Reaped::new(exec_cmd.spawn().map_err(|source| {
         CertifyError::Start {

@@ -146,7 +146,10 @@ impl Frame {
         self.last_control_ns = Some(input.now_ns);
 
         let frame_overrun = now_ns().saturating_sub(frame_start_ns) > self.frame_budget_ns;
-        let observation = self.observe(input, scan_fresh, task_overrun || frame_overrun);
+        let overrun = input
+            .replayed_overrun
+            .unwrap_or(task_overrun || frame_overrun);
+        let observation = self.observe(input, scan_fresh, overrun);
         let watched = self.watchdog.update(&observation);
         let decision = self.publish(watched);
         let sent = self.allowed(decision.mode);
@@ -159,6 +162,7 @@ impl Frame {
         let frame_time_us = now_ns().saturating_sub(frame_start_ns) as f32 * 1e-3;
         self.write_command(input.now_ns, decision, sent, command);
         self.write_telemetry(input, decision, sent, frame_time_us, telemetry);
+        telemetry.overrun = u8::from(overrun);
         decision
     }
 

@@ -48,6 +48,10 @@ pub struct FrameInput<'a> {
     /// last frame's (a restarted driver or plant, whose clock began again):
     /// the attitude filter starts over instead of refusing its stamps.
     pub imu_restarted: bool,
+    /// Replay only: the overrun the watchdog saw in this frame when it was
+    /// recorded, in place of this run's own timing (`None`: measured). Task
+    /// and frame times are the one input of a decision that is wall time.
+    pub replayed_overrun: Option<bool>,
 }
 
 impl<'a> FrameInput<'a> {
@@ -83,6 +87,7 @@ impl<'a> FrameInput<'a> {
             scan_received_ns: received_ns,
             truth_psi_rad: None,
             imu_restarted: false,
+            replayed_overrun: None,
         }
     }
 }

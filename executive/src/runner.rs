@@ -28,9 +28,11 @@
 
 use crate::config::{Config, Estimator, ReleaseMode};
 use crate::frame::{Frame, FrameError, FrameInput};
+use crate::frame_clock::FrameClock;
 use crate::health::Decision;
-use crate::pairing::{PairJudge, Pairing, SweepView};
+use crate::pairing::Pairing;
 use crate::signals::termination_requested;
+use crate::tap::{StepKind, StepTap, Tap, TapReader, TapRecord};
 use core::time::Duration;
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::listener::Listener;
@@ -142,6 +144,10 @@ pub struct RunSummary {
     /// too old or too far from the other: [`crate::pairing`]); each hovered.
     #[serde(default)]
     pub lidar_missing_frames: u64,
+    /// Frames (and holds) the flight recorder did not get because its queue
+    /// was full ([`crate::tap`]); 0 without a recorder.
+    #[serde(default)]
+    pub record_dropped_frames: u64,
     /// The longest run of consecutive frames with an overrun (any task over
     /// its CPU budget, or the frame over its wall budget): the watchdog
     /// hovers when it reaches `health.overrun_frames`.
@@ -195,6 +201,9 @@ pub struct FrameRecord {
     pub overrun: bool,
     /// Mode commanded (`Mode` code).
     pub mode: u8,
+    /// The frame handed its copies to the flight recorder's tap.
+    #[serde(default)]
+    pub tapped: bool,
 }
 
 /// The frame clock of a time-triggered run ([`Executive::time_trigger`]).
@@ -239,8 +248,7 @@ pub struct Executive<S: Service> {
     frame: Box<Frame>,
     ports: Ports<S>,
     stats: Stats,
-    clock_ns: u64,
-    pairing: PairJudge,
+    clock: FrameClock,
     /// The newest sweep of each LiDAR, held in place until a newer one comes.
     sweeps: [Option<Sample<S, LidarSample, ()>>; 2],
     /// Release lateness that makes a frame hover, ns (`None`: not judged).
@@ -252,6 +260,8 @@ pub struct Executive<S: Service> {
     scan_writers: [Option<UniquePublisherId>; 2],
     imu_writer: Option<UniquePublisherId>,
     imu_batch: Box<[ImuSample; IMU_BATCH]>,
+    tap: Option<Tap>,
+    tap_block: Option<u64>,
     stopped: bool,
 }
 
@@ -292,17 +302,12 @@ impl<S: Service> Executive<S> {
             scan_writer_changes: 0,
             lidar_missing_frames: 0,
         };
-        let pairing = PairJudge::new(
-            config.lidar.max_pair_skew_ns(),
-            config.health.max_scan_age_ns(),
-        );
         Ok(Self {
+            clock: FrameClock::new(&config),
             config,
             frame,
             ports,
             stats,
-            clock_ns: 0,
-            pairing,
             sweeps: [None, None],
             late_bound_ns: None,
             records: Vec::new(),
@@ -312,8 +317,63 @@ impl<S: Service> Executive<S> {
             scan_writers: [None, None],
             imu_writer: None,
             imu_batch: Box::new([ImuSample::zeroed(); IMU_BATCH]),
+            tap: None,
+            tap_block: None,
             stopped: false,
         })
+    }
+
+    /// Hands a copy of every step's inputs and outputs to the flight
+    /// recorder through a queue of `capacity` records ([`crate::tap`];
+    /// allocated here, before the first frame). The recorder drains the
+    /// returned reader on its own thread.
+    pub fn tap(&mut self, capacity: usize) -> TapReader {
+        let (tap, reader) = Tap::with_capacity(capacity);
+        self.tap = Some(tap);
+        reader
+    }
+
+    /// Records only every other block of `frames` frames (the first block
+    /// recorded), so certification compares frames with and without the tap
+    /// in one run ([`FrameRecord::tapped`]).
+    pub fn alternate_tap(&mut self, frames: u64) {
+        self.tap_block = Some(frames.max(1));
+    }
+
+    /// Steps the recorder did not get because its queue was full.
+    pub fn record_dropped_frames(&self) -> u64 {
+        self.tap.as_ref().map_or(0, Tap::dropped_frames)
+    }
+
+    /// Starts a step of the tap (whether it is recorded).
+    fn tap_begin(&mut self) {
+        if let Some(t) = &mut self.tap {
+            if let Some(block) = self.tap_block {
+                t.set_paused((self.frame.frames() / block) % 2 == 1);
+            }
+            t.begin();
+        }
+    }
+
+    /// Pushes one record to the tap, if there is one.
+    fn tap_push(&mut self, record: TapRecord) {
+        if let Some(t) = &mut self.tap {
+            t.push(record);
+        }
+    }
+
+    /// Records a hold or the stop and the command it wrote.
+    fn tap_hold(&mut self, kind: StepKind, command: &tunnel_ipc::CommandSample) {
+        if self.tap.is_none() {
+            return;
+        }
+        self.tap_begin();
+        let step = StepTap {
+            received_ns: now_ns(),
+            ..StepTap::hold(kind, self.clock.now_ns())
+        };
+        self.tap_push(TapRecord::Step(step));
+        self.tap_push(TapRecord::Command(*command));
     }
 
     /// Keeps a [`FrameRecord`] of each of the next `capacity` frames (the
@@ -351,10 +411,12 @@ impl<S: Service> Executive<S> {
             return;
         };
         let (command, _) = loan.payloads();
-        self.frame.hold(self.clock_ns, command);
+        self.frame.hold(self.clock.now_ns(), command);
         command.reason = Reason::STOPPED.0;
         command.epoch = self.epoch;
+        let sent = *command;
         self.ports.outputs.publish_command(loan);
+        self.tap_hold(StepKind::Stop, &sent);
         if self.ports.command_notifier.notify().is_err() {
             self.stats.ipc_errors += 1;
         }
@@ -515,10 +577,12 @@ impl<S: Service> Executive<S> {
             return;
         };
         let (command, _) = loan.payloads();
-        let decision = self.frame.hold(self.clock_ns, command);
+        let decision = self.frame.hold(self.clock.now_ns(), command);
         command.epoch = self.epoch;
+        let sent = *command;
         // Not a frame: the telemetry entry keeps the last frame's.
         self.ports.outputs.publish_command(loan);
+        self.tap_hold(StepKind::Hold, &sent);
         if self.ports.command_notifier.notify().is_err() {
             self.stats.ipc_errors += 1;
         }
@@ -533,32 +597,19 @@ impl<S: Service> Executive<S> {
     /// a new one.
     fn step(&mut self, release: ReleaseInfo, lock_step: bool) -> Option<u64> {
         let (release_ns, start_ns) = (release.scheduled_ns, release.actual_ns);
-        let period = self.config.frame.period_ns();
+        self.tap_begin();
         for mount in Mount::BOTH {
             self.take_newest_sweep(mount);
         }
         let received_ns = now_ns();
         // Judged against the frame clock in time mode; lock-step judges each
         // stamp against that LiDAR's previous one (the stamps are the clock).
-        let views = self.sweeps.each_ref().map(|s| {
-            s.as_ref().map(|s| SweepView {
-                seq: s.seq,
-                stamp_ns: s.scan.stamp_ns,
-                end_ns: s.end_ns(),
-            })
-        });
-        let p = self.pairing.judge(views, (!lock_step).then_some(start_ns));
-        self.count_pairing(&p);
-        let truth_psi = self.truth_at(p);
         // Frame clock: the sweeps' clock in lock-step (simulated time), else
         // CLOCK_MONOTONIC.
-        self.clock_ns = if !lock_step {
-            start_ns
-        } else if p.new_sweep && !p.stale && p.reference_ns > self.clock_ns {
-            p.reference_ns
-        } else {
-            self.clock_ns + period
-        };
+        let views = self.sweeps.each_ref().map(|s| s.as_deref());
+        let p = self.clock.advance(views, lock_step, start_ns);
+        self.count_pairing(&p);
+        let truth_psi = self.truth_at(p);
         let fresh_stamp = p.fresh.then_some(p.reference_ns);
         let scan_age = if lock_step {
             None
@@ -577,12 +628,13 @@ impl<S: Service> Executive<S> {
             self.stats.late_releases += 1;
         }
         let sweeps = self.sweeps.each_ref().map(|s| s.as_deref());
-        let frame_release_ns = if lock_step { self.clock_ns } else { release_ns };
         let input = FrameInput {
             late_release,
             truth_psi_rad: truth_psi,
             imu_restarted,
-            ..FrameInput::paired(self.clock_ns, frame_release_ns, sweeps, &p, received_ns)
+            ..self
+                .clock
+                .input(sweeps, &p, lock_step, release_ns, received_ns)
         };
         let batch = self.imu_batch.get(..imu_count).unwrap_or(&[]);
         let mut imu = batch.iter().copied();
@@ -596,11 +648,29 @@ impl<S: Service> Executive<S> {
         let decision = self.frame.run(&input, &mut imu, command, telemetry);
         command.epoch = self.epoch;
         telemetry.epoch = self.epoch;
+        telemetry.record_dropped_frames = self.record_dropped_frames();
         // Time mode: stamp the command as it is published (IPC latency at the
         // consumer is then `now − stamp_ns`); lock-step keeps simulated time.
         let publish_ns = now_ns();
         if !lock_step {
             command.stamp_ns = publish_ns;
+        }
+        if let Some(tap) = &mut self.tap {
+            tap.push(TapRecord::Step(StepTap {
+                kind: StepKind::Frame,
+                lock_step,
+                release_ns,
+                start_ns,
+                received_ns,
+                now_ns: input.now_ns,
+                late_release,
+                imu_restarted,
+                truth_psi_rad: truth_psi,
+                overrun: telemetry.overrun != 0,
+                dropped_before: 0,
+            }));
+            tap.push(TapRecord::Command(*command));
+            tap.push(TapRecord::Telemetry(*telemetry));
         }
         self.ports.outputs.publish(loan);
         if self.ports.command_notifier.notify().is_err() {
@@ -628,6 +698,7 @@ impl<S: Service> Executive<S> {
                 task_cpu_ns: [None; MAX_TASKS],
                 overrun: frame_time_ns > u64::from(self.config.budgets.frame_us) * 1000,
                 mode: decision.mode as u8,
+                tapped: self.tap.as_ref().is_some_and(Tap::is_open),
             });
         }
         match decision.mode {
@@ -674,6 +745,11 @@ impl<S: Service> Executive<S> {
                 n += 1;
             }
         }
+        if let Some(tap) = &mut self.tap {
+            for s in self.imu_batch.iter().take(n) {
+                tap.push(TapRecord::Imu(*s));
+            }
+        }
         (n, restarted)
     }
 
@@ -685,6 +761,9 @@ impl<S: Service> Executive<S> {
             match self.ports.scans[k].receive() {
                 Ok(Some(s)) => {
                     self.note_scan_writer(mount, s.header().publisher_id());
+                    if let Some(tap) = &mut self.tap {
+                        tap.push(TapRecord::Sweep(mount, *s));
+                    }
                     self.sweeps[k] = Some(s);
                 }
                 Ok(None) => break,
@@ -777,6 +856,7 @@ impl<S: Service> Executive<S> {
             late_releases: s.late_releases,
             scan_writer_changes: s.scan_writer_changes,
             lidar_missing_frames: s.lidar_missing_frames,
+            record_dropped_frames: self.record_dropped_frames(),
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),
             frame_time_us: s.frame_time.summary(),

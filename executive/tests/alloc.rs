@@ -9,7 +9,10 @@
 //! the fallback to the geometric estimate engaged and not, frames without a
 //! new scan, Hover frames on NaN scans, stalls, and frames where the watchdog
 //! changes mode. A deliberate allocation inside the counted region is the
-//! positive control: the counter must see it.
+//! positive control: the counter must see it. The flight recorder's tap is
+//! on: every step pushes its copies, drained between the counted steps (the
+//! recorder's own thread allocates as it writes; the frame side must not),
+//! and left undrained for a stretch so the full queue drops and counts.
 
 mod common;
 
@@ -125,6 +128,46 @@ impl Tally {
 
 type Plant = FakePlant<ipc::Service>;
 
+/// Counted steps during which the tap is not drained (its queue fills and
+/// the frame drops whole steps).
+const UNDRAINED: core::ops::Range<usize> = 1_000..1_400;
+
+/// What the tap handed over: records and steps.
+#[derive(Debug, Default)]
+struct Tapped {
+    records: u64,
+    steps: u64,
+}
+
+impl Tapped {
+    /// Drains `reader` (outside the counted region).
+    fn drain(&mut self, reader: &mut tunnel_executive::tap::TapReader) {
+        while let Some(r) = reader.pop() {
+            self.records += 1;
+            self.steps += u64::from(matches!(r, tunnel_executive::tap::TapRecord::Step(_)));
+        }
+    }
+
+    /// The tap carried steps, dropped some while full and counted them in
+    /// the summary and the telemetry.
+    fn assert_recorded(&self, summary: &RunSummary, plant: &Plant, steps: u64) {
+        assert!(self.records > self.steps && self.steps > 0, "{self:?}");
+        assert!(
+            summary.record_dropped_frames > 0,
+            "the full queue dropped: {self:?}"
+        );
+        assert_eq!(
+            self.steps + summary.record_dropped_frames,
+            steps,
+            "{self:?}"
+        );
+        assert_eq!(
+            plant.outputs.telemetry().record_dropped_frames,
+            summary.record_dropped_frames
+        );
+    }
+}
+
 /// The executive of `config` with the shipped CNN biased by [`CNN_BIAS_DEG`].
 fn flying_executive(
     config: tunnel_executive::Config,
@@ -173,6 +216,8 @@ fn lock_step_frames_of_the_flying_configuration_allocate_nothing() {
     let mut exec = flying_executive(flying_config(&p, ReleaseMode::Data), &bus);
     // Certification's per-frame records are on the frame path too.
     exec.record_frames(5_000);
+    let mut reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
+    let mut tapped = Tapped::default();
     let mut plant = FakePlant::new(&bus);
     // Warm up: one whole cycle, every path once.
     for k in 0..600 {
@@ -183,6 +228,7 @@ fn lock_step_frames_of_the_flying_configuration_allocate_nothing() {
             }
         }
         exec.step_data_triggered();
+        tapped.drain(&mut reader);
     }
     let mut tally = Tally::default();
     let mut holds = 0;
@@ -197,6 +243,9 @@ fn lock_step_frames_of_the_flying_configuration_allocate_nothing() {
         }
         let (d, n) = count_allocations(|| exec.step_data_triggered());
         tally.note(d, n, &plant);
+        if !UNDRAINED.contains(&k) {
+            tapped.drain(&mut reader);
+        }
         if scan.is_some() {
             plant.assert_answered();
         } else {
@@ -207,6 +256,8 @@ fn lock_step_frames_of_the_flying_configuration_allocate_nothing() {
     let summary = exec.summary();
     assert_eq!(summary.data_timeouts, 4 + holds);
     tally.assert_clean("lock-step", &summary);
+    // Every frame and hold of the warm-up and the counted run is a step.
+    tapped.assert_recorded(&summary, &plant, 600 + 3_000);
     assert_a_deliberate_allocation_is_seen(|| {
         plant.publish(scans[0], 0.0);
         exec.step_data_triggered();
@@ -236,6 +287,8 @@ fn time_triggered_frames_of_the_flying_configuration_allocate_nothing() {
     let period_ns = config.frame.period_ns();
     let mut exec = flying_executive(config, &bus);
     exec.record_frames(5_000);
+    let mut reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
+    let mut tapped = Tapped::default();
     let mut plant = FakePlant::new(&bus);
     plant.wall_clock = true;
     plant.period_ns = period_ns;
@@ -251,16 +304,21 @@ fn time_triggered_frames_of_the_flying_configuration_allocate_nothing() {
     for k in 0..600 {
         send(k, &mut plant);
         exec.step_time_triggered(&mut trigger);
+        tapped.drain(&mut reader);
     }
     let mut tally = Tally::default();
     for k in 0..1_800 {
         send(k, &mut plant);
         let (d, n) = count_allocations(|| exec.step_time_triggered(&mut trigger));
         tally.note(d, n, &plant);
+        if !UNDRAINED.contains(&k) {
+            tapped.drain(&mut reader);
+        }
     }
     let summary = exec.summary();
     assert_eq!(summary.frames, 2_400);
     tally.assert_clean("time-triggered", &summary);
+    tapped.assert_recorded(&summary, &plant, 2_400);
     assert_a_deliberate_allocation_is_seen(|| {
         exec.step_time_triggered(&mut trigger);
     });

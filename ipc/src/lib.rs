@@ -19,6 +19,7 @@
 
 pub mod board;
 mod bus;
+mod bytes;
 mod command;
 mod driver_stats;
 pub mod epoch;
@@ -36,6 +37,7 @@ mod zeroed;
 
 pub use board::{COMMAND_KEY, OUTPUT_BOARD, OutputLoan, OutputReader, OutputWriter, TELEMETRY_KEY};
 pub use bus::{Bus, BusError, MAX_WRITERS};
+pub use bytes::SampleBytes;
 pub use command::CommandSample;
 pub use driver_stats::LidarDriverStats;
 pub use epoch::{Admission, RunFollower, random_epoch};

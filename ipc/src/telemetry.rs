@@ -10,7 +10,7 @@ pub use tunnel_timing::MAX_TASKS;
 /// One frame of the executive, for logging, plots and certification.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("tunnel::TelemetrySample/v3")]
+#[type_name("tunnel::TelemetrySample/v4")]
 pub struct TelemetrySample {
     /// Frame number, +1 per frame.
     pub seq: u64,
@@ -29,6 +29,9 @@ pub struct TelemetrySample {
     pub cycle_slips: u64,
     /// The executive run that wrote this frame (as [`crate::CommandSample::epoch`]).
     pub epoch: u64,
+    /// Frames the flight recorder did not get so far because its queue was
+    /// full (0 without a recorder): each such frame is missing from the recording.
+    pub record_dropped_frames: u64,
     /// ψd used for control, rad (yaw of the body relative to the tunnel axis).
     pub psi_d_rad: f32,
     /// ψd from the CNN, rad (NaN when not run).
@@ -78,8 +81,11 @@ pub struct TelemetrySample {
     pub psi_source: u8,
     /// 1 when polylabel reached its precision before its cell cap.
     pub polylabel_converged: u8,
+    /// 1 when the watchdog saw this frame overrun (a task over its CPU
+    /// budget, or the frame over its wall budget): what a replay feeds back.
+    pub overrun: u8,
     /// Reserved, zero.
-    pub _pad: [u8; 5],
+    pub _pad: [u8; 4],
 }
 
 impl TelemetrySample {

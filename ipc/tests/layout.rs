@@ -13,7 +13,7 @@ fn sizes_and_alignments_are_fixed() {
     assert_eq!(size_of::<LidarDriverStats>(), 72);
     assert_eq!(size_of::<ImuSample>(), 56);
     assert_eq!(size_of::<CommandSample>(), 72);
-    assert_eq!(size_of::<TelemetrySample>(), 208);
+    assert_eq!(size_of::<TelemetrySample>(), 216);
     assert_eq!(size_of::<TruthSample>(), 56);
     for a in [
         align_of::<LidarGeometry>(),
@@ -107,6 +107,7 @@ fn samples_have_no_implicit_padding() {
             scan_received_ns,
             cycle_slips,
             epoch,
+            record_dropped_frames,
             psi_d_rad,
             psi_cnn_rad,
             psi_geometric_rad,
@@ -131,6 +132,7 @@ fn samples_have_no_implicit_padding() {
             mode,
             psi_source,
             polylabel_converged,
+            overrun,
             _pad,
         ]
     );

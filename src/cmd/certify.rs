@@ -71,6 +71,10 @@ pub struct CertifyArgs {
     /// Check: largest ratio of our release jitter (avg and max) to cyclictest's.
     #[arg(long, default_value_t = Criteria::default().jitter_ratio)]
     pub max_jitter_ratio: f64,
+    /// Record the executive's frames here (MCAP) in alternate 1 s blocks, and
+    /// report the frame time with and without the recorder side by side.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Internal: run as the executive's process, writing its output here.
     #[arg(long, hide = true)]
     pub exec_child: Option<PathBuf>,
@@ -86,12 +90,19 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
             .config
             .as_ref()
             .context("--exec-child needs --config")?;
-        return Ok(run_exec_child(cfg, args.frames, out, args.drop_privileges)?);
+        return Ok(run_exec_child(
+            cfg,
+            args.frames,
+            out,
+            args.drop_privileges,
+            args.record.as_deref(),
+        )?);
     }
     super::outputs::check_files(&[
         ("--report", args.report.as_deref()),
         ("--markdown", args.markdown.as_deref()),
         ("--plot", args.plot.as_deref()),
+        ("--record", args.record.as_deref()),
     ])?;
     if let Some(d) = &args.hlog {
         super::outputs::check_dir("--hlog", d)?;
@@ -132,6 +143,7 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
         hlog_dir: args.hlog.clone(),
         plot: args.plot.clone(),
         exe: std::env::current_exe().context("locating the tunnel executable")?,
+        record: args.record.clone(),
     };
     let report = certify(&opt)?;
     print!("{}", tunnel_certify::markdown::render(&report));

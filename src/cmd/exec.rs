@@ -3,10 +3,11 @@
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_executive::{Executive, RunSummary};
 use tunnel_ipc::Bus;
+use tunnel_recorder::{Recorder, RunInfo};
 use tunnel_timing::RtReport;
 use tunnel_timing::signals;
 
@@ -31,6 +32,11 @@ pub struct ExecArgs {
     /// Write the run summary (counters, percentiles, budgets) as JSON here on exit.
     #[arg(long)]
     pub summary: Option<PathBuf>,
+    /// Record the run here (MCAP, zstd chunks): every input sample, command
+    /// and telemetry, the configuration and the weights' hash; `tunnel replay`
+    /// re-runs it.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Print the effective configuration (every key) as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -107,11 +113,20 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
-    super::outputs::check_files(&[("--summary", args.summary.as_deref())])?;
+    super::outputs::check_files(&[
+        ("--summary", args.summary.as_deref()),
+        ("--record", args.record.as_deref()),
+    ])?;
     let bus =
         Bus::<ipc::Service>::open_at("tunnel-exec", &cfg.ipc.prefix, cfg.ipc.root_path.as_deref())?;
     let mut exec =
         Executive::new(cfg.clone(), &bus).with_context(|| "building the executive".to_string())?;
+    // Started before the real-time setup: the recorder thread keeps the
+    // process's ordinary scheduling.
+    let recorder = match &args.record {
+        Some(path) => Some(start_recorder(&mut exec, &cfg, path)?),
+        None => None,
+    };
     let rt = tunnel_timing::rt::apply(&cfg.rt)?;
     for w in &rt.warnings {
         tracing::warn!("real-time setup: {w}");
@@ -134,10 +149,30 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         scan_writer_changes = summary.scan_writer_changes,
         "executive stopped (last command: Hover, stopped)"
     );
+    if let Some(r) = recorder {
+        let counts = r.finish().context("finishing the recording")?;
+        tracing::info!(
+            steps = counts.steps,
+            messages = counts.messages,
+            dropped_frames = summary.record_dropped_frames,
+            "recording closed"
+        );
+    }
     if let Some(path) = &args.summary {
         let file = SummaryFile { summary, rt };
         std::fs::write(path, serde_json::to_string_pretty(&file)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// Taps the executive and starts the recorder thread writing `path`.
+fn start_recorder(
+    exec: &mut Executive<ipc::Service>,
+    cfg: &Config,
+    path: &Path,
+) -> Result<Recorder> {
+    let info = RunInfo::of(cfg, env!("CARGO_PKG_VERSION"))?;
+    let reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
+    Recorder::start(reader, path, &info).with_context(|| format!("recording to {}", path.display()))
 }

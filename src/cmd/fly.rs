@@ -54,6 +54,10 @@ pub struct FlyArgs {
     /// Draw the flight (top view coloured by speed, circle C, heading error) as SVG here.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Record the flight here (MCAP): the executive records what it took and
+    /// what it wrote (`tunnel exec --record`); `tunnel replay` re-runs it.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// The LiDARs (the executive is configured to expect them).
     #[command(flatten)]
     pub lidar: LidarChoice,
@@ -131,6 +135,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     super::outputs::check_files(&[
         ("--report", args.report.as_deref()),
         ("--plot", args.plot.as_deref()),
+        ("--record", args.record.as_deref()),
     ])?;
     if let Some(t) = args.max_time
         && !(t.is_finite() && t > 0.0)
@@ -154,13 +159,18 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     let record_path = dir.path().join("flight.json");
     let exe = std::env::current_exe().context("locating the tunnel executable")?;
 
+    let mut exec_cmd = Command::new(&exe);
+    exec_cmd
+        .arg("exec")
+        .arg("--config")
+        .arg(&cfg_path)
+        .arg("--summary")
+        .arg(&summary_path);
+    if let Some(path) = &args.record {
+        exec_cmd.arg("--record").arg(path);
+    }
     let mut exec = Reaped::new(
-        Command::new(&exe)
-            .arg("exec")
-            .arg("--config")
-            .arg(&cfg_path)
-            .arg("--summary")
-            .arg(&summary_path)
+        exec_cmd
             .stdout(Stdio::null())
             .spawn()
             .context("starting the executive process")?,
@@ -424,6 +434,7 @@ mod tests {
             late_releases: 0,
             scan_writer_changes: 0,
             lidar_missing_frames: 0,
+            record_dropped_frames: 0,
             max_consecutive_overrun_frames: 3,
             release_jitter_us: Default::default(),
             frame_time_us: Default::default(),

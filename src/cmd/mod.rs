@@ -13,6 +13,7 @@ pub mod r#gen;
 pub mod lidar;
 pub mod noise;
 pub mod outputs;
+pub mod replay;
 pub mod sim;
 #[cfg(feature = "training")]
 pub mod train;

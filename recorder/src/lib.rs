@@ -1,0 +1,57 @@
+//! The flight recorder and deterministic replay of the tunnel executive.
+//!
+//! The executive hands a copy of every step's inputs and outputs to a
+//! bounded queue ([`tunnel_executive::tap`]); [`Recorder`] drains it on its
+//! own thread into an MCAP file (zstd chunks, one closed at least every
+//! second, so a killed process loses at most the last second): one channel per
+//! input service with the exact sample bytes (schema: the versioned type
+//! name), the command, the telemetry and each step's clocks, plus
+//! Foxglove-displayable JSON channels ([`foxglove`]). The configuration, the
+//! weights' SHA-256 and manifest and the binary's version are attachments and
+//! metadata ([`RunInfo`]).
+//!
+//! [`Recording::read`] reads a file back (a truncated one too) and
+//! [`replay::replay`] re-runs the executive's frames on its inputs, comparing
+//! every command and telemetry field bit for bit.
+
+#![warn(missing_docs)]
+
+pub mod channels;
+pub mod diff;
+pub mod foxglove;
+pub mod info;
+pub mod plot;
+pub mod read;
+pub mod replay;
+pub mod thread;
+pub mod writer;
+
+pub use info::RunInfo;
+pub use read::{Recording, Step};
+pub use thread::Recorder;
+pub use writer::FlightWriter;
+
+/// Why recording or reading a recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file could not be created, written or read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The MCAP library refused a record.
+    #[error("MCAP: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A record could not be encoded or decoded as JSON.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// The file holds something this build cannot read.
+    #[error("{0}")]
+    Format(String),
+    /// The recorder thread panicked.
+    #[error("the recorder thread panicked")]
+    Panicked,
+}

@@ -1,0 +1,217 @@
+//! `Recording`: a flight recording read back, step by step, from the raw
+//! channels. A file whose writer was killed (no summary, the last chunk
+//! cut) is read up to its last whole record, and says so (`truncated`);
+//! a step cut short at the end is left out.
+
+use crate::channels::{SAMPLE_ENCODING, SCANS, STEP};
+use crate::info::METADATA;
+use crate::{RecordError, RunInfo};
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+use std::collections::BTreeMap;
+use std::path::Path;
+use tunnel_executive::tap::{StepKind, StepTap, TapRecord};
+use tunnel_ipc::{
+    COMMAND, CommandSample, IMU, ImuSample, LidarSample, Mount, SampleBytes, TELEMETRY,
+    TelemetrySample,
+};
+
+/// One recorded step: what the executive took and what it wrote.
+#[derive(Debug, Clone)]
+pub struct Step {
+    /// The sweeps taken from each LiDAR's subscriber, in order.
+    pub sweeps: Vec<(Mount, LidarSample)>,
+    /// The IMU samples the frame used.
+    pub imu: Vec<ImuSample>,
+    /// Clocks and flags.
+    pub tap: StepTap,
+    /// The command written.
+    pub command: Option<CommandSample>,
+    /// The telemetry written (frames only).
+    pub telemetry: Option<TelemetrySample>,
+}
+
+impl Step {
+    /// The step as the tap's records, in the order the executive pushed
+    /// them (to write it again: [`crate::FlightWriter::record`]).
+    pub fn records(&self) -> Vec<TapRecord> {
+        let mut out: Vec<TapRecord> = self
+            .sweeps
+            .iter()
+            .map(|(m, s)| TapRecord::Sweep(*m, *s))
+            .collect();
+        out.extend(self.imu.iter().map(|s| TapRecord::Imu(*s)));
+        out.push(TapRecord::Step(self.tap));
+        out.extend(self.command.map(TapRecord::Command));
+        out.extend(self.telemetry.map(TapRecord::Telemetry));
+        out
+    }
+
+    /// Every record of the step arrived.
+    fn is_whole(&self) -> bool {
+        self.command.is_some() && (self.tap.kind != StepKind::Frame || self.telemetry.is_some())
+    }
+}
+
+/// A flight recording read back.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// The run it records.
+    pub info: RunInfo,
+    /// Its steps, in order.
+    pub steps: Vec<Step>,
+    /// Messages per topic, every channel.
+    pub messages: BTreeMap<String, u64>,
+    /// The file ended before its summary (a killed writer).
+    pub truncated: bool,
+}
+
+/// Reading state: channels, the step being assembled.
+#[derive(Default)]
+struct Reader {
+    schemas: BTreeMap<u16, String>,
+    topics: BTreeMap<u16, String>,
+    info: Option<RunInfo>,
+    steps: Vec<Step>,
+    sweeps: Vec<(Mount, LidarSample)>,
+    imu: Vec<ImuSample>,
+    messages: BTreeMap<String, u64>,
+}
+
+impl Recording {
+    /// Reads the recording at `path`.
+    pub fn read(path: &Path) -> Result<Self, RecordError> {
+        let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(&bytes)
+    }
+
+    /// Reads a recording from its bytes.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, RecordError> {
+        let mut r = Reader::default();
+        let mut truncated = true;
+        for record in ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())? {
+            match record {
+                Ok(Record::Footer(_)) => truncated = false,
+                Ok(rec) => r.take(rec)?,
+                // A killed writer's last chunk: everything before it stands.
+                Err(_) => break,
+            }
+        }
+        if r.steps.last().is_some_and(|s| !s.is_whole()) {
+            r.steps.pop();
+        }
+        let info = r.info.ok_or_else(|| {
+            RecordError::Format(format!("no {METADATA} metadata: not a flight recording"))
+        })?;
+        Ok(Self {
+            info,
+            steps: r.steps,
+            messages: r.messages,
+            truncated,
+        })
+    }
+
+    /// Frames (not holds or the stop) recorded.
+    pub fn frames(&self) -> usize {
+        self.steps
+            .iter()
+            .filter(|s| s.tap.kind == StepKind::Frame)
+            .count()
+    }
+}
+
+impl Reader {
+    fn take(&mut self, rec: Record<'_>) -> Result<(), RecordError> {
+        match rec {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, header.name);
+            }
+            Record::Channel(c) => {
+                if c.message_encoding == SAMPLE_ENCODING {
+                    self.check_schema(c.schema_id, &c.topic)?;
+                }
+                self.topics.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) if m.name == METADATA => {
+                self.info = Some(RunInfo::from_metadata(&m.metadata)?);
+            }
+            Record::Message { header, data } => {
+                let topic = self
+                    .topics
+                    .get(&header.channel_id)
+                    .cloned()
+                    .unwrap_or_default();
+                *self.messages.entry(topic.clone()).or_default() += 1;
+                self.message(&topic, &data)?;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// A raw channel's schema must be the type this build reads.
+    fn check_schema(&self, schema_id: u16, topic: &str) -> Result<(), RecordError> {
+        let want = match topic {
+            IMU => ImuSample::schema_name(),
+            COMMAND => CommandSample::schema_name(),
+            TELEMETRY => TelemetrySample::schema_name(),
+            t if SCANS.contains(&t) => LidarSample::schema_name(),
+            _ => return Ok(()),
+        };
+        let found = self.schemas.get(&schema_id).map_or("", String::as_str);
+        if found != want {
+            return Err(RecordError::Format(format!(
+                "channel {topic} holds {found:?}, this build reads {want}"
+            )));
+        }
+        Ok(())
+    }
+
+    fn message(&mut self, topic: &str, data: &[u8]) -> Result<(), RecordError> {
+        match topic {
+            STEP => {
+                let tap: StepTap = serde_json::from_slice(data)?;
+                self.steps.push(Step {
+                    sweeps: core::mem::take(&mut self.sweeps),
+                    imu: core::mem::take(&mut self.imu),
+                    tap,
+                    command: None,
+                    telemetry: None,
+                });
+            }
+            IMU => self.imu.push(sample(topic, data)?),
+            COMMAND => {
+                let c = sample(topic, data)?;
+                if let Some(s) = self.steps.last_mut() {
+                    s.command = Some(c);
+                }
+            }
+            TELEMETRY => {
+                let t = sample(topic, data)?;
+                if let Some(s) = self.steps.last_mut() {
+                    s.telemetry = Some(t);
+                }
+            }
+            t => {
+                if let Some(k) = SCANS.iter().position(|s| *s == t) {
+                    self.sweeps.push((Mount::BOTH[k], sample(topic, data)?));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The sample in a message of `topic`.
+fn sample<T: SampleBytes>(topic: &str, data: &[u8]) -> Result<T, RecordError> {
+    T::from_bytes(data).ok_or_else(|| {
+        RecordError::Format(format!(
+            "a {topic} message of {} bytes, {} expected",
+            data.len(),
+            core::mem::size_of::<T>()
+        ))
+    })
+}

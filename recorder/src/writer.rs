@@ -1,0 +1,192 @@
+//! `FlightWriter`: the tap's records into an MCAP file. A step's records are
+//! buffered until its [`StepTap`] arrives, then written with one log time
+//! (when the executive took the step's inputs, CLOCK_MONOTONIC shifted to
+//! Unix time: [`crate::RunInfo::realtime_offset_ns`]) and each sample's own
+//! stamp as its publish time. Chunks are zstd-compressed; one is closed and
+//! flushed to the file at least every [`FLUSH_INTERVAL_NS`] of the
+//! recording host's time, so a process killed mid-flight leaves a file
+//! readable up to its last closed chunk.
+
+use crate::channels::RawChannels;
+use crate::foxglove::FoxgloveChannels;
+use crate::info::{CONFIG_ATTACHMENT, MANIFEST_ATTACHMENT, METADATA};
+use crate::{RecordError, RunInfo};
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions, Writer};
+use std::borrow::Cow;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+use tunnel_executive::tap::{StepTap, TapRecord};
+use tunnel_ipc::SampleBytes;
+
+/// Longest time between two closed chunks, ns: what a crash may lose.
+pub const FLUSH_INTERVAL_NS: u64 = 500_000_000;
+
+/// Chunks close at this size before the interval (uncompressed bytes).
+const CHUNK_SIZE: u64 = 4 << 20;
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct WriteCounts {
+    /// Steps written.
+    pub steps: u64,
+    /// Messages written, every channel.
+    pub messages: u64,
+    /// Chunks closed by the flush interval.
+    pub flushes: u64,
+}
+
+/// An MCAP flight recording being written.
+pub struct FlightWriter {
+    w: Writer<BufWriter<File>>,
+    raw: RawChannels,
+    foxglove: FoxgloveChannels,
+    offset_ns: u64,
+    pending: Vec<TapRecord>,
+    sequence: u32,
+    last_log_ns: u64,
+    last_flush_ns: u64,
+    counts: WriteCounts,
+}
+
+impl FlightWriter {
+    /// Creates `path` with the channels, the metadata and the attachments of `info`.
+    pub fn create(path: &Path, info: &RunInfo) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut w = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .chunk_size(Some(CHUNK_SIZE))
+            .profile("")
+            .library(format!("tunnel {}", info.version))
+            .create(BufWriter::new(file))?;
+        let log_time = info.realtime_offset_ns + tunnel_timing::now_ns();
+        w.write_metadata(&Metadata {
+            name: METADATA.to_string(),
+            metadata: info.metadata(),
+        })?;
+        let attach = |name: &str, media: &str, text: &str| Attachment {
+            log_time,
+            create_time: log_time,
+            name: name.to_string(),
+            media_type: media.to_string(),
+            data: Cow::Owned(text.as_bytes().to_vec()),
+        };
+        w.attach(&attach(
+            CONFIG_ATTACHMENT,
+            "application/toml",
+            &info.config_toml,
+        ))?;
+        if !info.weights_manifest.is_empty() {
+            w.attach(&attach(
+                MANIFEST_ATTACHMENT,
+                "application/json",
+                &info.weights_manifest,
+            ))?;
+        }
+        let raw = RawChannels::add(&mut w)?;
+        let foxglove = FoxgloveChannels::add(&mut w)?;
+        w.flush()?;
+        Ok(Self {
+            w,
+            raw,
+            foxglove,
+            offset_ns: info.realtime_offset_ns,
+            pending: Vec::with_capacity(tunnel_executive::tap::MAX_RECORDS_PER_STEP),
+            sequence: 0,
+            last_log_ns: 0,
+            last_flush_ns: tunnel_timing::now_ns(),
+            counts: WriteCounts::default(),
+        })
+    }
+
+    /// Takes one record of the tap; a step is written when its `Step` came.
+    pub fn record(&mut self, record: TapRecord) -> Result<(), RecordError> {
+        match record {
+            TapRecord::Step(step) => {
+                self.pending.push(record);
+                let records = core::mem::take(&mut self.pending);
+                let out = self.write_step(&step, &records);
+                self.pending = records;
+                self.pending.clear();
+                out
+            }
+            TapRecord::Command(_) | TapRecord::Telemetry(_) => self.write_output(&record),
+            r => {
+                self.pending.push(r);
+                Ok(())
+            }
+        }
+    }
+
+    /// Closes the current chunk if the flush interval has passed at host
+    /// time `now_ns` (CLOCK_MONOTONIC).
+    pub fn tick(&mut self, now_ns: u64) -> Result<(), RecordError> {
+        if now_ns.saturating_sub(self.last_flush_ns) >= FLUSH_INTERVAL_NS {
+            self.w.flush()?;
+            self.last_flush_ns = now_ns;
+            self.counts.flushes += 1;
+        }
+        Ok(())
+    }
+
+    /// Writes the summary and closes the file.
+    pub fn finish(mut self) -> Result<WriteCounts, RecordError> {
+        self.w.finish()?;
+        Ok(self.counts)
+    }
+
+    /// The step's inputs, in the order they were taken, and the step.
+    fn write_step(&mut self, step: &StepTap, records: &[TapRecord]) -> Result<(), RecordError> {
+        self.last_log_ns = self.offset_ns + step.received_ns;
+        for r in records {
+            match r {
+                TapRecord::Sweep(mount, s) => {
+                    self.put(self.raw.scans[mount.index()], s.scan.stamp_ns, s.as_bytes())?;
+                    for (channel, json) in self.foxglove.of_sweep(*mount, s) {
+                        self.put(channel, s.scan.stamp_ns, json.as_bytes())?;
+                    }
+                }
+                TapRecord::Imu(s) => self.put(self.raw.imu, s.stamp_ns, s.as_bytes())?,
+                TapRecord::Step(s) => {
+                    let json = serde_json::to_vec(s)?;
+                    self.put(self.raw.step, s.now_ns, &json)?;
+                }
+                TapRecord::Command(_) | TapRecord::Telemetry(_) => {}
+            }
+        }
+        self.counts.steps += 1;
+        Ok(())
+    }
+
+    /// A command or telemetry sample (after its step).
+    fn write_output(&mut self, record: &TapRecord) -> Result<(), RecordError> {
+        match record {
+            TapRecord::Command(c) => self.put(self.raw.command, c.stamp_ns, c.as_bytes()),
+            TapRecord::Telemetry(t) => {
+                self.put(self.raw.telemetry, t.stamp_ns, t.as_bytes())?;
+                for (channel, json) in self.foxglove.of_telemetry(t) {
+                    self.put(channel, t.stamp_ns, json.as_bytes())?;
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn put(&mut self, channel_id: u16, publish_time: u64, data: &[u8]) -> Result<(), RecordError> {
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: self.last_log_ns,
+            publish_time,
+        };
+        self.w.write_to_known_channel(&header, data)?;
+        self.counts.messages += 1;
+        Ok(())
+    }
+}

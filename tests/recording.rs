@@ -1,0 +1,312 @@
+//! The flight recorder end to end: `tunnel fly --record` and `tunnel exec
+//! --record` write MCAP files that `tunnel replay` re-runs bit for bit, that
+//! report a changed gain instead of failing, that survive a SIGKILL of the
+//! executive mid-flight, and that the reference Python reader (PyPI `mcap`,
+//! tests/requirements.txt; scripts/test puts target/venv first on PATH)
+//! opens, counting the same channels and messages. The committed fixture
+//! (tests/fixtures/straight.mcap) is replayed too.
+
+mod common;
+
+use common::fly;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+use tunnel_recorder::{FlightWriter, Recording};
+
+/// Every topic of a recording.
+const TOPICS: [&str; 11] = [
+    "scan/top",
+    "scan/bottom",
+    "imu",
+    "command",
+    "telemetry",
+    "step",
+    "foxglove/scan/top",
+    "foxglove/scan/bottom",
+    "foxglove/tf",
+    "foxglove/circle",
+    "control",
+];
+
+/// The committed fixture and how it was made (see tests/fixtures/README.md).
+fn fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/straight.mcap")
+}
+
+fn dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tunnel-rec-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn tunnel(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args(args)
+        .output()
+        .expect("run tunnel")
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// `tunnel replay ARGS --report R`: its exit status, output and report.
+fn replay(args: &[&str], report: &Path) -> (bool, String, Value) {
+    let mut all = vec!["replay"];
+    all.extend_from_slice(args);
+    all.extend(["--report", report.to_str().unwrap()]);
+    let out = tunnel(&all);
+    let r =
+        std::fs::read_to_string(report).map_or(Value::Null, |t| serde_json::from_str(&t).unwrap());
+    (out.status.success(), text(&out), r)
+}
+
+/// The Python reader's view of `file`: channels, messages per topic,
+/// whether it is complete.
+fn python_counts(file: &Path) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/mcap_count.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(file)
+        .output()
+        .expect("python3 is needed on PATH (scripts/test puts target/venv first)");
+    assert!(
+        out.status.success(),
+        "the Python mcap reader failed on {} (pip install -r tests/requirements.txt): {}",
+        file.display(),
+        text(&out)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The Python reader opens `file`, sees every channel with its encodings
+/// and counts the messages the Rust reader counts.
+fn assert_python_reads(file: &Path, complete: bool) {
+    let py = python_counts(file);
+    let rec = Recording::read(file).unwrap();
+    assert_eq!(py["complete"], complete, "{py}");
+    for topic in TOPICS {
+        assert!(py["channels"][topic].is_object(), "{topic}: {py}");
+        assert_eq!(
+            py["messages"][topic].as_u64(),
+            rec.messages.get(topic).copied(),
+            "{topic}: {py}"
+        );
+    }
+    assert_eq!(
+        py["channels"]["scan/top"]["schema"],
+        "tunnel::LidarSample/v1"
+    );
+    assert_eq!(
+        py["channels"]["scan/top"]["message_encoding"],
+        "tunnel-sample"
+    );
+    assert_eq!(
+        py["channels"]["telemetry"]["schema"],
+        "tunnel::TelemetrySample/v4"
+    );
+    assert_eq!(
+        py["channels"]["foxglove/scan/top"]["schema"],
+        "foxglove.LaserScan"
+    );
+    assert_eq!(
+        py["channels"]["foxglove/tf"]["schema"],
+        "foxglove.FrameTransform"
+    );
+    assert_eq!(
+        py["channels"]["foxglove/tf"]["schema_encoding"],
+        "jsonschema"
+    );
+    if complete {
+        assert_eq!(py["metadata"], serde_json::json!(["tunnel"]), "{py}");
+        assert_eq!(
+            py["attachments"],
+            serde_json::json!(["config.toml", "weights.json"]),
+            "{py}"
+        );
+    }
+}
+
+#[test]
+fn a_recorded_flight_replays_bit_for_bit_and_a_gain_change_is_reported() {
+    let d = dir("replay");
+    let file = d.join("flight.mcap");
+    let r = fly(
+        "record",
+        &["--scenario", "straight", "--record", file.to_str().unwrap()],
+    );
+    assert_eq!(r["completed"], true, "{r:#}");
+    let rec = Recording::read(&file).unwrap();
+    assert!(!rec.truncated);
+    assert!(rec.frames() > 300, "{} frames", rec.frames());
+    assert_python_reads(&file, true);
+
+    // The same configuration and weights: every field, bit for bit.
+    let (ok, out, rep) = replay(&[file.to_str().unwrap()], &d.join("same.json"));
+    assert!(ok, "{out}");
+    assert_eq!(rep["identical"], true, "{rep:#}");
+    assert_eq!(rep["frames"].as_u64(), Some(rec.frames() as u64), "{rep:#}");
+    assert!(out.contains("identical"), "{out}");
+
+    // Half the yaw gain: the decisions differ, reported, not an error.
+    let cfg = toml_with(&rec.info.config_toml, "k_psi = 6.0", "k_psi = 3.0");
+    let cfg_path = d.join("k_psi_3.toml");
+    std::fs::write(&cfg_path, cfg).unwrap();
+    let (ok, out, rep) = replay(
+        &[
+            file.to_str().unwrap(),
+            "--config",
+            cfg_path.to_str().unwrap(),
+        ],
+        &d.join("gain.json"),
+    );
+    assert!(ok, "{out}");
+    let dec = &rep["decisions"];
+    assert_eq!(rep["identical"], false, "{rep:#}");
+    assert!(dec["differing_commands"].as_u64().unwrap() > 100, "{rep:#}");
+    assert!(dec["first_frame"].as_u64().is_some(), "{rep:#}");
+    let yaw = &dec["yaw_rate_radps"];
+    assert!(yaw["difference"].as_f64().unwrap() > 0.0, "{rep:#}");
+    // The yaw rate is −kψ·ψd: half the gain, half the rate where it is largest.
+    let (a, b) = (
+        yaw["recorded"].as_f64().unwrap(),
+        yaw["replayed"].as_f64().unwrap(),
+    );
+    assert!((b - a / 2.0).abs() < 1e-3 * a.abs().max(1.0), "{yaw}");
+    assert!(out.contains("commands differing"), "{out}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// `text` with `from` replaced by `to` (which must occur).
+fn toml_with(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "{from} not in the configuration");
+    text.replace(from, to)
+}
+
+#[test]
+fn a_replay_that_differs_fails_naming_the_frame_the_field_and_both_values() {
+    let d = dir("differs");
+    let rec = Recording::read(&fixture()).expect("the committed fixture");
+    // The fixture again, with one recorded ψd changed in its 40th frame.
+    let tampered = d.join("tampered.mcap");
+    let mut w = FlightWriter::create(&tampered, &rec.info).unwrap();
+    let mut frames = 0;
+    for step in &rec.steps {
+        let mut step = step.clone();
+        if let Some(t) = &mut step.telemetry {
+            frames += 1;
+            if frames == 40 {
+                t.psi_d_rad = 0.5;
+            }
+        }
+        for r in step.records() {
+            w.record(r).unwrap();
+        }
+    }
+    w.finish().unwrap();
+    let (ok, out, rep) = replay(&[tampered.to_str().unwrap()], &d.join("r.json"));
+    assert!(!ok, "a difference must fail: {out}");
+    let first = &rep["first_difference"];
+    assert_eq!(first["field"], "telemetry.psi_d_rad", "{rep:#}");
+    assert_eq!(first["recorded"], "0.5", "{rep:#}");
+    let frame = first["frame"].as_u64().unwrap();
+    assert!(
+        out.contains(&format!("frame {frame}"))
+            && out.contains("telemetry.psi_d_rad: recorded 0.5, replayed "),
+        "{out}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn the_committed_fixture_replays_bit_for_bit_and_the_python_reader_opens_it() {
+    let f = fixture();
+    let size = std::fs::metadata(&f)
+        .expect("tests/fixtures/straight.mcap")
+        .len();
+    assert!(size < 1_000_000, "the fixture is {size} bytes");
+    let rec = Recording::read(&f).unwrap();
+    assert!(rec.frames() >= 60, "{} frames", rec.frames());
+    let d = dir("fixture");
+    let (ok, out, rep) = replay(&[f.to_str().unwrap()], &d.join("r.json"));
+    assert!(ok, "{out}");
+    assert_eq!(rep["identical"], true, "{rep:#}");
+    assert_python_reads(&f, true);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// Kills the child when dropped.
+struct Proc(std::process::Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn a_sigkill_mid_flight_leaves_a_readable_recording_missing_at_most_a_second() {
+    let d = dir("sigkill");
+    let file = d.join("killed.mcap");
+    let prefix = format!("rec-sigkill-{}", std::process::id());
+    let spawn = |args: &[&str]| {
+        Proc(
+            Command::new(env!("CARGO_BIN_EXE_tunnel"))
+                .args(args)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let mut exec = spawn(&[
+        "exec",
+        "--prefix",
+        &prefix,
+        "--release",
+        "data",
+        "--record",
+        file.to_str().unwrap(),
+    ]);
+    std::thread::sleep(Duration::from_millis(500));
+    let _sim = spawn(&[
+        "sim",
+        "--scenario",
+        "straight",
+        "--prefix",
+        &prefix,
+        "--max-time",
+        "60",
+    ]);
+    std::thread::sleep(Duration::from_secs(3));
+    let killed_ns = tunnel_timing::now_ns();
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(exec.0.id() as i32, libc::SIGKILL) }, 0);
+    let _ = exec.0.wait();
+    let rec = Recording::read(&file).expect("a killed recording is readable");
+    assert!(rec.truncated, "no summary after SIGKILL");
+    assert!(rec.frames() > 60, "{} frames", rec.frames());
+    let last_ns = rec.steps.last().unwrap().tap.received_ns;
+    let lost_ns = killed_ns.saturating_sub(last_ns);
+    assert!(
+        lost_ns <= 1_000_000_000,
+        "lost {} ms of flight",
+        lost_ns / 1_000_000
+    );
+    assert_python_reads(&file, false);
+    // What is there replays bit for bit.
+    let (ok, out, rep) = replay(&[file.to_str().unwrap()], &d.join("r.json"));
+    assert!(ok, "{out}");
+    assert_eq!(
+        (rep["identical"].clone(), rep["truncated"].clone()),
+        (Value::Bool(true), Value::Bool(true)),
+        "{rep:#}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
