@@ -310,3 +310,30 @@ fn a_sigkill_mid_flight_leaves_a_readable_recording_missing_at_most_a_second() {
     );
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn a_time_triggered_recording_replays_bit_for_bit() {
+    let d = dir("realtime");
+    let file = d.join("realtime.mcap");
+    // 3 s of wall-clock flight; `fly` reports the time limit as an
+    // incomplete flight, the recording is whole.
+    let out = tunnel(&[
+        "fly",
+        "--scenario",
+        "straight",
+        "--realtime",
+        "--max-time",
+        "3",
+        "--record",
+        file.to_str().unwrap(),
+    ]);
+    let rec = Recording::read(&file).unwrap_or_else(|e| panic!("{e}: {}", text(&out)));
+    assert!(!rec.truncated);
+    assert!(rec.steps.iter().all(|s| !s.tap.lock_step));
+    assert!(rec.frames() > 120, "{} frames", rec.frames());
+    let (ok, out, rep) = replay(&[file.to_str().unwrap()], &d.join("r.json"));
+    assert!(ok, "{out}");
+    assert_eq!(rep["identical"], true, "{rep:#}");
+    assert_python_reads(&file, true);
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -370,6 +370,7 @@ impl<S: Service> Executive<S> {
         self.tap_begin();
         let step = StepTap {
             received_ns: now_ns(),
+            lock_step: self.config.frame.release == ReleaseMode::Data,
             ..StepTap::hold(kind, self.clock.now_ns())
         };
         self.tap_push(TapRecord::Step(step));

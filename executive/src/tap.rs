@@ -75,7 +75,8 @@ pub struct StepTap {
 
 impl StepTap {
     /// A hold or stop at frame clock `now_ns` (no frame ran; the caller
-    /// sets `received_ns` to the host's clock).
+    /// sets `received_ns` to the host's clock and `lock_step` to the run's
+    /// release mode).
     pub fn hold(kind: StepKind, now_ns: u64) -> Self {
         Self {
             kind,

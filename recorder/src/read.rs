@@ -215,3 +215,87 @@ fn sample<T: SampleBytes>(topic: &str, data: &[u8]) -> Result<T, RecordError> {
         ))
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::FlightWriter;
+    use crate::writer::FLUSH_INTERVAL_NS;
+    use tunnel_executive::Config;
+    use tunnel_executive::config::Estimator;
+    use tunnel_ipc::Zeroed;
+
+    /// `n` frames of one sweep per LiDAR and two IMU samples each.
+    fn steps(n: u64) -> Vec<Step> {
+        (1..=n)
+            .map(|k| {
+                let mut s = LidarSample::zeroed();
+                (s.seq, s.scan.stamp_ns) = (k, k * 1_000);
+                let mut imu = ImuSample::zeroed();
+                imu.seq = k;
+                let mut t = TelemetrySample::zeroed();
+                (t.seq, t.psi_d_rad) = (k, k as f32 * 0.01);
+                Step {
+                    sweeps: vec![(Mount::Top, s), (Mount::Bottom, s)],
+                    imu: vec![imu, imu],
+                    tap: StepTap {
+                        kind: StepKind::Frame,
+                        received_ns: k,
+                        ..StepTap::hold(StepKind::Frame, k * 1_000)
+                    },
+                    command: Some(CommandSample::hover(k, k * 1_000, [k, k], k)),
+                    telemetry: Some(t),
+                }
+            })
+            .collect()
+    }
+
+    /// Writes `steps`, closing a chunk after each: the file's bytes and its
+    /// length after each step's chunk.
+    fn write(path: &Path, steps: &[Step]) -> (Vec<u8>, Vec<usize>) {
+        let mut config = Config::default();
+        config.set_estimator(Estimator::Geometric);
+        let info = RunInfo::of(&config, "test").unwrap();
+        let mut w = FlightWriter::create(path, &info).unwrap();
+        let mut ends = Vec::new();
+        for (k, s) in steps.iter().enumerate() {
+            for r in s.records() {
+                w.record(r).unwrap();
+            }
+            w.tick(tunnel_timing::now_ns() + (k as u64 + 1) * FLUSH_INTERVAL_NS)
+                .unwrap();
+            ends.push(std::fs::metadata(path).unwrap().len() as usize);
+        }
+        w.finish().unwrap();
+        (std::fs::read(path).unwrap(), ends)
+    }
+
+    #[test]
+    fn steps_read_back_as_written_and_a_cut_file_up_to_its_last_whole_chunk() {
+        let path = std::env::temp_dir().join(format!("rec-read-{}.mcap", std::process::id()));
+        let written = steps(5);
+        let (bytes, ends) = write(&path, &written);
+        let rec = Recording::from_bytes(&bytes).unwrap();
+        assert!(!rec.truncated);
+        assert_eq!(rec.frames(), 5);
+        for (a, b) in rec.steps.iter().zip(&written) {
+            assert_eq!(a.tap, b.tap);
+            assert_eq!(a.sweeps.len(), 2);
+            assert_eq!(a.sweeps[1].1.as_bytes(), b.sweeps[1].1.as_bytes());
+            assert_eq!(a.imu.len(), 2);
+            assert_eq!(a.command, b.command);
+            assert_eq!(a.telemetry, b.telemetry);
+        }
+        assert_eq!(rec.messages["scan/top"], 5);
+        assert_eq!(rec.info.version, "test");
+        // Cut inside the fourth step's chunk (a killed writer): the first
+        // three remain.
+        let cut = Recording::from_bytes(&bytes[..ends[2] + 20]).unwrap();
+        assert!(cut.truncated);
+        assert_eq!(cut.frames(), 3);
+        assert_eq!(cut.steps[2].tap, written[2].tap);
+        // Not a recording: refused.
+        assert!(Recording::from_bytes(b"not an mcap file").is_err());
+        std::fs::remove_file(&path).ok();
+    }
+}
