@@ -29,8 +29,9 @@ use tunnel_ipc::{CommandSample, IMU_TOPIC, ImuSample, LidarSample, Mount, Teleme
 pub const MAX_RECORDS_PER_STEP: usize =
     2 * (tunnel_ipc::SCAN_TOP_TOPIC.buffer + 1) + IMU_TOPIC.buffer + 1 + 3;
 
-/// Records the queue holds by default: about a second of frames at 60 Hz,
-/// so a recorder thread held up that long (a slow disk) loses nothing.
+/// Records the queue holds by default: about two seconds of frames at
+/// 60 Hz (some nine records a frame with a 200 Hz IMU), so a recorder thread
+/// held up that long (a slow disk) loses nothing.
 pub const DEFAULT_CAPACITY: usize = 1024;
 
 /// What a step was.
