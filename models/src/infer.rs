@@ -6,7 +6,7 @@
 //!   lit input pixel scatters its 3 channels into its 3×3 neighbourhood;
 //! - conv2–conv4 are direct convolutions over zero-bordered channels-last grids:
 //!   register tiles of 5 pixels × 16 output channels accumulate the 9·CIN
-//!   taps with fused multiply-adds (no im2col matrix, a working set that stays
+//!   taps with (fused, on AVX2 and NEON) multiply-adds (no im2col matrix, a working set that stays
 //!   in cache even when the frame loop leaves the core idle between frames);
 //! - ReLU and the 2×2 max-pool are fused and write straight into the next
 //!   layer's zero-bordered input;
@@ -21,7 +21,9 @@
 //!   reference the tests hold the partial computation to.
 //!
 //! The input scale of the manifest is folded into conv1's weights and the
-//! output is returned in radians.
+//! output is returned in radians. The inner loops (a register tile, a pooled
+//! pixel, a lit pixel's scatter) are those of the [`CodePath`] in use
+//! ([`crate::kernels`]): portable, AVX2 + FMA, or NEON.
 
 use std::path::Path;
 
@@ -30,10 +32,10 @@ use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_WIDTH, Image};
 use crate::arch::{
     CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation,
 };
+use crate::kernels::{C1, C4, CodePath, Kernels, Portable, TILE_C, TILE_P};
 use crate::weights::{LoadedWeights, WeightsError, load_weights};
 
 const PLANE: usize = IMAGE_HEIGHT * IMAGE_WIDTH;
-const C1: usize = CONV_CHANNELS[1];
 
 // The const shapes of conv2–conv4 below must follow the architecture.
 const _: () = assert!(
@@ -48,13 +50,6 @@ const _: () = assert!(
         && CONV_CHANNELS[4] == 64
         && C1 == 8
 );
-
-/// Output channels of one register tile of the direct convolution (two
-/// 8-lane vectors).
-const TILE_C: usize = 16;
-/// Consecutive output pixels (of one row) of one register tile; every conv
-/// width (40, 20, 10) is a multiple of it.
-const TILE_P: usize = 5;
 
 /// One direct ("implicit im2col") 3×3 convolution (conv2–conv4) over an
 /// `H`×`W`×`CIN` map: each register tile of [`TILE_P`] pixels ×
@@ -87,12 +82,6 @@ struct ConvLayer<const CIN: usize, const COUT: usize, const H: usize, const W: u
     /// Interior cells of `pad` (row-major `H`×`W`) that may differ from
     /// `empty_pad` (written for the last image).
     written: Vec<bool>,
-}
-
-/// `a·b + c`, fused when the caller was compiled with FMA.
-#[inline(always)]
-fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
 impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
@@ -154,7 +143,7 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
     /// the empty image's output (copied back only where the last image
     /// computed it).
     #[inline(always)]
-    fn run<const FMA: bool>(&mut self) {
+    fn run<K: Kernels>(&mut self) {
         let k9 = 9 * CIN;
         for (t, done) in self.computed.iter_mut().enumerate() {
             let m = t * TILE_P;
@@ -180,22 +169,9 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
                         continue;
                     }
                     let base = (y * (W + 2) + x0) * CIN;
-                    let mut acc = [[0f32; TILE_C]; TILE_P];
-                    for (w, &off) in wt.iter().zip(&self.taps) {
-                        // The tap's value for the tile's pixels, `CIN` apart.
-                        let Some(a) = self
-                            .pad
-                            .get(base + off..base + off + (TILE_P - 1) * CIN + 1)
-                        else {
-                            return;
-                        };
-                        for (p, accp) in acc.iter_mut().enumerate() {
-                            let ap = a[p * CIN];
-                            for (s, &wj) in accp.iter_mut().zip(w) {
-                                *s = madd::<FMA>(ap, wj, *s);
-                            }
-                        }
-                    }
+                    let Some(acc) = K::conv_tile::<CIN>(&self.pad, base, &self.taps, wt) else {
+                        return;
+                    };
                     for (p, accp) in acc.iter().enumerate() {
                         let o = (y * W + x0 + p) * COUT + tile * TILE_C;
                         if let Some(dst) = self.out.get_mut(o..o + TILE_C) {
@@ -214,7 +190,7 @@ impl<const CIN: usize, const COUT: usize, const H: usize, const W: usize>
 /// (`h/2`×`w/2`) only (max(x) + b = max(x + b), so the bias is added once
 /// per pooled value).
 #[inline(always)]
-fn relu_pool_planes(
+fn relu_pool_planes<K: Kernels>(
     src: &[f32],
     bias: &[f32],
     (h, w): (usize, usize),
@@ -239,15 +215,7 @@ fn relu_pool_planes(
         let Some(d) = dst.get_mut(at..at + cout) else {
             return;
         };
-        for ((((d, &v0), &v1), (&v2, &v3)), &bc) in d
-            .iter_mut()
-            .zip(a0)
-            .zip(a1)
-            .zip(b0.iter().zip(b1))
-            .zip(bias)
-        {
-            *d = (v0.max(v1).max(v2.max(v3)) + bc).max(0.0);
-        }
+        K::pool_bias_relu(d, [a0, a1, b0, b1], bias);
     }
 }
 
@@ -255,7 +223,7 @@ fn relu_pool_planes(
 /// zero-bordered channels-last 32×42×8 grid, for the pooled pixels marked in
 /// `mask` (30×40) only.
 #[inline(always)]
-fn relu_pool_conv1(src: &[[f32; C1]], mask: &[bool], dst: &mut [f32]) {
+fn relu_pool_conv1<K: Kernels>(src: &[[f32; C1]], mask: &[bool], dst: &mut [f32]) {
     let (ho, wo) = (IMAGE_HEIGHT / 2, IMAGE_WIDTH / 2);
     for (i, _) in mask.iter().enumerate().take(ho * wo).filter(|(_, m)| **m) {
         let (y, x) = (i / wo, i % wo);
@@ -269,9 +237,7 @@ fn relu_pool_conv1(src: &[[f32; C1]], mask: &[bool], dst: &mut [f32]) {
         ) else {
             return;
         };
-        for (ch, d) in d.iter_mut().enumerate() {
-            *d = a[0][ch].max(a[1][ch]).max(b[0][ch].max(b[1][ch])).max(0.0);
-        }
+        K::pool_relu(d, [&a[0], &a[1], &b[0], &b[1]]);
     }
 }
 
@@ -306,18 +272,6 @@ fn pool_mask(src: &[bool], h: usize, w: usize, dst: &mut [bool]) {
                 *d = any;
             }
         }
-    }
-}
-
-/// Whether the element-wise loops may use AVX2 + FMA.
-fn cpu_has_avx2_fma() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
     }
 }
 
@@ -367,9 +321,14 @@ pub struct YawNet {
     act: [[f32; 64]; 2],
     output_scale_rad: f32,
     normalisation: Normalisation,
-    /// The CPU has AVX2 and FMA (checked once in `new`).
-    avx2: bool,
+    /// The code path of the forward pass (available on this CPU).
+    path: CodePath,
 }
+
+/// [`YawNet::set_code_path`]: this CPU cannot run the path.
+#[derive(Debug, thiserror::Error)]
+#[error("the {} code path is not available on this CPU", .0.name())]
+pub struct UnavailablePath(pub CodePath);
 
 impl YawNet {
     /// Loads `path` (safetensors + manifest beside it) and builds the network.
@@ -434,7 +393,7 @@ impl YawNet {
             act: [[0.0; 64]; 2],
             output_scale_rad: norm.output_scale_rad,
             normalisation: norm,
-            avx2: cpu_has_avx2_fma(),
+            path: CodePath::detect(),
         };
         net.calibrate();
         net.warm_up();
@@ -465,6 +424,24 @@ impl YawNet {
         self.infer(&warm);
     }
 
+    /// The code path the forward pass runs on ([`CodePath::detect`] unless
+    /// set).
+    pub fn code_path(&self) -> CodePath {
+        self.path
+    }
+
+    /// Runs the forward pass on `path` from now on (calibrated and warmed
+    /// up again on it); for benchmarks and tests that compare the paths.
+    pub fn set_code_path(&mut self, path: CodePath) -> Result<(), UnavailablePath> {
+        if !path.available() {
+            return Err(UnavailablePath(path));
+        }
+        self.path = path;
+        self.calibrate();
+        self.warm_up();
+        Ok(())
+    }
+
     /// The normalisation the weights were trained with.
     pub fn normalisation(&self) -> &Normalisation {
         &self.normalisation
@@ -490,12 +467,14 @@ impl YawNet {
     /// every output pixel (calibration) instead of only those the lit pixels
     /// reach.
     fn dispatch(&mut self, image: &Image, dense: bool) -> f32 {
-        #[cfg(target_arch = "x86_64")]
-        if self.avx2 {
-            // SAFETY: `avx2` is set only when the CPU reports AVX2 and FMA.
-            return unsafe { self.infer_avx2(image, dense) };
+        match self.path {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `path` is only ever an available one: the CPU has AVX2 and FMA.
+            CodePath::Avx2Fma => unsafe { self.infer_avx2(image, dense) },
+            #[cfg(all(target_arch = "aarch64", target_feature = "neon"))]
+            CodePath::Neon => self.infer_body::<crate::kernels::Neon>(image, dense),
+            _ => self.infer_body::<Portable>(image, dense),
         }
-        self.infer_body::<false>(image, dense)
     }
 
     /// [`YawNet::infer`] compiled for AVX2 + FMA (the convolution tiles
@@ -503,19 +482,19 @@ impl YawNet {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn infer_avx2(&mut self, image: &Image, dense: bool) -> f32 {
-        self.infer_body::<true>(image, dense)
+        self.infer_body::<crate::kernels::Fused>(image, dense)
     }
 
     #[inline(always)]
-    fn infer_body<const FMA: bool>(&mut self, image: &Image, dense: bool) -> f32 {
-        self.conv1_sparse(image, dense);
+    fn infer_body<K: Kernels>(&mut self, image: &Image, dense: bool) -> f32 {
+        self.conv1_sparse::<K>(image, dense);
         self.conv2.restore_pad(&self.lit2);
-        relu_pool_conv1(&self.out1, &self.lit2, &mut self.conv2.pad);
+        relu_pool_conv1::<K>(&self.out1, &self.lit2, &mut self.conv2.pad);
         dilate_mask(&self.lit2, 30, 40, &mut self.conv2.active);
-        self.conv2.run::<FMA>();
+        self.conv2.run::<K>();
         pool_mask(&self.conv2.active, 30, 40, &mut self.lit3);
         self.conv3.restore_pad(&self.lit3);
-        relu_pool_planes(
+        relu_pool_planes::<K>(
             &self.conv2.out,
             &self.conv2.bias,
             (30, 40),
@@ -523,10 +502,10 @@ impl YawNet {
             &mut self.conv3.pad,
         );
         dilate_mask(&self.lit3, 15, 20, &mut self.conv3.active);
-        self.conv3.run::<FMA>();
+        self.conv3.run::<K>();
         pool_mask(&self.conv3.active, 15, 20, &mut self.lit4);
         self.conv4.restore_pad(&self.lit4);
-        relu_pool_planes(
+        relu_pool_planes::<K>(
             &self.conv3.out,
             &self.conv3.bias,
             (15, 20),
@@ -534,14 +513,12 @@ impl YawNet {
             &mut self.conv4.pad,
         );
         dilate_mask(&self.lit4, 7, 10, &mut self.conv4.active);
-        self.conv4.run::<FMA>();
+        self.conv4.run::<K>();
         // ReLU + global average pool of conv4 (channels-last).
-        let mut feat = [0f32; 64];
+        let mut feat = [0f32; C4];
         const P4: usize = CONV_INPUT_HW[3].0 * CONV_INPUT_HW[3].1;
-        for px in self.conv4.out.chunks_exact(64).take(P4) {
-            for ((f, &v), &bc) in feat.iter_mut().zip(px).zip(&self.conv4.bias) {
-                *f += (v + bc).max(0.0);
-            }
+        for px in self.conv4.out.as_chunks::<C4>().0.iter().take(P4) {
+            K::bias_relu_add(&mut feat, px, &self.conv4.bias);
         }
         let inv = 1.0 / P4 as f32;
         let [a, b] = &mut self.act;
@@ -566,7 +543,7 @@ impl YawNet {
     /// contribution to its 3×3 neighbourhood. A non-finite pixel counts as
     /// lit and sets `non_finite`.
     #[inline(always)]
-    fn conv1_sparse(&mut self, image: &Image, dense: bool) {
+    fn conv1_sparse<K: Kernels>(&mut self, image: &Image, dense: bool) {
         let (ch0, rest) = image.split_at(PLANE);
         let (ch1, ch2) = rest.split_at(PLANE);
         self.lit2.fill(dense);
@@ -574,17 +551,14 @@ impl YawNet {
         self.non_finite = false;
         // Eight pixels at a time: most of the image is empty.
         for (j, ((a, b), c)) in ch0
-            .chunks_exact(8)
-            .zip(ch1.chunks_exact(8))
-            .zip(ch2.chunks_exact(8))
+            .as_chunks::<8>()
+            .0
+            .iter()
+            .zip(ch1.as_chunks::<8>().0)
+            .zip(ch2.as_chunks::<8>().0)
             .enumerate()
         {
-            // Some value is neither +0 nor −0 (NaN included): the OR of the
-            // bits without the sign.
-            let bits = a.iter().zip(b).zip(c).fold(0u32, |m, ((&x, &y), &z)| {
-                m | x.to_bits() | y.to_bits() | z.to_bits()
-            });
-            if bits & 0x7fff_ffff == 0 {
+            if !K::any_nonzero(a, b, c) {
                 continue;
             }
             for (i, ((&x, &y), &z)) in a.iter().zip(b).zip(c).enumerate() {
@@ -630,11 +604,7 @@ impl YawNet {
                     continue;
                 };
                 if let Some(dst) = self.out1.get_mut(oy * IMAGE_WIDTH + ox) {
-                    let mut acc = *dst;
-                    for (((a, w0), w1), w2) in acc.iter_mut().zip(&wk[0]).zip(&wk[1]).zip(&wk[2]) {
-                        *a += w0 * x0 + w1 * x1 + w2 * x2;
-                    }
-                    *dst = acc;
+                    K::scatter(dst, wk, [x0, x1, x2]);
                 }
             }
         }

@@ -7,6 +7,8 @@
 //! - [`arch`]: layer sizes, variable names, [`arch::ARCH_VERSION`], normalisation.
 //! - [`weights`]: safetensors + JSON manifest, checked loading.
 //! - [`infer`]: [`YawNet`], allocation-free inference.
+//! - [`shipped`]: where the shipped weights are installed.
+//! - [`kernels`]: its inner loops per [`CodePath`] (portable, AVX2 + FMA, NEON).
 //! - [`geometric`]: [`GeometricYaw`], the geometric ψd estimator.
 //!
 //! ```
@@ -26,9 +28,12 @@
 pub mod arch;
 pub mod geometric;
 pub mod infer;
+pub mod kernels;
+pub mod shipped;
 #[doc(hidden)]
 pub mod testutil;
 pub mod weights;
 
 pub use geometric::{GeometricYaw, YawEstimate};
 pub use infer::YawNet;
+pub use kernels::CodePath;

@@ -189,3 +189,30 @@ pub fn assert_partial_equals_dense(net: &mut crate::YawNet, imgs: &[Vec<f32>], s
     let _ = net.infer(&to_image(&imgs[61]));
     assert_eq!(a, net.infer(&to_image(&imgs[3])));
 }
+
+/// The shipped weights, in the source tree.
+pub const SHIPPED_WEIGHTS: &str = crate::shipped::SOURCE_TREE;
+
+/// The images [`SHIPPED_OUTPUT_BITS`] belong to: rasters of four analytic
+/// tunnels and one random image.
+pub fn shipped_test_images() -> Vec<Vec<f32>> {
+    use tunnel_tasks::synthetic::SyntheticTunnel;
+    vec![
+        analytic_raster(&SyntheticTunnel::circle(1.0)),
+        analytic_raster(&SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4)),
+        analytic_raster(&SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1)),
+        analytic_raster(&SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0)),
+        random_sparse_image(42, 720),
+    ]
+}
+
+/// The shipped CNN's outputs (f32 bits) on [`shipped_test_images`] on the
+/// fused code paths (AVX2 + FMA, NEON), the same as with its weights loaded
+/// through candle.
+pub const SHIPPED_OUTPUT_BITS: [u32; 5] = [
+    0xbc23_8f52,
+    0x3c00_24af,
+    0x3ef5_dfcf,
+    0x3c72_2c03,
+    0x3aed_e154,
+];

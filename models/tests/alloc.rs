@@ -7,13 +7,13 @@ use tunnel_test_support::{CountingAllocator, assert_counting, thread_allocations
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::testutil::{random_sparse_image, save_seeded_weights, temp_dir};
+use tunnel_models::{CodePath, YawNet};
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
 #[test]
-fn inference_makes_no_allocation() {
+fn inference_makes_no_allocation_on_any_path() {
     assert_counting();
     let dir = temp_dir("alloc");
     let path = save_seeded_weights(&dir, 5, Normalisation::default());
@@ -25,19 +25,28 @@ fn inference_makes_no_allocation() {
             b
         })
         .collect();
-    let mut sum = 0.0;
-    let before = thread_allocations();
-    for img in &images {
-        sum += net.infer(img);
+    let paths: Vec<CodePath> = CodePath::ALL
+        .into_iter()
+        .filter(|p| p.available())
+        .collect();
+    // The portable path and this architecture's fused one.
+    assert_eq!(paths.len(), 2, "{paths:?}");
+    for code_path in paths {
+        net.set_code_path(code_path).unwrap();
+        let mut sum = 0.0;
+        let before = thread_allocations();
+        for img in &images {
+            sum += net.infer(img) + net.infer_dense(img);
+        }
+        let after = thread_allocations();
+        assert!(sum.is_finite());
+        assert_eq!(
+            after - before,
+            0,
+            "{} allocations in 40 inferences on {code_path:?}",
+            after - before
+        );
     }
-    let after = thread_allocations();
-    assert!(sum.is_finite());
-    assert_eq!(
-        after - before,
-        0,
-        "{} allocations in 20 inferences",
-        after - before
-    );
 }
 
 #[test]

@@ -2,29 +2,22 @@
 //! reach is exact, and non-finite pixels reach the output. Its agreement with
 //! the candle models is tested in the training crate.
 
-use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
+use tunnel_models::kernels::PATH_ENV;
 use tunnel_models::testutil::{
-    analytic_raster, analytic_rasters, assert_partial_equals_dense, random_sparse_image,
-    save_seeded_weights, single_pixels, temp_dir, to_image,
+    SHIPPED_OUTPUT_BITS, SHIPPED_WEIGHTS, analytic_raster, analytic_rasters,
+    assert_partial_equals_dense, random_sparse_image, save_seeded_weights, shipped_test_images,
+    single_pixels, temp_dir, to_image,
 };
+use tunnel_models::{CodePath, YawNet};
 use tunnel_tasks::raster::IMAGE_LEN;
 use tunnel_tasks::synthetic::SyntheticTunnel;
 
-#[test]
-fn partial_inference_equals_dense_bit_for_bit() {
-    let dir = temp_dir("infer-partial");
-    let norm = Normalisation {
-        input_scale: [0.8, 1.5, 0.6],
-        output_scale_rad: 0.7,
-    };
-    let path = save_seeded_weights(&dir, 11, norm);
-    let mut net = YawNet::load(&path).unwrap();
-
-    // Sparse like a raster image, plus an empty and a dense image, then the
-    // images YawNet computes only partly: real rasters of analytic scans
-    // (small to large tunnels, off-centre) and single lit pixels on the
-    // corners and edges, where the zero border meets the lit region.
+/// Every test image: sparse like a raster image, an empty and a dense image,
+/// then the images YawNet computes only partly: real rasters of analytic
+/// scans (small to large tunnels, off-centre) and single lit pixels on the
+/// corners and edges, where the zero border meets the lit region.
+fn test_images() -> Vec<Vec<f32>> {
     let mut imgs: Vec<Vec<f32>> = (0..60u64)
         .map(|s| random_sparse_image(s, 300 + 20 * s as usize))
         .collect();
@@ -32,12 +25,104 @@ fn partial_inference_equals_dense_bit_for_bit() {
     imgs.push(random_sparse_image(999, 100_000));
     imgs.extend(analytic_rasters());
     imgs.extend(single_pixels());
-    let mut spread = (f32::MAX, f32::MIN);
-    for img in &imgs {
-        let got = net.infer(&to_image(img));
-        spread = (spread.0.min(got), spread.1.max(got));
+    imgs
+}
+
+/// Seeded weights with a non-trivial normalisation.
+fn seeded_net(tag: &str) -> YawNet {
+    let dir = temp_dir(tag);
+    let norm = Normalisation {
+        input_scale: [0.8, 1.5, 0.6],
+        output_scale_rad: 0.7,
+    };
+    YawNet::load(save_seeded_weights(&dir, 11, norm)).unwrap()
+}
+
+/// The fused path of this architecture (AVX2 + FMA or NEON): the tests below
+/// need it, so a CPU without it fails them rather than skipping them.
+fn fused_path() -> CodePath {
+    let path = if cfg!(target_arch = "aarch64") {
+        CodePath::Neon
+    } else {
+        CodePath::Avx2Fma
+    };
+    assert!(path.available(), "{path:?} is not available on this CPU");
+    path
+}
+
+#[test]
+fn partial_inference_equals_dense_bit_for_bit_on_every_path() {
+    let mut net = seeded_net("infer-partial");
+    let imgs = test_images();
+    for path in [CodePath::Portable, fused_path()] {
+        net.set_code_path(path).unwrap();
+        assert_eq!(net.code_path(), path);
+        let mut spread = (f32::MAX, f32::MIN);
+        for img in &imgs {
+            let got = net.infer(&to_image(img));
+            spread = (spread.0.min(got), spread.1.max(got));
+        }
+        assert_partial_equals_dense(&mut net, &imgs, spread);
     }
-    assert_partial_equals_dense(&mut net, &imgs, spread);
+}
+
+/// The fused path (AVX2 + FMA on x86_64, NEON on aarch64) within 1e-5 rad of
+/// the portable dense pass on every test image.
+#[test]
+fn the_fused_path_is_within_1e_5_of_the_portable_dense_pass() {
+    let mut net = seeded_net("infer-paths");
+    let imgs = test_images();
+    net.set_code_path(CodePath::Portable).unwrap();
+    let want: Vec<f32> = imgs.iter().map(|i| net.infer_dense(&to_image(i))).collect();
+    net.set_code_path(fused_path()).unwrap();
+    let mut worst = 0f32;
+    for (img, want) in imgs.iter().zip(&want) {
+        let got = net.infer(&to_image(img));
+        worst = worst.max((got - want).abs());
+    }
+    assert!(worst <= 1e-5, "worst |fused − portable| {worst} rad");
+    // The paths do differ (fused against separate rounding), so this
+    // compares two computations, not one.
+    let differ = imgs
+        .iter()
+        .zip(&want)
+        .filter(|(i, w)| net.infer_dense(&to_image(i)).to_bits() != w.to_bits())
+        .count();
+    assert!(differ > 0, "the fused and portable paths agree bit for bit");
+}
+
+/// The shipped CNN on the fused path gives [`SHIPPED_OUTPUT_BITS`], the
+/// outputs of the AVX2 + FMA path on x86_64: NEON on aarch64 gives the same
+/// bits.
+#[test]
+fn the_fused_path_gives_the_shipped_cnn_s_bits() {
+    let mut net = YawNet::load(SHIPPED_WEIGHTS).unwrap();
+    net.set_code_path(fused_path()).unwrap();
+    for (i, (img, want)) in shipped_test_images()
+        .iter()
+        .zip(SHIPPED_OUTPUT_BITS)
+        .enumerate()
+    {
+        let got = net.infer(&to_image(img));
+        assert_eq!(got.to_bits(), want, "image {i}: {got}");
+    }
+}
+
+/// [`CodePath::detect`] takes the fused path unless `TUNNEL_CNN_PATH=portable`.
+#[test]
+fn the_environment_forces_the_portable_path() {
+    assert_eq!(CodePath::detect(), fused_path());
+    // SAFETY: the other tests of this binary read the environment only
+    // through std (which locks it) and set their code path themselves or do
+    // not depend on it.
+    unsafe { std::env::set_var(PATH_ENV, "portable") };
+    let net = YawNet::load(SHIPPED_WEIGHTS).unwrap();
+    unsafe { std::env::remove_var(PATH_ENV) };
+    assert_eq!(net.code_path(), CodePath::Portable);
+    assert_eq!(
+        YawNet::load(SHIPPED_WEIGHTS).unwrap().code_path(),
+        fused_path()
+    );
 }
 
 /// A non-finite pixel anywhere reaches the output (the health check then

@@ -5,12 +5,12 @@
 use tunnel_models::YawNet;
 use tunnel_models::arch::Normalisation;
 use tunnel_models::testutil::{
-    analytic_raster, analytic_rasters, assert_partial_equals_dense, random_sparse_image,
-    save_seeded_weights, single_pixels, temp_dir, to_image,
+    SHIPPED_OUTPUT_BITS, SHIPPED_WEIGHTS as SHIPPED, analytic_rasters, assert_partial_equals_dense,
+    random_sparse_image, save_seeded_weights, shipped_test_images, single_pixels, temp_dir,
+    to_image,
 };
 use tunnel_models::weights::load_weights;
 use tunnel_tasks::raster::IMAGE_LEN;
-use tunnel_tasks::synthetic::SyntheticTunnel;
 use tunnel_training::net::{ReferenceCnn, YawCnn, batch_chwn, batch_nchw};
 use tunnel_training::save::to_varmap;
 
@@ -69,11 +69,6 @@ fn yawnet_matches_candle_on_many_images() {
     assert_partial_equals_dense(&mut net, &imgs, spread);
 }
 
-const SHIPPED: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../models/weights/yaw_cnn.safetensors"
-);
-
 /// The flight loader (the `safetensors` crate) reads the shipped weights bit
 /// for bit as candle's loader does.
 #[test]
@@ -109,21 +104,9 @@ fn the_shipped_cnn_gives_its_outputs_bit_for_bit() {
     let norm = loaded.manifest.normalisation;
     let mut net = YawNet::new(&loaded).unwrap();
     let reference = ReferenceCnn::new(&to_varmap(&loaded).unwrap()).unwrap();
-    let imgs: Vec<Vec<f32>> = vec![
-        analytic_raster(&SyntheticTunnel::circle(1.0)),
-        analytic_raster(&SyntheticTunnel::circle(2.0).with_offset(0.8, -0.4)),
-        analytic_raster(&SyntheticTunnel::horseshoe(3.0, 1.5).with_attitude(0.5, 0.2, -0.1)),
-        analytic_raster(&SyntheticTunnel::circle(5.0).with_offset(-1.5, 1.0)),
-        random_sparse_image(42, 720),
-    ];
+    let imgs = shipped_test_images();
     // YawNet's outputs on these images with the weights loaded through candle.
-    let before: [u32; 5] = [
-        0xbc23_8f52,
-        0x3c00_24af,
-        0x3ef5_dfcf,
-        0x3c72_2c03,
-        0x3aed_e154,
-    ];
+    let before = SHIPPED_OUTPUT_BITS;
     let refs: Vec<&[f32]> = imgs.iter().map(|v| v.as_slice()).collect();
     let want: Vec<f32> = reference
         .forward(&batch_nchw(&refs, &norm).unwrap())
