@@ -47,6 +47,8 @@ enum Command {
     Bridge(cmd::bridge::BridgeArgs),
     /// Measure platform noise: how often a busy thread is held off the CPU, and how much of it is charged to its CPU time.
     Noise(cmd::noise::NoiseArgs),
+    /// Check the board before a flight: kernel, CPU isolation, real-time limits, clock, weights, sensors, autopilot, noise.
+    Preflight(cmd::preflight::PreflightArgs),
 }
 
 fn main() -> Result<()> {
@@ -79,5 +81,6 @@ fn main() -> Result<()> {
         Command::Certify(a) => cmd::certify::run(&a),
         Command::Noise(a) => cmd::noise::run(&a),
         Command::Bridge(a) => cmd::bridge::run(&a),
+        Command::Preflight(a) => cmd::preflight::run(&a),
     }
 }

@@ -13,6 +13,8 @@ pub mod r#gen;
 pub mod lidar;
 pub mod noise;
 pub mod outputs;
+pub mod preflight;
+mod preflight_checks;
 pub mod sim;
 #[cfg(feature = "training")]
 pub mod train;
