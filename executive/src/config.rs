@@ -138,7 +138,9 @@ pub struct EstimatorConfig {
     pub primary: Estimator,
     /// Run the geometric estimator beside the CNN and compare (watchdog).
     pub cross_check: bool,
-    /// The CNN's safetensors file (its manifest lies beside it).
+    /// The CNN's safetensors file (its manifest lies beside it); by default
+    /// the installed shipped weights, else the source tree's
+    /// (`tunnel_models::shipped`).
     pub weights: PathBuf,
 }
 
@@ -147,10 +149,7 @@ impl Default for EstimatorConfig {
         Self {
             primary: Estimator::Cnn,
             cross_check: true,
-            weights: PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../models/weights/yaw_cnn.safetensors"
-            )),
+            weights: tunnel_models::shipped::weights_path(),
         }
     }
 }
