@@ -236,11 +236,12 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         sim_cmd.arg("--realtime");
     }
     let mut drivers = Vec::new();
+    let mut bridge = None;
     let bridge_stats_path = dir.path().join("bridge-stats.json");
     if args.hil {
         let port = free_udp_port()?;
         sim_cmd.arg(format!("--mavlink=udpin:127.0.0.1:{port}"));
-        drivers.push(Reaped::new(
+        bridge = Some(Reaped::new(
             Command::new(&exe)
                 .args(["bridge", "--fc"])
                 .arg(format!("udpout:127.0.0.1:{port}"))
@@ -256,8 +257,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if let Some(kill) = args.kill {
         let pid = match kill {
             KillArg::Exec => exec.id(),
-            // The bridge is the first process started beside the executive.
-            KillArg::Bridge => drivers.first().and_then(Reaped::id),
+            KillArg::Bridge => bridge.as_ref().and_then(Reaped::id),
         }
         .context("the process to kill is not running")?;
         let fault = match kill {
@@ -314,10 +314,12 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             sim.terminate(grace)?;
             break Ended::ExecutiveLost(s);
         }
-        let skip = usize::from(args.kill == Some(KillArg::Bridge));
+        let watched_bridge = bridge
+            .as_mut()
+            .filter(|_| args.kill != Some(KillArg::Bridge));
         if let Some(s) = drivers
             .iter_mut()
-            .skip(skip)
+            .chain(watched_bridge)
             .find_map(|d| d.try_wait().ok().flatten())
         {
             sim.terminate(grace)?;
@@ -326,7 +328,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    for d in &mut drivers {
+    for d in drivers.iter_mut().chain(bridge.as_mut()) {
         d.terminate(grace)?;
     }
     let lost = match ended {

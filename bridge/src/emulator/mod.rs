@@ -162,7 +162,7 @@ impl AutopilotEmulator {
     /// messages were sent.
     pub fn publish_state(&mut self, state: &VehicleState) -> usize {
         let now = state.time_ns;
-        let since_boot_ns = now.saturating_sub(*self.boot_ns.get_or_insert(now));
+        let since_boot_ns = self.since_boot_ns(now);
         let mut sent = 0;
         if self.attitude.due(now) {
             let m = MavMessage::ATTITUDE(state.attitude((since_boot_ns / 1_000_000) as u32));
@@ -209,6 +209,12 @@ impl AutopilotEmulator {
         matches!(self.conn.send(&h, msg), Ok(n) if n > 0)
     }
 
+    /// The autopilot's time since boot at `now_ns` (it boots at the first call), ns: the
+    /// time base of its ATTITUDE, HIGHRES_IMU and TIMESYNC answers.
+    fn since_boot_ns(&mut self, now_ns: u64) -> u64 {
+        now_ns.saturating_sub(*self.boot_ns.get_or_insert(now_ns))
+    }
+
     fn heartbeat(&mut self, now_ns: u64) -> MavMessage {
         let mode = self.offboard.mode(now_ns);
         MavMessage::HEARTBEAT(HEARTBEAT_DATA {
@@ -235,7 +241,7 @@ impl AutopilotEmulator {
             }
             MavMessage::HEARTBEAT(_) => self.stats.peer_heartbeats += 1,
             MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
-                let since_boot_ns = now_ns.saturating_sub(self.boot_ns.unwrap_or(now_ns));
+                let since_boot_ns = self.since_boot_ns(now_ns);
                 let reply = MavMessage::TIMESYNC(TIMESYNC_DATA {
                     tc1: i64::try_from(since_boot_ns).unwrap_or(i64::MAX).max(1),
                     ts1: t.ts1,
