@@ -1,5 +1,6 @@
 //! `tunnel bridge` refuses what it cannot run with, naming the reason: a `[bridge]` value
-//! out of range, an unknown `[bridge]` key, a missing `--fc`, an unreachable endpoint.
+//! out of range, an unknown `[bridge]` key, a missing `--fc`, an unreachable endpoint, a
+//! recording into a folder that does not exist (`tunnel lidar` likewise).
 
 mod common;
 
@@ -39,5 +40,23 @@ fn bad_configurations_and_arguments_are_refused_by_name() {
     common::assert_refused(
         &["bridge", "--bench", "--duration", "-1"],
         "--duration must be a positive number",
+    );
+    let nowhere = "/nonexistent-tunnel-folder/wire.mcap";
+    let folder = "the folder /nonexistent-tunnel-folder does not exist";
+    common::assert_refused(
+        &["bridge", "--fc", "udpout:127.0.0.1:9", "--record", nowhere],
+        &format!("--record {nowhere}: {folder}"),
+    );
+    common::assert_refused(
+        &[
+            "lidar",
+            "--mount",
+            "top",
+            "--addr",
+            "127.0.0.1:9",
+            "--record",
+            nowhere,
+        ],
+        &format!("--record {nowhere}: {folder}"),
     );
 }

@@ -3,6 +3,9 @@
 //! stopped executive's restart is taken up at once), and a private bus that
 //! another user can neither open nor read.
 
+mod common;
+
+use common::bounded::{FLIGHT, Within, wait_within};
 use iceoryx2::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -107,7 +110,7 @@ fn a_killed_plant_is_replaced_at_once_and_a_second_live_plant_is_refused() {
         c.mode() == Some(Mode::Nominal) && c.scan_seqs[0] > 60
     });
     first.0.kill().unwrap();
-    first.0.wait().unwrap();
+    wait_within(&mut first.0, FLIGHT, "the first plant");
     // A restarted plant takes the dead one's publisher slots (dead-node
     // cleanup) and is flown on: its scans count from 1 again.
     let _second = Proc(plant(&p, "60", &[]).spawn().unwrap());
@@ -122,7 +125,9 @@ fn a_killed_plant_is_replaced_at_once_and_a_second_live_plant_is_refused() {
         |c| c.mode() == Some(Mode::Nominal) && c.scan_seqs[0] > taken_up.scan_seqs[0],
     );
     // A third plant while the second runs: refused when it connects.
-    let third = plant(&p, "2", &[]).stderr(Stdio::piped()).output().unwrap();
+    let third = plant(&p, "2", &[])
+        .stderr(Stdio::piped())
+        .output_within(FLIGHT);
     let err = String::from_utf8_lossy(&third.stderr);
     assert!(!third.status.success(), "a second live plant was accepted");
     assert!(err.contains("ExceedsMaxSupportedPublishers"), "{err}");
@@ -192,7 +197,7 @@ fn a_stopped_executive_is_followed_at_once_by_its_restart() {
     assert_ne!(b.epoch, epoch_a);
     assert!(b.seq < a.seq, "the new run counts from 1 again");
     drop(board);
-    assert!(plant.0.wait().unwrap().success());
+    assert!(wait_within(&mut plant.0, FLIGHT, "the plant").success());
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
     std::fs::remove_file(&record).ok();
@@ -291,8 +296,7 @@ fn another_user_can_neither_open_nor_read_the_private_bus() {
         .arg(&probe_bin)
         .env("TUNNEL_PROBE_ROOT", &root)
         .env("TUNNEL_PROBE_PREFIX", &p)
-        .output()
-        .unwrap();
+        .output_within(FLIGHT);
     std::fs::remove_file(&probe_bin).ok();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(

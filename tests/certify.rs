@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::bounded::{FLIGHT, Within};
 use common::json::{bool_at, f64_at, str_at};
 use common::noise::assert_noise_figures;
 use serde_json::Value;
@@ -36,7 +37,7 @@ fn scratch(test: &str) -> PathBuf {
 /// Runs a certification that writes its JSON to `report`; it must complete,
 /// and exit with success exactly when its verdict is a pass.
 fn run_certify(cmd: &mut Command, report: &Path) -> (Output, Value) {
-    let out = cmd.output().unwrap();
+    let out = cmd.output_within(FLIGHT);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(report.is_file(), "no report: {}\n{stderr}", out.status);
     let r = read_json(report);
@@ -528,8 +529,7 @@ fn without_cyclictest_on_path_the_verdict_is_incomplete_never_pass() {
 fn bad_requests_are_clear_errors() {
     let out = tunnel()
         .args(["certify", "--duration", "0", "--estimator", "geometric"])
-        .output()
-        .unwrap();
+        .output_within(FLIGHT);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
 
@@ -550,8 +550,7 @@ fn bad_requests_are_clear_errors() {
             "--config",
         ])
         .arg(&cfg)
-        .output()
-        .unwrap();
+        .output_within(FLIGHT);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -580,8 +579,7 @@ fn bad_requests_are_clear_errors() {
                 flag,
             ])
             .arg(path)
-            .output()
-            .unwrap();
+            .output_within(FLIGHT);
         assert!(!out.status.success(), "{flag}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(flag) && err.contains(expect), "{flag}: {err}");

@@ -1,6 +1,9 @@
 //! Every executive configuration shipped in `configs/` (quoted by README and
 //! the scripts) loads and validates, and sets what its comments promise.
 
+mod common;
+
+use common::bounded::{FLIGHT, Within};
 use std::path::Path;
 
 use tunnel_executive::config::Config;
@@ -80,8 +83,7 @@ fn the_executive_refuses_an_out_of_range_configuration_naming_the_key() {
             .arg("--config")
             .arg(&path)
             .args(["--frames", "1", "--release", "time", "--prefix", &prefix])
-            .output()
-            .unwrap();
+            .output_within(FLIGHT);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{name} was accepted");
         assert!(stderr.contains(&format!("{key}: ")), "{name}: {stderr}");

@@ -4,13 +4,13 @@
 mod common;
 
 use common::assert_refused;
+use common::bounded::{FLIGHT, Within};
 use std::process::{Command, Output};
 
 fn tunnel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .args(args)
-        .output()
-        .expect("run tunnel")
+        .output_within(FLIGHT)
 }
 
 fn scratch(name: &str) -> std::path::PathBuf {

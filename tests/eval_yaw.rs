@@ -6,6 +6,7 @@
 
 mod common;
 
+use common::bounded::{FLIGHT, Within};
 use common::generated_straight;
 use std::ffi::OsStr;
 use std::process::{Command, Output};
@@ -15,8 +16,7 @@ fn eval_yaw<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .arg("eval-yaw")
         .args(args)
-        .output()
-        .expect("run tunnel eval-yaw");
+        .output_within(FLIGHT);
     assert!(
         out.status.success(),
         "{}",
@@ -140,8 +140,7 @@ fn the_passage_label_is_closer_to_both_estimators_on_the_rough_tunnel() {
         .args([
             "eval-yaw", "--mesh", "a.obj", "--axis", "a.csv", "--label", "passage",
         ])
-        .output()
-        .expect("run tunnel eval-yaw");
+        .output_within(FLIGHT);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--label passage needs --scenario"));
     let _ = std::fs::remove_dir_all(&dir);
@@ -167,8 +166,7 @@ fn an_axis_that_does_not_run_inside_the_mesh_is_refused() {
     std::fs::write(&shifted, text).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .args(["eval-yaw", "--mesh", m, "--axis", shifted.to_str().unwrap()])
-        .output()
-        .unwrap();
+        .output_within(FLIGHT);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("does not run inside the mesh"), "{err}");

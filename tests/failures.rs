@@ -1,6 +1,9 @@
 //! The watchdogs across process boundaries: a dead plant, garbage scans and a
 //! dead executive all end in Hover, never in a panic.
 
+mod common;
+
+use common::bounded::{MINUTE, Within, wait_within};
 use iceoryx2::prelude::*;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -115,7 +118,7 @@ fn killing_the_plant_makes_the_executive_hover_within_two_frames() {
         "never reached Nominal"
     );
     plant.0.kill().unwrap();
-    plant.0.wait().unwrap();
+    wait_within(&mut plant.0, MINUTE, "the killed plant");
     let after = watch(&board, Duration::from_secs(5), |c| {
         c.mode() == Some(Mode::Hover)
     });
@@ -214,8 +217,8 @@ fn stopping_the_executive_makes_the_plant_hover_on_its_own_watchdog() {
     });
     assert_eq!(seen.last().unwrap().mode(), Some(Mode::Nominal));
     exec.0.kill().unwrap();
-    exec.0.wait().unwrap();
-    let status = plant.0.wait().unwrap();
+    wait_within(&mut exec.0, MINUTE, "the killed executive");
+    let status = wait_within(&mut plant.0, MINUTE, "the plant without an executive");
     assert!(status.success());
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
@@ -247,9 +250,7 @@ fn stopping_the_executive_makes_the_plant_hover_on_its_own_watchdog() {
 fn sim_record(prefix: &str, name: &str, seconds: &str) -> serde_json::Value {
     let record =
         std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}.json", std::process::id()));
-    let status = straight_plant(prefix, seconds, Some(&record))
-        .status()
-        .unwrap();
+    let status = straight_plant(prefix, seconds, Some(&record)).status_within(MINUTE);
     assert!(status.success());
     let v = serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
     std::fs::remove_file(&record).ok();
@@ -342,7 +343,7 @@ fn the_bench_ends_the_flight_when_its_executive_dies() {
     // SAFETY: kill(2) on a pid this test found among its own grandchildren.
     unsafe { libc::kill(exec as i32, libc::SIGKILL) };
     let start = Instant::now();
-    let status = fly.0.wait().unwrap();
+    let status = wait_within(&mut fly.0, MINUTE, "the bench without its executive");
     assert!(
         start.elapsed() < Duration::from_secs(15),
         "the bench flew on"
@@ -366,7 +367,7 @@ fn a_signal_to_the_bench_stops_both_of_its_processes() {
     let (mut fly, exec, sim) = fly_with_children(&report);
     // SAFETY: kill(2) on this test's own child.
     unsafe { libc::kill(fly.0.id() as i32, libc::SIGTERM) };
-    let status = fly.0.wait().unwrap();
+    let status = wait_within(&mut fly.0, MINUTE, "the signalled bench");
     assert!(!status.success());
     let start = Instant::now();
     while (alive(exec) || alive(sim)) && start.elapsed() < Duration::from_secs(5) {
@@ -393,7 +394,7 @@ fn an_executive_started_after_the_plant_gets_its_first_scan() {
     // before the executive subscribes.
     std::thread::sleep(Duration::from_millis(2000));
     let _exec = exec(&p);
-    assert!(plant.0.wait().unwrap().success());
+    assert!(wait_within(&mut plant.0, MINUTE, "the plant").success());
     assert!(
         start.elapsed() < Duration::from_secs(20),
         "the plant waited out its start-up timeout"
@@ -406,4 +407,29 @@ fn an_executive_started_after_the_plant_gets_its_first_scan() {
         "{:#}",
         v["report"]
     );
+}
+
+#[test]
+fn a_hung_command_is_killed_with_what_it_started_and_fails_by_name() {
+    // A child that starts a grandchild holding the pipes, then hangs.
+    let marker = format!("tunnel-e2e-{}-hung", std::process::id());
+    let mut cmd = Command::new("bash");
+    cmd.args([
+        "-c",
+        &format!("echo started; exec -a {marker} sleep 30 & wait"),
+    ]);
+    let started = Instant::now();
+    let failure = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+        cmd.output_within(Duration::from_millis(300));
+    }))
+    .expect_err("a hung command passed");
+    let message = failure.downcast_ref::<String>().expect("a message");
+    assert!(message.contains("still ran after 300ms"), "{message}");
+    assert!(message.contains("started"), "its output is lost: {message}");
+    assert!(message.contains("backtraces of pid"), "{message}");
+    assert!(started.elapsed() < Duration::from_secs(10), "the wait hung");
+    let left = Command::new("pgrep")
+        .args(["-f", &marker])
+        .output_within(MINUTE);
+    assert!(!left.status.success(), "the grandchild outlived the kill");
 }

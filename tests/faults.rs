@@ -6,6 +6,7 @@
 
 mod common;
 
+use common::bounded::{FLIGHT, Within};
 use common::json::{array_at, bool_at, str_at, u64_at};
 use std::process::Command;
 
@@ -35,8 +36,7 @@ fn the_ci_subset_of_the_campaign_passes_with_the_expected_reasons() {
         .arg(&json)
         .arg("--markdown")
         .arg(&md)
-        .output()
-        .unwrap();
+        .output_within(FLIGHT);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::bounded::{FLIGHT, Within};
 use common::json::{f64_at, u64_at};
 use common::{assert_refused, fly, gen_tunnel, generated_straight};
 use std::process::Command;
@@ -206,8 +207,7 @@ fn a_mesh_far_from_its_origin_is_flown_shifted_and_warned_of_once() {
         .arg(&far_axis)
         .args(["--start", "500005,4000000,300,0", "--distance", "10"])
         .args(["--estimator", "geometric"])
-        .output()
-        .unwrap();
+        .output_within(FLIGHT);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert_eq!(err.matches("km from its origin").count(), 1, "{err}");
@@ -268,8 +268,7 @@ fn a_config_file_chooses_the_estimator_unless_the_command_line_does() {
             .args(extra)
             .arg("--report")
             .arg(&report)
-            .output()
-            .unwrap();
+            .output_within(FLIGHT);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("did not complete"), "{err}");
         let r: serde_json::Value =

@@ -31,9 +31,15 @@ fn the_whole_loop_flies_over_scip_and_mavlink() {
 
 const KILL_AT_S: f64 = 4.0;
 
+/// PX4's `COM_OF_LOSS_T` as docs/DEPLOYING.md asks for it. With PX4's default (1 s) a
+/// bridge killed at 4 s on the double-S at 4 m/s flies its last setpoint into the wall
+/// (docs/RESULTS.md, "A killed bridge").
+const OFFBOARD_LOSS_S: f64 = 0.5;
+
 /// A double-S at 4 m/s through every protocol with `process` killed at [`KILL_AT_S`].
 fn fly_and_kill(process: &str) -> Value {
     let kill_at = KILL_AT_S.to_string();
+    let loss = OFFBOARD_LOSS_S.to_string();
     common::fly(
         &format!("hil-kill-{process}"),
         &[
@@ -50,6 +56,8 @@ fn fly_and_kill(process: &str) -> Value {
             process,
             "--kill-at",
             &kill_at,
+            "--offboard-loss-s",
+            &loss,
             "--max-time",
             "8",
         ],
@@ -85,7 +93,7 @@ fn a_killed_executive_ends_in_the_bridges_hover_then_the_autopilots_failsafe() {
     assert_held_safely(&r);
     let p = phases_after_kill(&r);
     // The bridge's watchdog: the command is stale 0.2 s after the kill, hover streams for
-    // the 1 s hold, then nothing; PX4's loss timeout (1 s) ends in position hold.
+    // the 1 s hold, then nothing; PX4's loss timeout (0.5 s) ends in position hold.
     assert_eq!(
         p.iter().map(|x| x.1.as_str()).collect::<Vec<_>>(),
         ["\"zero-setpoints\"", "\"hold-offboard-lost\""],
@@ -93,7 +101,7 @@ fn a_killed_executive_ends_in_the_bridges_hover_then_the_autopilots_failsafe() {
     );
     assert!((0.15..0.4).contains(&p[0].0), "hover {:.3} s after", p[0].0);
     assert!(
-        (2.0..2.5).contains(&p[1].0),
+        (1.5..2.0).contains(&p[1].0),
         "failsafe {:.3} s after",
         p[1].0
     );
@@ -104,12 +112,12 @@ fn a_killed_bridge_ends_in_the_autopilots_failsafe() {
     let r = fly_and_kill("bridge");
     assert_held_safely(&r);
     let p = phases_after_kill(&r);
-    // No bridge, no hover: PX4 flies the last setpoint until its loss timeout (1 s), then
-    // holds position.
+    // No bridge, no hover: PX4 flies the last setpoint until its loss timeout (0.5 s),
+    // then holds position.
     assert_eq!(p.len(), 1, "{r:#}");
     assert_eq!(p[0].1, "\"hold-offboard-lost\"", "{r:#}");
     assert!(
-        (0.95..1.3).contains(&p[0].0),
+        (0.45..0.8).contains(&p[0].0),
         "failsafe {:.3} s after",
         p[0].0
     );

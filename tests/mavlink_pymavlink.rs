@@ -4,12 +4,16 @@
 //! the `mavlink` crate the project uses. Both tests fail when python3 or pymavlink is
 //! missing (scripts/test installs it into target/venv and puts it first on PATH).
 
+mod common;
+
+use common::bounded::{FLIGHT, Within, wait_within};
 use iceoryx2::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use tunnel_bridge::emulator::{AutopilotEmulator, EmulatorConfig, Guidance, VehicleState};
 use tunnel_ipc::{Bus, COMMAND, CommandSample, IMU_TOPIC, Mode};
+use tunnel_recorder::wire::read_wire;
 use tunnel_timing::now_ns;
 
 const MS: u64 = 1_000_000;
@@ -26,8 +30,7 @@ impl Drop for Proc {
 fn python() -> String {
     let out = Command::new("python3")
         .args(["-c", "import pymavlink; print(pymavlink.__version__ if hasattr(pymavlink, '__version__') else 'ok')"])
-        .output()
-        .expect("python3 is needed on PATH (scripts/test puts target/venv first)");
+        .output_within(FLIGHT);
     assert!(
         out.status.success(),
         "pymavlink is needed: `pip install -r tests/requirements.txt` into the python3 on PATH \
@@ -90,7 +93,7 @@ fn wait_ready(p: &mut Proc) {
 }
 
 fn finish(mut p: Proc, out: &Path) -> Value {
-    let status = p.0.wait().unwrap();
+    let status = wait_within(&mut p.0, FLIGHT, "the pymavlink script");
     assert!(status.success(), "the pymavlink script failed: {status}");
     serde_json::from_str(&std::fs::read_to_string(out).expect("the script's record")).unwrap()
 }
@@ -103,11 +106,63 @@ fn s(ns: u64) -> f64 {
     ns as f64 * 1e-9
 }
 
+/// The hex strings of a JSON list.
+fn hex_list(v: &Value) -> Vec<Vec<u8>> {
+    let hex = |s: &str| {
+        (0..s.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+            .collect()
+    };
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|s| hex(s.as_str().unwrap()))
+        .collect()
+}
+
+/// Whether `part` occurs in `whole` in order (not necessarily adjacent).
+fn in_order(part: &[Vec<u8>], whole: &[Vec<u8>]) -> bool {
+    let mut rest = whole.iter();
+    part.iter().all(|p| rest.any(|w| w == p))
+}
+
+/// The bridge's wire recording holds the exact bytes pymavlink exchanged with it: what
+/// pymavlink received is what the bridge recorded sending, message for message, and every
+/// datagram the bridge recorded reading is one pymavlink sent, in order.
+fn assert_wire_recorded(path: &Path, rec: &Value) {
+    let wire = read_wire(path).expect("the bridge's wire recording");
+    assert_eq!(wire.info.protocol, "mavlink2");
+    let (heard, spoken) = (hex_list(&rec["rx_raw"]), hex_list(&rec["tx_raw"]));
+    assert!(
+        heard.len() > 100,
+        "pymavlink heard {} messages",
+        heard.len()
+    );
+    assert_eq!(
+        wire.tx.get(..heard.len()),
+        Some(&heard[..]),
+        "what the bridge recorded sending is not what pymavlink received"
+    );
+    assert!(
+        wire.rx.len() > 100,
+        "the bridge recorded {} datagrams",
+        wire.rx.len()
+    );
+    assert!(
+        in_order(&wire.rx, &spoken),
+        "a datagram the bridge recorded reading was not sent by pymavlink: first read {:02x?}, first sent {:02x?}",
+        wire.rx.first(),
+        spoken.iter().take(3).collect::<Vec<_>>()
+    );
+}
+
 #[test]
 fn a_pymavlink_autopilot_sees_our_setpoints_heartbeat_rates_and_the_end_of_streaming() {
     let port = free_udp_port();
     let d = dir("autopilot");
     let (record, stats) = (d.join("autopilot.json"), d.join("stats.json"));
+    let wire = d.join("bridge.mcap");
     let prefix = format!("e2e-mav/{}/{}", std::process::id(), now_ns());
     let bus = Bus::<ipc::Service>::open("test-executive", &prefix).unwrap();
     let epoch = 0xbeef;
@@ -134,6 +189,8 @@ fn a_pymavlink_autopilot_sees_our_setpoints_heartbeat_rates_and_the_end_of_strea
             .arg(&config)
             .arg("--stats")
             .arg(&stats)
+            .arg("--record")
+            .arg(&wire)
             .spawn()
             .expect("start tunnel bridge"),
     );
@@ -165,8 +222,9 @@ fn a_pymavlink_autopilot_sees_our_setpoints_heartbeat_rates_and_the_end_of_strea
         0
     );
     let mut bridge = bridge;
-    assert!(bridge.0.wait().unwrap().success());
+    assert!(wait_within(&mut bridge.0, FLIGHT, "the bridge").success());
     let stats: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_wire_recorded(&wire, &rec);
 
     let sp = rec["setpoints"].as_array().unwrap();
     assert!(!sp.is_empty(), "no setpoint reached the autopilot");

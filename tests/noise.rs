@@ -2,6 +2,7 @@
 
 mod common;
 
+use common::bounded::{FLIGHT, Within};
 use common::json::{array_at, f64_at, u64_at};
 use common::noise::assert_noise_figures;
 use std::path::Path;
@@ -24,8 +25,7 @@ fn noise_report(name: &str, args: &[&str]) -> (String, serde_json::Value, f64) {
         .args(args)
         .arg("--report")
         .arg(&path)
-        .output()
-        .expect("run tunnel noise");
+        .output_within(FLIGHT);
     let ran_s = start.elapsed().as_secs_f64();
     assert!(
         out.status.success(),
@@ -62,7 +62,7 @@ fn bad_arguments_are_clear_errors() {
         (&["noise", "--cpu", "99"][..], "--cpu 99"),
         (&["noise", "--priority", "0"][..], "--priority 0"),
     ] {
-        let out = tunnel().args(args).output().expect("run tunnel noise");
+        let out = tunnel().args(args).output_within(FLIGHT);
         assert!(!out.status.success(), "{args:?} succeeded");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(message), "{args:?}: {err}");

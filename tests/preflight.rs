@@ -2,6 +2,9 @@
 //! unreachable sensor are told apart, weights that are not their manifest's fail, and
 //! the exit status is non-zero exactly when a required check fails.
 
+mod common;
+
+use common::bounded::{FLIGHT, Within};
 use std::net::TcpListener;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -29,8 +32,7 @@ fn preflight(config: &Path, top: &str, bottom: &str, fc: &str) -> Output {
         .env_remove("TUNNEL_LIDAR_TOP")
         .env_remove("TUNNEL_LIDAR_BOTTOM")
         .env_remove("TUNNEL_FC")
-        .output()
-        .expect("tunnel preflight runs")
+        .output_within(FLIGHT)
 }
 
 /// The status word (PASS, FAIL, WARN) and kind of each check's line.

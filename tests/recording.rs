@@ -3,16 +3,20 @@
 //! report a changed gain instead of failing, that survive a SIGKILL of the
 //! executive mid-flight, and that the reference Python reader (PyPI `mcap`,
 //! tests/requirements.txt; scripts/test puts target/venv first on PATH)
-//! opens, counting the same channels and messages. The committed fixture
-//! (tests/fixtures/straight.mcap) is replayed too.
+//! opens, counting the same channels and messages; Foxglove's own message
+//! definitions (PyPI `foxglove-schemas-protobuf`) parse every Foxglove message. The
+//! committed fixture (tests/fixtures/straight.mcap) is replayed too, and each driver's
+//! wire recording of a flight through the wire is checked against the flight.
 
 mod common;
 
+use common::bounded::{FLIGHT, Within, wait_within};
 use common::fly;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
+use tunnel_recorder::wire::read_wire;
 use tunnel_recorder::{FlightWriter, Recording};
 
 /// Every topic of a recording.
@@ -44,8 +48,7 @@ fn dir(test: &str) -> PathBuf {
 fn tunnel(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .args(args)
-        .output()
-        .expect("run tunnel")
+        .output_within(FLIGHT)
 }
 
 fn text(out: &Output) -> String {
@@ -67,22 +70,36 @@ fn replay(args: &[&str], report: &Path) -> (bool, String, Value) {
     (out.status.success(), text(&out), r)
 }
 
-/// The Python reader's view of `file`: channels, messages per topic,
-/// whether it is complete.
-fn python_counts(file: &Path) -> Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/mcap_count.py");
+/// The JSON that the Python script `script` (tests/python) prints about `file`; `what`
+/// says what a failure means.
+fn python_json(script: &str, file: &Path, what: &str) -> Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/python")
+        .join(script);
     let out = Command::new("python3")
         .arg(script)
         .arg(file)
-        .output()
-        .expect("python3 is needed on PATH (scripts/test puts target/venv first)");
+        .output_within(FLIGHT);
     assert!(
         out.status.success(),
-        "the Python mcap reader failed on {} (pip install -r tests/requirements.txt): {}",
+        "{what} {} (pip install -r tests/requirements.txt): {}",
         file.display(),
         text(&out)
     );
     serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The Python reader's view of `file`: channels, messages per topic,
+/// whether it is complete.
+fn python_counts(file: &Path) -> Value {
+    python_json("mcap_count.py", file, "the Python mcap reader failed on")
+}
+
+/// Foxglove's own definitions (PyPI foxglove-schemas-protobuf) parse every foxglove.*
+/// message of `file`: messages checked per schema.
+fn foxglove_counts(file: &Path) -> Value {
+    let what = "a Foxglove message does not parse as Foxglove defines it in";
+    python_json("foxglove_check.py", file, what)
 }
 
 /// The Python reader opens `file`, sees every channel with its encodings
@@ -146,6 +163,7 @@ fn a_recorded_flight_replays_bit_for_bit_and_a_gain_change_is_reported() {
     assert!(!rec.truncated);
     assert!(rec.frames() > 300, "{} frames", rec.frames());
     assert_python_reads(&file, true);
+    assert_truth_recorded(&file, &rec, &r);
 
     // The same configuration and weights: every field, bit for bit.
     let (ok, out, rep) = replay(&[file.to_str().unwrap()], &d.join("same.json"));
@@ -181,6 +199,56 @@ fn a_recorded_flight_replays_bit_for_bit_and_a_gain_change_is_reported() {
     assert!((b - a / 2.0).abs() < 1e-3 * a.abs().max(1.0), "{yaw}");
     assert!(out.contains("commands differing"), "{out}");
     std::fs::remove_dir_all(&d).ok();
+}
+
+/// A bench recording holds the plant's ground truth: every sweep's, none lost, along the
+/// distance the report says was flown, and the Python reader sees its channels.
+fn assert_truth_recorded(file: &Path, rec: &Recording, report: &Value) {
+    let sweeps = rec.messages["scan/top"];
+    let seqs: Vec<u64> = rec.truth.iter().map(|t| t.scan_seq).collect();
+    assert_eq!(seqs.first(), Some(&1), "the first truth samples were lost");
+    assert!(
+        seqs.windows(2).all(|w| w[1] == w[0] + 1),
+        "a truth sample was lost"
+    );
+    // One per sweep the plant cast: at least every sweep the executive took.
+    let truths = rec.truth.len() as u64;
+    assert!(
+        truths >= sweeps,
+        "{truths} truth samples, {sweeps} sweeps taken"
+    );
+    let flown_m = report["distance_m"].as_f64().unwrap();
+    let (first, last) = (rec.truth[0], rec.truth[rec.truth.len() - 1]);
+    let along_m = f64::from(last.arc_length_m - first.arc_length_m);
+    assert!(
+        (along_m - flown_m).abs() < 0.5,
+        "the truth moved {along_m} m along the axis, the report says {flown_m} m"
+    );
+    let py = python_counts(file);
+    assert_eq!(py["channels"]["truth"]["schema"], "tunnel::TruthSample/v1");
+    assert_eq!(
+        py["channels"]["foxglove/truth"]["schema"],
+        "foxglove.PoseInFrame"
+    );
+    assert_eq!(
+        py["messages"]["foxglove/truth"].as_u64(),
+        Some(truths),
+        "{py}"
+    );
+    // Every Foxglove message, the truth's included, is what Foxglove defines.
+    let fx = foxglove_counts(file);
+    let m = &py["messages"];
+    let laser_scans = [
+        "foxglove/scan/top",
+        "foxglove/scan/bottom",
+        "foxglove/circle",
+    ]
+    .iter()
+    .map(|t| m[*t].as_u64().unwrap())
+    .sum::<u64>();
+    assert_eq!(fx["foxglove.LaserScan"].as_u64(), Some(laser_scans), "{fx}");
+    assert_eq!(fx["foxglove.FrameTransform"], m["foxglove/tf"], "{fx}");
+    assert_eq!(fx["foxglove.PoseInFrame"].as_u64(), Some(truths), "{fx}");
 }
 
 /// `text` with `from` replaced by `to` (which must occur).
@@ -288,7 +356,7 @@ fn a_sigkill_mid_flight_leaves_a_readable_recording_missing_at_most_a_second() {
     let killed_ns = tunnel_timing::now_ns();
     // SAFETY: a signal to the child this test started.
     assert_eq!(unsafe { libc::kill(exec.0.id() as i32, libc::SIGKILL) }, 0);
-    let _ = exec.0.wait();
+    wait_within(&mut exec.0, FLIGHT, "the killed executive");
     let rec = Recording::read(&file).expect("a killed recording is readable");
     assert!(rec.truncated, "no summary after SIGKILL");
     assert!(rec.frames() > 60, "{} frames", rec.frames());
@@ -335,5 +403,49 @@ fn a_time_triggered_recording_replays_bit_for_bit() {
     assert!(ok, "{out}");
     assert_eq!(rep["identical"], true, "{rep:#}");
     assert_python_reads(&file, true);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// SCIP scan replies in a stream of bytes read: each MD data block's status line.
+fn scip_scans(rx: &[Vec<u8>]) -> usize {
+    let stream = rx.concat();
+    stream.windows(5).filter(|w| w == b"\n99b\n").count()
+}
+
+#[test]
+fn each_driver_of_a_flight_through_the_wire_records_its_raw_bytes_beside_the_flight() {
+    let d = dir("wire");
+    let file = d.join("flight.mcap");
+    let r = common::fly_ust10lx(
+        "wire-record",
+        &["--lidar-wire", "--record", file.to_str().unwrap()],
+    );
+    assert_eq!(r["completed"], true, "{r:#}");
+    let flight = Recording::read(&file).unwrap();
+    for mount in ["top", "bottom"] {
+        let path = d.join(format!("flight.lidar-{mount}.mcap"));
+        let wire = read_wire(&path).unwrap();
+        assert_eq!(wire.info.protocol, "scip2.0");
+        assert_eq!(wire.info.process, format!("tunnel lidar {mount}"));
+        // The set-up as the driver wrote it, then the stream request.
+        let sent: Vec<&[u8]> = wire.tx.iter().map(Vec::as_slice).collect();
+        assert_eq!(sent[..5], [b"QT\n", b"RS\n", b"VV\n", b"PP\n", b"II\n"]);
+        assert!(sent.iter().any(|c| c.starts_with(b"MD")), "no MD: {sent:?}");
+        // Every sweep the executive took came over this wire, and little else did.
+        let taken = flight.messages[&format!("scan/{mount}")] as usize;
+        let on_wire = scip_scans(&wire.rx);
+        assert!(
+            (taken..taken + 10).contains(&on_wire),
+            "{on_wire} sweeps on the wire, {taken} taken by the executive"
+        );
+        let py = python_counts(&path);
+        assert_eq!(py["complete"], true, "{py}");
+        assert_eq!(py["channels"]["wire/rx"]["message_encoding"], "scip2.0");
+        assert_eq!(
+            py["messages"]["wire/rx"].as_u64(),
+            Some(wire.rx.len() as u64)
+        );
+        assert_eq!(py["metadata"], serde_json::json!(["wire"]), "{py}");
+    }
     std::fs::remove_dir_all(&d).ok();
 }

@@ -73,10 +73,15 @@ pub struct AutopilotLink {
 pub struct AutopilotLinkError(#[from] tunnel_bridge::emulator::EmulatorError);
 
 impl AutopilotLink {
-    /// Opens the emulator on `url` (e.g. `udpin:127.0.0.1:14540`), PX4's defaults.
-    pub fn open(url: &str) -> Result<Self, AutopilotLinkError> {
+    /// Opens the emulator on `url` (e.g. `udpin:127.0.0.1:14540`) with PX4's defaults but
+    /// for its offboard-loss timeout `offboard_loss_s` (`COM_OF_LOSS_T`).
+    pub fn open(url: &str, offboard_loss_s: f64) -> Result<Self, AutopilotLinkError> {
+        let cfg = EmulatorConfig {
+            offboard_loss_timeout_ns: (offboard_loss_s * 1e9) as u64,
+            ..EmulatorConfig::default()
+        };
         Ok(Self {
-            emulator: AutopilotEmulator::connect(url, EmulatorConfig::default())?,
+            emulator: AutopilotEmulator::connect(url, cfg)?,
             seq: 0,
             phases: Vec::with_capacity(MAX_PHASES),
         })

@@ -33,6 +33,9 @@ pub enum PlantError {
     /// The MAVLink autopilot could not be opened.
     #[error("the MAVLink autopilot: {0}")]
     Mavlink(String),
+    /// The autopilot's offboard-loss timeout is not a positive number of seconds.
+    #[error("the offboard-loss timeout must be a positive number of seconds, not {0}")]
+    OffboardLoss(f64),
     /// A SCIP sensor could not be started on its address.
     #[error("serving a LiDAR over SCIP on {0}: {1}")]
     LidarServer(std::net::SocketAddr, String),

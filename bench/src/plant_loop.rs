@@ -69,6 +69,8 @@ pub struct PlantOptions {
     /// emulator, e.g. `udpin:127.0.0.1:14540`) instead of the output board, and report the
     /// IMU there (real time only): `tunnel bridge` is the link.
     pub mavlink: Option<String>,
+    /// The MAVLink autopilot's offboard-loss timeout (PX4 `COM_OF_LOSS_T`), s.
+    pub offboard_loss_s: f64,
 }
 
 impl Default for PlantOptions {
@@ -84,6 +86,7 @@ impl Default for PlantOptions {
             fault: None,
             lidar_servers: None,
             mavlink: None,
+            offboard_loss_s: 1.0,
         }
     }
 }
@@ -717,7 +720,10 @@ fn open_autopilot(opt: &PlantOptions) -> Result<Option<AutopilotLink>, PlantErro
     if !opt.realtime {
         return Err(PlantError::MavlinkLockStep);
     }
-    AutopilotLink::open(url)
+    if !(opt.offboard_loss_s.is_finite() && opt.offboard_loss_s > 0.0) {
+        return Err(PlantError::OffboardLoss(opt.offboard_loss_s));
+    }
+    AutopilotLink::open(url, opt.offboard_loss_s)
         .map(Some)
         .map_err(|e| PlantError::Mavlink(e.to_string()))
 }

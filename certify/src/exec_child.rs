@@ -122,7 +122,7 @@ pub fn run_exec_child(
             let info = tunnel_recorder::RunInfo::of(&cfg, env!("CARGO_PKG_VERSION"))?;
             let reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
             exec.alternate_tap(RECORD_BLOCK_FRAMES);
-            Some(tunnel_recorder::Recorder::start(reader, path, &info)?)
+            Some(tunnel_recorder::Recorder::start(reader, path, &info, None)?)
         }
         None => None,
     };

@@ -34,6 +34,7 @@ mod scan;
 mod telemetry;
 pub mod topic;
 mod truth;
+pub mod wire_tap;
 mod zeroed;
 
 pub use board::{COMMAND_KEY, OUTPUT_BOARD, OutputLoan, OutputReader, OutputWriter, TELEMETRY_KEY};

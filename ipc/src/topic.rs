@@ -34,5 +34,8 @@ impl<T> Topic<T> {
 pub const IMU_TOPIC: Topic<ImuSample> = Topic::new(crate::IMU, 1, 64);
 /// The flight-controller link (10 Hz and at each change): the newest one counts.
 pub const FC_LINK_TOPIC: Topic<FcLinkSample> = Topic::new(crate::FC_LINK, 1, 4);
-/// Simulator ground truth, one per LiDAR sweep published.
-pub const TRUTH_TOPIC: Topic<TruthSample> = Topic::new(crate::TRUTH, 1, 4);
+/// Simulator ground truth, one per LiDAR sweep published. The queue holds a second of
+/// lock-step flight at 17× real time (about 1.5 s at the usual 10–20×), so the recorder,
+/// which looks every few milliseconds, takes every sample even while other work holds
+/// its CPU.
+pub const TRUTH_TOPIC: Topic<TruthSample> = Topic::new(crate::TRUTH, 1, 1024);

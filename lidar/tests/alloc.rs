@@ -71,8 +71,27 @@ fn decoding_and_streaming_never_allocate() {
             }
         })
     };
-    let mut driver = Driver::new(DriverConfig::new(emu.local_addr(), g, 40.0)).unwrap();
+    // Recording its wire bytes: the tap is preallocated, its reader drains on another
+    // thread.
+    let (tap, mut wire) = tunnel_ipc::wire_tap::wire_tap(1 << 18);
+    let mut driver = Driver::new(DriverConfig::new(emu.local_addr(), g, 40.0))
+        .unwrap()
+        .with_wire_tap(tap);
     driver.connect().unwrap();
+    let drained = Arc::new(AtomicBool::new(false));
+    let recorder = {
+        let done = Arc::clone(&drained);
+        std::thread::spawn(move || {
+            let (mut bytes, mut reads) = (Vec::new(), 0u64);
+            while !done.load(Ordering::Relaxed) {
+                while wire.pop(&mut bytes).is_some() {
+                    reads += 1;
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            reads
+        })
+    };
     let mut sink = Count {
         scans: 0,
         last_stamp_ns: 0,
@@ -88,6 +107,12 @@ fn decoding_and_streaming_never_allocate() {
     });
     stop.store(true, Ordering::Relaxed);
     plant.join().unwrap();
+    drained.store(true, Ordering::Relaxed);
+    assert!(
+        recorder.join().unwrap() > 40,
+        "the wire tap saw too few reads"
+    );
+    assert_eq!(driver.wire_dropped(), 0);
     assert!(sink.last_stamp_ns > 0);
     assert_eq!(
         seen.thread, 0,

@@ -56,7 +56,7 @@ impl RawChannels {
 
 /// A channel of `T`'s raw bytes on `topic`, its schema named by `T`'s
 /// versioned type name.
-fn sample_channel<T: SampleBytes, W: Write + Seek>(
+pub(crate) fn sample_channel<T: SampleBytes, W: Write + Seek>(
     w: &mut Writer<W>,
     topic: &str,
 ) -> Result<u16, RecordError> {

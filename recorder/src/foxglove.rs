@@ -158,7 +158,7 @@ fn json_number(x: f64) -> Value {
 }
 
 /// `foxglove.Time` of a stamp in ns.
-fn time(stamp_ns: u64) -> Value {
+pub(crate) fn time(stamp_ns: u64) -> Value {
     json!({"sec": stamp_ns / 1_000_000_000, "nsec": stamp_ns % 1_000_000_000})
 }
 
@@ -185,7 +185,13 @@ fn laser_scan(
 }
 
 /// A `foxglove.FrameTransform` message (rotation x, y, z, w).
-fn transform(stamp_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64; 4]) -> String {
+pub(crate) fn transform(
+    stamp_ns: u64,
+    parent: &str,
+    child: &str,
+    t: [f64; 3],
+    q: [f64; 4],
+) -> String {
     json!({
         "timestamp": time(stamp_ns),
         "parent_frame_id": parent,
@@ -202,20 +208,20 @@ pub fn tilt_rotation(tilt_rad: f64) -> [f64; 4] {
     quat_y(-tilt_rad)
 }
 
-fn quat_x(a: f64) -> [f64; 4] {
+pub(crate) fn quat_x(a: f64) -> [f64; 4] {
     [(a / 2.0).sin(), 0.0, 0.0, (a / 2.0).cos()]
 }
 
-fn quat_y(a: f64) -> [f64; 4] {
+pub(crate) fn quat_y(a: f64) -> [f64; 4] {
     [0.0, (a / 2.0).sin(), 0.0, (a / 2.0).cos()]
 }
 
-fn quat_z(a: f64) -> [f64; 4] {
+pub(crate) fn quat_z(a: f64) -> [f64; 4] {
     [0.0, 0.0, (a / 2.0).sin(), (a / 2.0).cos()]
 }
 
 /// Hamilton product a·b of quaternions (x, y, z, w).
-fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+pub(crate) fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
     let [ax, ay, az, aw] = a;
     let [bx, by, bz, bw] = b;
     [

@@ -102,7 +102,7 @@ impl RunInfo {
 }
 
 /// CLOCK_REALTIME − CLOCK_MONOTONIC now, ns (0 if the clock is before 1970).
-fn realtime_offset_ns() -> u64 {
+pub(crate) fn realtime_offset_ns() -> u64 {
     let real = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64);

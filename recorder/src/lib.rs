@@ -8,7 +8,8 @@
 //! name), the command, the telemetry and each step's clocks, plus
 //! Foxglove-displayable JSON channels ([`foxglove`]). The configuration, the
 //! weights' SHA-256 and manifest and the binary's version are attachments and
-//! metadata ([`RunInfo`]).
+//! metadata ([`RunInfo`]). On the bench the simulator's ground truth is recorded
+//! beside them ([`truth`]).
 //!
 //! [`Recording::read`] reads a file back (a truncated one too) and
 //! [`replay::replay`] re-runs the executive's frames on its inputs, comparing
@@ -24,6 +25,8 @@ pub mod plot;
 pub mod read;
 pub mod replay;
 pub mod thread;
+pub mod truth;
+pub mod wire;
 pub mod writer;
 
 pub use info::RunInfo;
@@ -51,6 +54,9 @@ pub enum RecordError {
     /// The file holds something this build cannot read.
     #[error("{0}")]
     Format(String),
+    /// The simulator's truth could not be subscribed to or read.
+    #[error("the truth topic: {0}")]
+    Bus(String),
     /// The recorder thread panicked.
     #[error("the recorder thread panicked")]
     Panicked,

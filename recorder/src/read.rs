@@ -12,8 +12,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use tunnel_executive::tap::{StepKind, StepTap, TapRecord};
 use tunnel_ipc::{
-    COMMAND, CommandSample, IMU, ImuSample, LidarSample, Mount, SampleBytes, TELEMETRY,
-    TelemetrySample,
+    COMMAND, CommandSample, IMU, ImuSample, LidarSample, Mount, SampleBytes, TELEMETRY, TRUTH,
+    TelemetrySample, TruthSample,
 };
 
 /// One recorded step: what the executive took and what it wrote.
@@ -62,6 +62,8 @@ pub struct Recording {
     pub steps: Vec<Step>,
     /// Messages per topic, every channel.
     pub messages: BTreeMap<String, u64>,
+    /// The simulator's ground truth, in order (a bench recording; empty otherwise).
+    pub truth: Vec<TruthSample>,
     /// The file ended before its summary (a killed writer).
     pub truncated: bool,
 }
@@ -75,6 +77,7 @@ struct Reader {
     steps: Vec<Step>,
     sweeps: Vec<(Mount, LidarSample)>,
     imu: Vec<ImuSample>,
+    truth: Vec<TruthSample>,
     messages: BTreeMap<String, u64>,
 }
 
@@ -110,6 +113,7 @@ impl Recording {
             info,
             steps: r.steps,
             messages: r.messages,
+            truth: r.truth,
             truncated,
         })
     }
@@ -158,6 +162,7 @@ impl Reader {
             IMU => ImuSample::schema_name(),
             COMMAND => CommandSample::schema_name(),
             TELEMETRY => TelemetrySample::schema_name(),
+            TRUTH => TruthSample::schema_name(),
             t if SCANS.contains(&t) => LidarSample::schema_name(),
             _ => return Ok(()),
         };
@@ -183,6 +188,7 @@ impl Reader {
                 });
             }
             IMU => self.imu.push(sample(topic, data)?),
+            TRUTH => self.truth.push(sample(topic, data)?),
             COMMAND => {
                 let c = sample(topic, data)?;
                 if let Some(s) = self.steps.last_mut() {

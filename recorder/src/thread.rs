@@ -1,8 +1,10 @@
 //! `Recorder`: the thread that drains the executive's tap into a
 //! [`FlightWriter`]. It runs at the process's ordinary scheduling (start it
 //! before the frame thread takes its real-time setup); when the queue is
-//! empty it sleeps [`IDLE_SLEEP`], so it never spins against the frame.
+//! empty it sleeps [`IDLE_SLEEP`], so it never spins against the frame. On the bench it
+//! also takes the simulator's truth from the bus ([`crate::truth`]).
 
+use crate::truth::{TruthFeed, TruthSource};
 use crate::writer::{FlightWriter, WriteCounts};
 use crate::{RecordError, RunInfo};
 use std::path::Path;
@@ -11,6 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 use tunnel_executive::tap::TapReader;
+use tunnel_ipc::TRUTH_TOPIC;
 
 /// How long the recorder sleeps when the queue is empty.
 pub const IDLE_SLEEP: Duration = Duration::from_millis(5);
@@ -26,18 +29,39 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Creates `path` for the run `info` and starts draining `reader` into it.
-    pub fn start(reader: TapReader, path: &Path, info: &RunInfo) -> Result<Self, RecordError> {
-        let writer = FlightWriter::create(path, info)?;
+    /// Creates `path` for the run `info` and starts draining `reader` into it, and the
+    /// truth of `truth` when given (a bench run).
+    pub fn start(
+        reader: TapReader,
+        path: &Path,
+        info: &RunInfo,
+        truth: Option<TruthSource>,
+    ) -> Result<Self, RecordError> {
+        let mut writer = FlightWriter::create(path, info)?;
+        if truth.is_some() {
+            writer = writer.with_truth()?;
+        }
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
+        // The truth is subscribed to before this returns, so the run's first samples are
+        // taken; the subscriber lives on the thread that made it.
+        let (opened, subscribed) = std::sync::mpsc::channel();
         let handle = std::thread::Builder::new()
             .name("recorder".into())
-            .spawn(move || drain(reader, writer, &flag))
+            .spawn(move || {
+                let feed = truth.as_ref().map(TruthFeed::open).transpose();
+                let _ = opened.send(feed.as_ref().map(|_| ()).map_err(ToString::to_string));
+                drain(reader, writer, feed?, &flag)
+            })
             .map_err(|source| RecordError::Io {
                 path: path.to_path_buf(),
                 source,
             })?;
+        match subscribed.recv() {
+            Ok(Err(e)) => return Err(RecordError::Bus(e)),
+            Ok(Ok(())) => {}
+            Err(_) => return Err(RecordError::Panicked),
+        }
         Ok(Self { stop, handle })
     }
 
@@ -54,6 +78,7 @@ impl Recorder {
 fn drain(
     mut reader: TapReader,
     mut writer: FlightWriter,
+    mut truth: Option<TruthFeed>,
     stop: &AtomicBool,
 ) -> Result<WriteCounts, RecordError> {
     loop {
@@ -64,13 +89,25 @@ fn drain(
             writer.record(r)?;
             taken += 1;
         }
+        if let Some(feed) = truth.as_mut() {
+            let now_ns = tunnel_timing::now_ns();
+            taken += feed.drain(|t| writer.truth(t, now_ns))?;
+        }
         writer.tick(tunnel_timing::now_ns())?;
         if taken == 0 {
             if stop.load(Ordering::Acquire) || reader.is_abandoned() {
                 // The frame side pushes nothing after it is stopped: one
-                // more look takes what raced with the flag.
+                // more look takes what raced with the flag, and the truth
+                // published since the last turn.
                 while let Some(r) = reader.pop() {
                     writer.record(r)?;
+                }
+                if let Some(feed) = truth.as_mut() {
+                    let now_ns = tunnel_timing::now_ns();
+                    // A turn takes up to 64; the queue holds 1024.
+                    for _ in 0..TRUTH_TOPIC.buffer / 64 + 1 {
+                        feed.drain(|t| writer.truth(t, now_ns))?;
+                    }
                 }
                 return writer.finish();
             }

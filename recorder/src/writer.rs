@@ -10,6 +10,9 @@
 use crate::channels::RawChannels;
 use crate::foxglove::FoxgloveChannels;
 use crate::info::{CONFIG_ATTACHMENT, MANIFEST_ATTACHMENT, METADATA};
+use crate::truth::{
+    POSE_IN_FRAME_SCHEMA, TRUTH_CHANNEL, TRUTH_POSE, pose_in_frame, world_transform,
+};
 use crate::{RecordError, RunInfo};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions, Writer};
@@ -18,7 +21,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 use tunnel_executive::tap::{StepTap, TapRecord};
-use tunnel_ipc::SampleBytes;
+use tunnel_ipc::{SampleBytes, TruthSample};
 
 /// Longest time between two closed chunks, ns: what a crash may lose.
 pub const FLUSH_INTERVAL_NS: u64 = 500_000_000;
@@ -42,6 +45,8 @@ pub struct FlightWriter {
     w: Writer<BufWriter<File>>,
     raw: RawChannels,
     foxglove: FoxgloveChannels,
+    /// `truth` and `foxglove/truth`, once [`FlightWriter::with_truth`] added them.
+    truth: Option<[u16; 2]>,
     offset_ns: u64,
     pending: Vec<TapRecord>,
     sequence: u32,
@@ -94,6 +99,7 @@ impl FlightWriter {
             w,
             raw,
             foxglove,
+            truth: None,
             offset_ns: info.realtime_offset_ns,
             pending: Vec::with_capacity(tunnel_executive::tap::MAX_RECORDS_PER_STEP),
             sequence: 0,
@@ -101,6 +107,32 @@ impl FlightWriter {
             last_flush_ns: tunnel_timing::now_ns(),
             counts: WriteCounts::default(),
         })
+    }
+
+    /// Adds the channels of the simulator's ground truth ([`crate::truth`]).
+    pub fn with_truth(mut self) -> Result<Self, RecordError> {
+        let raw = crate::channels::sample_channel::<TruthSample, _>(&mut self.w, TRUTH_CHANNEL)?;
+        let pose = crate::channels::json_channel(
+            &mut self.w,
+            TRUTH_POSE,
+            "foxglove.PoseInFrame",
+            POSE_IN_FRAME_SCHEMA,
+        )?;
+        self.truth = Some([raw, pose]);
+        Ok(self)
+    }
+
+    /// Writes a truth sample received at host time `now_ns` (CLOCK_MONOTONIC); nothing
+    /// unless [`FlightWriter::with_truth`] added its channels.
+    pub fn truth(&mut self, t: &TruthSample, now_ns: u64) -> Result<(), RecordError> {
+        let Some([raw, pose]) = self.truth else {
+            return Ok(());
+        };
+        let log_time = self.offset_ns + now_ns;
+        self.put_at(raw, log_time, t.stamp_ns, t.as_bytes())?;
+        self.put_at(pose, log_time, t.stamp_ns, pose_in_frame(t).as_bytes())?;
+        let tf = self.foxglove.tf;
+        self.put_at(tf, log_time, t.stamp_ns, world_transform(t).as_bytes())
     }
 
     /// Takes one record of the tap; a step is written when its `Step` came.
@@ -178,11 +210,21 @@ impl FlightWriter {
     }
 
     fn put(&mut self, channel_id: u16, publish_time: u64, data: &[u8]) -> Result<(), RecordError> {
+        self.put_at(channel_id, self.last_log_ns, publish_time, data)
+    }
+
+    fn put_at(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
         self.sequence = self.sequence.wrapping_add(1);
         let header = MessageHeader {
             channel_id,
             sequence: self.sequence,
-            log_time: self.last_log_ns,
+            log_time,
             publish_time,
         };
         self.w.write_to_known_channel(&header, data)?;

@@ -5,6 +5,7 @@
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use tunnel_bridge::{Autopilot, Bridge, BridgeConfig, BridgeOptions};
+use tunnel_recorder::wire::WireInfo;
 use tunnel_timing::signals;
 
 /// Arguments of `tunnel bridge`.
@@ -36,6 +37,10 @@ pub struct BridgeArgs {
     /// Write the run's statistics as JSON here on exit.
     #[arg(long)]
     pub stats: Option<PathBuf>,
+    /// Record the link's bytes here (MCAP, `wire/tx` and, on a `udpout:` link, `wire/rx`;
+    /// encoding `mavlink2`).
+    #[arg(long, conflicts_with = "bench")]
+    pub record: Option<PathBuf>,
     /// Measure the bridge's latency (board command → datagram sent) and CPU over
     /// loopback UDP instead of running it; print the figures (all of them as JSON to
     /// `--stats`).
@@ -92,7 +97,10 @@ fn read_file(path: Option<&Path>) -> Result<File> {
 
 /// Runs `tunnel bridge`.
 pub fn run(a: &BridgeArgs) -> Result<()> {
-    super::outputs::check_files(&[("--stats", a.stats.as_deref())])?;
+    super::outputs::check_files(&[
+        ("--stats", a.stats.as_deref()),
+        ("--record", a.record.as_deref()),
+    ])?;
     if a.bench {
         return bench(a);
     }
@@ -114,9 +122,19 @@ pub fn run(a: &BridgeArgs) -> Result<()> {
     };
     signals::install_termination_handler();
     tracing::info!(fc = %opts.fc_url, prefix = %opts.prefix, "bridge starting");
+    let peer = opts.fc_url.clone();
     let mut bridge = Bridge::open(opts)?;
+    let info = WireInfo::new("tunnel bridge", &peer, "mavlink2");
+    let recorder = match super::wire_record::start(a.record.as_deref(), &info)? {
+        Some((tap, recorder)) => {
+            bridge = bridge.with_wire_tap(tap)?;
+            Some(recorder)
+        }
+        None => None,
+    };
     tunnel_bridge::bench::set_priority(a.priority);
     let stats = bridge.run(&signals::termination_requested);
+    super::wire_record::finish(recorder, "bridge", bridge.wire_dropped())?;
     let json = serde_json::to_string_pretty(&stats)?;
     if let Some(p) = &a.stats {
         std::fs::write(p, &json).with_context(|| format!("writing {}", p.display()))?;

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_executive::{Executive, RunSummary};
 use tunnel_ipc::Bus;
+use tunnel_recorder::truth::TruthSource;
 use tunnel_recorder::{Recorder, RunInfo};
 use tunnel_timing::RtReport;
 use tunnel_timing::signals;
@@ -37,6 +38,10 @@ pub struct ExecArgs {
     /// re-runs it.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// With `--record`, on the bench: also record the simulator's ground truth
+    /// (`{prefix}/truth`: the true pose, ψd and offset), for Foxglove and the plots.
+    #[arg(long, requires = "record")]
+    pub record_truth: bool,
     /// Print the effective configuration (every key) as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -124,7 +129,7 @@ pub fn run(args: &ExecArgs) -> Result<()> {
     // Started before the real-time setup: the recorder thread keeps the
     // process's ordinary scheduling.
     let recorder = match &args.record {
-        Some(path) => Some(start_recorder(&mut exec, &cfg, path)?),
+        Some(path) => Some(start_recorder(&mut exec, &cfg, path, args.record_truth)?),
         None => None,
     };
     let rt = tunnel_timing::rt::apply(&cfg.rt)?;
@@ -171,8 +176,14 @@ fn start_recorder(
     exec: &mut Executive<ipc::Service>,
     cfg: &Config,
     path: &Path,
+    truth: bool,
 ) -> Result<Recorder> {
     let info = RunInfo::of(cfg, env!("CARGO_PKG_VERSION"))?;
     let reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
-    Recorder::start(reader, path, &info).with_context(|| format!("recording to {}", path.display()))
+    let truth = truth.then(|| TruthSource {
+        prefix: cfg.ipc.prefix.clone(),
+        root: cfg.ipc.root_path.clone(),
+    });
+    Recorder::start(reader, path, &info, truth)
+        .with_context(|| format!("recording to {}", path.display()))
 }

@@ -55,7 +55,10 @@ pub struct FlyArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Record the flight here (MCAP): the executive records what it took and
-    /// what it wrote (`tunnel exec --record`); `tunnel replay` re-runs it.
+    /// what it wrote (`tunnel exec --record`), and the simulator's truth; `tunnel replay`
+    /// re-runs it. Through the wire (`--lidar-wire`, `--hil`) each driver records its
+    /// raw bytes beside it (`F.lidar-top.mcap`, `F.lidar-bottom.mcap`, and with `--hil`
+    /// `F.bridge.mcap`).
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// The LiDARs (the executive is configured to expect them).
@@ -78,6 +81,10 @@ pub struct FlyArgs {
     /// Simulated time of `--kill`, s.
     #[arg(long, default_value_t = 5.0, requires = "kill")]
     pub kill_at: f64,
+    /// With `--hil`: the emulated PX4's offboard-loss timeout (`COM_OF_LOSS_T`), s: how
+    /// long it flies the last setpoint once setpoints stop, before it holds position.
+    #[arg(long, default_value_t = 1.0, requires = "hil")]
+    pub offboard_loss_s: f64,
 }
 
 /// `--kill`: the process killed mid-flight.
@@ -117,6 +124,9 @@ impl FlyArgs {
         }
         if self.kill.is_some() && !(self.kill_at.is_finite() && self.kill_at > 0.0) {
             bail!("--kill-at must be a positive number of seconds");
+        }
+        if !(self.offboard_loss_s.is_finite() && self.offboard_loss_s > 0.0) {
+            bail!("--offboard-loss-s must be a positive number of seconds");
         }
         if self.kill == Some(KillArg::Bridge) && !self.hil {
             bail!("--kill bridge needs --hil: only then is there a bridge");
@@ -204,7 +214,7 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         .arg("--summary")
         .arg(&summary_path);
     if let Some(path) = &args.record {
-        exec_cmd.arg("--record").arg(path);
+        exec_cmd.arg("--record").arg(path).arg("--record-truth");
     }
     let mut exec = Reaped::new(
         exec_cmd
@@ -241,14 +251,20 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if args.hil {
         let port = free_udp_port()?;
         sim_cmd.arg(format!("--mavlink=udpin:127.0.0.1:{port}"));
+        sim_cmd.arg(format!("--offboard-loss-s={}", args.offboard_loss_s));
+        let mut bridge_cmd = Command::new(&exe);
+        bridge_cmd
+            .args(["bridge", "--fc"])
+            .arg(format!("udpout:127.0.0.1:{port}"))
+            .arg("--prefix")
+            .arg(&prefix)
+            .arg("--stats")
+            .arg(&bridge_stats_path);
+        if let Some(path) = &args.record {
+            bridge_cmd.arg("--record").arg(beside(path, "bridge"));
+        }
         bridge = Some(Reaped::new(
-            Command::new(&exe)
-                .args(["bridge", "--fc"])
-                .arg(format!("udpout:127.0.0.1:{port}"))
-                .arg("--prefix")
-                .arg(&prefix)
-                .arg("--stats")
-                .arg(&bridge_stats_path)
+            bridge_cmd
                 .stdout(Stdio::null())
                 .spawn()
                 .context("starting the bridge")?,
@@ -277,12 +293,19 @@ pub fn run(args: &FlyArgs) -> Result<()> {
             ports[0], ports[1]
         ));
         for (mount, port) in ["top", "bottom"].into_iter().zip(ports) {
+            let mut driver = Command::new(&exe);
+            driver
+                .args(["lidar", "--mount", mount, "--addr"])
+                .arg(format!("127.0.0.1:{port}"))
+                .arg("--config")
+                .arg(&cfg_path);
+            if let Some(path) = &args.record {
+                driver
+                    .arg("--record")
+                    .arg(beside(path, &format!("lidar-{mount}")));
+            }
             drivers.push(Reaped::new(
-                Command::new(&exe)
-                    .args(["lidar", "--mount", mount, "--addr"])
-                    .arg(format!("127.0.0.1:{port}"))
-                    .arg("--config")
-                    .arg(&cfg_path)
+                driver
                     .stdout(Stdio::null())
                     .spawn()
                     .context("starting a LiDAR driver")?,
@@ -418,6 +441,17 @@ fn read_bridge_figures(path: &Path) -> Option<BridgeFigures> {
 }
 
 /// Two loopback TCP ports free now (bound, read and released), for the SCIP sensors.
+/// The wire recording of process `role` beside the flight recording `record`:
+/// `flight.mcap` → `flight.lidar-top.mcap`.
+fn beside(record: &Path, role: &str) -> PathBuf {
+    let stem = record
+        .file_stem()
+        .map_or_else(Default::default, |s| s.to_os_string());
+    let mut name = stem;
+    name.push(format!(".{role}.mcap"));
+    record.with_file_name(name)
+}
+
 fn free_ports() -> Result<[u16; 2]> {
     let a = std::net::TcpListener::bind("127.0.0.1:0")?;
     let b = std::net::TcpListener::bind("127.0.0.1:0")?;

@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use tunnel_executive::config::Config;
 use tunnel_ipc::{Bus, LidarDriverStats, LidarGeometry, LidarSample, Mount, Zeroed};
 use tunnel_lidar::driver::{DecodedScan, Driver, DriverConfig, DriverError, DriverStats, ScanSink};
+use tunnel_recorder::wire::WireInfo;
 use tunnel_timing::{HistogramBounds, LatencyHistogram, now_ns, signals, thread_cpu_ns};
 
 /// Arguments of `tunnel lidar`.
@@ -30,6 +31,10 @@ pub struct LidarArgs {
     /// Override `ipc.prefix`.
     #[arg(long)]
     pub prefix: Option<String>,
+    /// Record every byte read from and written to the sensor here (MCAP, `wire/rx` and
+    /// `wire/tx`, encoding `scip2.0`).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 /// Publishes each verified sweep in a loaned sample, and the statistics.
@@ -121,6 +126,7 @@ pub fn run(args: &LidarArgs) -> Result<()> {
         cfg.ipc.prefix = p.clone();
     }
     cfg.validate()?;
+    super::outputs::check_files(&[("--record", args.record.as_deref())])?;
     let addr = resolve(&args.addr)?;
     let mount = match args.mount {
         Mount::Top => cfg.lidar.top,
@@ -138,9 +144,23 @@ pub fn run(args: &LidarArgs) -> Result<()> {
     };
     let driver_cfg = DriverConfig::new(addr, mount.geometry(), f64::from(mount.rate_hz));
     let mut driver = Driver::new(driver_cfg)?;
+    let info = WireInfo::new(
+        &format!("tunnel lidar {}", args.mount),
+        &args.addr,
+        "scip2.0",
+    );
+    let recorder = match super::wire_record::start(args.record.as_deref(), &info)? {
+        Some((tap, recorder)) => {
+            driver = driver.with_wire_tap(tap);
+            Some(recorder)
+        }
+        None => None,
+    };
     let cpu_start_ns = thread_cpu_ns();
     let stats = driver.run(&mut sink, signals::stop_flag());
     let cpu_ns = thread_cpu_ns().saturating_sub(cpu_start_ns);
+    let who = format!("lidar {}", args.mount);
+    super::wire_record::finish(recorder, &who, driver.wire_dropped())?;
     match stats {
         Ok(s) => {
             let l = sink.latency.summary();

@@ -19,3 +19,4 @@ pub mod replay;
 pub mod sim;
 #[cfg(feature = "training")]
 pub mod train;
+pub mod wire_record;

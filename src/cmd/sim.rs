@@ -132,6 +132,10 @@ pub struct SimArgs {
     /// as ATTITUDE and HIGHRES_IMU (needs --realtime).
     #[arg(long, requires = "realtime")]
     pub mavlink: Option<String>,
+    /// The emulated autopilot's offboard-loss timeout (PX4 `COM_OF_LOSS_T`), s: how long
+    /// it flies the last setpoint before it holds position.
+    #[arg(long, default_value_t = 1.0, requires = "mavlink")]
+    pub offboard_loss_s: f64,
 }
 
 /// `--lidar` and `--lidar-phase-ms`: which LiDARs the plant casts.
@@ -228,6 +232,7 @@ pub fn plant_options(args: &SimArgs) -> PlantOptions {
         }),
         lidar_servers: args.lidar_server,
         mavlink: args.mavlink.clone(),
+        offboard_loss_s: args.offboard_loss_s,
         ..PlantOptions::default()
     }
 }

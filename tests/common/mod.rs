@@ -2,8 +2,11 @@
 
 #![allow(dead_code)]
 
+pub mod bounded;
 pub mod json;
 pub mod noise;
+
+use bounded::Within;
 
 /// `tunnel fly ARGS --report R`, which must succeed; the report as JSON (`name` keeps the
 /// report file of parallel tests apart).
@@ -15,8 +18,7 @@ pub fn fly(name: &str, args: &[&str]) -> serde_json::Value {
         .args(args)
         .arg("--report")
         .arg(&report)
-        .output()
-        .expect("run tunnel fly");
+        .output_within(bounded::FLIGHT);
     assert!(
         out.status.success(),
         "tunnel fly {args:?} failed: {}\n{}",
@@ -47,8 +49,7 @@ pub fn fly_ust10lx(name: &str, args: &[&str]) -> serde_json::Value {
 pub fn assert_refused(args: &[&str], expect: &str) {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .args(args)
-        .output()
-        .expect("run tunnel");
+        .output_within(bounded::MINUTE);
     assert!(!out.status.success(), "{args:?} succeeded");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(expect), "{args:?}: {err}");
@@ -63,8 +64,7 @@ pub fn gen_tunnel(args: &[&str], mesh: &std::path::Path, axis: &std::path::Path)
         .arg(mesh)
         .arg("--axis")
         .arg(axis)
-        .output()
-        .expect("run tunnel gen");
+        .output_within(bounded::MINUTE);
     assert!(
         out.status.success(),
         "{}",

@@ -5,8 +5,10 @@ HIGHRES_IMU at 50 Hz with fixed values (every other heartbeat as MAVLink 1), ans
 COMMAND_LONG with ACCEPTED, answers TIMESYNC requests with its time since boot in ns (the
 time base of its ATTITUDE and HIGHRES_IMU) and sends its own at 1 Hz as PX4 does, and
 records what the peer sends, decoded by pymavlink, as JSON (times are CLOCK_MONOTONIC
-seconds, as time.monotonic gives them on Linux; "boot_ns" is its boot on that clock).
-Prints "ready" once listening.
+seconds, as time.monotonic gives them on Linux; "boot_ns" is its boot on that clock), and
+the bytes of every message it received ("rx_raw") and sent ("tx_raw"; before the peer's
+first datagram udpin has nowhere to send them), in order, as hex. Prints "ready" once
+listening.
 """
 
 import argparse
@@ -40,7 +42,8 @@ def main():
     next_hb = next_imu = next_sync = t0
     beats = 0
     rec = {"setpoints": [], "heartbeats": [], "commands": [], "other": {}, "boot_ns": boot_ns,
-           "timesync_requests": [], "timesync_replies": []}
+           "timesync_requests": [], "timesync_replies": [], "rx_raw": [], "tx_raw": []}
+    m.mav.set_send_callback(lambda msg: rec["tx_raw"].append(msg.get_msgbuf().hex()))
     while time.monotonic() < end:
         now = time.monotonic()
         if now >= next_hb:
@@ -66,6 +69,8 @@ def main():
             continue
         t = time.monotonic()
         kind = msg.get_type()
+        if kind != "BAD_DATA":
+            rec["rx_raw"].append(msg.get_msgbuf().hex())
         if kind == "SET_POSITION_TARGET_LOCAL_NED":
             rec["setpoints"].append([
                 t, msg.coordinate_frame, msg.type_mask, msg.vx, msg.vy, msg.vz, msg.yaw_rate,

@@ -18,7 +18,11 @@ impl Bridge {
     /// Handles what the autopilot sent, up to a bound per turn.
     pub(super) fn receive(&mut self, now_ns: u64) {
         for _ in 0..MAX_RECEIVED_PER_TURN {
-            match self.conn.try_recv() {
+            let received = match self.wire.as_mut().and_then(super::wire::Wire::try_recv) {
+                Some(r) => r,
+                None => self.conn.try_recv(),
+            };
+            match received {
                 Ok((header, msg)) => self.handle(&header, &msg, now_ns),
                 Err(mavlink::error::MessageReadError::Io(e))
                     if matches!(

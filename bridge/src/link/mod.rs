@@ -16,6 +16,7 @@ mod periodic;
 pub mod requests;
 pub mod stats;
 mod wake;
+mod wire;
 
 use crate::config::{BridgeConfig, s_to_ns};
 use crate::convert::imu::ImuAssembler;
@@ -30,6 +31,7 @@ use mavlink::{MavConnection, MavHeader};
 use messages::Autopilot;
 use requests::Requests;
 use stats::BridgeStats;
+use tunnel_ipc::wire_tap::WireTap;
 use tunnel_ipc::{
     Bus, BusError, COMMAND, FC_LINK_TOPIC, FcLinkSample, IMU_TOPIC, ImuSample, OutputReader,
 };
@@ -119,6 +121,10 @@ pub struct Bridge {
     mode_requested: bool,
     intervals_requested: bool,
     forward_cpu_ns: u64,
+    /// A duplicate of a `udpout:` link's socket, for the wire tap to read.
+    socket: Option<std::net::UdpSocket>,
+    /// The wire tap, when recording.
+    wire: Option<wire::Wire>,
 }
 
 impl Bridge {
@@ -126,10 +132,11 @@ impl Bridge {
     /// executive has made it).
     pub fn open(opts: BridgeOptions) -> Result<Self, BridgeError> {
         opts.config.validate()?;
-        let (mut conn, link_fd) = connect(&opts.fc_url).map_err(|source| BridgeError::Connect {
-            url: opts.fc_url.clone(),
-            source,
-        })?;
+        let (mut conn, link_fd, socket) =
+            connect(&opts.fc_url).map_err(|source| BridgeError::Connect {
+                url: opts.fc_url.clone(),
+                source,
+            })?;
         // MAVLink 2 is sent; a peer still on MAVLink 1 (before it switches) is heard.
         conn.set_allow_recv_any_version(true);
         let bus =
@@ -181,8 +188,26 @@ impl Bridge {
             mode_requested: false,
             intervals_requested: false,
             forward_cpu_ns: 0,
+            socket,
+            wire: None,
             opts,
         })
+    }
+
+    /// Records the link's bytes into `tap` from now on ([`wire`]).
+    pub fn with_wire_tap(mut self, tap: WireTap) -> Result<Self, BridgeError> {
+        let wire =
+            wire::Wire::new(tap, self.socket.take()).map_err(|source| BridgeError::Connect {
+                url: self.opts.fc_url.clone(),
+                source,
+            })?;
+        self.wire = Some(wire);
+        Ok(self)
+    }
+
+    /// Reads and writes the wire tap had no room for, so far.
+    pub fn wire_dropped(&self) -> u64 {
+        self.wire.as_ref().map_or(0, wire::Wire::dropped)
     }
 
     /// Runs until `stop()` is true; returns the run's statistics.
@@ -223,7 +248,11 @@ impl Bridge {
     }
 
     fn send(&mut self, msg: &MavMessage) -> bool {
-        let ok = self.conn.send(&self.header(), msg).is_ok();
+        let header = self.header();
+        let ok = match self.wire.as_mut() {
+            Some(w) => w.send(&self.conn, header, msg),
+            None => self.conn.send(&header, msg).is_ok(),
+        };
         self.stats.send_errors += u64::from(!ok);
         ok
     }
@@ -265,6 +294,7 @@ impl Bridge {
 type Link = (
     mavlink::Connection<MavMessage>,
     Option<std::os::fd::OwnedFd>,
+    Option<std::net::UdpSocket>,
 );
 
 /// `mavlink::connect`, except that a `udpout:` endpoint gets a connected socket: it sends
@@ -272,7 +302,7 @@ type Link = (
 fn connect(url: &str) -> std::io::Result<Link> {
     use mavlink::Connectable as _;
     let Some(addr) = url.strip_prefix("udpout:") else {
-        return Ok((mavlink::connect::<MavMessage>(url)?, None));
+        return Ok((mavlink::connect::<MavMessage>(url)?, None, None));
     };
     let peer = std::net::ToSocketAddrs::to_socket_addrs(addr)?
         .next()
@@ -285,9 +315,10 @@ fn connect(url: &str) -> std::io::Result<Link> {
     let socket = std::net::UdpSocket::bind(local)?;
     socket.connect(peer)?;
     let wait_fd = std::os::fd::OwnedFd::from(socket.try_clone()?);
+    let own = socket.try_clone()?;
     let conn = mavlink::UdpConfig::from_socket(socket, mavlink::UdpMode::Udpout)?
         .connect::<MavMessage>()?;
-    Ok((conn, Some(wait_fd)))
+    Ok((conn, Some(wait_fd), Some(own)))
 }
 
 fn empty_stats() -> BridgeStats {

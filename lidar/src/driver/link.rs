@@ -1,5 +1,6 @@
 //! The TCP connection to one sensor: a preallocated read buffer feeding the
-//! reply parser, and request/reply exchanges for the set-up commands.
+//! reply parser, and request/reply exchanges for the set-up commands. With a wire tap
+//! every read and write is handed to the recorder as the socket took it.
 
 use std::io::{ErrorKind, Read, Write};
 use std::net::TcpStream;
@@ -8,6 +9,8 @@ use std::time::{Duration, Instant};
 use super::DriverError;
 use crate::params::InfoLines;
 use crate::scip::{Command, Event, ParseError, Reply, ReplyParser};
+use tunnel_ipc::wire_tap::{Direction, WireTap};
+use tunnel_timing::now_ns;
 
 /// Bytes read per call; a full UST-10LX MD scan is ≈ 3.4 kB.
 pub const READ_BUFFER: usize = 16 * 1024;
@@ -17,6 +20,7 @@ pub(crate) struct Link {
     buf: Box<[u8; READ_BUFFER]>,
     head: usize,
     tail: usize,
+    tap: Option<WireTap>,
 }
 
 /// What a request returned: the reply and, for VV/PP/II, its lines.
@@ -26,25 +30,45 @@ pub(crate) struct Answer {
 }
 
 impl Link {
-    pub(crate) fn connect(
+    /// The connected socket, set up for the link.
+    pub(crate) fn open(
         addr: &std::net::SocketAddr,
         timeout: Duration,
         read_timeout: Duration,
-    ) -> Result<Link, DriverError> {
+    ) -> Result<TcpStream, DriverError> {
         let stream = TcpStream::connect_timeout(addr, timeout)?;
         stream.set_nodelay(true)?;
         stream.set_read_timeout(Some(read_timeout.max(Duration::from_millis(1))))?;
         stream.set_write_timeout(Some(timeout))?;
-        Ok(Link {
+        Ok(stream)
+    }
+
+    /// A link on `stream`, handing its bytes to `tap` when given.
+    pub(crate) fn new(stream: TcpStream, tap: Option<WireTap>) -> Link {
+        Link {
             stream,
             buf: Box::new([0; READ_BUFFER]),
             head: 0,
             tail: 0,
-        })
+            tap,
+        }
+    }
+
+    /// The link's wire tap.
+    pub(crate) fn tap(&self) -> Option<&WireTap> {
+        self.tap.as_ref()
+    }
+
+    /// Closes the link; its wire tap, for the next one.
+    pub(crate) fn into_tap(self) -> Option<WireTap> {
+        self.tap
     }
 
     pub(crate) fn send(&mut self, cmd: &Command) -> Result<(), DriverError> {
         self.stream.write_all(cmd.as_bytes())?;
+        if let Some(tap) = self.tap.as_mut() {
+            tap.record(Direction::Tx, now_ns(), cmd.as_bytes());
+        }
         Ok(())
     }
 
@@ -64,6 +88,9 @@ impl Link {
         match self.stream.read(free) {
             Ok(0) => Err(DriverError::Closed),
             Ok(n) => {
+                if let (Some(tap), Some(read)) = (self.tap.as_mut(), free.get(..n)) {
+                    tap.record(Direction::Rx, now_ns(), read);
+                }
                 self.tail += n;
                 Ok(true)
             }

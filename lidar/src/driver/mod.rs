@@ -35,6 +35,7 @@ use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
+use tunnel_ipc::wire_tap::WireTap;
 use tunnel_ipc::{LidarGeometry, LidarGeometryError};
 use tunnel_timing::now_ns;
 
@@ -193,6 +194,8 @@ pub struct Driver {
     last_scan_ns: u64,
     failures: u32,
     setup_errors: u64,
+    /// The wire tap while no link holds it.
+    tap: Option<WireTap>,
 }
 
 impl Driver {
@@ -215,9 +218,23 @@ impl Driver {
             last_scan_ns: 0,
             failures: 0,
             setup_errors: 0,
+            tap: None,
             link: None,
             cfg,
         })
+    }
+
+    /// Hands every byte read from and written to the sensor to `tap` (a recorder's),
+    /// from the next connection on.
+    pub fn with_wire_tap(mut self, tap: WireTap) -> Driver {
+        self.tap = Some(tap);
+        self
+    }
+
+    /// Reads and writes the wire tap had no room for, so far.
+    pub fn wire_dropped(&self) -> u64 {
+        let linked = self.link.as_ref().and_then(Link::tap);
+        linked.or(self.tap.as_ref()).map_or(0, WireTap::dropped)
     }
 
     /// The statistics so far.
@@ -241,7 +258,23 @@ impl Driver {
     pub fn connect(&mut self) -> Result<SensorIdentity, DriverError> {
         self.disconnect();
         let read_timeout = self.cfg.period().min(Duration::from_millis(25));
-        let mut link = Link::connect(&self.cfg.addr, self.cfg.connect_timeout, read_timeout)?;
+        let stream = Link::open(&self.cfg.addr, self.cfg.connect_timeout, read_timeout)?;
+        let mut link = Link::new(stream, self.tap.take());
+        match self.set_up(&mut link) {
+            Ok(identity) => {
+                self.link = Some(link);
+                Ok(identity)
+            }
+            Err(e) => {
+                self.tap = link.into_tap();
+                Err(e)
+            }
+        }
+    }
+
+    /// Identifies and checks the sensor on `link`, synchronises the clocks and starts MD
+    /// acquisition.
+    fn set_up(&mut self, link: &mut Link) -> Result<SensorIdentity, DriverError> {
         self.parser.reset();
         let t = self.cfg.reply_timeout;
         let errs = &mut self.setup_errors;
@@ -261,7 +294,7 @@ impl Driver {
             status: SensorStatus::parse(&ii.lines)?,
             params,
         };
-        self.sync_time(&mut link)?;
+        self.sync_time(link)?;
         let req = ScanRequest {
             start_step: u16::try_from(identity.params.amin).unwrap_or(u16::MAX),
             end_step: u16::try_from(identity.params.amax).unwrap_or(u16::MAX),
@@ -273,7 +306,6 @@ impl Driver {
         let ack = link.request(&mut self.parser, &md, t, &mut self.setup_errors)?;
         expect_ok("MD", &ack.reply)?;
         self.request = RangeEcho::parse(CommandKind::Md, md.echo());
-        self.link = Some(link);
         self.last_scan_ns = now_ns();
         tracing::info!(addr = %self.cfg.addr, model = %identity.params.model, serial = %identity.version.serial, "lidar streaming");
         Ok(identity)
@@ -319,6 +351,7 @@ impl Driver {
     pub fn disconnect(&mut self) {
         if let Some(mut link) = self.link.take() {
             let _ = link.send(&Command::qt());
+            self.tap = link.into_tap();
         }
         self.request = None;
     }
