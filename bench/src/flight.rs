@@ -13,7 +13,7 @@ use tunnel_sim::world::World;
 pub enum Course {
     /// A named preset of `tunnel_sim::scenario`.
     Scenario(String),
-    /// An imported mesh (OBJ or STL), optional axis CSV, start pose and distance.
+    /// An imported mesh (OBJ, STL or COLLADA), optional axis CSV, start pose and distance.
     Mesh {
         /// Mesh file.
         mesh: PathBuf,

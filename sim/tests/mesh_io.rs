@@ -1,5 +1,5 @@
-//! Mesh and axis files: OBJ round trip (same mesh, same ray-cast ranges), STL import, and
-//! clear errors for bad files.
+//! Mesh and axis files: OBJ round trip (same mesh, same ray-cast ranges), STL and COLLADA
+//! import, and clear errors for bad files.
 
 use std::path::PathBuf;
 
@@ -158,6 +158,112 @@ fn stl_import_casts_the_same_ranges() {
         .zip(&b)
         .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
     assert!(worst < 1e-4, "worst range difference {worst}");
+}
+
+/// `tunnel` as a COLLADA document whose one node places it: its vertices are written
+/// moved by −`shift_m` along x and in file units of `unit` metres, and the node moves them
+/// back, so both the node's transform and the file's unit must be applied to get the
+/// tunnel back.
+fn collada(tunnel: &Tunnel, shift_m: f64, unit: f64) -> String {
+    let m = &tunnel.mesh;
+    let positions: Vec<String> = m
+        .vertices
+        .iter()
+        .map(|v| {
+            format!(
+                "{} {} {}",
+                (v[0] - shift_m) / unit,
+                v[1] / unit,
+                v[2] / unit
+            )
+        })
+        .collect();
+    let indices: Vec<String> = m
+        .triangles
+        .iter()
+        .map(|t| format!("{} {} {}", t[0], t[1], t[2]))
+        .collect();
+    let (n, k) = (m.vertices.len(), m.triangles.len());
+    let tx = shift_m / unit;
+    format!(
+        r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="u" meter="{unit}"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="tunnel-mesh" name="tunnel">
+      <mesh>
+        <source id="tunnel-positions">
+          <float_array id="tunnel-positions-array" count="{c}">{positions}</float_array>
+          <technique_common>
+            <accessor source="#tunnel-positions-array" count="{n}" stride="3">
+              <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+            </accessor>
+          </technique_common>
+        </source>
+        <vertices id="tunnel-vertices"><input semantic="POSITION" source="#tunnel-positions"/></vertices>
+        <triangles count="{k}"><input semantic="VERTEX" source="#tunnel-vertices" offset="0"/><p>{indices}</p></triangles>
+      </mesh>
+    </geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="Scene" name="Scene">
+      <node id="tunnel-node" name="tunnel" type="NODE">
+        <matrix sid="transform">1 0 0 {tx} 0 1 0 0 0 0 1 0 0 0 0 1</matrix>
+        <instance_geometry url="#tunnel-mesh" name="tunnel"/>
+      </node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#Scene"/></scene>
+</COLLADA>
+"##,
+        c = 3 * n,
+        positions = positions.join(" "),
+        indices = indices.join(" "),
+    )
+}
+
+#[test]
+fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ranges() {
+    let dir = TempDir::new("dae");
+    let tunnel = rough_tunnel();
+    let reference = ranges(&World::from_tunnel(&tunnel).unwrap(), &tunnel);
+    for (shift_m, unit) in [(0.0, 1.0), (40.0, 1.0), (40.0, 0.01)] {
+        let path = dir.file("t.DAE");
+        std::fs::write(&path, collada(&tunnel, shift_m, unit)).unwrap();
+        let mesh = read_mesh(&path).unwrap();
+        assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
+        let world = World::new(&mesh, None).unwrap();
+        let worst = reference
+            .iter()
+            .zip(&ranges(&world, &tunnel))
+            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+        // COLLADA floats are read as f32, as STL's are.
+        assert!(
+            worst < 1e-3,
+            "shift {shift_m} m, unit {unit} m: worst range difference {worst}"
+        );
+    }
+    // A broken document names the file and where in it.
+    let bad = dir.file("bad.dae");
+    let text = collada(&tunnel, 0.0, 1.0).replace("</triangles>", "");
+    std::fs::write(&bad, text).unwrap();
+    let e = read_mesh(&bad).unwrap_err().to_string();
+    // "expected 'triangles' tag, not 'mesh' at LINE:COLUMN"
+    assert!(
+        e.contains("bad.dae") && e.contains("'triangles'") && e.contains(" at "),
+        "{e}"
+    );
+    let missing = dir.file("missing.dae");
+    let text = collada(&tunnel, 0.0, 1.0)
+        .replace("<float_array", "<floats")
+        .replace("</float_array>", "</floats>");
+    std::fs::write(&missing, text).unwrap();
+    let e = read_mesh(&missing).unwrap_err().to_string();
+    // "unexpected child element <floats> in <source> element (LINE:COLUMN)"
+    assert!(
+        e.contains("missing.dae") && e.contains("<floats> in <source>"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -19,7 +19,7 @@ pub struct CourseArgs {
     /// Scenario preset (straight, double-s, eight, rough-triple-s, bent).
     #[arg(long, conflicts_with = "mesh")]
     pub scenario: Option<String>,
-    /// Imported tunnel mesh (OBJ or STL).
+    /// Imported tunnel mesh (OBJ, STL, or COLLADA `.dae` as Gazebo worlds hold them).
     #[arg(long, requires = "start")]
     pub mesh: Option<PathBuf>,
     /// Axis of the imported mesh (CSV `x,y,z` per line).

@@ -1,5 +1,7 @@
-//! Import of tunnel meshes from OBJ (via `tobj`) and STL (via `stl_io`), ASCII or binary.
-//! Every error names the file.
+//! Import of tunnel meshes from OBJ (via `tobj`), STL (via `stl_io`), ASCII or binary, and
+//! COLLADA (via `mesh-loader`: every geometry instanced by the visual scene, with its
+//! nodes' transforms and the file's unit applied). Every error names the file; COLLADA's
+//! name the element and its line.
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
@@ -76,15 +78,15 @@ pub enum MeshImportError {
         /// The reference as written.
         reference: i64,
     },
-    /// The file extension is neither `.obj` nor `.stl`.
-    #[error("mesh file {path}: unknown extension (expected .obj or .stl)")]
+    /// The file extension is none of `.obj`, `.stl`, `.dae`.
+    #[error("mesh file {path}: unknown extension (expected .obj, .stl or .dae)")]
     UnknownFormat {
         /// The file.
         path: PathBuf,
     },
 }
 
-/// Imports an OBJ or STL file, chosen by extension (case-insensitive).
+/// Imports an OBJ, STL or COLLADA file, chosen by extension (case-insensitive).
 pub fn read_mesh(path: &Path) -> Result<Mesh, MeshImportError> {
     let ext = path
         .extension()
@@ -93,6 +95,7 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, MeshImportError> {
     match ext.as_deref() {
         Some("obj") => read_obj(path),
         Some("stl") => read_stl(path),
+        Some("dae") => read_dae(path),
         _ => Err(MeshImportError::UnknownFormat {
             path: path.to_path_buf(),
         }),
@@ -193,6 +196,30 @@ pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
         },
         path,
     )
+}
+
+/// Imports a COLLADA file: every mesh of its geometries as one mesh, each placed by the
+/// nodes that instance it and scaled by the file's `<unit meter>`. The axes are taken as
+/// written (`<up_axis>` is not applied: Gazebo's files are Z up).
+pub fn read_dae(path: &Path) -> Result<Mesh, MeshImportError> {
+    let bytes = std::fs::read(path).map_err(|source| MeshImportError::Missing {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let scene =
+        mesh_loader::collada::from_slice(&bytes).map_err(|e| MeshImportError::Malformed {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    let mut mesh = Mesh::default();
+    for m in &scene.meshes {
+        let base = mesh.vertices.len() as u32;
+        mesh.vertices
+            .extend(m.vertices.iter().map(|v| v.map(f64::from)));
+        mesh.triangles
+            .extend(m.faces.iter().map(|f| f.map(|i| base + i)));
+    }
+    checked(mesh, path)
 }
 
 /// A binary STL is an 80-byte header, a triangle count n and n records of 50
