@@ -164,20 +164,19 @@ fn stl_import_casts_the_same_ranges() {
 /// moved by −`shift_m` along x and in file units of `unit` metres, and the node moves them
 /// back, so both the node's transform and the file's unit must be applied to get the
 /// tunnel back.
-fn collada(tunnel: &Tunnel, shift_m: f64, unit: f64) -> String {
+fn collada(tunnel: &Tunnel, shift_m: f64, unit: f64, y_up: bool) -> String {
     let m = &tunnel.mesh;
     let positions: Vec<String> = m
         .vertices
         .iter()
         .map(|v| {
-            format!(
-                "{} {} {}",
-                (v[0] - shift_m) / unit,
-                v[1] / unit,
-                v[2] / unit
-            )
+            let [x, y, z] = [(v[0] - shift_m) / unit, v[1] / unit, v[2] / unit];
+            // Y up: the file's y is the project's z, its z the project's −y.
+            let [fy, fz] = if y_up { [z, -y] } else { [y, z] };
+            format!("{x} {fy} {fz}")
         })
         .collect();
+    let up = if y_up { "Y_UP" } else { "Z_UP" };
     let indices: Vec<String> = m
         .triangles
         .iter()
@@ -188,7 +187,7 @@ fn collada(tunnel: &Tunnel, shift_m: f64, unit: f64) -> String {
     format!(
         r##"<?xml version="1.0" encoding="utf-8"?>
 <COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="u" meter="{unit}"/><up_axis>Z_UP</up_axis></asset>
+  <asset><unit name="u" meter="{unit}"/><up_axis>{up}</up_axis></asset>
   <library_geometries>
     <geometry id="tunnel-mesh" name="tunnel">
       <mesh>
@@ -227,9 +226,14 @@ fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ran
     let dir = TempDir::new("dae");
     let tunnel = rough_tunnel();
     let reference = ranges(&World::from_tunnel(&tunnel).unwrap(), &tunnel);
-    for (shift_m, unit) in [(0.0, 1.0), (40.0, 1.0), (40.0, 0.01)] {
+    for (shift_m, unit, y_up) in [
+        (0.0, 1.0, false),
+        (40.0, 1.0, false),
+        (40.0, 0.01, false),
+        (40.0, 1.0, true),
+    ] {
         let path = dir.file("t.DAE");
-        std::fs::write(&path, collada(&tunnel, shift_m, unit)).unwrap();
+        std::fs::write(&path, collada(&tunnel, shift_m, unit, y_up)).unwrap();
         let mesh = read_mesh(&path).unwrap();
         assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
         let world = World::new(&mesh, None).unwrap();
@@ -240,12 +244,12 @@ fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ran
         // COLLADA floats are read as f32, as STL's are.
         assert!(
             worst < 1e-3,
-            "shift {shift_m} m, unit {unit} m: worst range difference {worst}"
+            "shift {shift_m} m, unit {unit} m, Y up {y_up}: worst range difference {worst}"
         );
     }
     // A broken document names the file and where in it.
     let bad = dir.file("bad.dae");
-    let text = collada(&tunnel, 0.0, 1.0).replace("</triangles>", "");
+    let text = collada(&tunnel, 0.0, 1.0, false).replace("</triangles>", "");
     std::fs::write(&bad, text).unwrap();
     let e = read_mesh(&bad).unwrap_err().to_string();
     // "expected 'triangles' tag, not 'mesh' at LINE:COLUMN"
@@ -254,7 +258,7 @@ fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ran
         "{e}"
     );
     let missing = dir.file("missing.dae");
-    let text = collada(&tunnel, 0.0, 1.0)
+    let text = collada(&tunnel, 0.0, 1.0, false)
         .replace("<float_array", "<floats")
         .replace("</float_array>", "</floats>");
     std::fs::write(&missing, text).unwrap();
@@ -262,6 +266,17 @@ fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ran
     // "unexpected child element <floats> in <source> element (LINE:COLUMN)"
     assert!(
         e.contains("missing.dae") && e.contains("<floats> in <source>"),
+        "{e}"
+    );
+    // A geometry two nodes instance would be placed once: refused, naming it.
+    let twice = dir.file("twice.dae");
+    let node = "<instance_geometry url=\"#tunnel-mesh\" name=\"tunnel\"/>";
+    let text =
+        collada(&tunnel, 0.0, 1.0, false).replace(node, &format!("{node}</node><node>{node}"));
+    std::fs::write(&twice, text).unwrap();
+    let e = read_mesh(&twice).unwrap_err().to_string();
+    assert!(
+        e.contains("twice.dae") && e.contains("#tunnel-mesh is instanced again"),
         "{e}"
     );
 }

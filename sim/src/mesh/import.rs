@@ -1,11 +1,12 @@
 //! Import of tunnel meshes from OBJ (via `tobj`), STL (via `stl_io`), ASCII or binary, and
 //! COLLADA (via `mesh-loader`: every geometry instanced by the visual scene, with its
-//! nodes' transforms and the file's unit applied). Every error names the file; COLLADA's
-//! name the element and its line.
+//! nodes' transforms, the file's unit and its up axis applied). Every error names the
+//! file; COLLADA's name the element and its line.
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+use super::collada_check::{scan_collada, to_z_up};
 use super::obj_check::ObjDefect;
 use super::{Mesh, MeshError};
 
@@ -199,23 +200,34 @@ pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
 }
 
 /// Imports a COLLADA file: every mesh of its geometries as one mesh, each placed by the
-/// nodes that instance it and scaled by the file's `<unit meter>`. The axes are taken as
-/// written (`<up_axis>` is not applied: Gazebo's files are Z up).
+/// node that instances it, scaled by the file's `<unit meter>` and turned Z up from its
+/// `<up_axis>`. A geometry instanced by more than one node is refused (it would be placed
+/// once).
 pub fn read_dae(path: &Path) -> Result<Mesh, MeshImportError> {
     let bytes = std::fs::read(path).map_err(|source| MeshImportError::Missing {
         path: path.to_path_buf(),
         source,
     })?;
-    let scene =
-        mesh_loader::collada::from_slice(&bytes).map_err(|e| MeshImportError::Malformed {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+    let malformed = |reason: String| MeshImportError::Malformed {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let scan = scan_collada(&String::from_utf8_lossy(&bytes)).map_err(malformed)?;
+    if let Some((url, line)) = scan.instanced_twice {
+        return Err(malformed(format!(
+            "geometry {url} is instanced again at line {line}: each geometry must be placed \
+             by one node"
+        )));
+    }
+    let scene = mesh_loader::collada::from_slice(&bytes).map_err(|e| malformed(e.to_string()))?;
     let mut mesh = Mesh::default();
     for m in &scene.meshes {
         let base = mesh.vertices.len() as u32;
-        mesh.vertices
-            .extend(m.vertices.iter().map(|v| v.map(f64::from)));
+        mesh.vertices.extend(
+            m.vertices
+                .iter()
+                .map(|v| to_z_up(scan.up_axis, v.map(f64::from))),
+        );
         mesh.triangles
             .extend(m.faces.iter().map(|f| f.map(|i| base + i)));
     }

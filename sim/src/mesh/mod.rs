@@ -14,6 +14,7 @@
 //! ```
 
 mod axis_csv;
+pub mod collada_check;
 mod import;
 mod obj;
 pub mod obj_check;
@@ -22,7 +23,7 @@ pub use axis_csv::{
     AxisExportError, AxisImportError, export_axis_csv, read_axis_csv, read_axis_csv_detect,
     write_axis_csv,
 };
-pub use import::{MeshImportError, read_mesh, read_obj, read_stl};
+pub use import::{MeshImportError, read_dae, read_mesh, read_obj, read_stl};
 pub use obj::{MeshExportError, export_obj, write_obj};
 
 /// A triangle mesh in world coordinates (m), f64 vertices and 0-based vertex indices.
