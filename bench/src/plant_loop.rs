@@ -456,7 +456,8 @@ impl<'a> PlantLoop<'a> {
     /// the wait short.
     fn wait_for_command(&mut self, left_s: f64) -> Result<bool, PlantError> {
         let slice = core::time::Duration::from_secs_f64(left_s.min(WAIT_SLICE_S));
-        if let Err(e) = self.ports.command_listener.timed_wait(|_| {}, slice) {
+        if let Err(e) = tunnel_ipc::wait::wait_at_most(&self.ports.command_listener, |_| {}, slice)
+        {
             // A signal cuts the wait short: the loop's next turn ends the flight.
             if termination_requested() {
                 return Ok(false);

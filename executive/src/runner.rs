@@ -556,12 +556,8 @@ impl<S: Service> Executive<S> {
             if arrived || left_ns == 0 {
                 break;
             }
-            if self
-                .ports
-                .scan_listener
-                .timed_wait(|_| {}, Duration::from_nanos(left_ns))
-                .is_err()
-            {
+            let left = Duration::from_nanos(left_ns);
+            if tunnel_ipc::wait::wait_at_most(&self.ports.scan_listener, |_| {}, left).is_err() {
                 self.stats.ipc_errors += 1;
             }
             arrived = self.sweep_waiting();

@@ -34,6 +34,7 @@ mod scan;
 mod telemetry;
 pub mod topic;
 mod truth;
+pub mod wait;
 pub mod wire_tap;
 mod zeroed;
 

@@ -29,10 +29,11 @@ pub fn wait_within(child: &mut Child, limit: Duration, what: &str) -> ExitStatus
     match child.wait_timeout(limit).expect("waiting for a child") {
         Some(status) => status,
         None => {
+            let stacks = backtraces(child.id());
             let _ = child.kill();
             let _ = child.wait();
             panic!(
-                "{what} (pid {}) still ran after {limit:?}: killed",
+                "{what} (pid {}) still ran after {limit:?}: killed\n{stacks}",
                 child.id()
             );
         }
