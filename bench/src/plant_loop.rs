@@ -86,7 +86,7 @@ impl Default for PlantOptions {
             fault: None,
             lidar_servers: None,
             mavlink: None,
-            offboard_loss_s: 1.0,
+            offboard_loss_s: tunnel_bridge::emulator::PX4_OFFBOARD_LOSS_S,
         }
     }
 }

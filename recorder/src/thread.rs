@@ -13,7 +13,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 use tunnel_executive::tap::TapReader;
-use tunnel_ipc::TRUTH_TOPIC;
 
 /// How long the recorder sleeps when the queue is empty.
 pub const IDLE_SLEEP: Duration = Duration::from_millis(5);
@@ -104,10 +103,7 @@ fn drain(
                 }
                 if let Some(feed) = truth.as_mut() {
                     let now_ns = tunnel_timing::now_ns();
-                    // A turn takes up to 64; the queue holds 1024.
-                    for _ in 0..TRUTH_TOPIC.buffer / 64 + 1 {
-                        feed.drain(|t| writer.truth(t, now_ns))?;
-                    }
+                    feed.drain_all(|t| writer.truth(t, now_ns))?;
                 }
                 return writer.finish();
             }

@@ -86,6 +86,19 @@ impl TruthFeed {
         }
         Ok(n)
     }
+
+    /// Hands `take` everything the topic's queue holds (the end of a recording).
+    pub fn drain_all(
+        &mut self,
+        mut take: impl FnMut(&TruthSample) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        for _ in 0..=TRUTH_TOPIC.buffer / MAX_PER_TURN {
+            if self.drain(&mut take)? == 0 {
+                break;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The airframe's true orientation (roll, pitch, yaw in `world`, ZYX) as (x, y, z, w).

@@ -182,7 +182,7 @@ fn drain(
     mut sink: WireSink,
     stop: &AtomicBool,
 ) -> Result<WireCounts, RecordError> {
-    let mut bytes = Vec::with_capacity(crate::wire::WIRE_TAP_BYTES);
+    let mut bytes = Vec::with_capacity(WIRE_TAP_BYTES);
     let mut last_flush_ns = tunnel_timing::now_ns();
     loop {
         let mut taken = 0;

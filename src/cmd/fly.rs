@@ -83,7 +83,7 @@ pub struct FlyArgs {
     pub kill_at: f64,
     /// With `--hil`: the emulated PX4's offboard-loss timeout (`COM_OF_LOSS_T`), s: how
     /// long it flies the last setpoint once setpoints stop, before it holds position.
-    #[arg(long, default_value_t = 1.0, requires = "hil")]
+    #[arg(long, default_value_t = tunnel_bridge::emulator::PX4_OFFBOARD_LOSS_S, requires = "hil")]
     pub offboard_loss_s: f64,
 }
 
@@ -444,10 +444,7 @@ fn read_bridge_figures(path: &Path) -> Option<BridgeFigures> {
 /// The wire recording of process `role` beside the flight recording `record`:
 /// `flight.mcap` → `flight.lidar-top.mcap`.
 fn beside(record: &Path, role: &str) -> PathBuf {
-    let stem = record
-        .file_stem()
-        .map_or_else(Default::default, |s| s.to_os_string());
-    let mut name = stem;
+    let mut name = record.file_stem().unwrap_or_default().to_os_string();
     name.push(format!(".{role}.mcap"));
     record.with_file_name(name)
 }

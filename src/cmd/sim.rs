@@ -134,7 +134,7 @@ pub struct SimArgs {
     pub mavlink: Option<String>,
     /// The emulated autopilot's offboard-loss timeout (PX4 `COM_OF_LOSS_T`), s: how long
     /// it flies the last setpoint before it holds position.
-    #[arg(long, default_value_t = 1.0, requires = "mavlink")]
+    #[arg(long, default_value_t = tunnel_bridge::emulator::PX4_OFFBOARD_LOSS_S, requires = "mavlink")]
     pub offboard_loss_s: f64,
 }
 

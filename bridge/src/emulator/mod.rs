@@ -33,6 +33,9 @@ use streams::{Schedule, Stream};
 const MAX_RECEIVED_PER_POLL: usize = 256;
 const HEARTBEAT_PERIOD_NS: u64 = 1_000_000_000;
 
+/// PX4's default offboard-loss timeout (`COM_OF_LOSS_T`), s.
+pub const PX4_OFFBOARD_LOSS_S: f64 = 1.0;
+
 /// The emulator's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EmulatorConfig {
@@ -52,7 +55,7 @@ impl Default for EmulatorConfig {
     /// PX4 on an Onboard link: 1 s loss timeout, ATTITUDE 100 Hz, HIGHRES_IMU 50 Hz.
     fn default() -> Self {
         Self {
-            offboard_loss_timeout_ns: 1_000_000_000,
+            offboard_loss_timeout_ns: (PX4_OFFBOARD_LOSS_S * 1e9) as u64,
             attitude_rate_hz: 100.0,
             imu_rate_hz: 50.0,
             system_id: 1,
