@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use tunnel_ipc::LidarGeometry;
 use tunnel_tasks::attitude::AttitudeConfig;
 use tunnel_tasks::control::ControlConfig;
+use tunnel_tasks::forward::ForwardConfig;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, MAX_PROBED_CELLS};
 use tunnel_tasks::rdp::DEFAULT_EPSILON_M;
 use tunnel_tasks::section::SectionConfig;
@@ -443,6 +444,8 @@ pub struct Config {
     pub geometry: GeometryConfig,
     /// `[control]`: gains and limits (paper defaults).
     pub control: ControlConfig,
+    /// `[forward]`: the heading of travel kept against single scans.
+    pub forward: ForwardConfig,
     /// `[health]`: watchdog thresholds.
     pub health: HealthConfig,
     /// `[envelope]`: the scans the executive flies on.
@@ -641,6 +644,11 @@ mod tests {
             ("control", "max_accel_yz_mps2", "1000.0"),
             ("control", "max_yaw_accel_radps2", "1000.0"),
             ("control", "max_dt_s", "0.01"),
+            ("forward", "max_turn_rad", "0.1"),
+            ("forward", "follow_m", "0.0"),
+            ("forward", "confirm_m", "100.0"),
+            ("forward", "confirm_spread_rad", "1.0"),
+            ("forward", "max_confirmed_turn_rad", "1.6"),
             ("health", "stale_scan_frames", "4294967295"),
             ("health", "stale_imu_frames", "0"),
             ("health", "overrun_frames", "1000"),

@@ -158,6 +158,7 @@ impl Frame {
             self.schedule.commanded_instead(sent);
         }
 
+        self.data.sent_vx_mps = sent[0];
         self.seq += 1;
         let frame_time_us = now_ns().saturating_sub(frame_start_ns) as f32 * 1e-3;
         self.write_command(input.now_ns, decision, sent, command);
@@ -236,6 +237,8 @@ impl Frame {
         t.psi_cnn_rad = e.psi_cnn_rad;
         t.psi_geometric_rad = e.psi_geometric_rad;
         t.geometric_residual_m = e.geometric_residual_m;
+        t.forward_deviation_rad = e.forward_deviation_rad;
+        t.forward_held = u8::from(e.forward_held);
         t.roll_rad = e.attitude.roll_rad;
         t.pitch_rad = e.attitude.pitch_rad;
         if let Some(circle) = e.circle {
@@ -314,6 +317,7 @@ impl Frame {
             radius_m: e.circle.map_or(f32::NAN, |c| c.radius_m),
             outside_envelope: e.outside_envelope,
             implausible_scan: e.implausible_scan,
+            heading_held: e.forward_held,
         }
     }
 

@@ -174,6 +174,9 @@ pub struct FrameObservation {
     pub outside_envelope: bool,
     /// The scan declares other sensors than the configuration's.
     pub implausible_scan: bool,
+    /// The forward guard refused the scan's ψd (the frame steers along the
+    /// heading of travel).
+    pub heading_held: bool,
 }
 
 impl FrameObservation {
@@ -193,6 +196,7 @@ impl FrameObservation {
             radius_m: 2.0,
             outside_envelope: false,
             implausible_scan: false,
+            heading_held: false,
         }
     }
 }
@@ -337,6 +341,9 @@ impl Watchdog {
         }
         if self.seen_scan && o.outside_envelope {
             degrade |= Reason::ENVELOPE;
+        }
+        if self.seen_scan && o.heading_held {
+            degrade |= Reason::HEADING_HELD;
         }
 
         let decision = if !hover.is_empty() {
@@ -560,6 +567,14 @@ mod tests {
                     ..FrameObservation::good()
                 },
                 Reason::ENVELOPE,
+                Mode::Degraded,
+            ),
+            (
+                FrameObservation {
+                    heading_held: true,
+                    ..FrameObservation::good()
+                },
+                Reason::HEADING_HELD,
                 Mode::Degraded,
             ),
             (

@@ -17,6 +17,7 @@ use crate::frame_error::FrameError;
 use crate::task::attitude::AttitudeTask;
 use crate::task::cnn::CnnTask;
 use crate::task::control::ControlTask;
+use crate::task::forward::ForwardTask;
 use crate::task::fusion::FusionTask;
 use crate::task::geometric::GeometricTask;
 use crate::task::polylabel::PolylabelTask;
@@ -74,7 +75,7 @@ const fn task<T: FrameTask + 'static>(
 /// frame that has a new scan; attitude and control run in every frame.
 /// Default budgets are generous against the medians measured on a 2-core VM,
 /// far below the 16.7 ms period.
-pub const TABLE: [TaskSpec; 9] = [
+pub const TABLE: [TaskSpec; 10] = [
     // Drain the IMU queue into the complementary filter (roll, pitch).
     task::<AttitudeTask>("attitude", 200, Runs::EveryFrame),
     // Both scans → stabilized 3D points (`tunnel_tasks::fusion`).
@@ -85,6 +86,8 @@ pub const TABLE: [TaskSpec; 9] = [
     task::<CnnTask>("cnn", 1500, Runs::OnNewScan),
     // Points → ψd by the geometric estimator; the ψd to steer on is chosen.
     task::<GeometricTask>("geometric", 1500, Runs::OnNewScan),
+    // ψd held against the heading of travel (`tunnel_tasks::forward`).
+    task::<ForwardTask>("forward", 100, Runs::OnNewScan),
     // Points rotated by −ψd → star-shaped section (`tunnel_tasks::section`).
     task::<SectionTask>("section", 300, Runs::OnNewScan),
     // Ramer–Douglas–Peucker (`tunnel_tasks::rdp`).
@@ -122,6 +125,7 @@ mod tests {
                 "raster_us",
                 "cnn_us",
                 "geometric_us",
+                "forward_us",
                 "section_us",
                 "simplify_us",
                 "polylabel_us",

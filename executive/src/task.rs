@@ -13,6 +13,7 @@
 pub mod attitude;
 pub mod cnn;
 pub mod control;
+pub mod forward;
 pub mod fusion;
 pub mod geometric;
 pub mod polylabel;
@@ -121,6 +122,12 @@ pub struct FrameData {
     pub command: [f32; 4],
     /// This frame: the control law ran and its command is finite.
     pub control_ok: bool,
+    /// The forward speed the previous frame sent, m/s: how far the UAV has
+    /// flown between scans, as the forward guard counts it.
+    pub sent_vx_mps: f32,
+    /// The attitude filter started again (its gyro yaw with it) since the
+    /// forward guard last looked.
+    pub gyro_yaw_restarted: bool,
 }
 
 impl FrameData {
@@ -136,6 +143,8 @@ impl FrameData {
             body_rate_radps: [0.0; 3],
             command: [0.0; 4],
             control_ok: false,
+            sent_vx_mps: 0.0,
+            gyro_yaw_restarted: false,
         }
     }
 
@@ -153,6 +162,8 @@ impl FrameData {
         e.psi_cnn_rad = f32::NAN;
         e.psi_geometric_rad = f32::NAN;
         e.geometric_residual_m = f32::NAN;
+        e.forward_deviation_rad = f32::NAN;
+        e.forward_held = false;
         e.disagreement_rad = f32::NAN;
         e.circle = None;
         e.valid_points = 0;
@@ -183,6 +194,12 @@ pub struct Estimate {
     pub psi_geometric_rad: f32,
     /// Fit residual of the geometric estimator, m.
     pub geometric_residual_m: f32,
+    /// The measured axis heading minus the heading of travel, rad
+    /// (`tunnel_tasks::forward`; NaN when not judged).
+    pub forward_deviation_rad: f32,
+    /// The forward guard refused the measured ψd: `psi_d_rad` steers along
+    /// the heading of travel.
+    pub forward_held: bool,
     /// |ψd(CNN) − ψd(geometric)| when both are valid and compared, rad (NaN
     /// otherwise).
     pub disagreement_rad: f32,
@@ -226,6 +243,8 @@ impl Estimate {
             psi_cnn_rad: f32::NAN,
             psi_geometric_rad: f32::NAN,
             geometric_residual_m: f32::NAN,
+            forward_deviation_rad: f32::NAN,
+            forward_held: false,
             disagreement_rad: f32::NAN,
             circle: None,
             valid_points: 0,

@@ -19,6 +19,7 @@ pub(crate) fn config(c: &Config) -> Result<(), ConfigError> {
     c.section.validate().map_err(key_error)?;
     geometry(c)?;
     control(c)?;
+    c.forward.validate().map_err(key_error)?;
     health(c)?;
     c.envelope.validate().map_err(key_error)?;
     budgets(c)?;

@@ -116,9 +116,13 @@ impl Reason {
     /// The flight-controller bridge reports the autopilot's heartbeat lost: setpoints may
     /// not reach it, and when it is back it is first told to hover.
     pub const FC_LINK_LOST: Reason = Reason(1 << 14);
+    /// The scan's ψd would turn the UAV farther from its heading of travel
+    /// than the forward guard allows (`tunnel_tasks::forward`): the frame
+    /// steers along that heading instead.
+    pub const HEADING_HELD: Reason = Reason(1 << 15);
 
     /// Every defined reason with its name, in bit order.
-    pub const ALL: [(Reason, &'static str); 15] = [
+    pub const ALL: [(Reason, &'static str); 16] = [
         (Self::STALE_SCAN, "stale_scan"),
         (Self::STALE_IMU, "stale_imu"),
         (Self::OVERRUN, "overrun"),
@@ -134,6 +138,7 @@ impl Reason {
         (Self::IMPLAUSIBLE_SCAN, "implausible_scan"),
         (Self::LIDAR_MISSING, "lidar_missing"),
         (Self::FC_LINK_LOST, "fc_link_lost"),
+        (Self::HEADING_HELD, "heading_held"),
     ];
 
     /// True when every bit of `other` is set in `self`.

@@ -40,6 +40,11 @@ pub struct TelemetrySample {
     pub psi_geometric_rad: f32,
     /// Fit residual of the geometric estimator, m (smaller is better).
     pub geometric_residual_m: f32,
+    /// The scan's axis heading minus the heading of travel the forward guard
+    /// keeps, rad (NaN without a measurement or with the guard off).
+    pub forward_deviation_rad: f32,
+    /// Reserved, zero (keeps the next fields 8-byte aligned).
+    pub _pad_f32: f32,
     /// Roll φ from the attitude filter, rad.
     pub roll_rad: f32,
     /// Pitch θ from the attitude filter, rad.
@@ -84,8 +89,11 @@ pub struct TelemetrySample {
     /// 1 when the watchdog saw this frame overrun (a task over its CPU
     /// budget, or the frame over its wall budget): what a replay feeds back.
     pub overrun: u8,
+    /// 1 when the forward guard refused the scan's ψd and the frame steered
+    /// along the heading of travel.
+    pub forward_held: u8,
     /// Reserved, zero.
-    pub _pad: [u8; 4],
+    pub _pad: [u8; 3],
 }
 
 impl TelemetrySample {

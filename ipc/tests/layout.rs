@@ -14,7 +14,7 @@ fn sizes_and_alignments_are_fixed() {
     assert_eq!(size_of::<ImuSample>(), 56);
     assert_eq!(size_of::<FcLinkSample>(), 40);
     assert_eq!(size_of::<CommandSample>(), 72);
-    assert_eq!(size_of::<TelemetrySample>(), 216);
+    assert_eq!(size_of::<TelemetrySample>(), 224);
     assert_eq!(size_of::<TruthSample>(), 56);
     for a in [
         align_of::<LidarGeometry>(),
@@ -114,6 +114,8 @@ fn samples_have_no_implicit_padding() {
             psi_cnn_rad,
             psi_geometric_rad,
             geometric_residual_m,
+            forward_deviation_rad,
+            _pad_f32,
             roll_rad,
             pitch_rad,
             centre_y_m,
@@ -135,6 +137,7 @@ fn samples_have_no_implicit_padding() {
             psi_source,
             polylabel_converged,
             overrun,
+            forward_held,
             _pad,
         ]
     );

@@ -102,6 +102,8 @@ pub fn telemetry_difference(
             psi_cnn_rad,
             psi_geometric_rad,
             geometric_residual_m,
+            forward_deviation_rad,
+            _pad_f32,
             roll_rad,
             pitch_rad,
             centre_y_m,
@@ -123,6 +125,7 @@ pub fn telemetry_difference(
             psi_source,
             polylabel_converged,
             overrun,
+            forward_held,
             _pad,
         ]
     )

@@ -7,7 +7,7 @@
 //! |a| is within [`AttitudeConfig::accel_gate_mps2`] of g, with the
 //! proportional gain `kp`; between those moments the gyro carries the
 //! estimate. Yaw is integrated but never corrected (nothing observes it here);
-//! only roll and pitch are reported.
+//! it is reported as the gyro's heading, a short-horizon reference only.
 //!
 //! The inclinometer, when the IMU carries one, is the more precise source,
 //! but a sensor field that steers the vehicle is never taken on trust. Its
@@ -182,6 +182,11 @@ pub struct AttitudeEstimate {
     pub roll_rad: f32,
     /// Pitch θ, rad.
     pub pitch_rad: f32,
+    /// Yaw ψ integrated from the gyro since the filter started, rad, wrapped
+    /// to (−π, π]: never corrected, so it drifts with the residual gyro bias.
+    /// A short-horizon heading reference ([`crate::forward`]), never the yaw
+    /// in the world.
+    pub gyro_yaw_rad: f32,
     /// False when this sample could not be used (non-finite values, time
     /// going backwards, no sample yet): the angles are then the last good ones.
     pub valid: bool,
@@ -214,6 +219,7 @@ impl AttitudeFilter {
             last: AttitudeEstimate {
                 roll_rad: 0.0,
                 pitch_rad: 0.0,
+                gyro_yaw_rad: 0.0,
                 valid: false,
                 source: AttitudeSource::None,
             },
@@ -406,9 +412,11 @@ impl AttitudeFilter {
         pitch_rad: f32,
         source: AttitudeSource,
     ) -> AttitudeEstimate {
+        let (_, _, gyro_yaw_rad) = self.q.euler_angles();
         self.last = AttitudeEstimate {
             roll_rad,
             pitch_rad,
+            gyro_yaw_rad,
             valid: true,
             source,
         };
@@ -465,6 +473,23 @@ mod tests {
         s.inclinometer_valid = 1;
         s.inclinometer_rad = [roll, pitch];
         s
+    }
+
+    #[test]
+    fn the_gyro_yaw_integrates_a_turn_and_the_accelerometer_leaves_it_alone() {
+        let mut f = AttitudeFilter::new(AttitudeConfig::default());
+        let level = [0.0, 0.0, GRAVITY_MPS2];
+        // 2 s at 0.5 rad/s about the vertical, every 5 ms.
+        for k in 0..=400u64 {
+            f.update(&imu(1_000_000_000 + k * 5_000_000, [0.0, 0.0, 0.5], level));
+        }
+        let e = f.estimate();
+        assert!((e.gyro_yaw_rad - 1.0).abs() < 1e-3, "{e:?}");
+        // Held still for 2 s: the correction of roll and pitch does not move it.
+        for k in 401..=800u64 {
+            f.update(&imu(1_000_000_000 + k * 5_000_000, [0.0; 3], level));
+        }
+        assert!((f.estimate().gyro_yaw_rad - 1.0).abs() < 1e-3);
     }
 
     #[test]

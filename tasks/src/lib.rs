@@ -24,6 +24,7 @@ pub mod angle;
 pub mod attitude;
 pub mod chain;
 pub mod control;
+pub mod forward;
 pub mod fusion;
 pub mod key_error;
 pub mod points;

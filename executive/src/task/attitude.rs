@@ -25,6 +25,7 @@ impl FrameTask for AttitudeTask {
     fn process(&mut self, step: &mut Step<'_, '_>) {
         if step.input.imu_restarted {
             self.filter.restart();
+            step.data.gyro_yaw_restarted = true;
         }
         for sample in step.imu.take(MAX_IMU_SAMPLES) {
             if self.filter.update(&sample).valid {
