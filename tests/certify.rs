@@ -193,7 +193,7 @@ fn a_short_run_writes_every_file_with_consistent_numbers() {
     );
 
     let tasks = r["tasks"].as_array().unwrap();
-    assert_eq!(tasks.len(), 10);
+    assert_eq!(tasks.len(), 11);
     for t in tasks {
         assert_monotone(t["name"].as_str().unwrap(), t);
         assert!(t["budget_us"].as_u64().unwrap() > 0);

@@ -21,6 +21,7 @@ use crate::table::{TABLE, TASK_COUNT};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tunnel_ipc::LidarGeometry;
+use tunnel_tasks::ahead::AheadConfig;
 use tunnel_tasks::attitude::AttitudeConfig;
 use tunnel_tasks::control::ControlConfig;
 use tunnel_tasks::forward::ForwardConfig;
@@ -446,6 +447,8 @@ pub struct Config {
     pub control: ControlConfig,
     /// `[forward]`: the heading of travel kept against single scans.
     pub forward: ForwardConfig,
+    /// `[ahead]`: the stop before a wall across the passage.
+    pub ahead: AheadConfig,
     /// `[health]`: watchdog thresholds.
     pub health: HealthConfig,
     /// `[envelope]`: the scans the executive flies on.
@@ -649,6 +652,12 @@ mod tests {
             ("forward", "confirm_m", "100.0"),
             ("forward", "confirm_spread_rad", "1.0"),
             ("forward", "max_confirmed_turn_rad", "1.6"),
+            ("ahead", "half_width_m", "0.0"),
+            ("ahead", "window_m", "9.0"),
+            ("ahead", "closing_slope", "1.5"),
+            ("ahead", "margin_m", "0.0"),
+            ("ahead", "brake_mps2", "100.0"),
+            ("ahead", "latency_s", "-1.0"),
             ("health", "stale_scan_frames", "4294967295"),
             ("health", "stale_imu_frames", "0"),
             ("health", "overrun_frames", "1000"),

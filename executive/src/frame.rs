@@ -239,6 +239,8 @@ impl Frame {
         t.geometric_residual_m = e.geometric_residual_m;
         t.forward_deviation_rad = e.forward_deviation_rad;
         t.forward_held = u8::from(e.forward_held);
+        t.free_ahead_m = e.free_ahead_m;
+        t.wall_ahead = u8::from(e.wall_ahead);
         t.roll_rad = e.attitude.roll_rad;
         t.pitch_rad = e.attitude.pitch_rad;
         if let Some(circle) = e.circle {
@@ -286,7 +288,7 @@ impl Frame {
         }
         self.pair_skew_ns = input.pair_skew_ns;
         self.scanned = true;
-        self.data.start_perception();
+        self.data.start_perception(input.scan_stamp_ns);
         true
     }
 
@@ -318,6 +320,7 @@ impl Frame {
             outside_envelope: e.outside_envelope,
             implausible_scan: e.implausible_scan,
             heading_held: e.forward_held,
+            wall_ahead: e.wall_ahead,
         }
     }
 

@@ -177,6 +177,8 @@ pub struct FrameObservation {
     /// The forward guard refused the scan's ψd (the frame steers along the
     /// heading of travel).
     pub heading_held: bool,
+    /// A wall across the passage lies within the braking distance.
+    pub wall_ahead: bool,
 }
 
 impl FrameObservation {
@@ -197,6 +199,7 @@ impl FrameObservation {
             outside_envelope: false,
             implausible_scan: false,
             heading_held: false,
+            wall_ahead: false,
         }
     }
 }
@@ -331,6 +334,9 @@ impl Watchdog {
             }
             if o.implausible_scan {
                 hover |= Reason::IMPLAUSIBLE_SCAN;
+            }
+            if o.wall_ahead {
+                hover |= Reason::WALL_AHEAD;
             }
         }
         let mut degrade = Reason::NONE;
@@ -576,6 +582,14 @@ mod tests {
                 },
                 Reason::HEADING_HELD,
                 Mode::Degraded,
+            ),
+            (
+                FrameObservation {
+                    wall_ahead: true,
+                    ..FrameObservation::good()
+                },
+                Reason::WALL_AHEAD,
+                Mode::Hover,
             ),
             (
                 FrameObservation {

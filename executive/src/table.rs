@@ -14,6 +14,7 @@
 //! ```
 
 use crate::frame_error::FrameError;
+use crate::task::ahead::AheadTask;
 use crate::task::attitude::AttitudeTask;
 use crate::task::cnn::CnnTask;
 use crate::task::control::ControlTask;
@@ -75,7 +76,7 @@ const fn task<T: FrameTask + 'static>(
 /// frame that has a new scan; attitude and control run in every frame.
 /// Default budgets are generous against the medians measured on a 2-core VM,
 /// far below the 16.7 ms period.
-pub const TABLE: [TaskSpec; 10] = [
+pub const TABLE: [TaskSpec; 11] = [
     // Drain the IMU queue into the complementary filter (roll, pitch).
     task::<AttitudeTask>("attitude", 200, Runs::EveryFrame),
     // Both scans → stabilized 3D points (`tunnel_tasks::fusion`).
@@ -87,13 +88,15 @@ pub const TABLE: [TaskSpec; 10] = [
     // Points → ψd by the geometric estimator; the ψd to steer on is chosen.
     task::<GeometricTask>("geometric", 1500, Runs::OnNewScan),
     // ψd held against the heading of travel (`tunnel_tasks::forward`).
-    task::<ForwardTask>("forward", 100, Runs::OnNewScan),
+    task::<ForwardTask>("forward", 200, Runs::OnNewScan),
     // Points rotated by −ψd → star-shaped section (`tunnel_tasks::section`).
     task::<SectionTask>("section", 300, Runs::OnNewScan),
     // Ramer–Douglas–Peucker (`tunnel_tasks::rdp`).
     task::<SimplifyTask>("simplify", 300, Runs::OnNewScan),
     // Pole of inaccessibility: circle C (`tunnel_tasks::polylabel`).
     task::<PolylabelTask>("polylabel", 500, Runs::OnNewScan),
+    // The rings' reach ahead: a wall across the passage (`tunnel_tasks::ahead`).
+    task::<AheadTask>("ahead", 200, Runs::OnNewScan),
     // ψd and C → velocity command (`tunnel_tasks::control`).
     task::<ControlTask>("control", 100, Runs::EveryFrame),
 ];
@@ -129,6 +132,7 @@ mod tests {
                 "section_us",
                 "simplify_us",
                 "polylabel_us",
+                "ahead_us",
                 "control_us"
             ]
         );

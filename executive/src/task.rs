@@ -10,6 +10,7 @@
 //! A failing algorithm never stops the frame: the task marks the estimate
 //! invalid and the watchdog turns it into a safe command.
 
+pub mod ahead;
 pub mod attitude;
 pub mod cnn;
 pub mod control;
@@ -31,6 +32,10 @@ use tunnel_tasks::attitude::{AttitudeEstimate, AttitudeFilter};
 use tunnel_tasks::polylabel::InscribedCircle;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 use tunnel_tasks::section::SectionPolygon;
+
+/// Longest time between two scans counted as flight, s: after a longer gap
+/// (a stalled source) the distance flown is not guessed.
+pub const MAX_SCAN_GAP_S: f32 = 0.5;
 
 /// One task of the frame: built once, processed every frame it runs in.
 pub trait FrameTask: Send {
@@ -122,9 +127,14 @@ pub struct FrameData {
     pub command: [f32; 4],
     /// This frame: the control law ran and its command is finite.
     pub control_ok: bool,
-    /// The forward speed the previous frame sent, m/s: how far the UAV has
-    /// flown between scans, as the forward guard counts it.
+    /// The forward speed the previous frame sent, m/s.
     pub sent_vx_mps: f32,
+    /// The distance flown since the previous scan, m: the forward speed sent
+    /// times the time between the scans' stamps (0 after a gap longer than
+    /// [`MAX_SCAN_GAP_S`], where it would be a guess).
+    pub scan_travelled_m: f32,
+    /// The newest scan's stamp, ns (None before the first).
+    last_scan_stamp_ns: Option<u64>,
     /// The attitude filter started again (its gyro yaw with it) since the
     /// forward guard last looked.
     pub gyro_yaw_restarted: bool,
@@ -144,6 +154,8 @@ impl FrameData {
             command: [0.0; 4],
             control_ok: false,
             sent_vx_mps: 0.0,
+            scan_travelled_m: 0.0,
+            last_scan_stamp_ns: None,
             gyro_yaw_restarted: false,
         }
     }
@@ -155,8 +167,18 @@ impl FrameData {
         self.control_ok = false;
     }
 
-    /// A new scan: perception starts over, valid until a task fails.
-    pub fn start_perception(&mut self) {
+    /// A new scan stamped `scan_stamp_ns`: perception starts over, valid
+    /// until a task fails.
+    pub fn start_perception(&mut self, scan_stamp_ns: u64) {
+        let gap_s = self
+            .last_scan_stamp_ns
+            .map_or(0.0, |t| scan_stamp_ns.saturating_sub(t) as f32 * 1e-9);
+        self.last_scan_stamp_ns = Some(scan_stamp_ns);
+        self.scan_travelled_m = if gap_s <= MAX_SCAN_GAP_S {
+            self.sent_vx_mps.max(0.0) * gap_s
+        } else {
+            0.0
+        };
         let e = &mut self.estimate;
         e.valid = true;
         e.psi_cnn_rad = f32::NAN;
@@ -164,6 +186,9 @@ impl FrameData {
         e.geometric_residual_m = f32::NAN;
         e.forward_deviation_rad = f32::NAN;
         e.forward_held = false;
+        e.free_ahead_m = f32::NAN;
+        e.wall_ahead = false;
+        e.sight_speed_mps = f32::INFINITY;
         e.disagreement_rad = f32::NAN;
         e.circle = None;
         e.valid_points = 0;
@@ -200,6 +225,14 @@ pub struct Estimate {
     /// The forward guard refused the measured ψd: `psi_d_rad` steers along
     /// the heading of travel.
     pub forward_held: bool,
+    /// The nearer reach of the two rings along the flight line, m
+    /// (`tunnel_tasks::ahead`; NaN when not measured).
+    pub free_ahead_m: f32,
+    /// A wall across the passage lies within the braking distance: hover.
+    pub wall_ahead: bool,
+    /// The forward speed the control law may not exceed, m/s: the speed that
+    /// stops within the reach ahead with `[ahead] sight_limited`, else infinite.
+    pub sight_speed_mps: f32,
     /// |ψd(CNN) − ψd(geometric)| when both are valid and compared, rad (NaN
     /// otherwise).
     pub disagreement_rad: f32,
@@ -245,6 +278,9 @@ impl Estimate {
             geometric_residual_m: f32::NAN,
             forward_deviation_rad: f32::NAN,
             forward_held: false,
+            free_ahead_m: f32::NAN,
+            wall_ahead: false,
+            sight_speed_mps: f32::INFINITY,
             disagreement_rad: f32::NAN,
             circle: None,
             valid_points: 0,

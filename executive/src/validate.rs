@@ -20,6 +20,7 @@ pub(crate) fn config(c: &Config) -> Result<(), ConfigError> {
     geometry(c)?;
     control(c)?;
     c.forward.validate().map_err(key_error)?;
+    c.ahead.validate().map_err(key_error)?;
     health(c)?;
     c.envelope.validate().map_err(key_error)?;
     budgets(c)?;

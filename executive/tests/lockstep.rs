@@ -55,7 +55,7 @@ fn every_scan_gets_its_command_and_the_uav_heads_for_the_centre() {
     assert!(s.transitions >= 2, "startup hover -> recovering -> nominal");
     // Overruns (CPU time) and stalls (wall time only) add up over the tasks;
     // each task's CPU time is within its wall time.
-    assert_eq!(s.tasks.len(), 10);
+    assert_eq!(s.tasks.len(), 11);
     assert_eq!(s.overruns, s.tasks.iter().map(|t| t.overruns).sum::<u64>());
     assert_eq!(s.stalls, s.tasks.iter().map(|t| t.stalls).sum::<u64>());
     for t in &s.tasks {

@@ -120,9 +120,12 @@ impl Reason {
     /// than the forward guard allows (`tunnel_tasks::forward`): the frame
     /// steers along that heading instead.
     pub const HEADING_HELD: Reason = Reason(1 << 15);
+    /// Both rings see a wall across the passage closing in, within the
+    /// braking distance at the speed flown (`tunnel_tasks::ahead`).
+    pub const WALL_AHEAD: Reason = Reason(1 << 16);
 
     /// Every defined reason with its name, in bit order.
-    pub const ALL: [(Reason, &'static str); 16] = [
+    pub const ALL: [(Reason, &'static str); 17] = [
         (Self::STALE_SCAN, "stale_scan"),
         (Self::STALE_IMU, "stale_imu"),
         (Self::OVERRUN, "overrun"),
@@ -139,6 +142,7 @@ impl Reason {
         (Self::LIDAR_MISSING, "lidar_missing"),
         (Self::FC_LINK_LOST, "fc_link_lost"),
         (Self::HEADING_HELD, "heading_held"),
+        (Self::WALL_AHEAD, "wall_ahead"),
     ];
 
     /// True when every bit of `other` is set in `self`.

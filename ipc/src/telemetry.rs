@@ -43,8 +43,9 @@ pub struct TelemetrySample {
     /// The scan's axis heading minus the heading of travel the forward guard
     /// keeps, rad (NaN without a measurement or with the guard off).
     pub forward_deviation_rad: f32,
-    /// Reserved, zero (keeps the next fields 8-byte aligned).
-    pub _pad_f32: f32,
+    /// The nearer of the two rings' reaches along the flight line, m (NaN
+    /// when a ring has no point there).
+    pub free_ahead_m: f32,
     /// Roll φ from the attitude filter, rad.
     pub roll_rad: f32,
     /// Pitch θ from the attitude filter, rad.
@@ -92,8 +93,10 @@ pub struct TelemetrySample {
     /// 1 when the forward guard refused the scan's ψd and the frame steered
     /// along the heading of travel.
     pub forward_held: u8,
+    /// 1 when a wall across the passage lies within the braking distance.
+    pub wall_ahead: u8,
     /// Reserved, zero.
-    pub _pad: [u8; 3],
+    pub _pad: [u8; 2],
 }
 
 impl TelemetrySample {

@@ -115,7 +115,7 @@ fn samples_have_no_implicit_padding() {
             psi_geometric_rad,
             geometric_residual_m,
             forward_deviation_rad,
-            _pad_f32,
+            free_ahead_m,
             roll_rad,
             pitch_rad,
             centre_y_m,
@@ -138,6 +138,7 @@ fn samples_have_no_implicit_padding() {
             polylabel_converged,
             overrun,
             forward_held,
+            wall_ahead,
             _pad,
         ]
     );

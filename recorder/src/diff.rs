@@ -103,7 +103,7 @@ pub fn telemetry_difference(
             psi_geometric_rad,
             geometric_residual_m,
             forward_deviation_rad,
-            _pad_f32,
+            free_ahead_m,
             roll_rad,
             pitch_rad,
             centre_y_m,
@@ -126,6 +126,7 @@ pub fn telemetry_difference(
             polylabel_converged,
             overrun,
             forward_held,
+            wall_ahead,
             _pad,
         ]
     )

@@ -20,6 +20,7 @@
 
 #![warn(missing_docs)]
 
+pub mod ahead;
 pub mod angle;
 pub mod attitude;
 pub mod chain;

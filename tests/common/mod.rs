@@ -11,6 +11,14 @@ use bounded::Within;
 /// `tunnel fly ARGS --report R`, which must succeed; the report as JSON (`name` keeps the
 /// report file of parallel tests apart).
 pub fn fly(name: &str, args: &[&str]) -> serde_json::Value {
+    let (status, report) = fly_to_its_end(name, args);
+    assert!(status.success(), "tunnel fly {args:?} failed:\n{report:#}");
+    report
+}
+
+/// `tunnel fly ARGS --report R`, which may end without completing (a crash, the time
+/// limit): its exit status and report.
+pub fn fly_to_its_end(name: &str, args: &[&str]) -> (std::process::ExitStatus, serde_json::Value) {
     let report =
         std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}.json", std::process::id()));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
@@ -19,15 +27,18 @@ pub fn fly(name: &str, args: &[&str]) -> serde_json::Value {
         .arg("--report")
         .arg(&report)
         .output_within(bounded::FLIGHT);
-    assert!(
-        out.status.success(),
-        "tunnel fly {args:?} failed: {}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(&report).expect("report written");
+    let text = std::fs::read_to_string(&report).unwrap_or_else(|e| {
+        panic!(
+            "tunnel fly {args:?} wrote no report ({e}): {}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
     std::fs::remove_file(&report).ok();
-    serde_json::from_str(&text).expect("report is JSON")
+    (
+        out.status,
+        serde_json::from_str(&text).expect("report is JSON"),
+    )
 }
 
 /// A straight flight with two UST-10LX 10 ms apart on the geometric estimator.

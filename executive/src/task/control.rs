@@ -1,7 +1,8 @@
 //! The control task: ψd and circle C → velocity command
-//! (`tunnel_tasks::control`), every frame with a valid estimate. Its slew
-//! limits continue from what was really commanded when the watchdog
-//! overrides it.
+//! (`tunnel_tasks::control`), every frame with a valid estimate, its forward
+//! speed never above the sight speed of the ahead task. Its slew limits
+//! continue from what was really commanded when the watchdog or the sight
+//! speed overrides it.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -27,6 +28,11 @@ impl FrameTask for ControlTask {
             && let Ok(v) = self.controller.step(e.psi_d_rad, c, step.dt_s)
         {
             d.command = [v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps];
+            if v.vx_mps > e.sight_speed_mps {
+                // Slower at once, not by the slew limit: the wall is that near.
+                d.command[0] = e.sight_speed_mps.max(0.0);
+                self.controller.reset(d.command);
+            }
             d.control_ok = d.command.iter().all(|x| x.is_finite());
         }
     }

@@ -141,7 +141,7 @@ mod tests {
     /// A perception result with ψd(CNN) = 0.1 and ψd(geometric) = 0.12.
     fn estimate(cnn_valid: bool, geometric_valid: bool) -> Estimate {
         let mut data = FrameData::new(&Config::default());
-        data.start_perception();
+        data.start_perception(0);
         let mut e = data.estimate;
         e.psi_cnn_rad = if cnn_valid { 0.1 } else { f32::NAN };
         e.psi_geometric_rad = 0.12;

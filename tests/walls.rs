@@ -1,0 +1,87 @@
+//! Stopping before a wall across the passage: flights into the end cap of a
+//! generated straight tunnel, flown without an axis (progress is the net
+//! distance along the start heading), with the executive's `[ahead]` settings,
+//! on the CNN (the geometric estimator's fit fails near a cap, which hovers
+//! by itself).
+
+mod common;
+
+use common::{fly_to_its_end, gen_tunnel};
+
+/// A 50 m straight tunnel of `radius` closed at both ends, and an executive
+/// configuration with `ahead` as its `[ahead]` section, in a fresh folder.
+fn capped(name: &str, radius: &str, ahead: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("tunnel-walls-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (mesh, axis) = (dir.join("t.obj"), dir.join("t.csv"));
+    gen_tunnel(
+        &["--shape", "straight", "--length", "50", "--radius", radius],
+        &mesh,
+        &axis,
+    );
+    let config = dir.join("exec.toml");
+    std::fs::write(&config, format!("[ahead]\n{ahead}\n")).unwrap();
+    (mesh, config)
+}
+
+/// Flies at `speed` from x = 5 m toward the cap at x = 50 m, for at most 25 s.
+fn into_the_cap(name: &str, radius: &str, speed: &str, ahead: &str) -> serde_json::Value {
+    let (mesh, config) = capped(name, radius, ahead);
+    let args = [
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--start",
+        "5,0,0,0",
+        "--distance",
+        "54",
+        "--speed",
+        speed,
+        "--estimator",
+        "cnn",
+        "--config",
+        config.to_str().unwrap(),
+        "--max-time",
+        "25",
+    ];
+    let (status, report) = fly_to_its_end(name, &args);
+    assert!(!status.success(), "54 m cannot be flown in a 50 m tunnel");
+    std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
+    report
+}
+
+fn reasons(r: &serde_json::Value) -> Vec<&str> {
+    r["watchdog_reasons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect()
+}
+
+#[test]
+fn an_end_cap_is_stopped_before_and_the_uav_hovers_there() {
+    let r = into_the_cap("stop", "3", "3", "enabled = true");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert_eq!(r["ended_by"], "time limit", "{r:#}");
+    assert!(reasons(&r).contains(&"wall_ahead"), "{r:#}");
+    // Within a few metres of the cap, never within the margin.
+    let d = r["distance_m"].as_f64().unwrap();
+    assert!((40.0..44.6).contains(&d), "{r:#}");
+    assert!(r["min_clearance_m"].as_f64().unwrap() > 0.5, "{r:#}");
+}
+
+#[test]
+fn without_the_stop_the_same_flight_hits_the_cap() {
+    let r = into_the_cap("off", "3", "3", "enabled = false");
+    assert_eq!(r["collisions"], 1, "{r:#}");
+    assert_eq!(r["ended_by"], "crash", "{r:#}");
+}
+
+#[test]
+fn flying_no_faster_than_the_rings_see_stops_from_6_mps_in_a_2_m_tunnel() {
+    // The stop alone cannot: the rings see the cap 1.5 m ahead, less than the
+    // braking distance from 6 m/s (RESULTS.md, "Stopping before walls").
+    let r = into_the_cap("sight", "2", "6", "sight_limited = true");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert!(reasons(&r).contains(&"wall_ahead"), "{r:#}");
+}
