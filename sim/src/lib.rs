@@ -23,6 +23,7 @@
 
 pub mod lidar;
 pub mod mesh;
+pub mod network;
 pub mod scenario;
 pub mod tunnel;
 pub mod vehicle;

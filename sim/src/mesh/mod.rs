@@ -15,6 +15,7 @@
 
 mod axis_csv;
 pub mod collada_check;
+pub mod implicit;
 mod import;
 mod obj;
 pub mod obj_check;

@@ -20,7 +20,7 @@ mod passage;
 mod roughness;
 mod shapes;
 mod spec;
-mod spline;
+pub(crate) mod spline;
 
 pub use axis::{Axis, AxisError, AxisQuery, AxisSample, left_unit, wrap_pi};
 pub(crate) use nodes::parse_number_lines;
