@@ -39,6 +39,54 @@ fn gen_writes_obj_and_refuses_another_format() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+#[test]
+fn gen_network_writes_the_route_and_refuses_a_route_it_lacks() {
+    let dir = scratch("gen-network");
+    let (obj, csv) = (dir.join("g.obj"), dir.join("g.csv"));
+    let (o, c) = (obj.to_str().unwrap(), csv.to_str().unwrap());
+    let args = [
+        "gen",
+        "--network",
+        "gallery-90",
+        "--route",
+        "left",
+        "--grid-m",
+        "0.25",
+    ];
+    let out = tunnel(&[&args[..], &["--out", o, "--axis", c]].concat());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("fly: --start=5.000,0.000,0.000,0.000000 --distance"),
+        "{text}"
+    );
+    assert!(
+        text.contains("junctions at s (m along the route): 49.6 (Branch)"),
+        "{text}"
+    );
+    assert!(std::fs::read_to_string(&obj).unwrap().contains("\nf "));
+    let axis = std::fs::read_to_string(&csv).unwrap();
+    let last = axis.lines().last().unwrap();
+    assert!(
+        last.starts_with("50") && last.contains(",50"),
+        "route ends at {last}"
+    );
+    assert_refused(
+        &["gen", "--network", "t", "--route", "straight", "--out", o],
+        "its routes are left, right",
+    );
+    assert_refused(&["gen", "--network", "h", "--out", o], "gallery-45");
+    assert_refused(
+        &["gen", "--shape", "curve", "--route", "left", "--out", o],
+        "--network PRESET",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[cfg(feature = "training")]
 #[test]
 fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {

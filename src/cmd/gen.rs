@@ -5,12 +5,14 @@
 //! tunnel gen --shape double-s --radius 2 --section horseshoe --out ds.obj --axis ds.csv --plot ds.svg
 //! tunnel gen --shape nodes --nodes mine.toml --roughness 0.2 --seed 3 --out mine.obj
 //! tunnel gen --scenario rough-triple-s --out rough.obj --plot rough.svg
+//! tunnel gen --network gallery-45 --route left --out g45.obj --axis g45.csv --plot g45.svg
 //! ```
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use tunnel_sim::mesh::{export_axis_csv, export_obj};
+use tunnel_sim::mesh::{Mesh, export_axis_csv, export_obj};
+use tunnel_sim::network::{Preset, RouteKind, build_mesh};
 use tunnel_sim::scenario::Scenario;
 use tunnel_sim::tunnel::{NodeList, SectionShape, Shape, TunnelSpec, generate};
 use tunnel_sim::world::World;
@@ -47,15 +49,38 @@ pub enum SectionArg {
     Horseshoe,
 }
 
+/// Routes of `--route`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RouteArg {
+    /// On along the main passage.
+    Straight,
+    /// Into the left branch.
+    Left,
+    /// Into the right branch.
+    Right,
+}
+
 /// Arguments of `tunnel gen`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct GenArgs {
     /// Shape of the axis.
-    #[arg(long, value_enum, required_unless_present = "scenario")]
+    #[arg(long, value_enum, required_unless_present_any = ["scenario", "network"])]
     pub shape: Option<ShapeArg>,
     /// Use a named scenario's tunnel instead (straight, double-s, eight, rough-triple-s, bent).
     #[arg(long, conflicts_with_all = ["shape", "nodes"])]
     pub scenario: Option<String>,
+    /// Mesh a tunnel network preset instead (t, y, x, gallery-45, gallery-90, chamber,
+    /// chamber-ahead, dead-end); `--axis` gets the route's axis. Takes `--route`,
+    /// `--grid-m`, `--roughness` and `--seed`.
+    #[arg(long, conflicts_with_all = ["shape", "scenario", "nodes", "radius", "section",
+        "floor_depth", "length", "turn_deg", "ring_step", "segments", "open_ends"])]
+    pub network: Option<String>,
+    /// The network route to write the axis of (default: straight, or the preset's first).
+    #[arg(long, value_enum)]
+    pub route: Option<RouteArg>,
+    /// Spacing of the network's meshing grid, m (default 0.1).
+    #[arg(long)]
+    pub grid_m: Option<f64>,
     /// Node file (TOML or CSV) for `--shape nodes`.
     #[arg(long, required_if_eq("shape", "nodes"))]
     pub nodes: Option<PathBuf>,
@@ -180,16 +205,16 @@ pub fn run(args: &GenArgs) -> Result<()> {
             args.out.display()
         );
     }
+    if let Some(name) = &args.network {
+        return run_network(args, name);
+    }
+    if args.route.is_some() || args.grid_m.is_some() {
+        bail!("--route and --grid-m are for --network PRESET");
+    }
     let spec = args.spec()?;
     let tunnel = generate(&spec).context("cannot generate the tunnel")?;
     export_obj(&tunnel.mesh, &args.out)?;
-    println!(
-        "mesh: {} ({} vertices, {} triangles, hash {:016x})",
-        args.out.display(),
-        tunnel.mesh.vertices.len(),
-        tunnel.mesh.triangles.len(),
-        tunnel.mesh.content_hash()
-    );
+    print_mesh(&args.out, &tunnel.mesh);
     println!(
         "axis: {:.1} m{}, {} samples",
         tunnel.axis.length_m(),
@@ -218,4 +243,76 @@ pub fn run(args: &GenArgs) -> Result<()> {
         println!("plot: {}", path.display());
     }
     Ok(())
+}
+
+/// `--network`: meshes the preset, writes the route's axis and plot, prints how to fly it.
+fn run_network(args: &GenArgs, name: &str) -> Result<()> {
+    let mut preset = Preset::by_name(name)?;
+    if let Some(g) = args.grid_m {
+        preset.spec.grid_m = g;
+    }
+    if let Some(x) = args.roughness {
+        preset.spec.roughness = x;
+    }
+    if let Some(s) = args.seed {
+        preset.spec.seed = s;
+    }
+    let kind = match args.route {
+        Some(RouteArg::Straight) => RouteKind::Straight,
+        Some(RouteArg::Left) => RouteKind::Left,
+        Some(RouteArg::Right) => RouteKind::Right,
+        None => preset.default_route(),
+    };
+    let route = preset.route(kind)?;
+    let started = std::time::Instant::now();
+    let mesh = build_mesh(&preset.spec).context("cannot mesh the network")?;
+    let build_s = started.elapsed().as_secs_f64();
+    export_obj(&mesh, &args.out)?;
+    print_mesh(&args.out, &mesh);
+    println!(
+        "meshed in {build_s:.2} s on a {} m grid",
+        preset.spec.grid_m
+    );
+    println!("network {}: {}", preset.name, preset.description);
+    println!("route {}: {:.1} m", kind.name(), route.axis.length_m());
+    let [x, y, z, yaw] = route.start_xyz_yaw();
+    println!(
+        "fly: --start={x:.3},{y:.3},{z:.3},{yaw:.6} --distance {:.1}",
+        route.distance_m()
+    );
+    let marks: Vec<String> = route
+        .junctions
+        .iter()
+        .map(|j| format!("{:.1} ({:?})", j.s_m, j.kind))
+        .collect();
+    if marks.is_empty() {
+        println!("junctions: none");
+    } else {
+        println!("junctions at s (m along the route): {}", marks.join(", "));
+    }
+    if let Some(s) = route.dead_end_s_m {
+        println!("dead end at s = {s:.1} m");
+    }
+    if let Some(path) = &args.axis {
+        export_axis_csv(&route.axis, path)?;
+        println!("axis file: {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        let world = World::new(&mesh, Some(route.axis.clone()))?;
+        let view = TopView::from_world(&world, 0.5).context("the route has no axis")?;
+        let title = format!("network {}, route {}", preset.name, kind.name());
+        write_top_view_svg(path, &view, &[], &title)?;
+        println!("plot: {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_mesh(path: &std::path::Path, mesh: &Mesh) {
+    println!(
+        "mesh: {} ({} vertices, {} triangles, hash {:016x})",
+        path.display(),
+        mesh.vertices.len(),
+        mesh.triangles.len(),
+        mesh.content_hash()
+    );
 }
