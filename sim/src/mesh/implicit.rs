@@ -2,10 +2,11 @@
 //! grid, by Naive Surface Nets ([`fast_surface_nets`], bonsairobo's crate, used with its
 //! `ndshape` re-export), one chunk of the grid at a time.
 //!
-//! Crates checked: `fast-surface-nets` 0.2 (chosen: maintained, chunk-friendly, one vertex
-//! per surface cell so chunks stitch by cell index, watertight output); `isosurface` and
-//! `mcubes` (marching cubes over a whole array, no chunking; marching cubes also leaves the
-//! ambiguous-face cases to the caller). Nothing is meshed by hand here.
+//! Crates checked: `fast-surface-nets` 0.2.1 (chosen: chunk-friendly by design, one vertex
+//! per surface cell so chunks stitch by cell index, closed consistently wound output);
+//! `isosurface` 0.1.0-alpha.0 (an alpha release); `mcubes` 0.1.7 (marching cubes over one
+//! dense f32 array of the whole volume: no chunks, so a 150 m × 60 m × 10 m network at 0.1 m
+//! would need 90 M samples at once). Nothing is meshed by hand here.
 //!
 //! The grid is cut into chunks of [`CHUNK_CELLS`]³ cells. The field decides per chunk
 //! ([`ChunkedField::chunk`]) whether the surface can pass through it; only those chunks are
@@ -52,6 +53,10 @@ type ChunkShape = ConstShape3u32<CHUNK_SAMPLES, CHUNK_SAMPLES, CHUNK_SAMPLES>;
 /// Most cells along one side of the grid (cell indices are packed 21 bits a side).
 pub const MAX_CELLS_PER_SIDE: u32 = 1 << 20;
 
+/// Most chunks in a grid (each is visited, if only to be skipped): 4 M chunks of 0.1 m
+/// cells hold 16 km³.
+pub const MAX_CHUNKS: u64 = 4_000_000;
+
 /// A scalar field that can say, for a box, that the surface does not pass through it.
 pub trait ChunkedField: Sync {
     /// An evaluator for points in the box `lo`–`hi` (m), or `None` when the field provably
@@ -91,6 +96,16 @@ pub enum ImplicitError {
         /// Cells needed along the longest side.
         cells: f64,
     },
+    /// The grid has more than [`MAX_CHUNKS`] chunks.
+    #[error(
+        "the grid at {spacing_m} m needs {chunks} chunks (at most {MAX_CHUNKS}): coarsen it or shrink the network"
+    )]
+    TooManyChunks {
+        /// Spacing, m.
+        spacing_m: f64,
+        /// Chunks needed.
+        chunks: u64,
+    },
     /// The field gave no surface inside the grid.
     #[error("the field has no surface inside the grid")]
     NoSurface,
@@ -119,6 +134,10 @@ impl Grid {
                 });
             }
             cells[k] = total as u32;
+        }
+        let chunks: u64 = cells.iter().map(|&n| u64::from(n / CHUNK_CELLS)).product();
+        if chunks > MAX_CHUNKS {
+            return Err(ImplicitError::TooManyChunks { spacing_m, chunks });
         }
         Ok(Grid {
             origin: lo,
@@ -205,14 +224,13 @@ fn mesh_chunk<F: ChunkedField>(field: &F, grid: &Grid, first: [u32; 3]) -> Optio
 
 /// Meshes the zero level set of `field` over `grid` (see the module doc).
 pub fn mesh_field<F: ChunkedField>(field: &F, grid: &Grid) -> Result<Mesh, ImplicitError> {
-    let [cx, cy, cz] = grid.chunks();
-    let firsts: Vec<[u32; 3]> = (0..cz)
-        .flat_map(|z| (0..cy).flat_map(move |y| (0..cx).map(move |x| [x, y, z])))
-        .map(|c| c.map(|i| i * CHUNK_CELLS))
-        .collect();
-    let chunks: Vec<ChunkMesh> = firsts
-        .par_iter()
-        .filter_map(|&first| mesh_chunk(field, grid, first))
+    let [cx, cy, cz] = grid.chunks().map(|n| n as usize);
+    let chunks: Vec<ChunkMesh> = (0..cx * cy * cz)
+        .into_par_iter()
+        .filter_map(|i| {
+            let c = [i % cx, (i / cx) % cy, i / (cx * cy)];
+            mesh_chunk(field, grid, c.map(|k| k as u32 * CHUNK_CELLS))
+        })
         .collect();
     merge(&chunks)
 }
@@ -338,6 +356,10 @@ mod tests {
         assert!(matches!(
             Grid::covering([0.0; 3], [1e6; 3], 1e-3),
             Err(ImplicitError::TooLarge { .. })
+        ));
+        assert!(matches!(
+            Grid::covering([0.0; 3], [1e4, 1e4, 10.0], 0.1),
+            Err(ImplicitError::TooManyChunks { .. })
         ));
         let far = Ball { c: [50.0; 3] };
         let grid = Grid::covering([0.0; 3], [1.0; 3], 0.1).unwrap();
