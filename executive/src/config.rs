@@ -25,6 +25,7 @@ use tunnel_tasks::ahead::AheadConfig;
 use tunnel_tasks::attitude::AttitudeConfig;
 use tunnel_tasks::control::ControlConfig;
 use tunnel_tasks::forward::ForwardConfig;
+use tunnel_tasks::junction::JunctionConfig;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, MAX_PROBED_CELLS};
 use tunnel_tasks::rdp::DEFAULT_EPSILON_M;
 use tunnel_tasks::section::SectionConfig;
@@ -449,6 +450,8 @@ pub struct Config {
     pub forward: ForwardConfig,
     /// `[ahead]`: the stop before a wall across the passage.
     pub ahead: AheadConfig,
+    /// `[junction]`: openings, their speed and the branch to take.
+    pub junction: JunctionConfig,
     /// `[health]`: watchdog thresholds.
     pub health: HealthConfig,
     /// `[envelope]`: the scans the executive flies on.
@@ -658,6 +661,10 @@ mod tests {
             ("ahead", "margin_m", "0.0"),
             ("ahead", "brake_mps2", "100.0"),
             ("ahead", "latency_s", "-1.0"),
+            ("junction", "opening_ratio", "1.0"),
+            ("junction", "opening_points", "0"),
+            ("junction", "junction_speed_mps", "0.0"),
+            ("junction", "rearm_m", "1000.0"),
             ("health", "stale_scan_frames", "4294967295"),
             ("health", "stale_imu_frames", "0"),
             ("health", "overrun_frames", "1000"),
@@ -811,6 +818,16 @@ mod tests {
         }
         let e = Config::from_toml_str("[budgets]\ncontrol_us = -1\n").unwrap_err();
         assert!(e.to_string().contains("control_us"), "{e}");
+    }
+
+    #[test]
+    fn the_branch_is_named_in_lowercase() {
+        use tunnel_tasks::junction::Branch;
+        let cfg = Config::from_toml_str("[junction]\nbranch = \"left\"\n").unwrap();
+        assert_eq!(cfg.junction.branch, Branch::Left);
+        assert_eq!(Config::default().junction.branch, Branch::Straight);
+        let e = Config::from_toml_str("[junction]\nbranch = \"up\"\n").unwrap_err();
+        assert!(e.to_string().contains("branch"), "{e}");
     }
 
     #[test]

@@ -241,6 +241,7 @@ impl Frame {
         t.forward_held = u8::from(e.forward_held);
         t.free_ahead_m = e.free_ahead_m;
         t.wall_ahead = u8::from(e.wall_ahead);
+        t.junction = u8::from(e.junction);
         t.roll_rad = e.attitude.roll_rad;
         t.pitch_rad = e.attitude.pitch_rad;
         if let Some(circle) = e.circle {

@@ -335,9 +335,6 @@ impl Watchdog {
             if o.implausible_scan {
                 hover |= Reason::IMPLAUSIBLE_SCAN;
             }
-            if o.wall_ahead {
-                hover |= Reason::WALL_AHEAD;
-            }
         }
         let mut degrade = Reason::NONE;
         // NaN (one estimator absent or invalid) compares false: no
@@ -350,6 +347,9 @@ impl Watchdog {
         }
         if self.seen_scan && o.heading_held {
             degrade |= Reason::HEADING_HELD;
+        }
+        if self.seen_scan && o.wall_ahead {
+            degrade |= Reason::WALL_AHEAD;
         }
 
         let decision = if !hover.is_empty() {
@@ -589,7 +589,7 @@ mod tests {
                     ..FrameObservation::good()
                 },
                 Reason::WALL_AHEAD,
-                Mode::Hover,
+                Mode::Degraded,
             ),
             (
                 FrameObservation {

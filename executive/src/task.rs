@@ -188,7 +188,8 @@ impl FrameData {
         e.forward_held = false;
         e.free_ahead_m = f32::NAN;
         e.wall_ahead = false;
-        e.sight_speed_mps = f32::INFINITY;
+        e.speed_limit_mps = f32::INFINITY;
+        e.junction = false;
         e.disagreement_rad = f32::NAN;
         e.circle = None;
         e.valid_points = 0;
@@ -228,11 +229,16 @@ pub struct Estimate {
     /// The nearer reach of the two rings along the flight line, m
     /// (`tunnel_tasks::ahead`; NaN when not measured).
     pub free_ahead_m: f32,
-    /// A wall across the passage lies within the braking distance: hover.
+    /// A wall across the passage lies within the braking distance: no
+    /// forward speed (`speed_limit_mps` is 0).
     pub wall_ahead: bool,
-    /// The forward speed the control law may not exceed, m/s: the speed that
-    /// stops within the reach ahead with `[ahead] sight_limited`, else infinite.
-    pub sight_speed_mps: f32,
+    /// The forward speed the control law may not exceed, m/s: the junction
+    /// speed while a junction is in view, the speed that stops within the
+    /// reach ahead with `[ahead] sight_limited`, the lower of the two
+    /// (infinite when neither).
+    pub speed_limit_mps: f32,
+    /// A second passage opens beside the UAV (`tunnel_tasks::junction`).
+    pub junction: bool,
     /// |ψd(CNN) − ψd(geometric)| when both are valid and compared, rad (NaN
     /// otherwise).
     pub disagreement_rad: f32,
@@ -280,7 +286,8 @@ impl Estimate {
             forward_held: false,
             free_ahead_m: f32::NAN,
             wall_ahead: false,
-            sight_speed_mps: f32::INFINITY,
+            speed_limit_mps: f32::INFINITY,
+            junction: false,
             disagreement_rad: f32::NAN,
             circle: None,
             valid_points: 0,

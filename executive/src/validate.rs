@@ -21,6 +21,7 @@ pub(crate) fn config(c: &Config) -> Result<(), ConfigError> {
     control(c)?;
     c.forward.validate().map_err(key_error)?;
     c.ahead.validate().map_err(key_error)?;
+    c.junction.validate().map_err(key_error)?;
     health(c)?;
     c.envelope.validate().map_err(key_error)?;
     budgets(c)?;

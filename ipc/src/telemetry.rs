@@ -95,8 +95,10 @@ pub struct TelemetrySample {
     pub forward_held: u8,
     /// 1 when a wall across the passage lies within the braking distance.
     pub wall_ahead: u8,
+    /// 1 when a second passage opens beside the UAV (a junction in view).
+    pub junction: u8,
     /// Reserved, zero.
-    pub _pad: [u8; 2],
+    pub _pad: [u8; 1],
 }
 
 impl TelemetrySample {

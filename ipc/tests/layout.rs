@@ -139,6 +139,7 @@ fn samples_have_no_implicit_padding() {
             overrun,
             forward_held,
             wall_ahead,
+            junction,
             _pad,
         ]
     );

@@ -127,6 +127,7 @@ pub fn telemetry_difference(
             overrun,
             forward_held,
             wall_ahead,
+            junction,
             _pad,
         ]
     )

@@ -26,10 +26,10 @@
 //! use tunnel_tasks::ahead::{AheadConfig, WallAhead};
 //! let mut w = WallAhead::new(AheadConfig::default());
 //! // A corridor point of each ring, 1.8 m ahead, then closing at 3 m/s.
-//! let mut s = w.step(&[[1.8, 0.0, 1.8]], &[[1.8, 0.0, -1.8]], 0.0, 3.0);
+//! let mut s = w.step(&[[1.8, 0.0, 1.8]], &[[1.8, 0.0, -1.8]], 0.0, 0.0, 3.0);
 //! for k in 1..12 {
 //!     let d = 1.8 - 0.075 * k as f32;
-//!     s = w.step(&[[d, 0.0, d]], &[[d, 0.1, -d]], 0.075, 3.0);
+//!     s = w.step(&[[d, 0.0, d]], &[[d, 0.1, -d]], 0.0, 0.075, 3.0);
 //! }
 //! assert!(s.wall && s.stop && (s.free_m - 0.975).abs() < 1e-4);
 //! ```
@@ -39,6 +39,10 @@ use heapless::Deque;
 
 /// Reach samples kept (more than a window's worth at any speed and scan rate).
 pub const REACH_HISTORY: usize = 32;
+
+/// The heading may turn this much over the history before it starts again,
+/// rad (10°).
+pub const MAX_TURN_IN_WINDOW_RAD: f32 = 0.175;
 
 /// Points nearer than this ahead are the airframe's own surroundings, m.
 const MIN_AHEAD_M: f32 = 0.05;
@@ -130,6 +134,7 @@ pub struct AheadStep {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Reach {
     flown_m: f32,
+    heading_rad: f32,
     top_m: f32,
     bottom_m: f32,
 }
@@ -155,12 +160,14 @@ impl WallAhead {
     }
 
     /// One scan: the top and bottom rings' stabilized points (x along the
-    /// heading, m), the distance flown since the previous scan, m, and the
-    /// forward speed flown, m/s (negative or non-finite: 0).
+    /// heading, m), the heading (the gyro's yaw, rad), the distance flown since
+    /// the previous scan, m, and the forward speed flown, m/s (negative or
+    /// non-finite: 0).
     pub fn step(
         &mut self,
         top: &[[f32; 3]],
         bottom: &[[f32; 3]],
+        heading_rad: f32,
         travelled_m: f32,
         speed_mps: f32,
     ) -> AheadStep {
@@ -186,7 +193,7 @@ impl WallAhead {
             self.stopped = false;
             return none;
         }
-        self.record(top_m, bottom_m, nonneg(travelled_m));
+        self.record(heading_rad, top_m, bottom_m, nonneg(travelled_m));
         let wall = self.closing(|r| r.top_m) && self.closing(|r| r.bottom_m);
         let v = nonneg(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
@@ -212,8 +219,18 @@ impl WallAhead {
     }
 
     /// Adds this scan's reaches once the UAV has flown on (a hovering UAV
-    /// keeps the slope it saw while flying).
-    fn record(&mut self, top_m: f32, bottom_m: f32, travelled_m: f32) {
+    /// keeps the slope it saw while flying). A turn of more than
+    /// [`MAX_TURN_IN_WINDOW_RAD`] from the oldest sample starts the history
+    /// again: the reaches of another heading are another corridor.
+    fn record(&mut self, heading_rad: f32, top_m: f32, bottom_m: f32, travelled_m: f32) {
+        let turned = |r: &Reach| {
+            !heading_rad.is_finite()
+                || crate::angle::wrap_pi(heading_rad - r.heading_rad).abs() > MAX_TURN_IN_WINDOW_RAD
+        };
+        if self.history.front().is_some_and(turned) {
+            self.history.clear();
+            self.stopped = false;
+        }
         self.flown_m += travelled_m;
         let step_m = self.config.window_m / 8.0;
         let moved = self
@@ -228,6 +245,7 @@ impl WallAhead {
         }
         let _ = self.history.push_back(Reach {
             flown_m: self.flown_m,
+            heading_rad,
             top_m,
             bottom_m,
         });
@@ -297,7 +315,7 @@ mod tests {
             .map(|k| {
                 let (t, b) = reach(k as f32 * ds);
                 let (top, bottom) = rings(t, b);
-                w.step(&top, &bottom, if k == 0 { 0.0 } else { ds }, speed)
+                w.step(&top, &bottom, 0.0, if k == 0 { 0.0 } else { ds }, speed)
             })
             .collect()
     }
@@ -344,9 +362,9 @@ mod tests {
         // corridor opens.
         let (top, bottom) = rings(free, free);
         for _ in 0..100 {
-            assert!(w.step(&top, &bottom, 0.0, 0.0).stop);
+            assert!(w.step(&top, &bottom, 0.0, 0.0, 0.0).stop);
         }
-        let open = w.step(&[[1.0, 1.5, 1.0]], &bottom, 0.0, 0.0);
+        let open = w.step(&[[1.0, 1.5, 1.0]], &bottom, 0.0, 0.0, 0.0);
         assert!(!open.stop && !open.wall);
     }
 
@@ -354,7 +372,7 @@ mod tests {
     fn no_corridor_point_forgets_the_history_and_bad_inputs_are_zero() {
         let mut w = WallAhead::new(AheadConfig::default());
         fly(&mut w, 1.0, 3.0, |s| (2.0 - s, 2.0 - s));
-        let s = w.step(&[[1.0, 1.5, 1.0]], &[[0.9, 0.0, -0.9]], 0.075, 3.0);
+        let s = w.step(&[[1.0, 1.5, 1.0]], &[[0.9, 0.0, -0.9]], 0.0, 0.075, 3.0);
         assert!(s.free_m.is_nan() && !s.wall);
         assert!(w.history.is_empty());
         for bad in [f32::NAN, -1.0, f32::INFINITY] {
@@ -394,18 +412,32 @@ mod tests {
         };
         let mut w = WallAhead::new(c);
         let (top, bottom) = rings(2.0, 1.5);
-        let v = w.step(&top, &bottom, 0.0, 3.0).sight_speed_mps;
+        let v = w.step(&top, &bottom, 0.0, 0.0, 3.0).sight_speed_mps;
         let braking = v * v / (2.0 * c.brake_mps2) + v * c.latency_s;
         assert!((braking - (1.5 - c.margin_m)).abs() < 1e-4, "{v} m/s");
         let (top, bottom) = rings(0.5, 0.5);
-        assert_eq!(w.step(&top, &bottom, 0.0, 0.0).sight_speed_mps, 0.0);
-        let s = w.step(&[], &bottom, 0.0, 0.0);
+        assert_eq!(w.step(&top, &bottom, 0.0, 0.0, 0.0).sight_speed_mps, 0.0);
+        let s = w.step(&[], &bottom, 0.0, 0.0, 0.0);
         assert_eq!(s.sight_speed_mps, 0.0, "no reach: no speed");
         let mut off = WallAhead::new(AheadConfig::default());
         assert_eq!(
-            off.step(&top, &bottom, 0.0, 0.0).sight_speed_mps,
+            off.step(&top, &bottom, 0.0, 0.0, 0.0).sight_speed_mps,
             f32::INFINITY
         );
+    }
+
+    #[test]
+    fn turning_in_place_starts_the_history_again_and_is_no_wall() {
+        let mut w = WallAhead::new(AheadConfig::default());
+        fly(&mut w, 2.0, 3.0, |_| (2.0, 2.0));
+        // Yawing toward a side wall while creeping: the reaches shorten, but
+        // each 10° of turn starts the corridor's history again.
+        for k in 0..60 {
+            let d = 2.0 - 0.02 * k as f32;
+            let (top, bottom) = rings(d, d);
+            let s = w.step(&top, &bottom, 0.05 * k as f32, 0.01, 0.4);
+            assert!(!s.wall, "turn step {k}");
+        }
     }
 
     #[test]

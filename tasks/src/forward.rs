@@ -142,6 +142,18 @@ impl ForwardGuard {
         *self = Self::new(self.config);
     }
 
+    /// A higher level chose a branch opening `bearing_rad` from the nose
+    /// (left +; at most a right angle either way): F turns to it at once and
+    /// measurements are judged against the new heading.
+    pub fn turn_to(&mut self, gyro_yaw_rad: f32, bearing_rad: f32) {
+        if !(gyro_yaw_rad.is_finite() && bearing_rad.is_finite()) {
+            return;
+        }
+        let b = bearing_rad.clamp(-std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2);
+        self.forward_rad = Some(wrap_pi(gyro_yaw_rad + b));
+        self.candidate = None;
+    }
+
     /// F in the gyro's yaw frame, rad (None before the first measurement).
     pub fn forward_rad(&self) -> Option<f32> {
         self.forward_rad
@@ -306,6 +318,20 @@ mod tests {
             assert!(!s.held && s.deviation_rad.is_nan());
         }
         assert_eq!(g, before);
+    }
+
+    #[test]
+    fn a_chosen_branch_turns_forward_at_once_but_never_beyond_abeam() {
+        let mut g = ForwardGuard::new(ForwardConfig::default());
+        g.step(0.2, 0.0, DS);
+        g.turn_to(0.2, 1.2);
+        assert!((g.forward_rad().unwrap() - 1.4).abs() < 1e-6);
+        // The axis of the branch, 1.4 rad, is now the heading of travel.
+        assert!(!g.step(0.2, 0.2 - 1.4, DS).held);
+        g.turn_to(0.0, -3.0);
+        assert_eq!(g.forward_rad(), Some(-std::f32::consts::FRAC_PI_2));
+        g.turn_to(f32::NAN, 0.5);
+        assert_eq!(g.forward_rad(), Some(-std::f32::consts::FRAC_PI_2));
     }
 
     #[test]

@@ -27,6 +27,7 @@ pub mod chain;
 pub mod control;
 pub mod forward;
 pub mod fusion;
+pub mod junction;
 pub mod key_error;
 pub mod points;
 pub mod polylabel;

@@ -1,6 +1,8 @@
 //! The ahead task: both rings' reach along the flight line, watched over the
-//! metres flown (`tunnel_tasks::ahead`); a wall across the passage within the
-//! braking distance at the speed sent makes the frame hover (`WALL_AHEAD`).
+//! metres flown (`tunnel_tasks::ahead`). A wall across the passage within the
+//! braking distance at the speed sent stops the UAV: no forward speed, at
+//! once, while the yaw and the centring go on (Degraded, `WALL_AHEAD`), so the
+//! nose can still turn to a passage that leaves the wall's side.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -24,11 +26,17 @@ impl FrameTask for AheadTask {
         let seen = self.wall.step(
             d.cloud.top(),
             d.cloud.bottom(),
+            d.estimate.attitude.gyro_yaw_rad,
             d.scan_travelled_m,
             d.sent_vx_mps,
         );
         d.estimate.free_ahead_m = seen.free_m;
         d.estimate.wall_ahead = seen.stop;
-        d.estimate.sight_speed_mps = seen.sight_speed_mps;
+        let limit = &mut d.estimate.speed_limit_mps;
+        *limit = if seen.stop {
+            0.0
+        } else {
+            limit.min(seen.sight_speed_mps)
+        };
     }
 }

@@ -28,9 +28,9 @@ impl FrameTask for ControlTask {
             && let Ok(v) = self.controller.step(e.psi_d_rad, c, step.dt_s)
         {
             d.command = [v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps];
-            if v.vx_mps > e.sight_speed_mps {
+            if v.vx_mps > e.speed_limit_mps {
                 // Slower at once, not by the slew limit: the wall is that near.
-                d.command[0] = e.sight_speed_mps.max(0.0);
+                d.command[0] = e.speed_limit_mps.max(0.0);
                 self.controller.reset(d.command);
             }
             d.control_ok = d.command.iter().all(|x| x.is_finite());
