@@ -26,7 +26,7 @@ print(f'{sys.argv[1]:<22} completed={r["completed"]!s:<5} collisions={r["collisi
       f'lat_max={r["lateral_error_m"]["max"]:.2f}m clear={r["min_clearance_m"]:.2f}m '
       f'laps={r["laps"]} spread={r["lap_spread_m"]} overruns={r["overruns"]} in_a_row={r.get("max_consecutive_overruns")} frames_in_a_row={r.get("max_consecutive_overrun_frames")} reasons={"+".join(r.get("watchdog_reasons", []))} timeouts={r.get("data_timeouts")} stalls={r.get("stalls")} cpu_max={r.get("overrun_cpu_max_us")} '
       f'latency_p50={lat["p50"]:.0f}us p99={lat["p99"]:.0f}us max={lat["max"]:.0f}us '
-      f'hover={r["hover_frames"]} degraded={r["degraded_frames"]}')
+      f'hover={r["hover_frames"]} degraded={r["degraded_frames"]} junction={r.get("junction_frames")}')
 PY
 }
 # The platform's noise right now, on the executive's CPU and priority of configs/fly-rt.toml:

@@ -33,6 +33,8 @@ pub struct FlightRecord {
     pub hover_frames: u64,
     /// Telemetry frames in Degraded.
     pub degraded_frames: u64,
+    /// Telemetry frames with a junction in view.
+    pub junction_frames: u64,
     /// Every health reason in the telemetry read (a `Reason` bit set).
     pub reasons: u32,
     /// Largest frame time the executive reported, µs.
@@ -60,6 +62,7 @@ impl FlightRecord {
             telemetry: 0,
             hover_frames: 0,
             degraded_frames: 0,
+            junction_frames: 0,
             reasons: 0,
             max_frame_time_us: 0.0,
             plant_held_s: 0.0,
@@ -72,6 +75,7 @@ impl FlightRecord {
     pub fn take_telemetry(&mut self, t: &TelemetrySample) {
         self.telemetry += 1;
         self.reasons |= t.reason;
+        self.junction_frames += u64::from(t.junction == 1);
         match Mode::from_code(t.mode) {
             Some(Mode::Hover) => self.hover_frames += 1,
             Some(Mode::Degraded) => self.degraded_frames += 1,

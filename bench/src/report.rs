@@ -72,6 +72,9 @@ pub struct FlightReport {
     pub hover_frames: u64,
     /// Executive frames in Degraded.
     pub degraded_frames: u64,
+    /// Executive frames with a junction in view (flown at the junction speed).
+    #[serde(default)]
+    pub junction_frames: u64,
     /// Task executions whose CPU time exceeded their budget in the executive
     /// (from its summary).
     pub overruns: Option<u64>,
@@ -255,6 +258,7 @@ impl FlightReport {
             frames: rows.len() as u64,
             hover_frames: rec.hover_frames,
             degraded_frames: rec.degraded_frames,
+            junction_frames: rec.junction_frames,
             overruns,
             overruns_by_task: Default::default(),
             stalls: None,

@@ -665,6 +665,7 @@ mod tests {
             ("junction", "opening_points", "0"),
             ("junction", "junction_speed_mps", "0.0"),
             ("junction", "rearm_m", "1000.0"),
+            ("junction", "settle_m", "0.0"),
             ("health", "stale_scan_frames", "4294967295"),
             ("health", "stale_imu_frames", "0"),
             ("health", "overrun_frames", "1000"),

@@ -3,25 +3,31 @@
 //! the UAV across the heading; where a gallery, a crossing or a chamber opens on
 //! one side, the beams on that side reach into it, far beyond the wall. A side
 //! is *open* when at least `opening_points` points lie more than
-//! `opening_ratio` tunnel radii to that side; the opening's bearing is the
-//! mean horizontal direction of those points (0 ahead, positive to the left).
+//! `opening_ratio` tunnel radii to that side, ahead or abreast (within 110° of
+//! ahead: what lies behind is where the UAV came from); the opening's bearing
+//! is the mean horizontal direction of those points (0 ahead, positive to the
+//! left).
 //!
 //! The branch to take (`straight`, `left`, `right`) comes from a higher level
-//! (configuration). Taking a side branch turns the heading of travel to its
-//! opening once ([`crate::forward::ForwardGuard::turn_to`]); another turn is
-//! armed only after `rearm_m` flown, so the passage just left, now beside the
-//! UAV, is not taken for a new opening. While a junction is in view the UAV
-//! flies no faster than `junction_speed_mps`.
+//! (configuration). Going straight holds the heading of travel through the
+//! junction. Taking a side branch turns it to the branch's opening once the UAV
+//! is abreast of it ([`Abreast`], [`crate::forward::ForwardGuard::turn_to`]); while the junction is
+//! in view the branch's heading is refined by the opening nearest it
+//! ([`follow_branch`]), and the UAV steers on that heading, not on the scans'
+//! ψd (which a junction makes ambiguous). Another turn is armed only after
+//! `rearm_m` flown, so the passage just left, now beside the UAV, is not taken
+//! for a new opening. While a junction is in view the UAV flies no faster
+//! than `junction_speed_mps`.
 //!
 //! ```
 //! use tunnel_tasks::junction::{openings, JunctionConfig};
-//! // A 2 m tunnel with a gallery opening 10 m to the left, 80° from ahead.
+//! // A 2 m tunnel with a gallery opening 10 m to the left, about 83° from ahead.
 //! let mut points = vec![[0.5f32, -2.0, 0.0]; 40];
 //! points.extend((0..12).map(|k| [1.7, 10.0 + k as f32, 1.9]));
 //! let v = openings(&points, 2.0, &JunctionConfig::default());
 //! assert!(v.right.is_none());
 //! let left = v.left.unwrap();
-//! assert!((left.bearing_rad - 1.43).abs() < 0.02 && left.points == 12);
+//! assert!((left.bearing_rad - 1.45).abs() < 0.02 && left.points == 12);
 //! ```
 
 use crate::key_error::KeyError;
@@ -39,6 +45,10 @@ pub enum Branch {
     Right,
 }
 
+/// Opening points may lie this far behind abreast, per metre aside
+/// (tan 20°): an opening is ahead of the UAV or abreast, within 110° of ahead.
+const BEHIND_SLOPE: f32 = 0.364;
+
 /// Settings of junction handling (`[junction]`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -53,16 +63,20 @@ pub struct JunctionConfig {
     pub junction_speed_mps: f32,
     /// Distance flown after a branch turn before another is armed, m.
     pub rearm_m: f32,
+    /// A side branch is turned into once its opening's bearing has not grown
+    /// over this distance flown (the UAV is abreast of it), m.
+    pub settle_m: f32,
 }
 
 impl Default for JunctionConfig {
     fn default() -> Self {
         Self {
             branch: Branch::Straight,
-            opening_ratio: 1.8,
+            opening_ratio: 1.5,
             opening_points: 8,
             junction_speed_mps: 1.0,
             rearm_m: 10.0,
+            settle_m: 0.5,
         }
     }
 }
@@ -70,7 +84,7 @@ impl Default for JunctionConfig {
 impl JunctionConfig {
     /// Checks the ranges: `opening_ratio` within [1.2, 10], `opening_points`
     /// within [1, 1000], `junction_speed_mps` within [0.2, 10] m/s, `rearm_m`
-    /// within [1, 100] m.
+    /// within [1, 100] m, `settle_m` within [0.05, 10] m.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("junction", key, why));
         let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
@@ -85,6 +99,9 @@ impl JunctionConfig {
         }
         if !within(self.rearm_m, 1.0, 100.0) {
             return err("rearm_m", "must be within [1, 100] m");
+        }
+        if !within(self.settle_m, 0.05, 10.0) {
+            return err("settle_m", "must be within [0.05, 10] m");
         }
         Ok(())
     }
@@ -132,10 +149,12 @@ pub fn openings(points: &[[f32; 3]], radius_m: f32, config: &JunctionConfig) -> 
         return JunctionView::default();
     }
     let beyond_m = config.opening_ratio * radius_m;
+    // Ahead of the UAV or abreast, not behind: behind is where it came from.
+    let ahead = |p: &[f32; 3]| p[0] >= -BEHIND_SLOPE * p[1].abs();
     let side = |sign: f32| {
         let (n, sx, sy) = points
             .iter()
-            .filter(|p| sign * p[1] > beyond_m && p[0].is_finite())
+            .filter(|p| sign * p[1] > beyond_m && p[0].is_finite() && ahead(p))
             .fold((0u32, 0.0f32, 0.0f32), |(n, sx, sy), p| {
                 let r = p[0].hypot(p[1]);
                 (n + 1, sx + p[0] / r, sy + p[1] / r)
@@ -148,6 +167,60 @@ pub fn openings(points: &[[f32; 3]], radius_m: f32, config: &JunctionConfig) -> 
     JunctionView {
         left: side(1.0),
         right: side(-1.0),
+    }
+}
+
+/// How far from the branch's heading an opening may lie and still be that
+/// branch, seen from farther on, rad (45°).
+pub const SAME_BRANCH_RAD: f32 = std::f32::consts::FRAC_PI_4;
+
+/// The heading (in the gyro's yaw frame) of the opening nearest the branch
+/// heading `target_rad`, within [`SAME_BRANCH_RAD`] of it, with the UAV's
+/// heading `gyro_yaw_rad`: the same branch, its direction better known from
+/// where the UAV is now (none when no opening is that branch).
+pub fn follow_branch(view: &JunctionView, gyro_yaw_rad: f32, target_rad: f32) -> Option<f32> {
+    [view.left, view.right]
+        .into_iter()
+        .flatten()
+        .map(|o| crate::angle::wrap_pi(gyro_yaw_rad + o.bearing_rad))
+        .map(|h| (h, crate::angle::wrap_pi(h - target_rad).abs()))
+        .filter(|(_, off)| *off <= SAME_BRANCH_RAD)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(h, _)| h)
+}
+
+/// An opening this far from ahead is abreast of the UAV: turn now, rad (80°).
+pub const ABREAST_RAD: f32 = 80.0 * std::f32::consts::PI / 180.0;
+
+/// Growth of the bearing that counts as still growing, rad.
+const GROWING_RAD: f32 = 0.02;
+
+/// Waits until the UAV is abreast of an opening: its bearing at [`ABREAST_RAD`],
+/// or no longer growing over `settle_m` flown (a branch at 30° stays at 30°).
+/// Turning at the first sight of an opening would cut the corner before it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Abreast {
+    peak_rad: f32,
+    since_peak_m: f32,
+}
+
+impl Abreast {
+    /// One scan with the opening's bearing and the distance flown since the
+    /// previous scan, m: whether the UAV is abreast of it now.
+    pub fn step(&mut self, bearing_rad: f32, travelled_m: f32, settle_m: f32) -> bool {
+        let b = bearing_rad.abs();
+        if b > self.peak_rad + GROWING_RAD {
+            self.peak_rad = b;
+            self.since_peak_m = 0.0;
+        } else if travelled_m.is_finite() {
+            self.since_peak_m += travelled_m.max(0.0);
+        }
+        b >= ABREAST_RAD || self.since_peak_m >= settle_m
+    }
+
+    /// No opening in view: start again.
+    pub fn reset(&mut self) {
+        *self = Self::default();
     }
 }
 
@@ -224,6 +297,17 @@ mod tests {
     }
 
     #[test]
+    fn the_passage_behind_is_no_opening() {
+        let mut p = tunnel_ring();
+        // Far points 150° to the left: the tunnel the UAV came from, after a turn.
+        p.extend((0..20).map(|k| {
+            let d = 5.0 + k as f32;
+            [-d * 0.866, d * 0.5, 1.0]
+        }));
+        assert!(!openings(&p, 2.0, &JunctionConfig::default()).junction());
+    }
+
+    #[test]
     fn too_few_far_points_or_no_radius_is_no_opening() {
         let mut p = tunnel_ring();
         p.extend([[1.0, 9.0, 1.0]; 7]);
@@ -234,6 +318,43 @@ mod tests {
         for r in [f32::NAN, 0.0, -1.0] {
             assert!(!openings(&p, r, &c).junction());
         }
+    }
+
+    #[test]
+    fn the_branch_is_followed_by_the_opening_nearest_its_heading() {
+        let o = |b: f32| {
+            Some(Opening {
+                bearing_rad: b,
+                points: 10,
+            })
+        };
+        // Nose at 0.5 rad; openings 1.0 rad left and 1.2 rad right of it.
+        let v = JunctionView {
+            left: o(1.0),
+            right: o(-1.2),
+        };
+        let h = follow_branch(&v, 0.5, 1.3).unwrap();
+        assert!((h - 1.5).abs() < 1e-6, "{h}");
+        assert!((follow_branch(&v, 0.5, -0.9).unwrap() + 0.7).abs() < 1e-6);
+        // Nothing within 45° of straight behind.
+        assert!(follow_branch(&v, 0.5, 3.0).is_none());
+        assert!(follow_branch(&JunctionView::default(), 0.0, 0.0).is_none());
+    }
+
+    #[test]
+    fn a_gallery_is_turned_into_abreast_and_a_fork_once_its_bearing_settles() {
+        // A 90° gallery: the bearing grows as the UAV nears the mouth.
+        let mut a = Abreast::default();
+        let turned_at = (0..40)
+            .position(|k| a.step((30.0 + 2.0 * k as f32).to_radians(), 0.05, 0.5))
+            .unwrap();
+        assert_eq!(turned_at, 26, "past 80°");
+        // A fork at 30°: the bearing stays; after 0.5 m flown.
+        let mut a = Abreast::default();
+        let turned_at = (0..40).position(|_| a.step(-0.52, 0.05, 0.5)).unwrap();
+        assert_eq!(turned_at, 10);
+        a.reset();
+        assert!(!a.step(0.3, 0.05, 0.5));
     }
 
     #[test]
@@ -271,6 +392,10 @@ mod tests {
                 rearm_m: f32::NAN,
                 ..Default::default()
             },
+            JunctionConfig {
+                settle_m: 0.0,
+                ..Default::default()
+            },
         ];
         let keys: Vec<_> = bad.iter().map(|c| c.validate().unwrap_err().key).collect();
         assert_eq!(
@@ -279,7 +404,8 @@ mod tests {
                 "opening_ratio",
                 "opening_points",
                 "junction_speed_mps",
-                "rearm_m"
+                "rearm_m",
+                "settle_m"
             ]
         );
     }

@@ -4,18 +4,47 @@
 //! A refused ψd is replaced by the one along that heading, and the frame flies
 //! Degraded (`HEADING_HELD`). Openings beside the UAV are junctions
 //! (`tunnel_tasks::junction`): while one is in view the speed is limited, and
-//! the configured branch's opening turns the heading of travel once.
+//! the configured branch's opening becomes the heading of travel, which the
+//! frame steers on until the junction is out of view.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
+use std::f32::consts::FRAC_PI_2;
+use tunnel_tasks::angle::wrap_pi;
 use tunnel_tasks::forward::ForwardGuard;
-use tunnel_tasks::junction::{BranchArm, JunctionConfig, openings};
+use tunnel_tasks::junction::{
+    Abreast, BranchArm, JunctionConfig, JunctionView, follow_branch, openings,
+};
+
+/// Below this forward speed the UAV has stopped (before a wall, say), m/s.
+const STOPPED_MPS: f32 = 0.2;
+
+/// How the frame steers while a junction is in view (gyro frame, rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Through {
+    /// On the heading of travel as the junction came into view.
+    Holding(f32),
+    /// Into the chosen side branch: its heading now and when it was chosen
+    /// (refinements stay within 45° of that, so the passage the UAV came
+    /// from, turning beside it, is never taken).
+    Turning { now_rad: f32, chosen_rad: f32 },
+}
+
+impl Through {
+    fn heading_rad(self) -> f32 {
+        match self {
+            Self::Holding(h) | Self::Turning { now_rad: h, .. } => h,
+        }
+    }
+}
 
 /// ψd → ψd kept forward, in frames with a new scan.
 pub struct ForwardTask {
     guard: ForwardGuard,
     junction: JunctionConfig,
     arm: BranchArm,
+    abreast: Abreast,
+    through: Option<Through>,
 }
 
 impl FrameTask for ForwardTask {
@@ -25,6 +54,8 @@ impl FrameTask for ForwardTask {
             guard: ForwardGuard::new(b.config.forward),
             junction,
             arm: BranchArm::new(&junction),
+            abreast: Abreast::default(),
+            through: None,
         })
     }
 
@@ -32,6 +63,8 @@ impl FrameTask for ForwardTask {
         if std::mem::take(&mut step.data.gyro_yaw_restarted) {
             self.guard.reset();
             self.arm = BranchArm::new(&self.junction);
+            self.abreast.reset();
+            self.through = None;
         }
         let d = &mut *step.data;
         let e = &mut d.estimate;
@@ -40,18 +73,74 @@ impl FrameTask for ForwardTask {
         if e.junction {
             e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
         }
-        if self.arm.armed(d.scan_travelled_m)
-            && let Some(opening) = view.of(self.junction.branch)
-        {
-            self.guard
-                .turn_to(e.attitude.gyro_yaw_rad, opening.bearing_rad);
-            self.arm.turned();
-        }
-        let kept = self
-            .guard
-            .step(e.attitude.gyro_yaw_rad, e.psi_d_rad, d.scan_travelled_m);
+        let yaw = e.attitude.gyro_yaw_rad;
+        // Stopped before the junction (a wall across the way on): turn now.
+        let stopped = d.sent_vx_mps < STOPPED_MPS;
+        self.take_branch(&view, yaw, d.scan_travelled_m, stopped);
+        let kept = self.guard.step(yaw, e.psi_d_rad, d.scan_travelled_m);
         e.psi_d_rad = kept.psi_d_rad;
         e.forward_deviation_rad = kept.deviation_rad;
         e.forward_held = kept.held;
+        if let Some(through) = self.through {
+            // Steer on the junction's heading: a junction makes ψd ambiguous.
+            let heading = through.heading_rad();
+            self.guard.turn_to(yaw, wrap_pi(heading - yaw));
+            e.psi_d_rad = wrap_pi(yaw - heading);
+            e.forward_held = true;
+        }
+    }
+}
+
+impl ForwardTask {
+    /// While a junction is in view the frame steers on the junction's heading:
+    /// the heading of travel as it came into view, then, for a side branch,
+    /// its opening's once the UAV is abreast of it or has stopped (once per
+    /// junction), refined by the opening nearest it as the UAV turns.
+    fn take_branch(&mut self, view: &JunctionView, yaw_rad: f32, travelled_m: f32, stopped: bool) {
+        let armed = self.arm.armed(travelled_m);
+        if !view.junction() {
+            self.through = None;
+            self.abreast.reset();
+            return;
+        }
+        self.through = match self.through {
+            None => self.guard.forward_rad().map(Through::Holding),
+            Some(Through::Holding(h)) => Some(
+                self.side_branch(view, yaw_rad, travelled_m, stopped, armed)
+                    .unwrap_or(Through::Holding(h)),
+            ),
+            Some(Through::Turning {
+                now_rad,
+                chosen_rad,
+            }) => Some(Through::Turning {
+                now_rad: follow_branch(view, yaw_rad, chosen_rad).unwrap_or(now_rad),
+                chosen_rad,
+            }),
+        };
+    }
+
+    /// The configured side branch, once its opening is abreast (or the UAV
+    /// has stopped) and a turn is armed.
+    fn side_branch(
+        &mut self,
+        view: &JunctionView,
+        yaw_rad: f32,
+        travelled_m: f32,
+        stopped: bool,
+        armed: bool,
+    ) -> Option<Through> {
+        let o = view.of(self.junction.branch)?;
+        let abreast = self
+            .abreast
+            .step(o.bearing_rad, travelled_m, self.junction.settle_m);
+        if !(armed && (abreast || stopped)) {
+            return None;
+        }
+        self.arm.turned();
+        let chosen_rad = wrap_pi(yaw_rad + o.bearing_rad.clamp(-FRAC_PI_2, FRAC_PI_2));
+        Some(Through::Turning {
+            now_rad: chosen_rad,
+            chosen_rad,
+        })
     }
 }
