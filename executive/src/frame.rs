@@ -322,6 +322,7 @@ impl Frame {
             implausible_scan: e.implausible_scan,
             heading_held: e.forward_held,
             wall_ahead: e.wall_ahead,
+            turning_into_branch: e.turning_into_branch,
         }
     }
 

@@ -179,6 +179,9 @@ pub struct FrameObservation {
     pub heading_held: bool,
     /// A wall across the passage lies within the braking distance.
     pub wall_ahead: bool,
+    /// The frame steers into a chosen side branch (a wall ahead then only
+    /// stops forward flight, so the nose can turn to the branch).
+    pub turning_into_branch: bool,
 }
 
 impl FrameObservation {
@@ -200,6 +203,7 @@ impl FrameObservation {
             implausible_scan: false,
             heading_held: false,
             wall_ahead: false,
+            turning_into_branch: false,
         }
     }
 }
@@ -335,6 +339,9 @@ impl Watchdog {
             if o.implausible_scan {
                 hover |= Reason::IMPLAUSIBLE_SCAN;
             }
+            if o.wall_ahead && !o.turning_into_branch {
+                hover |= Reason::WALL_AHEAD;
+            }
         }
         let mut degrade = Reason::NONE;
         // NaN (one estimator absent or invalid) compares false: no
@@ -348,7 +355,7 @@ impl Watchdog {
         if self.seen_scan && o.heading_held {
             degrade |= Reason::HEADING_HELD;
         }
-        if self.seen_scan && o.wall_ahead {
+        if self.seen_scan && o.wall_ahead && o.turning_into_branch {
             degrade |= Reason::WALL_AHEAD;
         }
 
@@ -586,6 +593,15 @@ mod tests {
             (
                 FrameObservation {
                     wall_ahead: true,
+                    ..FrameObservation::good()
+                },
+                Reason::WALL_AHEAD,
+                Mode::Hover,
+            ),
+            (
+                FrameObservation {
+                    wall_ahead: true,
+                    turning_into_branch: true,
                     ..FrameObservation::good()
                 },
                 Reason::WALL_AHEAD,

@@ -190,6 +190,7 @@ impl FrameData {
         e.wall_ahead = false;
         e.speed_limit_mps = f32::INFINITY;
         e.junction = false;
+        e.turning_into_branch = false;
         e.disagreement_rad = f32::NAN;
         e.circle = None;
         e.valid_points = 0;
@@ -239,6 +240,8 @@ pub struct Estimate {
     pub speed_limit_mps: f32,
     /// A second passage opens beside the UAV (`tunnel_tasks::junction`).
     pub junction: bool,
+    /// The frame steers into a chosen side branch.
+    pub turning_into_branch: bool,
     /// |ψd(CNN) − ψd(geometric)| when both are valid and compared, rad (NaN
     /// otherwise).
     pub disagreement_rad: f32,
@@ -288,6 +291,7 @@ impl Estimate {
             wall_ahead: false,
             speed_limit_mps: f32::INFINITY,
             junction: false,
+            turning_into_branch: false,
             disagreement_rad: f32::NAN,
             circle: None,
             valid_points: 0,

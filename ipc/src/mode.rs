@@ -121,8 +121,8 @@ impl Reason {
     /// steers along that heading instead.
     pub const HEADING_HELD: Reason = Reason(1 << 15);
     /// Both rings see a wall across the passage closing in, within the
-    /// braking distance at the speed flown (`tunnel_tasks::ahead`): Degraded
-    /// with no forward speed.
+    /// braking distance at the speed flown (`tunnel_tasks::ahead`): Hover, or
+    /// Degraded with no forward speed while turning into a chosen branch.
     pub const WALL_AHEAD: Reason = Reason(1 << 16);
 
     /// Every defined reason with its name, in bit order.

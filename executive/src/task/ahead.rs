@@ -1,8 +1,9 @@
 //! The ahead task: both rings' reach along the flight line, watched over the
 //! metres flown (`tunnel_tasks::ahead`). A wall across the passage within the
-//! braking distance at the speed sent stops the UAV: no forward speed, at
-//! once, while the yaw and the centring go on (Degraded, `WALL_AHEAD`), so the
-//! nose can still turn to a passage that leaves the wall's side.
+//! braking distance at the speed sent stops the UAV: Hover (`WALL_AHEAD`),
+//! or, while the frame steers into a chosen side branch, no forward speed at
+//! once with the yaw and the centring going on (Degraded), so the nose can
+//! turn to the branch that leaves the wall's side.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;

@@ -19,6 +19,11 @@ use tunnel_tasks::junction::{
 /// Below this forward speed the UAV has stopped (before a wall, say), m/s.
 const STOPPED_MPS: f32 = 0.2;
 
+/// Distance constant of the tunnel radius openings are judged against, m: a
+/// wall ahead brings the scan's mean wall distance down within a metre, which
+/// would make the side walls look like openings.
+const RADIUS_FOLLOW_M: f32 = 5.0;
+
 /// How the frame steers while a junction is in view (gyro frame, rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Through {
@@ -45,6 +50,8 @@ pub struct ForwardTask {
     arm: BranchArm,
     abreast: Abreast,
     through: Option<Through>,
+    /// The tunnel's radius over the last metres flown ([`RADIUS_FOLLOW_M`]), m.
+    radius_m: Option<f32>,
 }
 
 impl FrameTask for ForwardTask {
@@ -56,6 +63,7 @@ impl FrameTask for ForwardTask {
             arm: BranchArm::new(&junction),
             abreast: Abreast::default(),
             through: None,
+            radius_m: None,
         })
     }
 
@@ -65,10 +73,12 @@ impl FrameTask for ForwardTask {
             self.arm = BranchArm::new(&self.junction);
             self.abreast.reset();
             self.through = None;
+            self.radius_m = None;
         }
         let d = &mut *step.data;
         let e = &mut d.estimate;
-        let view = openings(d.cloud.points(), e.wall_distance_m, &self.junction);
+        let radius_m = self.radius(e.wall_distance_m, d.scan_travelled_m);
+        let view = openings(d.cloud.points(), radius_m, &self.junction);
         e.junction = view.junction();
         if e.junction {
             e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
@@ -87,11 +97,26 @@ impl FrameTask for ForwardTask {
             self.guard.turn_to(yaw, wrap_pi(heading - yaw));
             e.psi_d_rad = wrap_pi(yaw - heading);
             e.forward_held = true;
+            e.turning_into_branch = matches!(through, Through::Turning { .. });
         }
     }
 }
 
 impl ForwardTask {
+    /// The radius openings are judged against: the scan's mean wall distance,
+    /// or the one of the last metres flown when that is larger.
+    fn radius(&mut self, wall_distance_m: f32, travelled_m: f32) -> f32 {
+        if !wall_distance_m.is_finite() {
+            return self.radius_m.unwrap_or(f32::NAN);
+        }
+        let gain = (travelled_m.max(0.0) / RADIUS_FOLLOW_M).min(1.0);
+        let followed = self
+            .radius_m
+            .map_or(wall_distance_m, |r| r + (wall_distance_m - r) * gain);
+        self.radius_m = Some(followed);
+        followed.max(wall_distance_m)
+    }
+
     /// While a junction is in view the frame steers on the junction's heading:
     /// the heading of travel as it came into view, then, for a side branch,
     /// its opening's once the UAV is abreast of it or has stopped (once per
