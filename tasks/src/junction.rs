@@ -72,7 +72,7 @@ impl Default for JunctionConfig {
     fn default() -> Self {
         Self {
             branch: Branch::Straight,
-            opening_ratio: 1.5,
+            opening_ratio: 1.8,
             opening_points: 8,
             junction_speed_mps: 1.0,
             rearm_m: 10.0,
