@@ -1,6 +1,7 @@
 //! Junctions: a second passage opening beside the UAV, seen in the rings. In a
 //! tunnel every ring point lies on the wall, within about one tunnel radius of
-//! the UAV across the heading; where a gallery, a crossing or a chamber opens on
+//! the tunnel's middle across the heading (halfway between the walls abeam);
+//! where a gallery, a crossing or a chamber opens on
 //! one side, the beams on that side reach into it, far beyond the wall. A side
 //! is *open* when at least `opening_points` points lie more than
 //! `opening_ratio` tunnel radii to that side, ahead or abreast (within 110° of
@@ -149,12 +150,13 @@ pub fn openings(points: &[[f32; 3]], radius_m: f32, config: &JunctionConfig) -> 
         return JunctionView::default();
     }
     let beyond_m = config.opening_ratio * radius_m;
+    let centre_m = lateral_centre_m(points);
     // Ahead of the UAV or abreast, not behind: behind is where it came from.
     let ahead = |p: &[f32; 3]| p[0] >= -BEHIND_SLOPE * p[1].abs();
     let side = |sign: f32| {
         let (n, sx, sy) = points
             .iter()
-            .filter(|p| sign * p[1] > beyond_m && p[0].is_finite() && ahead(p))
+            .filter(|p| sign * (p[1] - centre_m) > beyond_m && p[0].is_finite() && ahead(p))
             .fold((0u32, 0.0f32, 0.0f32), |(n, sx, sy), p| {
                 let r = p[0].hypot(p[1]);
                 (n + 1, sx + p[0] / r, sy + p[1] / r)
@@ -221,6 +223,29 @@ impl Abreast {
     /// No opening in view: start again.
     pub fn reset(&mut self) {
         *self = Self::default();
+    }
+}
+
+/// Points this near abreast (|x|, m) show the walls beside the UAV.
+const ABEAM_M: f32 = 0.5;
+
+/// The tunnel's middle across the heading, m (y, left +): halfway between the
+/// nearest walls abeam on either side, so a UAV off the middle does not take
+/// the far wall for an opening; 0 without a wall abeam on both sides.
+fn lateral_centre_m(points: &[[f32; 3]]) -> f32 {
+    let abeam = || points.iter().filter(|p| p[0].abs() < ABEAM_M);
+    let left = abeam()
+        .map(|p| p[1])
+        .filter(|y| *y > 0.0)
+        .fold(f32::INFINITY, f32::min);
+    let right = abeam()
+        .map(|p| p[1])
+        .filter(|y| *y < 0.0)
+        .fold(f32::NEG_INFINITY, f32::max);
+    if left.is_finite() && right.is_finite() {
+        0.5 * (left + right)
+    } else {
+        0.0
     }
 }
 
@@ -294,6 +319,17 @@ mod tests {
         let right = v.of(Branch::Right).unwrap();
         assert!((right.bearing_rad + std::f32::consts::FRAC_PI_4).abs() < 0.01);
         assert!(v.left.is_none() && v.of(Branch::Straight).is_none());
+    }
+
+    #[test]
+    fn far_off_the_middle_the_far_wall_is_no_opening() {
+        // 1.4 m left of the axis of a 2 m tunnel: the right wall is 3.4 m away.
+        let p: Vec<_> = tunnel_ring()
+            .iter()
+            .map(|p| [p[0], p[1] - 1.4, p[2]])
+            .collect();
+        assert!((lateral_centre_m(&p) + 1.4).abs() < 0.05);
+        assert!(!openings(&p, 1.8, &JunctionConfig::default()).junction());
     }
 
     #[test]
