@@ -34,7 +34,8 @@
 //! assert!(s.wall && s.stop && (s.free_m - 0.975).abs() < 1e-4);
 //! ```
 
-use crate::key_error::KeyError;
+use crate::distance::flown;
+use crate::key_error::{KeyError, within};
 use heapless::Deque;
 
 /// Reach samples kept (more than a window's worth at any speed and scan rate).
@@ -92,7 +93,6 @@ impl AheadConfig {
     /// `latency_s` within [0, 1] s.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("ahead", key, why));
-        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
         if !within(self.half_width_m, 0.1, 2.0) {
             return err("half_width_m", "must be within [0.1, 2] m");
         }
@@ -193,9 +193,9 @@ impl WallAhead {
             self.stopped = false;
             return none;
         }
-        self.record(heading_rad, top_m, bottom_m, nonneg(travelled_m));
+        self.record(heading_rad, top_m, bottom_m, flown(travelled_m));
         let wall = self.closing(|r| r.top_m) && self.closing(|r| r.bottom_m);
-        let v = nonneg(speed_mps);
+        let v = flown(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
         self.stopped = wall && (self.stopped || free_m - self.config.margin_m <= braking_m);
         AheadStep {
@@ -273,11 +273,6 @@ impl WallAhead {
         });
         sxx > 0.0 && sxy / sxx <= -self.config.closing_slope
     }
-}
-
-/// A length that cannot be negative or non-finite (0 instead).
-fn nonneg(v: f32) -> f32 {
-    if v.is_finite() { v.max(0.0) } else { 0.0 }
 }
 
 /// The nearest forward coordinate among `points` ahead within `half_width_m`
@@ -375,9 +370,6 @@ mod tests {
         let s = w.step(&[[1.0, 1.5, 1.0]], &[[0.9, 0.0, -0.9]], 0.0, 0.075, 3.0);
         assert!(s.free_m.is_nan() && !s.wall);
         assert!(w.history.is_empty());
-        for bad in [f32::NAN, -1.0, f32::INFINITY] {
-            assert_eq!(nonneg(bad), 0.0);
-        }
         assert_eq!(
             ring_reach_m(&[[-1.0, 0.0, 1.0], [0.01, 0.0, 0.0]], 0.5),
             f32::INFINITY

@@ -49,7 +49,7 @@
 //! ```
 
 use crate::angle::wrap_pi;
-use crate::key_error::KeyError;
+use crate::key_error::{KeyError, within};
 use nalgebra::{UnitQuaternion, Vector3};
 use tunnel_ipc::ImuSample;
 
@@ -114,7 +114,6 @@ impl AttitudeConfig {
     /// near 90°), gate < acquisition gate ≤ tilt bound.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("attitude", key, why));
-        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
         if !within(self.kp, 0.0, 50.0) || self.kp == 0.0 {
             return err("kp", "must be within (0, 50] rad/s");
         }

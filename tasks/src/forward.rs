@@ -33,7 +33,8 @@
 //! ```
 
 use crate::angle::wrap_pi;
-use crate::key_error::KeyError;
+use crate::distance::flown;
+use crate::key_error::{KeyError, within};
 
 /// Bounds of the [`ForwardGuard`] (`[forward]`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -74,7 +75,6 @@ impl ForwardConfig {
     /// and `max_turn_rad` ≤ `max_confirmed_turn_rad` < 90°.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("forward", key, why));
-        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
         if !within(self.max_turn_rad, 10f32.to_radians(), 85f32.to_radians()) {
             return err(
                 "max_turn_rad",
@@ -172,11 +172,7 @@ impl ForwardGuard {
         if !(self.config.enabled && gyro_yaw_rad.is_finite() && psi_d_rad.is_finite()) {
             return passed;
         }
-        let ds_m = if travelled_m.is_finite() {
-            travelled_m.max(0.0)
-        } else {
-            0.0
-        };
+        let ds_m = flown(travelled_m);
         let axis_rad = wrap_pi(gyro_yaw_rad - psi_d_rad);
         let Some(forward_rad) = self.forward_rad else {
             self.forward_rad = Some(axis_rad);

@@ -31,7 +31,8 @@
 //! assert!((left.bearing_rad - 1.45).abs() < 0.02 && left.points == 12);
 //! ```
 
-use crate::key_error::KeyError;
+use crate::distance::flown;
+use crate::key_error::{KeyError, within};
 
 /// Which way to go at a junction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -88,7 +89,6 @@ impl JunctionConfig {
     /// within [1, 100] m, `settle_m` within [0.05, 10] m.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("junction", key, why));
-        let within = |v: f32, lo: f32, hi: f32| v.is_finite() && v >= lo && v <= hi;
         if !within(self.opening_ratio, 1.2, 10.0) {
             return err("opening_ratio", "must be within [1.2, 10]");
         }
@@ -214,8 +214,8 @@ impl Abreast {
         if b > self.peak_rad + GROWING_RAD {
             self.peak_rad = b;
             self.since_peak_m = 0.0;
-        } else if travelled_m.is_finite() {
-            self.since_peak_m += travelled_m.max(0.0);
+        } else {
+            self.since_peak_m += flown(travelled_m);
         }
         b >= ABREAST_RAD || self.since_peak_m >= settle_m
     }
@@ -268,11 +268,7 @@ impl BranchArm {
     /// Counts `travelled_m` flown; whether a turn may be taken now.
     pub fn armed(&mut self, travelled_m: f32) -> bool {
         if let Some(s) = self.since_turn_m.as_mut() {
-            *s += if travelled_m.is_finite() {
-                travelled_m.max(0.0)
-            } else {
-                0.0
-            };
+            *s += flown(travelled_m);
             if *s >= self.rearm_m {
                 self.since_turn_m = None;
             }

@@ -31,3 +31,8 @@ impl KeyError {
         format!("{}.{}", self.section, self.key)
     }
 }
+
+/// `v` is finite and within `lo..=hi`: the range test of every section's `validate`.
+pub fn within(v: f32, lo: f32, hi: f32) -> bool {
+    v.is_finite() && v >= lo && v <= hi
+}

@@ -25,6 +25,7 @@ pub mod angle;
 pub mod attitude;
 pub mod chain;
 pub mod control;
+pub mod distance;
 pub mod forward;
 pub mod fusion;
 pub mod junction;
