@@ -368,6 +368,16 @@ fn with_log(e: CampaignError, log: &Path) -> CampaignError {
     }
 }
 
+/// The raw output shift that the calibration of `manifest` reports as [`CNN_BIAS_RAD`].
+fn biased_raw_rad(manifest: &tunnel_models::weights::Manifest) -> f32 {
+    manifest
+        .calibration
+        .as_ref()
+        .map_or(f64::from(CNN_BIAS_RAD), |c| {
+            c.invert(f64::from(CNN_BIAS_RAD))
+        }) as f32
+}
+
 fn read_record(path: &Path) -> Result<Record, CampaignError> {
     let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e))?;
     serde_json::from_str(&text).map_err(|e| file_err(path, e))
@@ -386,12 +396,14 @@ fn read_policy(path: &Path) -> Option<String> {
 }
 
 /// Writes a copy of the CNN weights `src` (with its manifest, hashed anew) to `dst` whose ψd
-/// output is shifted by [`CNN_BIAS_RAD`]: the final layer's bias moves by that angle over
+/// output is shifted by [`CNN_BIAS_RAD`] (exactly so where the truth is ψd = 0): the final
+/// layer's bias moves by the raw angle the manifest's calibration reports as that angle, over
 /// the manifest's `output_scale_rad`. The executive loads it as it would any weights whose
 /// manifest names them: the campaign stands for whoever may write both files.
 pub fn write_biased_weights(src: &Path, dst: &Path) -> Result<(), CampaignError> {
     let manifest = load_weights(src).map_err(|e| file_err(src, e))?.manifest;
-    let shift = CNN_BIAS_RAD / manifest.normalisation.output_scale_rad;
+    let raw = biased_raw_rad(&manifest);
+    let shift = raw / manifest.normalisation.output_scale_rad;
     let bytes = std::fs::read(src).map_err(|e| file_err(src, e))?;
     let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| file_err(src, e))?;
     let mut tensors: Vec<(String, safetensors::Dtype, Vec<usize>, Vec<u8>)> = st
@@ -447,7 +459,11 @@ mod tests {
             if name == "l4.bias" {
                 let f = |d: &[u8]| f32::from_le_bytes(d[..4].try_into().unwrap());
                 let shift = f(u.data()) - f(t.data());
-                assert!((shift * scale - CNN_BIAS_RAD).abs() < 1e-5, "{shift}");
+                let raw = biased_raw_rad(&load_weights(src).unwrap().manifest);
+                assert!((shift * scale - raw).abs() < 1e-5, "{shift}");
+                // Reported through the calibration, the shift is the fault's angle.
+                let map = *tunnel_models::YawNet::load(&dst).unwrap().output_map();
+                assert!((map.apply(raw) - CNN_BIAS_RAD).abs() < 1e-5);
             } else {
                 assert_eq!(t.data(), u.data(), "{name}");
             }

@@ -21,7 +21,8 @@
 //!   reference the tests hold the partial computation to.
 //!
 //! The input scale of the manifest is folded into conv1's weights and the
-//! output is returned in radians. The inner loops (a register tile, a pooled
+//! output is returned in radians, through the manifest's output calibration
+//! ([`crate::calibration`]; [`YawNet::infer_raw`] skips it). The inner loops (a register tile, a pooled
 //! pixel, a lit pixel's scatter) are those of the [`CodePath`] in use
 //! ([`crate::kernels`]): portable, AVX2 + FMA, or NEON.
 
@@ -32,6 +33,7 @@ use tunnel_tasks::raster::{IMAGE_HEIGHT, IMAGE_WIDTH, Image};
 use crate::arch::{
     CONV_CHANNELS, CONV_INPUT_HW, CONV_NAMES, LINEAR_NAMES, MLP_WIDTHS, Normalisation,
 };
+use crate::calibration::OutputMap;
 use crate::kernels::{C1, C4, CodePath, Kernels, Portable, TILE_C, TILE_P};
 use crate::weights::{LoadedWeights, WeightsError, load_weights};
 
@@ -320,6 +322,8 @@ pub struct YawNet {
     /// Ping-pong activations of the MLP.
     act: [[f32; 64]; 2],
     output_scale_rad: f32,
+    /// The manifest's output calibration (identity without one).
+    output_map: OutputMap,
     normalisation: Normalisation,
     /// The code path of the forward pass (available on this CPU).
     path: CodePath,
@@ -392,6 +396,13 @@ impl YawNet {
             dense: dense.try_into().map_err(|_| bad("l1..l4"))?,
             act: [[0.0; 64]; 2],
             output_scale_rad: norm.output_scale_rad,
+            output_map: match &weights.manifest.calibration {
+                Some(cal) => OutputMap::new(cal).map_err(|source| WeightsError::Calibration {
+                    path: crate::weights::manifest_path(&weights.path),
+                    source,
+                })?,
+                None => OutputMap::IDENTITY,
+            },
             normalisation: norm,
             path: CodePath::detect(),
         };
@@ -452,7 +463,20 @@ impl YawNet {
     /// non-finite input pixel gives NaN (the caller's health
     /// check rejects it).
     pub fn infer(&mut self, image: &Image) -> f32 {
+        let raw = self.dispatch(image, false);
+        self.output_map.apply(raw)
+    }
+
+    /// [`YawNet::infer`] without the output calibration: the network's own
+    /// ψd, `output · output_scale_rad` (what the calibration is fitted to,
+    /// and what the candle models compute). Never allocates.
+    pub fn infer_raw(&mut self, image: &Image) -> f32 {
         self.dispatch(image, false)
+    }
+
+    /// The output calibration [`YawNet::infer`] applies.
+    pub fn output_map(&self) -> &OutputMap {
+        &self.output_map
     }
 
     /// [`YawNet::infer`] computing every output pixel, however few input
@@ -460,7 +484,8 @@ impl YawNet {
     /// (benchmarks) and the reference the partial computation must equal bit
     /// for bit (tests). Never allocates.
     pub fn infer_dense(&mut self, image: &Image) -> f32 {
-        self.dispatch(image, true)
+        let raw = self.dispatch(image, true);
+        self.output_map.apply(raw)
     }
 
     /// The forward pass on the best code path for this CPU; `dense` computes

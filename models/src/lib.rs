@@ -6,6 +6,7 @@
 //!
 //! - [`arch`]: layer sizes, variable names, [`arch::ARCH_VERSION`], normalisation.
 //! - [`weights`]: safetensors + JSON manifest, checked loading.
+//! - [`calibration`]: the monotone odd map from the raw output to ψd.
 //! - [`infer`]: [`YawNet`], allocation-free inference.
 //! - [`shipped`]: where the shipped weights are installed.
 //! - [`kernels`]: its inner loops per [`CodePath`] (portable, AVX2 + FMA, NEON).
@@ -26,6 +27,7 @@
 #![warn(missing_docs)]
 
 pub mod arch;
+pub mod calibration;
 pub mod geometric;
 pub mod infer;
 pub mod kernels;

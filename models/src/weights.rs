@@ -3,7 +3,8 @@
 //! it ([`Manifest`]: architecture version, normalisation, how it was trained,
 //! and the SHA-256 of the safetensors file).
 //!
-//! Loading checks both files exist, the manifest's architecture version, that
+//! Loading checks both files exist, the manifest's architecture version and
+//! output calibration ([`crate::calibration`]), that
 //! the safetensors file's SHA-256 is the manifest's, and that every tensor is
 //! present with its expected shape; each failure is a [`WeightsError`] naming
 //! the file. A manifest is written with [`write_manifest`], which hashes the
@@ -27,6 +28,7 @@ use safetensors::{Dtype, SafeTensors};
 use serde::{Deserialize, Serialize};
 
 use crate::arch::{ARCH_VERSION, Normalisation, PARAM_COUNT, var_shapes};
+use crate::calibration::{Calibration, CalibrationError};
 
 /// How a set of weights was produced (all informational).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -62,6 +64,10 @@ pub struct Manifest {
     pub normalisation: Normalisation,
     /// How the weights were produced.
     pub training: TrainingInfo,
+    /// The map from the network's raw ψd to the ψd it reports
+    /// ([`crate::calibration`]); none is the identity. Checked on load.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Calibration>,
     /// SHA-256 of the safetensors file, lower-case hex (set by
     /// [`write_manifest`]); weights that do not match are refused.
     #[serde(default)]
@@ -76,6 +82,7 @@ impl Manifest {
             param_count: PARAM_COUNT,
             normalisation,
             training,
+            calibration: None,
             sha256: String::new(),
         }
     }
@@ -140,6 +147,15 @@ pub enum WeightsError {
         path: PathBuf,
         /// Version in the manifest.
         found: u32,
+    },
+    /// The manifest's output calibration is absurd (non-finite, not
+    /// monotone, ...).
+    #[error("{path}: {source}")]
+    Calibration {
+        /// The manifest file.
+        path: PathBuf,
+        /// What is wrong with it.
+        source: CalibrationError,
     },
     /// The safetensors file cannot be parsed.
     #[error("safetensors {path}: {source}")]
@@ -288,6 +304,12 @@ fn read_manifest(mpath: &Path) -> Result<Manifest, WeightsError> {
             path: mpath.to_path_buf(),
             found: manifest.arch_version,
         });
+    }
+    if let Some(cal) = &manifest.calibration {
+        cal.check().map_err(|source| WeightsError::Calibration {
+            path: mpath.to_path_buf(),
+            source,
+        })?;
     }
     Ok(manifest)
 }

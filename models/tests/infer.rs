@@ -91,20 +91,30 @@ fn the_fused_path_is_within_1e_5_of_the_portable_dense_pass() {
     assert!(differ > 0, "the fused and portable paths agree bit for bit");
 }
 
-/// The shipped CNN on the fused path gives [`SHIPPED_OUTPUT_BITS`], the
-/// outputs of the AVX2 + FMA path on x86_64: NEON on aarch64 gives the same
-/// bits.
+/// The shipped CNN on the fused path gives [`SHIPPED_OUTPUT_BITS`] (its raw
+/// output), the outputs of the AVX2 + FMA path on x86_64: NEON on aarch64
+/// gives the same bits; `infer` reports them through the manifest's
+/// calibration.
 #[test]
 fn the_fused_path_gives_the_shipped_cnn_s_bits() {
     let mut net = YawNet::load(SHIPPED_WEIGHTS).unwrap();
     net.set_code_path(fused_path()).unwrap();
+    let map = *net.output_map();
+    assert!(!map.is_identity(), "the shipped manifest is calibrated");
     for (i, (img, want)) in shipped_test_images()
         .iter()
         .zip(SHIPPED_OUTPUT_BITS)
         .enumerate()
     {
-        let got = net.infer(&to_image(img));
+        let got = net.infer_raw(&to_image(img));
         assert_eq!(got.to_bits(), want, "image {i}: {got}");
+        let calibrated = net.infer(&to_image(img));
+        assert_eq!(calibrated.to_bits(), map.apply(got).to_bits(), "image {i}");
+        // The map keeps the sign and, near zero, enlarges the answer.
+        assert!(
+            calibrated * got >= 0.0 && calibrated.abs() >= got.abs(),
+            "image {i}"
+        );
     }
 }
 

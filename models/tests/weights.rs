@@ -155,3 +155,68 @@ fn wrong_or_missing_tensors_are_named() {
         Err(WeightsError::Safetensors { .. })
     ));
 }
+
+#[test]
+fn absurd_calibrations_in_the_manifest_are_refused_naming_it() {
+    use tunnel_models::calibration::Calibration;
+    let dir = temp_dir("w-calibration");
+    let path = save_seeded_weights(&dir, 1, Normalisation::default());
+    let with = |raw: &[f64], psi: &[f64]| {
+        let manifest = Manifest {
+            calibration: Some(Calibration {
+                raw_rad: raw.to_vec(),
+                psi_rad: psi.to_vec(),
+                ..Default::default()
+            }),
+            ..read_manifest(&path)
+        };
+        write_manifest(&path, &manifest).unwrap();
+    };
+    // A sound map loads, and the network reports through it.
+    with(&[0.0, 0.1, 0.5], &[0.0, 0.15, 0.55]);
+    let mut net = YawNet::load(&path).unwrap();
+    let img = Box::new([0.0f32; tunnel_tasks::raster::IMAGE_LEN]);
+    let raw = net.infer_raw(&img);
+    assert_eq!(net.infer(&img), net.output_map().apply(raw));
+    assert!(!net.output_map().is_identity());
+    // Not monotone, flat, or from elsewhere than the origin: refused on load.
+    for (raw, psi, says) in [
+        (&[0.0, 0.1, 0.05][..], &[0.0, 0.1, 0.2][..], "segment 1"),
+        (&[0.0, 0.1, 0.2][..], &[0.0, 0.1, 0.1][..], "segment 1"),
+        (&[0.0, 0.1][..], &[0.0, 2.0][..], "slope 20"),
+        (&[0.1, 0.2][..], &[0.0, 0.2][..], "start at 0"),
+        (&[0.0][..], &[0.0][..], "2 to 16"),
+    ] {
+        with(raw, psi);
+        let e = YawNet::load(&path)
+            .err()
+            .expect("absurd calibration loaded");
+        assert!(matches!(e, WeightsError::Calibration { .. }), "{e}");
+        let msg = e.to_string();
+        assert!(msg.contains("yaw_cnn.json") && msg.contains(says), "{msg}");
+    }
+    // Non-finite knots cannot even be written as JSON numbers: null or an
+    // out-of-range number is a manifest that does not parse.
+    let m = manifest_path(&path);
+    let text = std::fs::read_to_string(&m).unwrap();
+    for bad in ["null", "1e999"] {
+        let edited = text.replacen(
+            "\"psi_rad\": [\n      0.0,",
+            &format!("\"psi_rad\": [\n      {bad},"),
+            1,
+        );
+        assert_ne!(edited, text, "the manifest holds the knots as written");
+        std::fs::write(&m, edited).unwrap();
+        let e = load_weights(&path).err().expect("non-finite knot loaded");
+        assert!(matches!(e, WeightsError::Manifest { .. }), "{bad}: {e}");
+    }
+    // Without a calibration the network's raw output is reported as it is.
+    with(&[0.0, 0.1], &[0.0, 0.1]);
+    let mut manifest = read_manifest(&path);
+    manifest.calibration = None;
+    write_manifest(&path, &manifest).unwrap();
+    assert!(!std::fs::read_to_string(&m).unwrap().contains("calibration"));
+    let mut net = YawNet::load(&path).unwrap();
+    assert!(net.output_map().is_identity());
+    assert_eq!(net.infer(&img), net.infer_raw(&img));
+}

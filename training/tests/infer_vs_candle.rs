@@ -114,9 +114,11 @@ fn the_shipped_cnn_gives_its_outputs_bit_for_bit() {
         .to_vec1()
         .unwrap();
     for (i, img) in imgs.iter().enumerate() {
-        let got = net.infer(&to_image(img));
+        let got = net.infer_raw(&to_image(img));
         assert_eq!(got.to_bits(), before[i], "image {i}: {got}");
-        assert_eq!(net.infer_dense(&to_image(img)).to_bits(), before[i]);
+        let calibrated = net.output_map().apply(got).to_bits();
+        assert_eq!(net.infer(&to_image(img)).to_bits(), calibrated);
+        assert_eq!(net.infer_dense(&to_image(img)).to_bits(), calibrated);
         let want_rad = want[i] * norm.output_scale_rad;
         assert!(
             (got - want_rad).abs() < 1e-4,

@@ -143,13 +143,21 @@ pub fn offset_scan() -> ScanSample {
 }
 
 /// The shipped CNN with `bias_deg` added to its output: a network that is
-/// wrong by the same angle on every image.
+/// wrong by that angle where the truth is ψd = 0 (its raw output is shifted
+/// by the raw angle its calibration reports as `bias_deg`).
 pub fn biased_cnn(config: &Config, bias_deg: f32) -> YawNet {
     let mut w = load_weights(&config.estimator.weights).unwrap();
     let unit = w.manifest.normalisation.output_scale_rad;
+    let raw = w
+        .manifest
+        .calibration
+        .as_ref()
+        .map_or(f64::from(bias_deg.to_radians()), |c| {
+            c.invert(f64::from(bias_deg.to_radians()))
+        }) as f32;
     let b = w.tensors.get_mut("l4.bias").unwrap();
     for v in &mut b.values {
-        *v += bias_deg.to_radians() / unit;
+        *v += raw / unit;
     }
     YawNet::new(&w).unwrap()
 }
