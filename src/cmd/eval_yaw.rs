@@ -7,7 +7,7 @@ use tunnel_models::YawNet;
 use tunnel_sim::scenario::Scenario;
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::World;
-use tunnel_training::eval_yaw::{EvalTunnel, evaluate, plot, write_csv};
+use tunnel_training::eval_yaw::{EvalTunnel, SMALL_PSI_RAD, evaluate, plot, write_csv};
 use tunnel_training::yaw_samples::YawLabel;
 
 /// Arguments of `tunnel eval-yaw`.
@@ -63,12 +63,19 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     let report = &eval.report;
     for (n, e) in [
         ("cnn", &report.cnn),
+        ("cnn raw", &report.cnn_raw),
         ("geometric", &report.geometric),
         ("cnn−geo", &report.cnn_vs_geometric),
     ] {
         println!(
-            "{n:<10} rmse {:.2}°  max {:.2}°  bias {:+.2}°  failures {}",
-            e.rmse_deg, e.max_abs_deg, e.bias_deg, e.failures
+            "{n:<10} rmse {:.2}°  max {:.2}°  bias {:+.2}°  failures {}  slope {:.3}  slope |ψd|<{SMALL_PSI_RAD} {:.3} ({} poses)",
+            e.rmse_deg,
+            e.max_abs_deg,
+            e.bias_deg,
+            e.failures,
+            e.slope,
+            e.slope_small,
+            e.samples_small
         );
     }
     if let Some(p) = &args.report {

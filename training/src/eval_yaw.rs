@@ -64,6 +64,41 @@ pub struct Errors {
     pub bias_deg: f64,
     /// Poses where the estimator gave no estimate.
     pub failures: usize,
+    /// Least-squares slope of the estimate against the truth (with an
+    /// intercept; 1 for an estimator that neither shrinks nor stretches ψd).
+    pub slope: f64,
+    /// The same over the poses with |truth| < [`SMALL_PSI_RAD`] (where flight
+    /// keeps ψd); NaN when fewer than 10 poses are there.
+    pub slope_small: f64,
+    /// Poses with |truth| < [`SMALL_PSI_RAD`] and an estimate.
+    pub samples_small: usize,
+}
+
+/// The |ψd| below which [`Errors::slope_small`] is taken, rad: the range
+/// flight keeps ψd in.
+pub const SMALL_PSI_RAD: f64 = 0.11;
+
+/// Least-squares slope of `estimate` against `truth` (with an intercept) over
+/// the pairs whose estimate is finite: cov(truth, estimate) / var(truth);
+/// NaN with fewer than 10 pairs or no spread in the truth.
+pub fn slope(pairs: impl IntoIterator<Item = (f64, f64)>) -> f64 {
+    let (mut n, mut st, mut se, mut stt, mut ste) = (0usize, 0.0, 0.0, 0.0, 0.0);
+    for (t, e) in pairs
+        .into_iter()
+        .filter(|(t, e)| t.is_finite() && e.is_finite())
+    {
+        n += 1;
+        st += t;
+        se += e;
+        stt += t * t;
+        ste += t * e;
+    }
+    let nf = n as f64;
+    let var = stt - st * st / nf;
+    if n < 10 || var <= 0.0 {
+        return f64::NAN;
+    }
+    (ste - st * se / nf) / var
 }
 
 /// The JSON report.
@@ -75,8 +110,11 @@ pub struct EvalReport {
     pub label: YawLabel,
     /// Poses evaluated.
     pub samples: usize,
-    /// The CNN.
+    /// The CNN, as the executive reads it (through the manifest's output
+    /// calibration).
     pub cnn: Errors,
+    /// The CNN's raw output, without the calibration.
+    pub cnn_raw: Errors,
     /// The geometric estimator.
     pub geometric: Errors,
     /// The CNN measured against the geometric estimate instead of the label
@@ -102,8 +140,10 @@ pub struct EvalRow {
     pub pitch_rad: f64,
     /// Lateral offset from the axis, m.
     pub lateral_m: f64,
-    /// The CNN's ψd, rad.
+    /// The CNN's ψd, rad (calibrated, as the executive reads it).
     pub cnn_rad: f64,
+    /// The CNN's raw ψd, rad (without the calibration).
+    pub cnn_raw_rad: f64,
     /// The geometric ψd, rad (NaN where it gave none).
     pub geometric_rad: f64,
 }
@@ -139,11 +179,20 @@ fn errors(pairs: &[(f64, f64)]) -> Errors {
         .map(|(t, e)| (e - t).to_degrees())
         .collect();
     let n = ok.len().max(1) as f64;
+    let small = || {
+        pairs
+            .iter()
+            .copied()
+            .filter(|(t, e)| t.abs() < SMALL_PSI_RAD && e.is_finite())
+    };
     Errors {
         rmse_deg: (ok.iter().map(|d| d * d).sum::<f64>() / n).sqrt(),
         max_abs_deg: ok.iter().fold(0.0, |m, d| m.max(d.abs())),
         bias_deg: ok.iter().sum::<f64>() / n,
         failures: pairs.len() - ok.len(),
+        slope: slope(pairs.iter().copied()),
+        slope_small: slope(small()),
+        samples_small: small().count(),
     }
 }
 
@@ -208,7 +257,8 @@ pub fn evaluate(
         let g = geo
             .estimate(cloud.top(), cloud.bottom())
             .map_or(f64::NAN, |e| f64::from(e.psi_d_rad));
-        let c = f64::from(net.infer(&image));
+        let raw = net.infer_raw(&image);
+        let c = f64::from(net.output_map().apply(raw));
         rows.push(EvalRow {
             u,
             s_m: station(u),
@@ -217,6 +267,7 @@ pub fn evaluate(
             pitch_rad: pitch,
             lateral_m: lateral,
             cnn_rad: c,
+            cnn_raw_rad: f64::from(raw),
             geometric_rad: g,
         });
     }
@@ -232,6 +283,7 @@ fn report(tunnel: &str, label: YawLabel, rows: &[EvalRow]) -> EvalReport {
         label,
         samples: rows.len(),
         cnn: errors(&pairs(|r| (r.truth_rad, r.cnn_rad))),
+        cnn_raw: errors(&pairs(|r| (r.truth_rad, r.cnn_raw_rad))),
         geometric: errors(&pairs(|r| (r.truth_rad, r.geometric_rad))),
         cnn_vs_geometric: errors(
             &rows
@@ -245,11 +297,13 @@ fn report(tunnel: &str, label: YawLabel, rows: &[EvalRow]) -> EvalReport {
 
 /// Writes every pose as a CSV row: `s_m` (distance along the axis),
 /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
-/// `geometric_rad` (empty where the geometric estimator gave none).
+/// `geometric_rad` (empty where the geometric estimator gave none),
+/// `cnn_raw_rad` (the CNN without its output calibration).
 pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
     use std::fmt::Write as _;
-    let mut out =
-        String::from("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad\n");
+    let mut out = String::from(
+        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad\n",
+    );
     for r in rows {
         let geo = if r.geometric_rad.is_finite() {
             r.geometric_rad.to_string()
@@ -258,9 +312,47 @@ pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
         };
         let _ = writeln!(
             out,
-            "{:.4},{},{},{},{},{},{geo}",
-            r.s_m, r.truth_rad, r.roll_rad, r.pitch_rad, r.lateral_m, r.cnn_rad
+            "{:.4},{},{},{},{},{},{geo},{}",
+            r.s_m, r.truth_rad, r.roll_rad, r.pitch_rad, r.lateral_m, r.cnn_rad, r.cnn_raw_rad
         );
     }
     std::fs::write(path, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{SMALL_PSI_RAD, errors, slope};
+
+    #[test]
+    fn slope_measures_shrinkage_not_offset_or_noise() {
+        let truth: Vec<f64> = (0..400).map(|i| (i as f64 - 200.0) * 0.002).collect();
+        let shrunk: Vec<(f64, f64)> = truth.iter().map(|&t| (t, 0.65 * t + 0.01)).collect();
+        assert!((slope(shrunk.iter().copied()) - 0.65).abs() < 1e-9);
+        // Noise that does not depend on the truth leaves the slope near 1.
+        let noisy = truth
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| (t, t + 0.01 * if i % 2 == 0 { 1.0 } else { -1.0 }));
+        assert!((slope(noisy) - 1.0).abs() < 0.01);
+        assert!(slope([(0.1, 0.2); 20]).is_nan(), "no spread in the truth");
+        assert!(slope(shrunk.iter().copied().take(9)).is_nan());
+    }
+
+    #[test]
+    fn errors_report_the_slope_near_zero_apart() {
+        // Shrunk by half near zero, exact beyond.
+        let pairs: Vec<(f64, f64)> = (0..=600)
+            .map(|i| {
+                let t = (i as f64 - 300.0) * 0.002 + 0.0007;
+                let e = if t.abs() < SMALL_PSI_RAD { 0.5 * t } else { t };
+                (t, e)
+            })
+            .chain([(0.0, f64::NAN)])
+            .collect();
+        let e = errors(&pairs);
+        assert!((e.slope_small - 0.5).abs() < 1e-9, "{}", e.slope_small);
+        assert!(e.slope > 0.9 && e.slope < 1.0, "{}", e.slope);
+        assert_eq!(e.samples_small, 110);
+        assert_eq!(e.failures, 1);
+    }
 }
