@@ -43,6 +43,9 @@ enum Command {
     #[cfg(feature = "training")]
     /// Evaluate the CNN and geometric yaw estimators on a held-out tunnel.
     EvalYaw(cmd::eval_yaw::EvalYawArgs),
+    #[cfg(feature = "training")]
+    /// Fit the CNN's output calibration on training-generator poses and store it in the manifest.
+    CalibrateYaw(cmd::calibrate_yaw::CalibrateYawArgs),
     /// Jitter and latency certification run: executive against the real-time plant, evidence files.
     Certify(cmd::certify::CertifyArgs),
     /// Flight-controller bridge: the executive's commands to a PX4/ArduPilot autopilot over MAVLink, its attitude and IMU to the bus.
@@ -81,6 +84,8 @@ fn main() -> Result<()> {
         Command::Train(a) => cmd::train::run(&a),
         #[cfg(feature = "training")]
         Command::EvalYaw(a) => cmd::eval_yaw::run(&a),
+        #[cfg(feature = "training")]
+        Command::CalibrateYaw(a) => cmd::calibrate_yaw::run(&a),
         Command::Certify(a) => cmd::certify::run(&a),
         Command::Noise(a) => cmd::noise::run(&a),
         Command::Bridge(a) => cmd::bridge::run(&a),

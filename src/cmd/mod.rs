@@ -1,6 +1,8 @@
 //! One module per `tunnel` subcommand.
 
 pub mod bridge;
+#[cfg(feature = "training")]
+pub mod calibrate_yaw;
 pub mod certify;
 #[cfg(feature = "training")]
 pub mod dataset;

@@ -27,7 +27,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::dataset::{DatasetError, DatasetWriter, encode_record};
-use crate::yaw_samples::{YawLabel, YawSamplesError, random_tunnel_spec, tunnel_samples};
+use crate::yaw_samples::{
+    YawLabel, YawSample, YawSamplesError, random_tunnel_spec, tunnel_samples,
+};
 
 /// Tunnels per `*.tyaw` file: files are written in order, so the result does
 /// not depend on thread scheduling.
@@ -153,13 +155,24 @@ pub fn generate_dataset(
     Ok(written)
 }
 
-/// The encoded records of tunnel `t` of `spec`, and how many they are.
-fn tunnel_records(spec: &DatasetSpec, t: usize) -> Result<(usize, Vec<u8>), GenerateDatasetError> {
+/// The samples of tunnel `t` of `spec` (`t` < `spec.samples.div_ceil(spec.per_tunnel)`),
+/// exactly those [`generate_dataset`] writes for it.
+pub fn dataset_tunnel_samples(
+    spec: &DatasetSpec,
+    t: usize,
+) -> Result<Vec<YawSample>, GenerateDatasetError> {
     let seed = spec.seed.wrapping_mul(1_000_003).wrapping_add(t as u64);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let tunnel = random_tunnel_spec(&mut rng, seed, &spec.roughness);
-    let want = spec.per_tunnel.min(spec.samples - t * spec.per_tunnel);
-    let samples = tunnel_samples(&tunnel, want, seed ^ 0x5eed, spec.label)?;
+    let want = spec
+        .per_tunnel
+        .min(spec.samples.saturating_sub(t * spec.per_tunnel));
+    Ok(tunnel_samples(&tunnel, want, seed ^ 0x5eed, spec.label)?)
+}
+
+/// The encoded records of tunnel `t` of `spec`, and how many they are.
+fn tunnel_records(spec: &DatasetSpec, t: usize) -> Result<(usize, Vec<u8>), GenerateDatasetError> {
+    let samples = dataset_tunnel_samples(spec, t)?;
     let mut buf = Vec::with_capacity(samples.len() * 3000);
     for s in &samples {
         encode_record(&s.meta, &s.image[..], &mut buf)?;

@@ -16,6 +16,8 @@
 //!   and a dataset of them.
 //! - [`eval_yaw`]: CNN and geometric estimator against the truth along a
 //!   tunnel, with its chart.
+//! - [`calibrate_yaw`]: the CNN's output calibration, fitted on poses of the
+//!   training generator.
 //!
 //! ```no_run
 //! use tunnel_training::dataset::SparseDataset;
@@ -30,6 +32,7 @@
 
 #![warn(missing_docs)]
 
+pub mod calibrate_yaw;
 pub mod curves;
 pub mod dataset;
 pub mod eval_yaw;
