@@ -23,6 +23,7 @@ lat = r["latency_us"]
 print(f'{sys.argv[1]:<22} completed={r["completed"]!s:<5} collisions={r["collisions"]} '
       f'dist={r["distance_m"]:.0f}m avg={r["avg_speed_mps"]:.2f}m/s '
       f'heading_max={r["heading_error_rad"]["max"]:.3f} rms={r["heading_error_rad"]["rms"]:.3f} '
+      f'psi_slope={r.get("psi_estimate_slope") or float("nan"):.3f} cnn_slope={r.get("psi_cnn_slope") or float("nan"):.3f} '
       f'lat_max={r["lateral_error_m"]["max"]:.2f}m clear={r["min_clearance_m"]:.2f}m '
       f'laps={r["laps"]} spread={r["lap_spread_m"]} overruns={r["overruns"]} in_a_row={r.get("max_consecutive_overruns")} frames_in_a_row={r.get("max_consecutive_overrun_frames")} reasons={"+".join(r.get("watchdog_reasons", []))} timeouts={r.get("data_timeouts")} stalls={r.get("stalls")} cpu_max={r.get("overrun_cpu_max_us")} '
       f'latency_p50={lat["p50"]:.0f}us p99={lat["p99"]:.0f}us max={lat["max"]:.0f}us '

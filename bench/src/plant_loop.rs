@@ -600,8 +600,12 @@ impl<'a> PlantLoop<'a> {
         self.seen.telemetry_seq = t.seq;
         self.rec.take_telemetry(&t);
         let truth = self.truths.at(t.scan_stamp_ns);
-        self.latest
-            .update(t.scan_stamp_ns, t.radius_m, t.psi_d_rad, truth);
+        self.latest.update(
+            t.scan_stamp_ns,
+            t.radius_m,
+            [t.psi_d_rad, t.psi_cnn_rad],
+            truth,
+        );
     }
 
     /// Integrates the plant to plant time `next_ns`, publishing the IMU samples due on the
@@ -662,6 +666,7 @@ impl<'a> PlantLoop<'a> {
             rc_m: self.latest.rc_m_for(self.previous_stamp_ns),
             psi_est_rad: self.latest.psi_d_rad,
             psi_est_error_rad: self.latest.psi_error_rad,
+            psi_cnn_error_rad: self.latest.psi_cnn_error_rad,
             reason: self.applied.map_or(0, |c| c.reason),
             command: self.applied.map_or([0.0; 4], |c| {
                 [c.vx_mps, c.vy_mps, c.vz_mps, c.yaw_rate_radps]

@@ -132,6 +132,9 @@ pub struct LatestEstimate {
     pub psi_d_rad: f32,
     /// `psi_d_rad` minus the true ψd at `scan_stamp_ns`, rad (NaN if unknown).
     pub psi_error_rad: f32,
+    /// The CNN's ψd (steering or not) minus the true ψd at `scan_stamp_ns`, rad (NaN if
+    /// unknown or no CNN ran).
+    pub psi_cnn_error_rad: f32,
 }
 
 impl Default for LatestEstimate {
@@ -141,29 +144,33 @@ impl Default for LatestEstimate {
             rc_m: f32::NAN,
             psi_d_rad: f32::NAN,
             psi_error_rad: f32::NAN,
+            psi_cnn_error_rad: f32::NAN,
         }
     }
 }
 
 impl LatestEstimate {
-    /// Takes a telemetry sample's estimate unless it is of older sweeps; `truth_psi_rad`
-    /// is the true ψd at `scan_stamp_ns`, if known.
+    /// Takes a telemetry sample's estimate (the ψd flown and the CNN's) unless it is of
+    /// older sweeps; `truth_psi_rad` is the true ψd at `scan_stamp_ns`, if known.
     pub fn update(
         &mut self,
         scan_stamp_ns: u64,
         rc_m: f32,
-        psi_d_rad: f32,
+        [psi_d_rad, psi_cnn_rad]: [f32; 2],
         truth_psi_rad: Option<f32>,
     ) {
         if scan_stamp_ns >= self.scan_stamp_ns {
-            let error = truth_psi_rad.map_or(f32::NAN, |t| {
-                tunnel_sim::vehicle::wrap_pi(f64::from(psi_d_rad - t)) as f32
-            });
+            let error = |psi: f32| {
+                truth_psi_rad.map_or(f32::NAN, |t| {
+                    tunnel_sim::vehicle::wrap_pi(f64::from(psi - t)) as f32
+                })
+            };
             *self = Self {
                 scan_stamp_ns,
                 rc_m,
                 psi_d_rad,
-                psi_error_rad: error,
+                psi_error_rad: error(psi_d_rad),
+                psi_cnn_error_rad: error(psi_cnn_rad),
             };
         }
     }

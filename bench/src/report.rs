@@ -56,6 +56,16 @@ pub struct FlightReport {
     /// on, rad.
     #[serde(default = "MaxRms::unknown")]
     pub psi_estimate_error_rad: MaxRms,
+    /// Least-squares slope of the executive's ψd against the true ψd at the instant of the
+    /// sweeps it was computed on, after take-off (1: the estimate neither shrinks nor
+    /// stretches ψd; the loop's effective yaw gain is kψ times it); NaN when not known.
+    #[serde(default = "nan_f64", deserialize_with = "super::nan::f64_or_nan")]
+    pub psi_estimate_slope: f64,
+    /// The same slope for the CNN's ψd, whichever estimator steered: with the geometric
+    /// estimator steering, the truth does not follow the CNN's errors, so this is the CNN's
+    /// own slope in flight; NaN when not known or no CNN ran.
+    #[serde(default = "nan_f64", deserialize_with = "super::nan::f64_or_nan")]
+    pub psi_cnn_slope: f64,
     /// Distance from the axis (lateral), after take-off, m.
     pub lateral_error_m: MaxRms,
     /// Smallest distance from the airframe's centre to a wall, m.
@@ -182,6 +192,29 @@ fn max_rms(values: impl Iterator<Item = f64>) -> MaxRms {
     }
 }
 
+fn nan_f64() -> f64 {
+    f64::NAN
+}
+
+/// Least-squares slope (with an intercept) of the estimate against the truth over the
+/// finite (truth, estimate) pairs; NaN with fewer than 10 or no spread in the truth.
+fn estimate_slope(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let (mut n, mut st, mut se, mut stt, mut ste) = (0usize, 0.0, 0.0, 0.0, 0.0);
+    for (t, e) in pairs.filter(|(t, e)| t.is_finite() && e.is_finite()) {
+        n += 1;
+        st += t;
+        se += e;
+        stt += t * t;
+        ste += t * e;
+    }
+    let nf = n as f64;
+    let var = stt - st * st / nf;
+    if n < 10 || var <= 0.0 {
+        return f64::NAN;
+    }
+    (ste - st * se / nf) / var
+}
+
 /// Lap-to-lap spread (see [`FlightReport::lap_spread_m`]).
 pub fn lap_spread(rows: &[Row], lap_length_m: f64) -> Option<f64> {
     const STATION_M: f64 = 0.5;
@@ -244,6 +277,14 @@ impl FlightReport {
             },
             heading_error_rad: max_rms(flying().map(|r| r.psi_d_rad)),
             psi_estimate_error_rad: max_rms(flying().map(|r| f64::from(r.psi_est_error_rad))),
+            psi_estimate_slope: estimate_slope(flying().map(|r| {
+                let est = f64::from(r.psi_est_rad);
+                (est - f64::from(r.psi_est_error_rad), est)
+            })),
+            psi_cnn_slope: estimate_slope(flying().map(|r| {
+                let truth = f64::from(r.psi_est_rad) - f64::from(r.psi_est_error_rad);
+                (truth, truth + f64::from(r.psi_cnn_error_rad))
+            })),
             lateral_error_m: max_rms(flying().map(|r| r.lateral_m)),
             min_clearance_m: rows
                 .iter()
@@ -324,6 +365,18 @@ impl FlightReport {
             row(
                 "ψd estimate error",
                 format!("max {:.3} rad, rms {:.3} rad", e.max, e.rms),
+            );
+        }
+        if self.psi_estimate_slope.is_finite() {
+            row(
+                "ψd estimate slope",
+                format!("{:.3} against the true ψd", self.psi_estimate_slope),
+            );
+        }
+        if self.psi_cnn_slope.is_finite() {
+            row(
+                "CNN ψd slope",
+                format!("{:.3} against the true ψd", self.psi_cnn_slope),
             );
         }
         row(
@@ -431,6 +484,7 @@ mod tests {
             rc_m: 1.0,
             psi_est_rad: 0.1,
             psi_est_error_rad: f32::NAN,
+            psi_cnn_error_rad: f32::NAN,
             reason: 0,
             command: [1.0, 0.0, 0.0, 0.0],
             epoch: 1,
@@ -457,6 +511,19 @@ mod tests {
         // Crossings 0, 0.3, 0 → mean 0.1 → deviations 0.1, 0.2, 0.1.
         let expected = ((0.01 + 0.04 + 0.01) / 3.0f64).sqrt();
         assert!((spread - expected).abs() < 1e-9, "{spread}");
+    }
+
+    #[test]
+    fn estimate_slope_measures_shrinkage() {
+        let pairs = (0..100).map(|i| {
+            let t = (f64::from(i) - 50.0) * 0.002;
+            (t, 0.65 * t - 0.001)
+        });
+        assert!((estimate_slope(pairs.clone()) - 0.65).abs() < 1e-9);
+        let with_nan = pairs.chain([(f64::NAN, 1.0), (0.3, f64::NAN)]);
+        assert!((estimate_slope(with_nan) - 0.65).abs() < 1e-9);
+        assert!(estimate_slope([(0.1, 0.1); 30].into_iter()).is_nan());
+        assert!(estimate_slope((0..9).map(|i| (f64::from(i), 1.0))).is_nan());
     }
 
     #[test]

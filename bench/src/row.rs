@@ -49,6 +49,10 @@ pub struct Row {
     /// rad (NaN when not known).
     #[serde(default = "nan_f32", deserialize_with = "crate::nan::f32_or_nan")]
     pub psi_est_error_rad: f32,
+    /// The CNN's ψd minus the true ψd at the instant of the sweeps it was computed on, rad,
+    /// whichever estimator steered (NaN when not known or no CNN ran).
+    #[serde(default = "nan_f32", deserialize_with = "crate::nan::f32_or_nan")]
+    pub psi_cnn_error_rad: f32,
     /// Health reasons of the command in force (a `Reason` bit set; 0 without one).
     #[serde(default)]
     pub reason: u32,
@@ -97,6 +101,7 @@ mod tests {
         assert_eq!(r.command, [0.0; 4]);
         assert!(!r.fault_active);
         assert!(r.psi_est_error_rad.is_nan());
+        assert!(r.psi_cnn_error_rad.is_nan());
         let mut r = r;
         r.command = [f32::NAN, 1.0, 0.0, 0.0];
         r.reason = 5;
