@@ -21,6 +21,23 @@ fn the_shipped_weights_carry_their_provenance() {
     assert_eq!(t.dataset_seed, Some(1));
     let rmse = t.val_rmse_deg.expect("validation RMSE recorded");
     assert!(rmse > 0.0 && rmse < 5.0, "val RMSE {rmse}");
+    // The output calibration says how it was fitted, on poses other than the
+    // training set's, and only enlarges small answers a little.
+    let cal = w.manifest.calibration.as_ref().expect("calibrated");
+    assert_ne!(cal.seed, 1, "calibrated on the training set");
+    assert!(cal.samples >= 10_000, "{} poses", cal.samples);
+    assert!(
+        cal.command.starts_with("tunnel calibrate-yaw"),
+        "{}",
+        cal.command
+    );
+    assert!(
+        cal.date.len() == 10 && cal.date.starts_with("20"),
+        "{}",
+        cal.date
+    );
+    let s = cal.slope_at_zero();
+    assert!((1.0..1.3).contains(&s), "slope at zero {s}");
 }
 
 #[test]
