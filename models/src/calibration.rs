@@ -153,8 +153,11 @@ impl Calibration {
     /// held to). The knots must have passed [`Calibration::check`].
     pub fn apply(&self, raw: f64) -> f64 {
         let (r, p) = (&self.raw_rad, &self.psi_rad);
+        let n = r.len().min(p.len());
+        if n < 2 {
+            return raw;
+        }
         let a = raw.abs();
-        let n = r.len();
         let i = (1..n).find(|&i| a <= r[i]).unwrap_or(n - 1);
         let y = p[i - 1] + (a - r[i - 1]) * (p[i] - p[i - 1]) / (r[i] - r[i - 1]);
         y.copysign(raw)
@@ -229,11 +232,14 @@ impl OutputMap {
     #[inline]
     pub fn apply(&self, raw: f32) -> f32 {
         let used = self.knots.get(..self.len).unwrap_or(&[]);
-        if used.len() < 2 || raw.is_nan() {
+        let [first, second, ..] = *used else {
+            return raw;
+        };
+        if raw.is_nan() {
             return raw;
         }
         let a = raw.abs();
-        let mut seg = (used[0], used[1]);
+        let mut seg = (first, second);
         for w in used.windows(2) {
             seg = (w[0], w[1]);
             if a <= w[1].0 {

@@ -74,7 +74,9 @@ pub fn fit_calibration(pairs: &[(f64, f64)], knots_rad: &[f64]) -> Result<Calibr
     if n < 2
         || n > tunnel_models::calibration::MAX_KNOTS
         || knots_rad[0] != 0.0
-        || knots_rad.windows(2).any(|w| !(w[1] > w[0]))
+        || knots_rad
+            .windows(2)
+            .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
     {
         return Err(FitError::Knots);
     }
