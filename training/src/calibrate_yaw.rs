@@ -71,8 +71,7 @@ const MIN_PER_SEGMENT: usize = 20;
 /// forward fit `g` (see the module docs). Only the knot lists are set.
 pub fn fit_calibration(pairs: &[(f64, f64)], knots_rad: &[f64]) -> Result<Calibration, FitError> {
     let n = knots_rad.len();
-    if n < 2
-        || n > tunnel_models::calibration::MAX_KNOTS
+    if !(2..=tunnel_models::calibration::MAX_KNOTS).contains(&n)
         || knots_rad[0] != 0.0
         || knots_rad
             .windows(2)
@@ -124,31 +123,15 @@ pub fn fit_calibration(pairs: &[(f64, f64)], knots_rad: &[f64]) -> Result<Calibr
     Ok(cal)
 }
 
-/// Solves `a·x = b` (small, symmetric positive definite) by Gaussian
-/// elimination with partial pivoting; None if singular.
-fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+/// Solves `a·x = b` (small, symmetric positive definite) by LU with partial
+/// pivoting; None if singular.
+fn solve(a: Vec<Vec<f64>>, b: Vec<f64>) -> Option<Vec<f64>> {
     let n = b.len();
-    for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
-        if a[p][c].abs() < 1e-12 {
-            return None;
-        }
-        a.swap(c, p);
-        b.swap(c, p);
-        for r in c + 1..n {
-            let f = a[r][c] / a[c][c];
-            for k in c..n {
-                a[r][k] -= f * a[c][k];
-            }
-            b[r] -= f * b[c];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for r in (0..n).rev() {
-        let s: f64 = (r + 1..n).map(|k| a[r][k] * x[k]).sum();
-        x[r] = (b[r] - s) / a[r][r];
-    }
-    Some(x)
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i][j]);
+    let x = m.lu().solve(&nalgebra::DVector::from_vec(b))?;
+    x.iter()
+        .all(|v| v.is_finite())
+        .then(|| x.iter().copied().collect())
 }
 
 /// (true ψd, raw output) in radians of the network `weights` on every
