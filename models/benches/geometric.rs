@@ -1,5 +1,6 @@
 //! The geometric yaw estimator on one analytic horseshoe scan pair
-//! (360 beams per LiDAR, 1 cm noise, off-axis, rolled, pitched, ψd = 25°).
+//! (360 beams per LiDAR, 1 cm noise, off-axis, rolled, pitched, ψd = 25°),
+//! robust (the default) and plain.
 //!
 //! `cargo bench -p tunnel-models --bench geometric`
 
@@ -22,9 +23,19 @@ fn bench(c: &mut Criterion) {
     Fusion::new(&scan)
         .step(&scan, roll, pitch, &mut cloud)
         .expect("fusion");
-    let mut est = GeometricYaw::new(GeometricConfig::default());
+    let mut robust = GeometricYaw::new(GeometricConfig::default());
     c.bench_function("geometric_yaw/horseshoe_720_points", |b| {
-        b.iter(|| est.estimate(black_box(cloud.top()), black_box(cloud.bottom())))
+        b.iter(|| robust.estimate(black_box(cloud.top()), black_box(cloud.bottom())))
+    });
+    // The same scan by the plain fit (no trim, no reweighting), as before
+    // the estimator was made robust.
+    let mut plain = GeometricYaw::new(GeometricConfig {
+        robust_rounds: 0,
+        trim_range_ratio: f32::INFINITY,
+        ..Default::default()
+    });
+    c.bench_function("geometric_yaw/horseshoe_720_points_plain", |b| {
+        b.iter(|| plain.estimate(black_box(cloud.top()), black_box(cloud.bottom())))
     });
 }
 

@@ -127,3 +127,70 @@ fn too_few_or_invalid_points_are_an_error() {
     let e = est.estimate(&top, cloud.bottom()).unwrap();
     assert!((e.psi_d_rad - 0.2).abs() < 0.01);
 }
+
+/// `cloud` with a side gallery's mouth on the left: the rays that hit the
+/// left wall (y > 0.3 m, |z| < `half_height_m`) within `half_width_m` ahead
+/// or behind of the UAV travel on into the gallery, to its end wall at
+/// y = `far_m` or its floor or ceiling at z = ∓`half_height_m`.
+fn with_mouth(
+    cloud: &PointCloud,
+    half_width_m: f32,
+    half_height_m: f32,
+    far_m: f32,
+) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let open = |p: &[f32; 3]| {
+        if p[1] > 0.3 && p[0].abs() < half_width_m && p[2].abs() < half_height_m {
+            let k = (far_m / p[1]).min(half_height_m / p[2].abs());
+            [p[0] * k, p[1] * k, p[2] * k]
+        } else {
+            *p
+        }
+    };
+    (
+        cloud.top().iter().map(open).collect(),
+        cloud.bottom().iter().map(open).collect(),
+    )
+}
+
+#[test]
+fn a_gallery_mouth_does_not_move_the_robust_fit() {
+    let plain = GeometricConfig {
+        robust_rounds: 0,
+        trim_range_ratio: f32::INFINITY,
+        ..Default::default()
+    };
+    let (mut worst_plain, mut worst_robust) = (0.0f32, 0.0f32);
+    for yaw_deg in [-20.0f64, -5.0, 0.0, 10.0, 25.0] {
+        let yaw = yaw_deg.to_radians();
+        let t = SyntheticTunnel::horseshoe(2.5, 1.3)
+            .with_offset(0.3, -0.1)
+            .with_attitude(yaw, 0.05, -0.05)
+            .with_noise(0.01, 5);
+        let (top, bottom) = with_mouth(&cloud_of(&t), 2.0, 1.5, 8.0);
+        let err = |cfg: GeometricConfig| {
+            let e = GeometricYaw::new(cfg)
+                .estimate(&top, &bottom)
+                .expect("estimate");
+            ((e.psi_d_rad as f64 - yaw).abs().to_degrees() as f32, e)
+        };
+        let (robust_err, robust) = err(GeometricConfig::default());
+        let (plain_err, plain_e) = err(plain);
+        assert!(
+            robust_err < 1.0,
+            "yaw {yaw_deg}°: robust {robust_err:.2}° {robust:?}"
+        );
+        assert!(robust.residual_m < 0.1, "{robust:?}");
+        assert!(
+            robust.inlier_fraction < 0.95 && robust.inlier_fraction > 0.6,
+            "{robust:?}"
+        );
+        assert!(plain_e.residual_m > 5.0 * robust.residual_m, "{plain_e:?}");
+        worst_plain = worst_plain.max(plain_err);
+        worst_robust = worst_robust.max(robust_err);
+    }
+    eprintln!("worst |error|: plain {worst_plain:.2}°, robust {worst_robust:.2}°");
+    assert!(
+        worst_plain > 3.0 * worst_robust.max(0.1),
+        "plain {worst_plain}°"
+    );
+}
