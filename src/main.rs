@@ -26,6 +26,8 @@ enum Command {
     Exec(cmd::exec::ExecArgs),
     /// Re-run a recorded flight's frames on its inputs and compare every output, bit for bit.
     Replay(cmd::replay::ReplayArgs),
+    /// Choose the branch the executive takes at the junctions ahead (straight, left, right).
+    Branch(cmd::branch::BranchArgs),
     /// Run the simulator plant alone.
     Sim(cmd::sim::SimArgs),
     /// Drive one Hokuyo SCIP 2.0 LiDAR and publish its sweeps.
@@ -74,6 +76,7 @@ fn main() -> Result<()> {
         Command::Fly(a) => cmd::fly::run(&a),
         Command::Exec(a) => cmd::exec::run(&a),
         Command::Replay(a) => cmd::replay::run(&a),
+        Command::Branch(a) => cmd::branch::run(&a),
         Command::Sim(a) => cmd::sim::run(&a),
         Command::Lidar(a) => cmd::lidar::run(&a),
         Command::Faults(a) => cmd::faults::run(&a),

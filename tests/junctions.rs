@@ -1,21 +1,28 @@
 //! Junctions: the generated T network flown on the CNN with each branch
-//! chosen by `[junction] branch`, and the X crossing straight on, at 3 m/s.
+//! chosen by `[junction] branch`, the X crossing straight on, and the T's
+//! left branch on the geometric estimator (whose fit no junction leaves
+//! valid: the junction's heading stands in), at 3 m/s; and a running
+//! executive, configured straight on, taking the left branch of a T that a
+//! mission planner commands on the bus (`tunnel branch`).
 //! A flight completes only by reaching the end of its route's axis, so a
 //! completed flight took the chosen branch.
 
 mod common;
 
-use common::bounded::{MINUTE, Within};
+use common::bounded::{FLIGHT, MINUTE, Within, wait_within};
 use common::fly;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
-/// `tunnel gen --network PRESET --route ROUTE` into a fresh folder, and an
-/// executive configuration choosing `route`: the `fly` arguments of the route
-/// (mesh, axis, the start and distance gen prints, the configuration).
-fn network(name: &str, preset: &str, route: &str) -> (std::path::PathBuf, Vec<String>) {
+/// `tunnel gen --network PRESET --route ROUTE` into a fresh folder: the
+/// folder and the course arguments of the route (mesh, axis, the start and
+/// distance gen prints), for `tunnel fly` and `tunnel sim` alike.
+fn route(name: &str, preset: &str, route: &str) -> (PathBuf, Vec<String>) {
     let dir = std::env::temp_dir().join(format!("tunnel-junction-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (mesh, axis, config) = (dir.join("n.obj"), dir.join("n.csv"), dir.join("exec.toml"));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tunnel"))
+    let (mesh, axis) = (dir.join("n.obj"), dir.join("n.csv"));
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
         .args(["gen", "--network", preset, "--route", route, "--out"])
         .arg(&mesh)
         .arg("--axis")
@@ -31,7 +38,6 @@ fn network(name: &str, preset: &str, route: &str) -> (std::path::PathBuf, Vec<St
         .lines()
         .find_map(|l| l.strip_prefix("fly: "))
         .unwrap_or_else(|| panic!("gen printed no fly line: {text}"));
-    std::fs::write(&config, format!("[junction]\nbranch = \"{route}\"\n")).unwrap();
     let mut args: Vec<String> = [
         "--mesh",
         mesh.to_str().unwrap(),
@@ -41,13 +47,22 @@ fn network(name: &str, preset: &str, route: &str) -> (std::path::PathBuf, Vec<St
     .map(String::from)
     .to_vec();
     args.extend(fly_line.split_whitespace().map(String::from));
-    args.extend(["--speed", "3", "--estimator", "cnn", "--config"].map(String::from));
+    (dir, args)
+}
+
+/// The route's `fly` arguments at 3 m/s on `estimator`, with an executive
+/// configuration choosing `route` (`[junction] branch`).
+fn network(name: &str, preset: &str, route_name: &str, estimator: &str) -> (PathBuf, Vec<String>) {
+    let (dir, mut args) = route(name, preset, route_name);
+    let config = dir.join("exec.toml");
+    std::fs::write(&config, format!("[junction]\nbranch = \"{route_name}\"\n")).unwrap();
+    args.extend(["--speed", "3", "--estimator", estimator, "--config"].map(String::from));
     args.push(config.to_str().unwrap().to_string());
     (dir, args)
 }
 
-fn assert_took_its_route(name: &str, preset: &str, route: &str) {
-    let (dir, args) = network(name, preset, route);
+fn assert_took_its_route(name: &str, preset: &str, route: &str, estimator: &str) {
+    let (dir, args) = network(name, preset, route, estimator);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let r = fly(name, &args);
     assert_eq!(r["completed"], true, "{preset} {route}: {r:#}");
@@ -66,15 +81,91 @@ fn assert_took_its_route(name: &str, preset: &str, route: &str) {
 
 #[test]
 fn at_a_t_junction_the_left_branch_is_taken_when_chosen() {
-    assert_took_its_route("t-left", "t", "left");
+    assert_took_its_route("t-left", "t", "left", "cnn");
 }
 
 #[test]
 fn at_a_t_junction_the_right_branch_is_taken_when_chosen() {
-    assert_took_its_route("t-right", "t", "right");
+    assert_took_its_route("t-right", "t", "right", "cnn");
 }
 
 #[test]
 fn at_a_crossing_straight_on_is_kept() {
-    assert_took_its_route("x-straight", "x", "straight");
+    assert_took_its_route("x-straight", "x", "straight", "cnn");
+}
+
+#[test]
+fn with_the_geometric_estimator_the_left_branch_of_a_t_is_taken() {
+    assert_took_its_route("t-left-geometric", "t", "left", "geometric");
+}
+
+/// Kills the child when dropped.
+struct Proc(Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn(args: &[&str]) -> Proc {
+    Proc(
+        Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+#[test]
+fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
+    let (dir, course) = route("bus-left", "t", "left");
+    let prefix = format!("junction-branch-{}", std::process::id());
+    // Configured straight on: at a T that ends in a wall (it hovers there).
+    let config = dir.join("exec.toml");
+    std::fs::write(
+        &config,
+        "[control]\nvmax_mps = 3.0\nvmin_mps = 3.0\n[health]\ndegraded_speed_mps = 3.0\n",
+    )
+    .unwrap();
+    let _exec = spawn(&[
+        "exec",
+        "--prefix",
+        &prefix,
+        "--release",
+        "data",
+        "--config",
+        config.to_str().unwrap(),
+    ]);
+    // The planner's choice, taken by the executive before the plant flies.
+    let started = Instant::now();
+    let out = loop {
+        let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .args(["branch", "left", "--prefix", &prefix, "--timeout", "20"])
+            .output_within(MINUTE);
+        if out.status.success() || started.elapsed() > Duration::from_secs(20) {
+            break out;
+        }
+    };
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && said.contains("taken by"),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let record = dir.join("flight.json");
+    let mut sim: Vec<&str> = vec!["sim", "--prefix", &prefix, "--max-time", "60"];
+    sim.extend(course.iter().map(String::as_str));
+    sim.extend(["--record", record.to_str().unwrap()]);
+    let mut plant = spawn(&sim);
+    wait_within(&mut plant.0, FLIGHT, "the plant");
+    let text = std::fs::read_to_string(&record).expect("the plant wrote its record");
+    let flight: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let r = &flight["report"];
+    // Completed only at the end of the left branch's axis.
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    std::fs::remove_dir_all(dir).ok();
 }

@@ -683,6 +683,8 @@ mod tests {
             ("envelope", "min_sector_returns", "1.5"),
             ("envelope", "max_residual_m", "nan"),
             ("envelope", "max_residual_m", "2.0"),
+            ("envelope", "min_inlier_fraction", "0.0"),
+            ("envelope", "min_inlier_fraction", "1.5"),
             ("envelope", "min_in_window", "0.0"),
             ("envelope", "max_cnn_radius_m", "20.0"),
             ("envelope", "max_geometric_radius_m", "12.0"),

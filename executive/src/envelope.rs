@@ -52,6 +52,9 @@ pub struct EnvelopeConfig {
     pub min_sector_returns: f32,
     /// Largest RMS residual of the geometric fit, m.
     pub max_residual_m: f32,
+    /// Least share of the usable points the geometric fit keeps (0–1]: the
+    /// rest lie off the section's circle (an opening, an obstacle).
+    pub min_inlier_fraction: f32,
     /// Least fraction of the points inside the CNN's image window (0–1].
     pub min_in_window: f32,
     /// Largest tunnel radius ([`mean_wall_distance_m`]) the CNN is trusted
@@ -69,6 +72,7 @@ impl Default for EnvelopeConfig {
         Self {
             min_sector_returns: 0.5,
             max_residual_m: 0.5,
+            min_inlier_fraction: 0.5,
             min_in_window: 0.9,
             max_cnn_radius_m: 5.5,
             max_geometric_radius_m: 10.0,
@@ -91,6 +95,11 @@ impl EnvelopeConfig {
                 "max_residual_m",
                 self.max_residual_m > 0.0 && self.max_residual_m <= 1.0,
                 "must be a length in (0, 1] m",
+            ),
+            (
+                "min_inlier_fraction",
+                fraction(self.min_inlier_fraction),
+                "must be a fraction in (0, 1]",
             ),
             (
                 "min_in_window",

@@ -23,11 +23,14 @@ pub use crate::task::fusion::lidar_scan_of;
 use crate::task::{Build, FrameData, Step};
 use tunnel_ipc::{CommandSample, ImuSample, MAX_TASKS, Mode, Reason, TelemetrySample, Zeroed};
 use tunnel_models::YawNet;
+use tunnel_tasks::junction::Branch;
 use tunnel_timing::{BudgetTable, TaskRecord, now_ns};
 
 /// The executive's per-frame state: every buffer, filter and task, built once.
 pub struct Frame {
     estimator: Estimator,
+    /// `[junction] branch`: in force until a command replaces it.
+    configured_branch: Branch,
     degraded_speed_mps: f32,
     period_s: f32,
     frame_budget_ns: u64,
@@ -66,6 +69,7 @@ impl Frame {
         let schedule = Schedule::new(&mut Build::new(config, cnn))?;
         Ok(Self {
             estimator: config.estimator.primary,
+            configured_branch: config.junction.branch,
             degraded_speed_mps: config.health.degraded_speed_mps,
             period_s: config.frame.period_s(),
             frame_budget_ns: u64::from(config.budgets.frame_us) * 1000,
@@ -136,6 +140,7 @@ impl Frame {
         let frame_start_ns = now_ns();
         let scan_fresh = self.take_scan(input);
         self.data.start_frame();
+        self.data.branch = input.branch.unwrap_or(self.configured_branch);
         let mut step = Step {
             input,
             imu,
@@ -242,6 +247,7 @@ impl Frame {
         t.free_ahead_m = e.free_ahead_m;
         t.wall_ahead = u8::from(e.wall_ahead);
         t.junction = u8::from(e.junction);
+        t.branch = crate::branch::code_of(self.data.branch) as u8;
         t.roll_rad = e.attitude.roll_rad;
         t.pitch_rad = e.attitude.pitch_rad;
         if let Some(circle) = e.circle {

@@ -3,6 +3,7 @@
 
 use crate::pairing::Pairing;
 use tunnel_ipc::LidarSample;
+use tunnel_tasks::junction::Branch;
 
 /// The two sweeps one frame perceives, read in place from shared memory.
 #[derive(Debug, Clone, Copy)]
@@ -40,6 +41,9 @@ pub struct FrameInput<'a> {
     /// The flight-controller bridge's newest report says the autopilot's heartbeat is
     /// lost ([`tunnel_ipc::FcLinkSample`]).
     pub fc_link_lost: bool,
+    /// The newest branch a mission planner commanded on the `branch` service
+    /// (`None`: none yet, `[junction] branch` holds).
+    pub branch: Option<Branch>,
     /// The frame was released later than `health.max_release_lateness_periods`
     /// (judged only time-triggered on SCHED_FIFO: [`crate::Executive::judge_release_lateness`]).
     pub late_release: bool,
@@ -61,7 +65,7 @@ impl<'a> FrameInput<'a> {
     /// The input of a frame at `now_ns` (released at `release_ns`) on the
     /// newest sweep of each LiDAR (top, bottom) and what pairing made of
     /// them; `received_ns` is when the runner took them. No late release, no
-    /// IMU restart, no lost flight-controller link and no truth: set those fields
+    /// IMU restart, no lost flight-controller link, no branch command and no truth: set those fields
     /// afterwards.
     pub fn paired(
         now_ns: u64,
@@ -88,6 +92,7 @@ impl<'a> FrameInput<'a> {
             stale_scan: p.stale,
             lidar_missing: p.missing,
             fc_link_lost: false,
+            branch: None,
             late_release: false,
             scan_received_ns: received_ns,
             truth_psi_rad: None,

@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod angle;
+pub mod branch;
 pub mod config;
 pub mod envelope;
 pub mod fallback;

@@ -41,9 +41,11 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use tunnel_ipc::{
-    Bus, BusError, COMMAND, FC_LINK_TOPIC, FcLinkSample, IMU_TOPIC, ImuSample, LidarSample, Mode,
-    Mount, OutputWriter, Reason, SCAN, TRUTH_TOPIC, TruthSample, Zeroed,
+    BRANCH_TOPIC, BranchSample, Bus, BusError, COMMAND, FC_LINK_TOPIC, FcLinkSample, IMU_TOPIC,
+    ImuSample, LidarSample, Mode, Mount, OutputWriter, Reason, SCAN, TRUTH_TOPIC, TruthSample,
+    Zeroed,
 };
+use tunnel_tasks::junction::Branch;
 use tunnel_timing::{
     HistogramBounds, LatencyHistogram, MAX_TASKS, PercentilesUs, PeriodicRelease, TaskSummary,
     now_ns,
@@ -71,6 +73,7 @@ pub struct Ports<S: Service> {
     scans: [Subscriber<S, LidarSample, ()>; 2],
     imu: Subscriber<S, ImuSample, ()>,
     fc_link: Subscriber<S, FcLinkSample, ()>,
+    branch: Subscriber<S, BranchSample, ()>,
     truth: Option<Subscriber<S, TruthSample, ()>>,
     outputs: OutputWriter<S>,
     scan_listener: Listener<S>,
@@ -89,6 +92,7 @@ impl<S: Service> Ports<S> {
             ],
             imu: bus.subscriber(&IMU_TOPIC)?,
             fc_link: bus.subscriber(&FC_LINK_TOPIC)?,
+            branch: bus.subscriber(&BRANCH_TOPIC)?,
             truth: if with_truth {
                 Some(bus.subscriber(&TRUTH_TOPIC)?)
             } else {
@@ -150,6 +154,10 @@ pub struct RunSummary {
     /// lost; each hovered.
     #[serde(default)]
     pub fc_link_lost_frames: u64,
+    /// Branch commands refused: a code this version does not know (the
+    /// branch in force stayed).
+    #[serde(default)]
+    pub branch_commands_refused: u64,
     /// Frames (and holds) the flight recorder did not get because its queue
     /// was full ([`crate::tap`]); 0 without a recorder.
     #[serde(default)]
@@ -247,6 +255,7 @@ struct Stats {
     scan_writer_changes: u64,
     lidar_missing_frames: u64,
     fc_link_lost_frames: u64,
+    branch_commands_refused: u64,
 }
 
 /// The cyclic executive: configuration, frame, ports and statistics.
@@ -268,6 +277,8 @@ pub struct Executive<S: Service> {
     imu_writer: Option<UniquePublisherId>,
     /// The newest flight-controller link report said the link is lost.
     fc_link_lost_now: bool,
+    /// The newest valid branch command (`None`: none yet).
+    branch_now: Option<Branch>,
     imu_batch: Box<[ImuSample; IMU_BATCH]>,
     tap: Option<Tap>,
     tap_block: Option<u64>,
@@ -311,6 +322,7 @@ impl<S: Service> Executive<S> {
             scan_writer_changes: 0,
             lidar_missing_frames: 0,
             fc_link_lost_frames: 0,
+            branch_commands_refused: 0,
         };
         Ok(Self {
             clock: FrameClock::new(&config),
@@ -327,6 +339,7 @@ impl<S: Service> Executive<S> {
             scan_writers: [None, None],
             imu_writer: None,
             fc_link_lost_now: false,
+            branch_now: None,
             imu_batch: Box::new([ImuSample::zeroed(); IMU_BATCH]),
             tap: None,
             tap_block: None,
@@ -629,6 +642,7 @@ impl<S: Service> Executive<S> {
         }
         let (imu_count, imu_restarted) = self.drain_imu();
         let fc_link_lost = self.fc_link_lost();
+        let branch = self.branch_command();
         let late_release = !lock_step
             && self
                 .late_bound_ns
@@ -642,6 +656,7 @@ impl<S: Service> Executive<S> {
             truth_psi_rad: truth_psi,
             imu_restarted,
             fc_link_lost,
+            branch,
             ..self
                 .clock
                 .input(sweeps, &p, lock_step, release_ns, received_ns)
@@ -676,6 +691,7 @@ impl<S: Service> Executive<S> {
                 late_release,
                 imu_restarted,
                 fc_link_lost,
+                branch,
                 truth_psi_rad: truth_psi,
                 overrun: telemetry.overrun != 0,
                 dropped_before: 0,
@@ -779,6 +795,25 @@ impl<S: Service> Executive<S> {
         }
         self.stats.fc_link_lost_frames += u64::from(self.fc_link_lost_now);
         self.fc_link_lost_now
+    }
+
+    /// The newest valid branch command (kept from earlier frames when none
+    /// came); a code this version does not know is counted and ignored.
+    fn branch_command(&mut self) -> Option<Branch> {
+        for _ in 0..=BRANCH_TOPIC.buffer {
+            match self.ports.branch.receive() {
+                Ok(Some(s)) => match s.code() {
+                    Some(code) => self.branch_now = Some(crate::branch::of_code(code)),
+                    None => self.stats.branch_commands_refused += 1,
+                },
+                Ok(None) => break,
+                Err(_) => {
+                    self.stats.ipc_errors += 1;
+                    break;
+                }
+            }
+        }
+        self.branch_now
     }
 
     /// Takes the newest sweep of `mount`'s subscriber in place (older queued
@@ -885,6 +920,7 @@ impl<S: Service> Executive<S> {
             scan_writer_changes: s.scan_writer_changes,
             lidar_missing_frames: s.lidar_missing_frames,
             fc_link_lost_frames: s.fc_link_lost_frames,
+            branch_commands_refused: s.branch_commands_refused,
             record_dropped_frames: self.record_dropped_frames(),
             max_consecutive_overrun_frames: self.frame.max_consecutive_overrun_frames(),
             release_jitter_us: s.release_jitter.summary(),

@@ -23,6 +23,7 @@
 //! ```
 
 use tunnel_ipc::{CommandSample, IMU_TOPIC, ImuSample, LidarSample, Mount, TelemetrySample};
+use tunnel_tasks::junction::Branch;
 
 /// Most records one step pushes: every sweep both subscribers can hold, the
 /// whole IMU batch, the step, the command and the telemetry.
@@ -70,6 +71,10 @@ pub struct StepTap {
     /// (absent in recordings made before the `fc/link` input: false).
     #[serde(default)]
     pub fc_link_lost: bool,
+    /// The newest branch command handed to the frame (absent in recordings
+    /// made before the `branch` input: none).
+    #[serde(default)]
+    pub branch: Option<Branch>,
     /// The ground truth ψd handed to the frame, rad.
     pub truth_psi_rad: Option<f32>,
     /// The watchdog saw this frame overrun.
@@ -93,6 +98,7 @@ impl StepTap {
             late_release: false,
             imu_restarted: false,
             fc_link_lost: false,
+            branch: None,
             truth_psi_rad: None,
             overrun: false,
             dropped_before: 0,

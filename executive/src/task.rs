@@ -29,6 +29,7 @@ use tunnel_ipc::{ImuSample, PsiSource};
 use tunnel_models::YawNet;
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::attitude::{AttitudeEstimate, AttitudeFilter};
+use tunnel_tasks::junction::Branch;
 use tunnel_tasks::polylabel::InscribedCircle;
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 use tunnel_tasks::section::SectionPolygon;
@@ -138,6 +139,9 @@ pub struct FrameData {
     /// The attitude filter started again (its gyro yaw with it) since the
     /// forward guard last looked.
     pub gyro_yaw_restarted: bool,
+    /// This frame: the branch in force for the junctions ahead (the newest
+    /// command, else `[junction] branch`).
+    pub branch: Branch,
 }
 
 impl FrameData {
@@ -157,6 +161,7 @@ impl FrameData {
             scan_travelled_m: 0.0,
             last_scan_stamp_ns: None,
             gyro_yaw_restarted: false,
+            branch: config.junction.branch,
         }
     }
 
@@ -184,6 +189,8 @@ impl FrameData {
         e.psi_cnn_rad = f32::NAN;
         e.psi_geometric_rad = f32::NAN;
         e.geometric_residual_m = f32::NAN;
+        e.geometric_inlier_fraction = f32::NAN;
+        e.psi_missing = false;
         e.forward_deviation_rad = f32::NAN;
         e.forward_held = false;
         e.free_ahead_m = f32::NAN;
@@ -221,6 +228,11 @@ pub struct Estimate {
     pub psi_geometric_rad: f32,
     /// Fit residual of the geometric estimator, m.
     pub geometric_residual_m: f32,
+    /// Share of the usable points the geometric fit kept.
+    pub geometric_inlier_fraction: f32,
+    /// Perception was good up to ψd, but no estimator's ψd was valid (a
+    /// junction's held heading may stand in: `super::task::forward`).
+    pub psi_missing: bool,
     /// The measured axis heading minus the heading of travel, rad
     /// (`tunnel_tasks::forward`; NaN when not judged).
     pub forward_deviation_rad: f32,
@@ -285,6 +297,8 @@ impl Estimate {
             psi_cnn_rad: f32::NAN,
             psi_geometric_rad: f32::NAN,
             geometric_residual_m: f32::NAN,
+            geometric_inlier_fraction: f32::NAN,
+            psi_missing: false,
             forward_deviation_rad: f32::NAN,
             forward_held: false,
             free_ahead_m: f32::NAN,

@@ -366,3 +366,55 @@ fn a_lost_flight_controller_link_hovers_until_the_bridge_reports_it_alive() {
     assert_eq!(c.mode(), Some(Mode::Nominal), "{}", c.reason());
     assert_eq!(exec.summary().fc_link_lost_frames, 6);
 }
+
+#[test]
+fn a_branch_command_is_in_force_from_its_frame_on_and_an_unknown_code_is_refused() {
+    let p = prefix("branch");
+    let (bus, mut exec, mut plant) = flying_nominal(&p);
+    let planner = bus.publisher(&BRANCH_TOPIC).unwrap();
+    let branch_in_force = |exec: &mut Executive<local::Service>, plant: &mut FakePlant<_>| {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+        plant.outputs.telemetry().branch
+    };
+    let command = |seq: u64, code: u8| {
+        let mut s = BranchSample::zeroed();
+        (s.seq, s.branch) = (seq, code);
+        planner.send_copy(s).unwrap();
+    };
+    // `[junction] branch` (straight) until a command comes.
+    assert_eq!(
+        branch_in_force(&mut exec, &mut plant),
+        BranchCode::Straight as u8
+    );
+    command(1, BranchCode::Left as u8);
+    assert_eq!(
+        branch_in_force(&mut exec, &mut plant),
+        BranchCode::Left as u8
+    );
+    // Kept while nothing new comes.
+    for _ in 0..5 {
+        assert_eq!(
+            branch_in_force(&mut exec, &mut plant),
+            BranchCode::Left as u8
+        );
+    }
+    // A code this version does not know leaves the branch in force, counted.
+    command(2, 7);
+    assert_eq!(
+        branch_in_force(&mut exec, &mut plant),
+        BranchCode::Left as u8
+    );
+    assert_eq!(exec.summary().branch_commands_refused, 1);
+    // The newest of several queued counts.
+    command(3, BranchCode::Straight as u8);
+    command(4, BranchCode::Right as u8);
+    assert_eq!(
+        branch_in_force(&mut exec, &mut plant),
+        BranchCode::Right as u8
+    );
+    assert_eq!(exec.summary().branch_commands_refused, 1);
+    // A branch command is no health input: the UAV flies on.
+    let c = plant.newest_command().unwrap();
+    assert_eq!(c.mode(), Some(Mode::Nominal), "{}", c.reason());
+}

@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod board;
+mod branch;
 mod bus;
 mod bytes;
 mod command;
@@ -39,6 +40,7 @@ pub mod wire_tap;
 mod zeroed;
 
 pub use board::{COMMAND_KEY, OUTPUT_BOARD, OutputLoan, OutputReader, OutputWriter, TELEMETRY_KEY};
+pub use branch::{BranchCode, BranchSample};
 pub use bus::{Bus, BusError, MAX_WRITERS};
 pub use bytes::SampleBytes;
 pub use command::CommandSample;
@@ -53,11 +55,11 @@ pub use mount::{
     SCAN_TOP_TOPIC,
 };
 pub use names::{
-    COMMAND, FC_LINK, IMU, SCAN, SCAN_BOTTOM, SCAN_TOP, ServiceNameError, TELEMETRY, TRUTH,
+    BRANCH, COMMAND, FC_LINK, IMU, SCAN, SCAN_BOTTOM, SCAN_TOP, ServiceNameError, TELEMETRY, TRUTH,
     service_name,
 };
 pub use scan::{LidarSample, LidarScan, MAX_BEAMS, ScanSample};
 pub use telemetry::{MAX_TASKS, TelemetrySample};
-pub use topic::{FC_LINK_TOPIC, IMU_TOPIC, TRUTH_TOPIC, Topic};
+pub use topic::{BRANCH_TOPIC, FC_LINK_TOPIC, IMU_TOPIC, TRUTH_TOPIC, Topic};
 pub use truth::TruthSample;
 pub use zeroed::Zeroed;

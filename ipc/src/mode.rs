@@ -46,6 +46,9 @@ pub enum PsiSource {
     Geometric = 1,
     /// Ground truth from the simulator (bench only).
     Truth = 2,
+    /// The heading held through a junction (gyro yaw against the heading
+    /// of travel), while no estimator's ψd is valid.
+    Heading = 3,
     /// No estimate was usable this frame.
     None = 255,
 }
@@ -57,6 +60,7 @@ impl PsiSource {
             0 => Some(Self::Cnn),
             1 => Some(Self::Geometric),
             2 => Some(Self::Truth),
+            3 => Some(Self::Heading),
             255 => Some(Self::None),
             _ => None,
         }
@@ -68,6 +72,7 @@ impl PsiSource {
             Self::Cnn => "cnn",
             Self::Geometric => "geometric",
             Self::Truth => "truth",
+            Self::Heading => "heading",
             Self::None => "none",
         }
     }
@@ -211,6 +216,7 @@ mod tests {
             PsiSource::Cnn,
             PsiSource::Geometric,
             PsiSource::Truth,
+            PsiSource::Heading,
             PsiSource::None,
         ] {
             assert_eq!(PsiSource::from_code(s as u8), Some(s));

@@ -13,6 +13,8 @@ pub const SCAN: &str = "scan";
 pub const IMU: &str = "imu";
 /// Leaf name of the flight-controller link's health, published by the bridge.
 pub const FC_LINK: &str = "fc/link";
+/// Leaf name of the branch a mission planner chooses for the junctions ahead.
+pub const BRANCH: &str = "branch";
 /// Leaf name of the command service.
 pub const COMMAND: &str = "command";
 /// Leaf name of the telemetry service.

@@ -97,8 +97,10 @@ pub struct TelemetrySample {
     pub wall_ahead: u8,
     /// 1 when a second passage opens beside the UAV (a junction in view).
     pub junction: u8,
-    /// Reserved, zero.
-    pub _pad: [u8; 1],
+    /// `BranchCode` of the branch in force for the junctions ahead (a
+    /// reserved zero byte before it: recordings without it read `straight`,
+    /// which they flew).
+    pub branch: u8,
 }
 
 impl TelemetrySample {

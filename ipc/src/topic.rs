@@ -2,7 +2,7 @@
 //! its subscribers need. The inputs of the executive travel on these; its
 //! outputs (command, telemetry) on the output board ([`crate::board`]).
 
-use crate::{FcLinkSample, ImuSample, TruthSample};
+use crate::{BranchSample, FcLinkSample, ImuSample, TruthSample};
 use core::marker::PhantomData;
 
 /// A publish–subscribe topic: payload type, leaf name and QoS.
@@ -34,6 +34,9 @@ impl<T> Topic<T> {
 pub const IMU_TOPIC: Topic<ImuSample> = Topic::new(crate::IMU, 1, 64);
 /// The flight-controller link (10 Hz and at each change): the newest one counts.
 pub const FC_LINK_TOPIC: Topic<FcLinkSample> = Topic::new(crate::FC_LINK, 1, 4);
+/// The mission planner's branch (at each choice): the newest one counts, and
+/// one sample of history lets an executive that starts later still see it.
+pub const BRANCH_TOPIC: Topic<BranchSample> = Topic::new(crate::BRANCH, 1, 4);
 /// Simulator ground truth, one per LiDAR sweep published. The queue holds a second of
 /// lock-step flight at 17× real time (about 1.5 s at the usual 10–20×), so the recorder,
 /// which looks every few milliseconds, takes every sample even while other work holds

@@ -42,6 +42,7 @@ zeroed!(
     crate::LidarDriverStats,
     crate::ImuSample,
     crate::FcLinkSample,
+    crate::BranchSample,
     crate::CommandSample,
     crate::TelemetrySample,
     crate::TruthSample

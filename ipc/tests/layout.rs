@@ -13,6 +13,7 @@ fn sizes_and_alignments_are_fixed() {
     assert_eq!(size_of::<LidarDriverStats>(), 72);
     assert_eq!(size_of::<ImuSample>(), 56);
     assert_eq!(size_of::<FcLinkSample>(), 40);
+    assert_eq!(size_of::<BranchSample>(), 24);
     assert_eq!(size_of::<CommandSample>(), 72);
     assert_eq!(size_of::<TelemetrySample>(), 224);
     assert_eq!(size_of::<TruthSample>(), 56);
@@ -23,6 +24,7 @@ fn sizes_and_alignments_are_fixed() {
         align_of::<LidarSample>(),
         align_of::<ImuSample>(),
         align_of::<FcLinkSample>(),
+        align_of::<BranchSample>(),
         align_of::<CommandSample>(),
         align_of::<TelemetrySample>(),
         align_of::<TruthSample>(),
@@ -140,7 +142,7 @@ fn samples_have_no_implicit_padding() {
             forward_held,
             wall_ahead,
             junction,
-            _pad,
+            branch,
         ]
     );
     assert_no_implicit_padding!(
@@ -160,6 +162,11 @@ fn samples_have_no_implicit_padding() {
         FcLinkSample,
         FcLinkSample::zeroed(),
         [seq, stamp_ns, heartbeat_age_ns, losses, link, _pad]
+    );
+    assert_no_implicit_padding!(
+        BranchSample,
+        BranchSample::zeroed(),
+        [seq, stamp_ns, branch, _pad]
     );
     assert_no_implicit_padding!(
         CommandSample,

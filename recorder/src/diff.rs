@@ -128,7 +128,7 @@ pub fn telemetry_difference(
             forward_held,
             wall_ahead,
             junction,
-            _pad,
+            branch,
         ]
     )
 }

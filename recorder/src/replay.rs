@@ -199,6 +199,7 @@ impl Run {
             truth_psi_rad: tap.truth_psi_rad,
             imu_restarted: tap.imu_restarted,
             fc_link_lost: tap.fc_link_lost,
+            branch: tap.branch,
             replayed_overrun: Some(tap.overrun),
             ..self
                 .clock

@@ -562,6 +562,7 @@ mod tests {
             scan_writer_changes: 0,
             lidar_missing_frames: 0,
             fc_link_lost_frames: 0,
+            branch_commands_refused: 0,
             record_dropped_frames: 0,
             max_consecutive_overrun_frames: 3,
             release_jitter_us: Default::default(),

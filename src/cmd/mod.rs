@@ -1,5 +1,6 @@
 //! One module per `tunnel` subcommand.
 
+pub mod branch;
 pub mod bridge;
 #[cfg(feature = "training")]
 pub mod calibrate_yaw;

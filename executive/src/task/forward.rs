@@ -4,16 +4,22 @@
 //! A refused ψd is replaced by the one along that heading, and the frame flies
 //! Degraded (`HEADING_HELD`). Openings beside the UAV are junctions
 //! (`tunnel_tasks::junction`): while one is in view the speed is limited, and
-//! the configured branch's opening becomes the heading of travel, which the
-//! frame steers on until the junction is out of view.
+//! the opening of the branch in force ([`super::FrameData::branch`]: the
+//! newest command, else the configured one) becomes the heading of travel, which the
+//! frame steers on until the junction is out of view. A junction makes ψd
+//! ambiguous (the fit sees two passages, the CNN was trained on one), so
+//! while one is in view its heading also stands in for a ψd that no
+//! estimator could give ([`PsiSource::Heading`], Degraded) instead of
+//! hovering.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
 use std::f32::consts::FRAC_PI_2;
+use tunnel_ipc::PsiSource;
 use tunnel_tasks::angle::wrap_pi;
 use tunnel_tasks::forward::ForwardGuard;
 use tunnel_tasks::junction::{
-    Abreast, BranchArm, JunctionConfig, JunctionView, follow_branch, openings,
+    Abreast, Branch, BranchArm, JunctionConfig, JunctionView, follow_branch, openings,
 };
 
 /// Below this forward speed the UAV has stopped (before a wall, say), m/s.
@@ -86,7 +92,7 @@ impl FrameTask for ForwardTask {
         let yaw = e.attitude.gyro_yaw_rad;
         // Stopped before the junction (a wall across the way on): turn now.
         let stopped = d.sent_vx_mps < STOPPED_MPS;
-        self.take_branch(&view, yaw, d.scan_travelled_m, stopped);
+        self.take_branch(&view, d.branch, yaw, d.scan_travelled_m, stopped);
         let kept = self.guard.step(yaw, e.psi_d_rad, d.scan_travelled_m);
         e.psi_d_rad = kept.psi_d_rad;
         e.forward_deviation_rad = kept.deviation_rad;
@@ -98,6 +104,12 @@ impl FrameTask for ForwardTask {
             e.psi_d_rad = wrap_pi(yaw - heading);
             e.forward_held = true;
             e.turning_into_branch = matches!(through, Through::Turning { .. });
+            if std::mem::take(&mut e.psi_missing) {
+                // The junction's heading stands in for a ψd no estimator
+                // could give (outside the envelope: Degraded).
+                e.valid = true;
+                e.psi_source = PsiSource::Heading;
+            }
         }
     }
 }
@@ -121,7 +133,14 @@ impl ForwardTask {
     /// the heading of travel as it came into view, then, for a side branch,
     /// its opening's once the UAV is abreast of it or has stopped (once per
     /// junction), refined by the opening nearest it as the UAV turns.
-    fn take_branch(&mut self, view: &JunctionView, yaw_rad: f32, travelled_m: f32, stopped: bool) {
+    fn take_branch(
+        &mut self,
+        view: &JunctionView,
+        branch: Branch,
+        yaw_rad: f32,
+        travelled_m: f32,
+        stopped: bool,
+    ) {
         let armed = self.arm.armed(travelled_m);
         if !view.junction() {
             self.through = None;
@@ -131,7 +150,7 @@ impl ForwardTask {
         self.through = match self.through {
             None => self.guard.forward_rad().map(Through::Holding),
             Some(Through::Holding(h)) => Some(
-                self.side_branch(view, yaw_rad, travelled_m, stopped, armed)
+                self.side_branch(view, branch, yaw_rad, travelled_m, stopped, armed)
                     .unwrap_or(Through::Holding(h)),
             ),
             Some(Through::Turning {
@@ -144,17 +163,18 @@ impl ForwardTask {
         };
     }
 
-    /// The configured side branch, once its opening is abreast (or the UAV
+    /// The side branch in force, once its opening is abreast (or the UAV
     /// has stopped) and a turn is armed.
     fn side_branch(
         &mut self,
         view: &JunctionView,
+        branch: Branch,
         yaw_rad: f32,
         travelled_m: f32,
         stopped: bool,
         armed: bool,
     ) -> Option<Through> {
-        let o = view.of(self.junction.branch)?;
+        let o = view.of(branch)?;
         let abreast = self
             .abreast
             .step(o.bearing_rad, travelled_m, self.junction.settle_m);

@@ -3,8 +3,9 @@
 //! on (CNN, geometric or truth, with the CNN's fallback).
 //!
 //! The geometric ψd is valid only inside its envelope ([`crate::envelope`]):
-//! both rings whole, a tunnel no wider than `max_geometric_radius_m` and an
-//! RMS residual of at most `max_residual_m`.
+//! both rings whole, a tunnel no wider than `max_geometric_radius_m`, a fit
+//! that keeps at least `min_inlier_fraction` of the points and an RMS
+//! residual of those of at most `max_residual_m`.
 
 use super::{Build, FrameTask, Step};
 use crate::angle::wrap_pi;
@@ -50,10 +51,12 @@ impl FrameTask for GeometricTask {
                 Ok(g) => {
                     e.psi_geometric_rad = wrap_pi(g.psi_d_rad);
                     e.geometric_residual_m = g.residual_m;
+                    e.geometric_inlier_fraction = g.inlier_fraction;
                 }
                 Err(_) => {
                     e.psi_geometric_rad = f32::NAN;
                     e.geometric_residual_m = f32::NAN;
+                    e.geometric_inlier_fraction = f32::NAN;
                 }
             }
             self.judge(e);
@@ -68,6 +71,7 @@ impl GeometricTask {
         let v = &self.envelope;
         e.geometric_valid = e.psi_geometric_rad.is_finite()
             && e.geometric_residual_m <= v.max_residual_m
+            && e.geometric_inlier_fraction >= v.min_inlier_fraction
             && e.min_sector_returns >= v.min_sector_returns
             && e.wall_distance_m <= v.max_geometric_radius_m;
     }
@@ -120,6 +124,7 @@ impl GeometricTask {
             PsiSource::None
         };
         if !psi.is_finite() {
+            e.psi_missing = e.valid;
             e.valid = false;
         }
     }
@@ -211,6 +216,7 @@ mod tests {
         let good = || {
             let mut e = estimate(false, false);
             e.geometric_residual_m = 0.01;
+            e.geometric_inlier_fraction = 0.9;
             e.min_sector_returns = 1.0;
             e.wall_distance_m = 2.0;
             e
@@ -225,6 +231,14 @@ mod tests {
             },
             Estimate {
                 geometric_residual_m: f32::NAN,
+                ..good()
+            },
+            Estimate {
+                geometric_inlier_fraction: v.min_inlier_fraction * 0.99,
+                ..good()
+            },
+            Estimate {
+                geometric_inlier_fraction: f32::NAN,
                 ..good()
             },
             Estimate {
