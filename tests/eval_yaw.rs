@@ -69,7 +69,7 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad")
+        Some("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad")
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| {
@@ -98,6 +98,11 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     assert!(
         (rmse - reported).abs() < 1e-6,
         "csv {rmse} vs report {reported}"
+    );
+    // The raw output is the network's own, before the manifest's calibration.
+    assert!(
+        rows.iter().all(|r| r[7].is_finite()) && rows.iter().any(|r| r[7] != r[5]),
+        "cnn_raw_rad is the uncalibrated output"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

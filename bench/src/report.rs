@@ -4,6 +4,7 @@ use crate::ended_by::EndedBy;
 use crate::record::FlightRecord;
 use crate::row::Row;
 use serde::{Deserialize, Serialize};
+use tunnel_models::calibration::slope;
 
 /// Max and RMS of a quantity.
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq)]
@@ -196,25 +197,6 @@ fn nan_f64() -> f64 {
     f64::NAN
 }
 
-/// Least-squares slope (with an intercept) of the estimate against the truth over the
-/// finite (truth, estimate) pairs; NaN with fewer than 10 or no spread in the truth.
-fn estimate_slope(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
-    let (mut n, mut st, mut se, mut stt, mut ste) = (0usize, 0.0, 0.0, 0.0, 0.0);
-    for (t, e) in pairs.filter(|(t, e)| t.is_finite() && e.is_finite()) {
-        n += 1;
-        st += t;
-        se += e;
-        stt += t * t;
-        ste += t * e;
-    }
-    let nf = n as f64;
-    let var = stt - st * st / nf;
-    if n < 10 || var <= 0.0 {
-        return f64::NAN;
-    }
-    (ste - st * se / nf) / var
-}
-
 /// Lap-to-lap spread (see [`FlightReport::lap_spread_m`]).
 pub fn lap_spread(rows: &[Row], lap_length_m: f64) -> Option<f64> {
     const STATION_M: f64 = 0.5;
@@ -277,11 +259,11 @@ impl FlightReport {
             },
             heading_error_rad: max_rms(flying().map(|r| r.psi_d_rad)),
             psi_estimate_error_rad: max_rms(flying().map(|r| f64::from(r.psi_est_error_rad))),
-            psi_estimate_slope: estimate_slope(flying().map(|r| {
+            psi_estimate_slope: slope(flying().map(|r| {
                 let est = f64::from(r.psi_est_rad);
                 (est - f64::from(r.psi_est_error_rad), est)
             })),
-            psi_cnn_slope: estimate_slope(flying().map(|r| {
+            psi_cnn_slope: slope(flying().map(|r| {
                 let truth = f64::from(r.psi_est_rad) - f64::from(r.psi_est_error_rad);
                 (truth, truth + f64::from(r.psi_cnn_error_rad))
             })),
@@ -519,11 +501,11 @@ mod tests {
             let t = (f64::from(i) - 50.0) * 0.002;
             (t, 0.65 * t - 0.001)
         });
-        assert!((estimate_slope(pairs.clone()) - 0.65).abs() < 1e-9);
+        assert!((slope(pairs.clone()) - 0.65).abs() < 1e-9);
         let with_nan = pairs.chain([(f64::NAN, 1.0), (0.3, f64::NAN)]);
-        assert!((estimate_slope(with_nan) - 0.65).abs() < 1e-9);
-        assert!(estimate_slope([(0.1, 0.1); 30].into_iter()).is_nan());
-        assert!(estimate_slope((0..9).map(|i| (f64::from(i), 1.0))).is_nan());
+        assert!((slope(with_nan) - 0.65).abs() < 1e-9);
+        assert!(slope([(0.1, 0.1); 30].into_iter()).is_nan());
+        assert!(slope((0..9).map(|i| (f64::from(i), 1.0))).is_nan());
     }
 
     #[test]

@@ -252,6 +252,31 @@ impl OutputMap {
     }
 }
 
+/// Least-squares slope of `estimate` against `truth` (with an intercept) over
+/// the pairs with both finite: cov(truth, estimate) / var(truth);
+/// NaN with fewer than 10 pairs or no spread in the truth.
+pub fn slope(pairs: impl IntoIterator<Item = (f64, f64)>) -> f64 {
+    let (mut n, mut st, mut se, mut stt, mut ste) = (0usize, 0.0, 0.0, 0.0, 0.0);
+    for (t, e) in pairs
+        .into_iter()
+        .filter(|(t, e)| t.is_finite() && e.is_finite())
+    {
+        n += 1;
+        st += t;
+        se += e;
+        stt += t * t;
+        ste += t * e;
+    }
+    let nf = n as f64;
+    let var = stt - st * st / nf;
+    // Rounding leaves a truth without spread a variance of about 1e-17 of
+    // its sum of squares, not 0.
+    if n < 10 || !(var > 1e-12 * stt) {
+        return f64::NAN;
+    }
+    (ste - st * se / nf) / var
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -197,6 +197,7 @@ fn absurd_calibrations_in_the_manifest_are_refused_naming_it() {
     }
     // Non-finite knots cannot even be written as JSON numbers: null or an
     // out-of-range number is a manifest that does not parse.
+    with(&[0.0, 0.1], &[0.0, 0.1]);
     let m = manifest_path(&path);
     let text = std::fs::read_to_string(&m).unwrap();
     for bad in ["null", "1e999"] {
@@ -210,6 +211,7 @@ fn absurd_calibrations_in_the_manifest_are_refused_naming_it() {
         let e = load_weights(&path).err().expect("non-finite knot loaded");
         assert!(matches!(e, WeightsError::Manifest { .. }), "{bad}: {e}");
     }
+    std::fs::write(&m, &text).unwrap();
     // Without a calibration the network's raw output is reported as it is.
     with(&[0.0, 0.1], &[0.0, 0.1]);
     let mut manifest = read_manifest(&path);

@@ -78,28 +78,7 @@ pub struct Errors {
 /// flight keeps ψd in.
 pub const SMALL_PSI_RAD: f64 = 0.11;
 
-/// Least-squares slope of `estimate` against `truth` (with an intercept) over
-/// the pairs whose estimate is finite: cov(truth, estimate) / var(truth);
-/// NaN with fewer than 10 pairs or no spread in the truth.
-pub fn slope(pairs: impl IntoIterator<Item = (f64, f64)>) -> f64 {
-    let (mut n, mut st, mut se, mut stt, mut ste) = (0usize, 0.0, 0.0, 0.0, 0.0);
-    for (t, e) in pairs
-        .into_iter()
-        .filter(|(t, e)| t.is_finite() && e.is_finite())
-    {
-        n += 1;
-        st += t;
-        se += e;
-        stt += t * t;
-        ste += t * e;
-    }
-    let nf = n as f64;
-    let var = stt - st * st / nf;
-    if n < 10 || var <= 0.0 {
-        return f64::NAN;
-    }
-    (ste - st * se / nf) / var
-}
+pub use tunnel_models::calibration::slope;
 
 /// The JSON report.
 #[derive(Debug, Clone, Serialize)]
