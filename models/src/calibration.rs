@@ -271,7 +271,7 @@ pub fn slope(pairs: impl IntoIterator<Item = (f64, f64)>) -> f64 {
     let var = stt - st * st / nf;
     // Rounding leaves a truth without spread a variance of about 1e-17 of
     // its sum of squares, not 0.
-    if n < 10 || !(var > 1e-12 * stt) {
+    if n < 10 || var.is_nan() || var <= 1e-12 * stt {
         return f64::NAN;
     }
     (ste - st * se / nf) / var
