@@ -3,7 +3,8 @@
 //! left branch on the geometric estimator (whose fit no junction leaves
 //! valid: the junction's heading stands in), at 3 m/s; and a running
 //! executive, configured straight on, taking the left branch of a T that a
-//! mission planner commands on the bus (`tunnel branch`).
+//! mission planner commands on the bus (`tunnel branch`); a chamber with a
+//! dead-end pocket ahead on the CNN, and the geometric estimator at a fork.
 //! A flight completes only by reaching the end of its route's axis, so a
 //! completed flight took the chosen branch.
 
@@ -97,6 +98,21 @@ fn at_a_crossing_straight_on_is_kept() {
 #[test]
 fn with_the_geometric_estimator_the_left_branch_of_a_t_is_taken() {
     assert_took_its_route("t-left-geometric", "t", "left", "geometric");
+}
+
+#[test]
+fn through_a_chamber_the_uav_does_not_enter_the_pocket_ahead_at_speed() {
+    // The pocket leaves the chamber's far wall 30° left of ahead and ends
+    // 15 m in: after the junction the UAV flies no faster than the rings can
+    // stop from, and takes the passage on.
+    assert_took_its_route("chamber-ahead", "chamber-ahead", "straight", "cnn");
+}
+
+#[test]
+fn at_a_fork_the_geometric_estimator_never_turns_back() {
+    // Slowed after the fork, its fits of both passages turned the heading
+    // round scan by scan until it was held within 100° of the entry heading.
+    assert_took_its_route("y-right-geometric", "y", "right", "geometric");
 }
 
 /// Kills the child when dropped.

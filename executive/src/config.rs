@@ -666,6 +666,8 @@ mod tests {
             ("junction", "junction_speed_mps", "0.0"),
             ("junction", "rearm_m", "1000.0"),
             ("junction", "settle_m", "0.0"),
+            ("junction", "after_junction_m", "-1.0"),
+            ("junction", "after_junction_m", "500.0"),
             ("health", "stale_scan_frames", "4294967295"),
             ("health", "stale_imu_frames", "0"),
             ("health", "overrun_frames", "1000"),

@@ -198,6 +198,7 @@ impl FrameData {
         e.speed_limit_mps = f32::INFINITY;
         e.junction = false;
         e.turning_into_branch = false;
+        e.after_junction = false;
         e.disagreement_rad = f32::NAN;
         e.circle = None;
         e.valid_points = 0;
@@ -252,6 +253,9 @@ pub struct Estimate {
     pub speed_limit_mps: f32,
     /// A second passage opens beside the UAV (`tunnel_tasks::junction`).
     pub junction: bool,
+    /// A junction was in view within the last `[junction] after_junction_m`
+    /// flown: the passage ahead may end within the rings' reach.
+    pub after_junction: bool,
     /// The frame steers into a chosen side branch.
     pub turning_into_branch: bool,
     /// |ψd(CNN) − ψd(geometric)| when both are valid and compared, rad (NaN
@@ -306,6 +310,7 @@ impl Estimate {
             speed_limit_mps: f32::INFINITY,
             junction: false,
             turning_into_branch: false,
+            after_junction: false,
             disagreement_rad: f32::NAN,
             circle: None,
             valid_points: 0,

@@ -128,6 +128,8 @@ pub struct AheadStep {
     /// The fastest forward speed that stops within the nearer reach less the
     /// margin, m/s (infinite unless `sight_limited`; 0 without a reach).
     pub sight_speed_mps: f32,
+    /// That speed whatever `sight_limited` (0 without a reach), m/s.
+    pub stoppable_mps: f32,
 }
 
 /// One sample of the reach: distance flown, top and bottom reach, m.
@@ -184,6 +186,7 @@ impl WallAhead {
             } else {
                 f32::INFINITY
             },
+            stoppable_mps: 0.0,
         };
         if !self.config.enabled {
             return none;
@@ -198,21 +201,23 @@ impl WallAhead {
         let v = flown(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
         self.stopped = wall && (self.stopped || free_m - self.config.margin_m <= braking_m);
+        let stoppable_mps = self.stoppable_mps(free_m);
         AheadStep {
             wall,
             stop: self.stopped,
-            sight_speed_mps: self.sight_speed_mps(free_m),
+            sight_speed_mps: if self.config.sight_limited {
+                stoppable_mps
+            } else {
+                f32::INFINITY
+            },
+            stoppable_mps,
             ..none
         }
     }
 
-    /// The speed v with v²/(2a) + v·latency = `free_m` − margin (infinite
-    /// unless `sight_limited`).
-    fn sight_speed_mps(&self, free_m: f32) -> f32 {
+    /// The speed v with v²/(2a) + v·latency = `free_m` − margin.
+    fn stoppable_mps(&self, free_m: f32) -> f32 {
         let c = &self.config;
-        if !c.sight_limited {
-            return f32::INFINITY;
-        }
         let room_m = (free_m - c.margin_m).max(0.0);
         let (a, t) = (c.brake_mps2, c.latency_s);
         a * ((t * t + 2.0 * room_m / a).sqrt() - t)
@@ -416,6 +421,11 @@ mod tests {
             off.step(&top, &bottom, 0.0, 0.0, 0.0).sight_speed_mps,
             f32::INFINITY
         );
+        // The speed that stops within the reach is given whatever the setting.
+        let (top, bottom) = rings(2.0, 1.5);
+        let off_step = off.step(&top, &bottom, 0.0, 0.0, 3.0);
+        assert_eq!(off_step.stoppable_mps, v);
+        assert_eq!(off.step(&[], &bottom, 0.0, 0.0, 0.0).stoppable_mps, 0.0);
     }
 
     #[test]

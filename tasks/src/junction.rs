@@ -68,6 +68,11 @@ pub struct JunctionConfig {
     /// A side branch is turned into once its opening's bearing has not grown
     /// over this distance flown (the UAV is abreast of it), m.
     pub settle_m: f32,
+    /// Distance flown after a junction was last in view during which the
+    /// forward speed stays one the rings can stop from (a passage just
+    /// entered may end in a wall within their reach: a dead-end pocket), m;
+    /// 0: none.
+    pub after_junction_m: f32,
 }
 
 impl Default for JunctionConfig {
@@ -79,6 +84,7 @@ impl Default for JunctionConfig {
             junction_speed_mps: 1.0,
             rearm_m: 10.0,
             settle_m: 0.5,
+            after_junction_m: 20.0,
         }
     }
 }
@@ -86,7 +92,8 @@ impl Default for JunctionConfig {
 impl JunctionConfig {
     /// Checks the ranges: `opening_ratio` within [1.2, 10], `opening_points`
     /// within [1, 1000], `junction_speed_mps` within [0.2, 10] m/s, `rearm_m`
-    /// within [1, 100] m, `settle_m` within [0.05, 10] m.
+    /// within [1, 100] m, `settle_m` within [0.05, 10] m, `after_junction_m`
+    /// within [0, 200] m.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("junction", key, why));
         if !within(self.opening_ratio, 1.2, 10.0) {
@@ -103,6 +110,9 @@ impl JunctionConfig {
         }
         if !within(self.settle_m, 0.05, 10.0) {
             return err("settle_m", "must be within [0.05, 10] m");
+        }
+        if !within(self.after_junction_m, 0.0, 200.0) {
+            return err("after_junction_m", "must be within [0, 200] m");
         }
         Ok(())
     }
@@ -246,6 +256,42 @@ fn lateral_centre_m(points: &[[f32; 3]]) -> f32 {
         0.5 * (left + right)
     } else {
         0.0
+    }
+}
+
+/// Farthest the heading of travel may turn from the one a junction was
+/// entered on, until `after_junction_m` past it, rad (100°): a side branch is
+/// a right angle at most, and no sequence of refinements, re-entries and
+/// accepted scans at one junction turns the UAV back the way it came.
+pub const MAX_FROM_ENTRY_RAD: f32 = 1.745;
+
+/// The heading a junction was entered on, kept while a junction is in view
+/// and for `after_junction_m` after (see [`MAX_FROM_ENTRY_RAD`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EntryHeading {
+    entry_rad: Option<f32>,
+}
+
+impl EntryHeading {
+    /// Notes the heading of travel `forward_rad` while `near` (a junction in
+    /// view or just passed): the first one after a time away from junctions
+    /// is kept; away from them it is forgotten.
+    pub fn step(&mut self, near: bool, forward_rad: Option<f32>) {
+        if !near {
+            self.entry_rad = None;
+        } else if self.entry_rad.is_none() {
+            self.entry_rad = forward_rad.filter(|f| f.is_finite());
+        }
+    }
+
+    /// `heading_rad` turned back to within [`MAX_FROM_ENTRY_RAD`] of the entry
+    /// heading, or `None` when it already is (or no junction was entered).
+    pub fn clamp(&self, heading_rad: f32) -> Option<f32> {
+        let entry = self.entry_rad?;
+        let off = crate::angle::wrap_pi(heading_rad - entry);
+        (off.abs() > MAX_FROM_ENTRY_RAD).then(|| {
+            crate::angle::wrap_pi(entry + off.clamp(-MAX_FROM_ENTRY_RAD, MAX_FROM_ENTRY_RAD))
+        })
     }
 }
 
@@ -440,5 +486,34 @@ mod tests {
                 "settle_m"
             ]
         );
+    }
+
+    #[test]
+    fn a_junction_never_turns_the_heading_more_than_100_degrees_from_its_entry() {
+        let mut e = EntryHeading::default();
+        assert_eq!(e.clamp(3.0), None, "no junction entered");
+        e.step(true, Some(0.2));
+        // Later headings do not move the entry while near the junction.
+        e.step(true, Some(-1.0));
+        assert_eq!(e.clamp(0.2 + 1.7), None, "a right-angle branch and more");
+        let back = e.clamp(0.2 - 2.5).unwrap();
+        assert!((back - (0.2 - MAX_FROM_ENTRY_RAD)).abs() < 1e-6, "{back}");
+        // Across ±π: the entry near π, a heading just past −π is near it.
+        let mut w = EntryHeading::default();
+        w.step(true, Some(3.0));
+        assert_eq!(w.clamp(-3.0), None);
+        let b = w.clamp(0.5).unwrap();
+        assert!(
+            (crate::angle::wrap_pi(b - 3.0) + MAX_FROM_ENTRY_RAD).abs() < 1e-5,
+            "{b}"
+        );
+        // Away from junctions it is forgotten, and the next one starts anew.
+        w.step(false, Some(0.5));
+        assert_eq!(w.clamp(0.5 + 3.0), None);
+        w.step(true, Some(0.5));
+        assert!(w.clamp(0.5 + 3.0).is_some());
+        w.step(false, None);
+        w.step(true, Some(f32::NAN));
+        assert_eq!(w.clamp(1.0), None, "no finite entry: none kept");
     }
 }

@@ -3,7 +3,10 @@
 //! braking distance at the speed sent stops the UAV: Hover (`WALL_AHEAD`),
 //! or, while the frame steers into a chosen side branch, no forward speed at
 //! once with the yaw and the centring going on (Degraded), so the nose can
-//! turn to the branch that leaves the wall's side.
+//! turn to the branch that leaves the wall's side. For `[junction]
+//! after_junction_m` after a junction the speed is also held to the one the
+//! rings can stop from (a pocket or a branch may be a dead end), whatever
+//! `[ahead] sight_limited`.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -39,5 +42,10 @@ impl FrameTask for AheadTask {
         } else {
             limit.min(seen.sight_speed_mps)
         };
+        if d.estimate.after_junction {
+            // A passage just entered may end within the rings' reach: no
+            // faster than they can stop from.
+            *limit = limit.min(seen.stoppable_mps);
+        }
     }
 }

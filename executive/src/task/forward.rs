@@ -19,7 +19,7 @@ use tunnel_ipc::PsiSource;
 use tunnel_tasks::angle::wrap_pi;
 use tunnel_tasks::forward::ForwardGuard;
 use tunnel_tasks::junction::{
-    Abreast, Branch, BranchArm, JunctionConfig, JunctionView, follow_branch, openings,
+    Abreast, Branch, BranchArm, EntryHeading, JunctionConfig, JunctionView, follow_branch, openings,
 };
 
 /// Below this forward speed the UAV has stopped (before a wall, say), m/s.
@@ -29,6 +29,10 @@ const STOPPED_MPS: f32 = 0.2;
 /// wall ahead brings the scan's mean wall distance down within a metre, which
 /// would make the side walls look like openings.
 const RADIUS_FOLLOW_M: f32 = 5.0;
+
+/// Scans a junction must be in view before the passage after it is flown
+/// as one that may end ([`tunnel_tasks::junction::JunctionConfig::after_junction_m`]).
+const MIN_JUNCTION_SCANS: u32 = 3;
 
 /// How the frame steers while a junction is in view (gyro frame, rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +62,12 @@ pub struct ForwardTask {
     through: Option<Through>,
     /// The tunnel's radius over the last metres flown ([`RADIUS_FOLLOW_M`]), m.
     radius_m: Option<f32>,
+    /// Distance flown since a junction was last in view, m (None: none yet).
+    since_junction_m: Option<f32>,
+    /// Scans with a junction in view since the UAV was last away from one.
+    junction_scans: u32,
+    /// The heading of travel the junction near was entered on.
+    entry: EntryHeading,
 }
 
 impl FrameTask for ForwardTask {
@@ -70,6 +80,9 @@ impl FrameTask for ForwardTask {
             abreast: Abreast::default(),
             through: None,
             radius_m: None,
+            since_junction_m: None,
+            junction_scans: 0,
+            entry: EntryHeading::default(),
         })
     }
 
@@ -80,6 +93,9 @@ impl FrameTask for ForwardTask {
             self.abreast.reset();
             self.through = None;
             self.radius_m = None;
+            self.since_junction_m = None;
+            self.junction_scans = 0;
+            self.entry = EntryHeading::default();
         }
         let d = &mut *step.data;
         let e = &mut d.estimate;
@@ -89,6 +105,9 @@ impl FrameTask for ForwardTask {
         if e.junction {
             e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
         }
+        e.after_junction = self.after_junction(e.junction, d.scan_travelled_m);
+        self.entry
+            .step(e.junction || e.after_junction, self.guard.forward_rad());
         let yaw = e.attitude.gyro_yaw_rad;
         // Stopped before the junction (a wall across the way on): turn now.
         let stopped = d.sent_vx_mps < STOPPED_MPS;
@@ -111,10 +130,38 @@ impl FrameTask for ForwardTask {
                 e.psi_source = PsiSource::Heading;
             }
         }
+        // Never turned back at a junction: the heading stays within
+        // MAX_FROM_ENTRY_RAD of the one it was entered on.
+        if let Some(f) = self.guard.forward_rad().and_then(|f| self.entry.clamp(f)) {
+            self.guard.turn_to(yaw, wrap_pi(f - yaw));
+            e.psi_d_rad = wrap_pi(yaw - f);
+            e.forward_held = true;
+        }
     }
 }
 
 impl ForwardTask {
+    /// Counts the distance flown since a junction was last in view; whether
+    /// it is within `after_junction_m` of a junction seen in at least
+    /// [`MIN_JUNCTION_SCANS`] scans (one scan's opening is no passage).
+    fn after_junction(&mut self, junction: bool, travelled_m: f32) -> bool {
+        self.since_junction_m = if junction {
+            Some(0.0)
+        } else {
+            self.since_junction_m
+                .map(|s| s + tunnel_tasks::distance::flown(travelled_m))
+        };
+        let near = self
+            .since_junction_m
+            .is_some_and(|s| s < self.junction.after_junction_m);
+        self.junction_scans = if near {
+            self.junction_scans.saturating_add(u32::from(junction))
+        } else {
+            0
+        };
+        near && self.junction_scans >= MIN_JUNCTION_SCANS
+    }
+
     /// The radius openings are judged against: the scan's mean wall distance,
     /// or the one of the last metres flown when that is larger.
     fn radius(&mut self, wall_distance_m: f32, travelled_m: f32) -> f32 {
