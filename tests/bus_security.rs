@@ -4,11 +4,12 @@
 //! another user can neither open nor read.
 
 mod common;
+use common::proc::Proc;
 
 use common::bounded::{FLIGHT, Within, wait_within};
 use iceoryx2::prelude::*;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_ipc::*;
 use tunnel_tasks::synthetic::SyntheticTunnel;
@@ -23,15 +24,6 @@ fn prefix(test: &str) -> String {
 
 fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("tunnel-e2e-sec-{}-{name}", std::process::id()))
-}
-
-/// Kills the child when dropped, so a failing test leaves nothing behind.
-struct Proc(Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 impl Proc {

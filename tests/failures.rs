@@ -2,10 +2,11 @@
 //! dead executive all end in Hover, never in a panic.
 
 mod common;
+use common::proc::Proc;
 
 use common::bounded::{MINUTE, Within, wait_within};
 use iceoryx2::prelude::*;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use tunnel_ipc::*;
 use tunnel_tasks::synthetic::SyntheticTunnel;
@@ -16,15 +17,6 @@ fn tunnel() -> Command {
 
 fn prefix(test: &str) -> String {
     format!("e2e/{}/{test}", std::process::id())
-}
-
-/// Kills the child when dropped, so a failing test leaves nothing behind.
-struct Proc(Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
 }
 
 fn exec(prefix: &str) -> Proc {

@@ -12,8 +12,9 @@ mod common;
 
 use common::bounded::{FLIGHT, MINUTE, Within, wait_within};
 use common::fly;
+use common::proc::spawn_tunnel as spawn;
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// `tunnel gen --network PRESET --route ROUTE` into a fresh folder: the
@@ -113,26 +114,6 @@ fn at_a_fork_the_geometric_estimator_never_turns_back() {
     // Slowed after the fork, its fits of both passages turned the heading
     // round scan by scan until it was held within 100° of the entry heading.
     assert_took_its_route("y-right-geometric", "y", "right", "geometric");
-}
-
-/// Kills the child when dropped.
-struct Proc(Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn spawn(args: &[&str]) -> Proc {
-    Proc(
-        Command::new(env!("CARGO_BIN_EXE_tunnel"))
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    )
 }
 
 #[test]

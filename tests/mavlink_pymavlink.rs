@@ -5,27 +5,19 @@
 //! missing (scripts/test installs it into target/venv and puts it first on PATH).
 
 mod common;
+use common::proc::Proc;
 
 use common::bounded::{FLIGHT, Within, wait_within};
 use iceoryx2::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use tunnel_bridge::emulator::{AutopilotEmulator, EmulatorConfig, Guidance, VehicleState};
 use tunnel_ipc::{Bus, COMMAND, CommandSample, IMU_TOPIC, Mode};
 use tunnel_recorder::wire::read_wire;
 use tunnel_timing::now_ns;
 
 const MS: u64 = 1_000_000;
-
-/// Kills the child when dropped, so a failing test leaves nothing behind.
-struct Proc(Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 fn python() -> String {
     let out = Command::new("python3")

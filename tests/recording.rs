@@ -14,7 +14,7 @@ use common::bounded::{FLIGHT, Within, wait_within};
 use common::fly;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::time::Duration;
 use tunnel_recorder::wire::read_wire;
 use tunnel_recorder::{FlightWriter, Recording};
@@ -309,30 +309,12 @@ fn the_committed_fixture_replays_bit_for_bit_and_the_python_reader_opens_it() {
     std::fs::remove_dir_all(&d).ok();
 }
 
-/// Kills the child when dropped.
-struct Proc(std::process::Child);
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[test]
 fn a_sigkill_mid_flight_leaves_a_readable_recording_missing_at_most_a_second() {
     let d = dir("sigkill");
     let file = d.join("killed.mcap");
     let prefix = format!("rec-sigkill-{}", std::process::id());
-    let spawn = |args: &[&str]| {
-        Proc(
-            Command::new(env!("CARGO_BIN_EXE_tunnel"))
-                .args(args)
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        )
-    };
+    let spawn = common::proc::spawn_tunnel;
     let mut exec = spawn(&[
         "exec",
         "--prefix",

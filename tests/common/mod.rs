@@ -5,6 +5,7 @@
 pub mod bounded;
 pub mod json;
 pub mod noise;
+pub mod proc;
 
 use bounded::Within;
 
