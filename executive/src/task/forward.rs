@@ -130,17 +130,24 @@ impl FrameTask for ForwardTask {
                 e.psi_source = PsiSource::Heading;
             }
         }
-        // Never turned back at a junction: the heading stays within
-        // MAX_FROM_ENTRY_RAD of the one it was entered on.
-        if let Some(f) = self.guard.forward_rad().and_then(|f| self.entry.clamp(f)) {
-            self.guard.turn_to(yaw, wrap_pi(f - yaw));
-            e.psi_d_rad = wrap_pi(yaw - f);
+        if let Some(psi_d_rad) = self.hold_to_entry(yaw) {
+            e.psi_d_rad = psi_d_rad;
             e.forward_held = true;
         }
     }
 }
 
 impl ForwardTask {
+    /// Never turned back at a junction: a heading of travel farther than
+    /// [`tunnel_tasks::junction::MAX_FROM_ENTRY_RAD`] from the one the
+    /// junction was entered on is turned back to that bound; the ψd to steer
+    /// on then.
+    fn hold_to_entry(&mut self, yaw_rad: f32) -> Option<f32> {
+        let f = self.entry.clamp(self.guard.forward_rad()?)?;
+        self.guard.turn_to(yaw_rad, wrap_pi(f - yaw_rad));
+        Some(wrap_pi(yaw_rad - f))
+    }
+
     /// Counts the distance flown since a junction was last in view; whether
     /// it is within `after_junction_m` of a junction seen in at least
     /// [`MIN_JUNCTION_SCANS`] scans (one scan's opening is no passage).
