@@ -783,16 +783,11 @@ impl<S: Service> Executive<S> {
     /// Whether the newest flight-controller link report (kept from earlier frames when
     /// none came) says the link is lost; such frames are counted.
     fn fc_link_lost(&mut self) -> bool {
-        for _ in 0..=FC_LINK_TOPIC.buffer {
-            match self.ports.fc_link.receive() {
-                Ok(Some(s)) => self.fc_link_lost_now = s.lost(),
-                Ok(None) => break,
-                Err(_) => {
-                    self.stats.ipc_errors += 1;
-                    break;
-                }
-            }
-        }
+        let now = &mut self.fc_link_lost_now;
+        let errors = &mut self.stats.ipc_errors;
+        drain(&self.ports.fc_link, FC_LINK_TOPIC.buffer, errors, |s| {
+            *now = s.lost();
+        });
         self.stats.fc_link_lost_frames += u64::from(self.fc_link_lost_now);
         self.fc_link_lost_now
     }
@@ -800,19 +795,16 @@ impl<S: Service> Executive<S> {
     /// The newest valid branch command (kept from earlier frames when none
     /// came); a code this version does not know is counted and ignored.
     fn branch_command(&mut self) -> Option<Branch> {
-        for _ in 0..=BRANCH_TOPIC.buffer {
-            match self.ports.branch.receive() {
-                Ok(Some(s)) => match s.code() {
-                    Some(code) => self.branch_now = Some(crate::branch::of_code(code)),
-                    None => self.stats.branch_commands_refused += 1,
-                },
-                Ok(None) => break,
-                Err(_) => {
-                    self.stats.ipc_errors += 1;
-                    break;
-                }
-            }
-        }
+        let (now, s) = (&mut self.branch_now, &mut self.stats);
+        drain(
+            &self.ports.branch,
+            BRANCH_TOPIC.buffer,
+            &mut s.ipc_errors,
+            |b| match b.code() {
+                Some(code) => *now = Some(crate::branch::of_code(code)),
+                None => s.branch_commands_refused += 1,
+            },
+        );
         self.branch_now
     }
 
@@ -931,6 +923,27 @@ impl<S: Service> Executive<S> {
                 .iter()
                 .filter_map(|(id, _)| budgets.summary(id))
                 .collect(),
+        }
+    }
+}
+
+/// Hands every sample queued on `sub` to `take`, oldest first: at most
+/// `buffer + 1` (the whole queue, so the loop is bounded); a receive error is
+/// counted in `ipc_errors` and ends the drain.
+fn drain<S: Service, T: core::fmt::Debug + ZeroCopySend>(
+    sub: &Subscriber<S, T, ()>,
+    buffer: usize,
+    ipc_errors: &mut u64,
+    mut take: impl FnMut(&T),
+) {
+    for _ in 0..=buffer {
+        match sub.receive() {
+            Ok(Some(s)) => take(&s),
+            Ok(None) => break,
+            Err(_) => {
+                *ipc_errors += 1;
+                break;
+            }
         }
     }
 }

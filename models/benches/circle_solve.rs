@@ -13,7 +13,7 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::qr::no_pivoting::{factor, solve};
 use faer::{Mat, Par};
-use tunnel_models::geometric::circle::{Circle, project};
+use tunnel_models::geometric::circle::{Circle, project, weighted_mean};
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::Fusion;
 use tunnel_tasks::synthetic::SyntheticTunnel;
@@ -51,14 +51,7 @@ impl FaerSolve {
     /// The same fit as [`Circle::fit`], solved by QR of √w·[u v 1] x = −√w·(u²+v²).
     fn fit(&mut self, pts: &[[f32; 3]], weights: &[f32], psi: f64) -> Option<Circle> {
         let sc = psi.sin_cos();
-        let (mut mu, mut mv, mut total) = (0.0, 0.0, 0.0);
-        for (p, &w) in pts.iter().zip(weights) {
-            let (u, v) = project(p, sc);
-            mu += f64::from(w) * u;
-            mv += f64::from(w) * v;
-            total += f64::from(w);
-        }
-        let (mu, mv) = (mu / total, mv / total);
+        let ((mu, mv), total) = weighted_mean(pts, weights, sc)?;
         for (i, (p, &w)) in pts.iter().zip(weights).enumerate() {
             let (u, v) = project(p, sc);
             let (u, v, s) = (u - mu, v - mv, f64::from(w).sqrt());
@@ -84,25 +77,8 @@ impl FaerSolve {
             Par::Seq,
             stack,
         );
-        let (d, e, f) = (self.b[(0, 0)], self.b[(1, 0)], self.b[(2, 0)]);
-        let (cu, cv) = (-d / 2.0, -e / 2.0);
-        let r2 = cu * cu + cv * cv - f;
-        if r2.is_nan() || r2 <= 0.0 {
-            return None;
-        }
-        let mut c = Circle {
-            psi_rad: psi,
-            centre_m: [cu + mu, cv + mv],
-            radius_m: r2.sqrt(),
-            rms_m: 0.0,
-        };
-        let sse: f64 = pts
-            .iter()
-            .zip(weights)
-            .map(|(p, &w)| f64::from(w) * c.distance_m(project(p, sc)).powi(2))
-            .sum();
-        c.rms_m = (sse / total).sqrt();
-        Some(c)
+        let coefficients = [self.b[(0, 0)], self.b[(1, 0)], self.b[(2, 0)]];
+        Circle::of_coefficients(psi, coefficients, (mu, mv), pts, weights, total)
     }
 }
 

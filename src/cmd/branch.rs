@@ -12,7 +12,6 @@ use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tunnel_executive::Config;
 use tunnel_ipc::{BRANCH_TOPIC, BranchCode, BranchSample, Bus, Zeroed};
 
 /// Arguments of `tunnel branch`.
@@ -66,13 +65,7 @@ pub fn run(a: &BranchArgs) -> Result<()> {
             a.timeout
         );
     }
-    let mut cfg = match &a.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
-    if let Some(p) = &a.prefix {
-        cfg.ipc.prefix = p.clone();
-    }
+    let cfg = super::exec::config_with_prefix(a.config.as_deref(), a.prefix.as_deref())?;
     let node = format!("tunnel-branch-{}", std::process::id());
     let bus = Bus::<ipc::Service>::open_at(&node, &cfg.ipc.prefix, cfg.ipc.root_path.as_deref())?;
     let publisher = bus

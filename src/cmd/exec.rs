@@ -78,15 +78,23 @@ impl EstimatorArg {
     }
 }
 
-/// Loads the configuration and applies the command-line overrides.
-pub fn load_config(args: &ExecArgs) -> Result<Config> {
-    let mut cfg = match &args.config {
+/// The executive's configuration from `config` (the defaults without one),
+/// with `prefix` in place of `ipc.prefix` when given; not yet validated.
+/// What every process on the executive's bus reads its `[ipc]` from.
+pub fn config_with_prefix(config: Option<&Path>, prefix: Option<&str>) -> Result<Config> {
+    let mut cfg = match config {
         Some(p) => Config::from_file(p)?,
         None => Config::default(),
     };
-    if let Some(p) = &args.prefix {
-        cfg.ipc.prefix = p.clone();
+    if let Some(p) = prefix {
+        cfg.ipc.prefix = p.to_string();
     }
+    Ok(cfg)
+}
+
+/// Loads the configuration and applies the command-line overrides.
+pub fn load_config(args: &ExecArgs) -> Result<Config> {
+    let mut cfg = config_with_prefix(args.config.as_deref(), args.prefix.as_deref())?;
     if let Some(r) = args.release {
         cfg.frame.release = match r {
             ReleaseArg::Time => ReleaseMode::Time,

@@ -10,7 +10,6 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::PathBuf;
-use tunnel_executive::config::Config;
 use tunnel_ipc::{Bus, LidarDriverStats, LidarGeometry, LidarSample, Mount, Zeroed};
 use tunnel_lidar::driver::{DecodedScan, Driver, DriverConfig, DriverError, DriverStats, ScanSink};
 use tunnel_recorder::wire::WireInfo;
@@ -118,13 +117,7 @@ fn resolve(addr: &str) -> Result<SocketAddr> {
 /// Runs the driver until SIGINT/SIGTERM, or a sensor that contradicts the mount.
 pub fn run(args: &LidarArgs) -> Result<()> {
     signals::install_termination_handler();
-    let mut cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
-    if let Some(p) = &args.prefix {
-        cfg.ipc.prefix = p.clone();
-    }
+    let cfg = super::exec::config_with_prefix(args.config.as_deref(), args.prefix.as_deref())?;
     cfg.validate()?;
     super::outputs::check_files(&[("--record", args.record.as_deref())])?;
     let addr = resolve(&args.addr)?;

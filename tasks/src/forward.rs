@@ -137,9 +137,9 @@ impl ForwardGuard {
         }
     }
 
-    /// Forgets F (the gyro's yaw started again).
-    pub fn reset(&mut self) {
-        *self = Self::new(self.config);
+    /// Its bounds.
+    pub fn config(&self) -> ForwardConfig {
+        self.config
     }
 
     /// A higher level chose a branch opening `bearing_rad` from the nose

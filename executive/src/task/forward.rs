@@ -17,9 +17,10 @@ use crate::frame_error::FrameError;
 use std::f32::consts::FRAC_PI_2;
 use tunnel_ipc::PsiSource;
 use tunnel_tasks::angle::wrap_pi;
-use tunnel_tasks::forward::ForwardGuard;
+use tunnel_tasks::forward::{ForwardConfig, ForwardGuard};
 use tunnel_tasks::junction::{
-    Abreast, Branch, BranchArm, EntryHeading, JunctionConfig, JunctionView, follow_branch, openings,
+    Abreast, AfterJunction, Branch, BranchArm, EntryHeading, JunctionConfig, JunctionView,
+    follow_branch, openings,
 };
 
 /// Below this forward speed the UAV has stopped (before a wall, say), m/s.
@@ -29,10 +30,6 @@ const STOPPED_MPS: f32 = 0.2;
 /// wall ahead brings the scan's mean wall distance down within a metre, which
 /// would make the side walls look like openings.
 const RADIUS_FOLLOW_M: f32 = 5.0;
-
-/// Scans a junction must be in view before the passage after it is flown
-/// as one that may end ([`tunnel_tasks::junction::JunctionConfig::after_junction_m`]).
-const MIN_JUNCTION_SCANS: u32 = 3;
 
 /// How the frame steers while a junction is in view (gyro frame, rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,40 +59,20 @@ pub struct ForwardTask {
     through: Option<Through>,
     /// The tunnel's radius over the last metres flown ([`RADIUS_FOLLOW_M`]), m.
     radius_m: Option<f32>,
-    /// Distance flown since a junction was last in view, m (None: none yet).
-    since_junction_m: Option<f32>,
-    /// Scans with a junction in view since the UAV was last away from one.
-    junction_scans: u32,
+    /// At or just past a junction.
+    after: AfterJunction,
     /// The heading of travel the junction near was entered on.
     entry: EntryHeading,
 }
 
 impl FrameTask for ForwardTask {
     fn new(b: &mut Build<'_>) -> Result<Self, FrameError> {
-        let junction = b.config.junction;
-        Ok(Self {
-            guard: ForwardGuard::new(b.config.forward),
-            junction,
-            arm: BranchArm::new(&junction),
-            abreast: Abreast::default(),
-            through: None,
-            radius_m: None,
-            since_junction_m: None,
-            junction_scans: 0,
-            entry: EntryHeading::default(),
-        })
+        Ok(Self::fresh(b.config.forward, b.config.junction))
     }
 
     fn process(&mut self, step: &mut Step<'_, '_>) {
         if std::mem::take(&mut step.data.gyro_yaw_restarted) {
-            self.guard.reset();
-            self.arm = BranchArm::new(&self.junction);
-            self.abreast.reset();
-            self.through = None;
-            self.radius_m = None;
-            self.since_junction_m = None;
-            self.junction_scans = 0;
-            self.entry = EntryHeading::default();
+            *self = Self::fresh(self.guard.config(), self.junction);
         }
         let d = &mut *step.data;
         let e = &mut d.estimate;
@@ -105,7 +82,11 @@ impl FrameTask for ForwardTask {
         if e.junction {
             e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
         }
-        e.after_junction = self.after_junction(e.junction, d.scan_travelled_m);
+        e.after_junction = self.after.step(
+            e.junction,
+            d.scan_travelled_m,
+            self.junction.after_junction_m,
+        );
         self.entry
             .step(e.junction || e.after_junction, self.guard.forward_rad());
         let yaw = e.attitude.gyro_yaw_rad;
@@ -138,6 +119,20 @@ impl FrameTask for ForwardTask {
 }
 
 impl ForwardTask {
+    /// No heading, junction or radius yet.
+    fn fresh(forward: ForwardConfig, junction: JunctionConfig) -> Self {
+        Self {
+            guard: ForwardGuard::new(forward),
+            junction,
+            arm: BranchArm::new(&junction),
+            abreast: Abreast::default(),
+            through: None,
+            radius_m: None,
+            after: AfterJunction::default(),
+            entry: EntryHeading::default(),
+        }
+    }
+
     /// Never turned back at a junction: a heading of travel farther than
     /// [`tunnel_tasks::junction::MAX_FROM_ENTRY_RAD`] from the one the
     /// junction was entered on is turned back to that bound; the ψd to steer
@@ -146,27 +141,6 @@ impl ForwardTask {
         let f = self.entry.clamp(self.guard.forward_rad()?)?;
         self.guard.turn_to(yaw_rad, wrap_pi(f - yaw_rad));
         Some(wrap_pi(yaw_rad - f))
-    }
-
-    /// Counts the distance flown since a junction was last in view; whether
-    /// it is within `after_junction_m` of a junction seen in at least
-    /// [`MIN_JUNCTION_SCANS`] scans (one scan's opening is no passage).
-    fn after_junction(&mut self, junction: bool, travelled_m: f32) -> bool {
-        self.since_junction_m = if junction {
-            Some(0.0)
-        } else {
-            self.since_junction_m
-                .map(|s| s + tunnel_tasks::distance::flown(travelled_m))
-        };
-        let near = self
-            .since_junction_m
-            .is_some_and(|s| s < self.junction.after_junction_m);
-        self.junction_scans = if near {
-            self.junction_scans.saturating_add(u32::from(junction))
-        } else {
-            0
-        };
-        near && self.junction_scans >= MIN_JUNCTION_SCANS
     }
 
     /// The radius openings are judged against: the scan's mean wall distance,

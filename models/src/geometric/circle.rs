@@ -24,6 +24,24 @@ pub fn project(p: &[f32; 3], (s, c): (f64, f64)) -> (f64, f64) {
     (f64::from(p[0]) * s + f64::from(p[1]) * c, f64::from(p[2]))
 }
 
+/// The weighted mean (u, v) of `pts` projected across `sc` (`(sin ψ, cos ψ)`)
+/// and their total weight; `None` without weight. Points of zero weight are
+/// left out.
+pub fn weighted_mean(
+    pts: &[[f32; 3]],
+    weights: &[f32],
+    sc: (f64, f64),
+) -> Option<((f64, f64), f64)> {
+    let (mut mu, mut mv, mut total) = (0.0, 0.0, 0.0);
+    for (p, &w) in pts.iter().zip(weights).filter(|(_, w)| **w > 0.0) {
+        let (u, v) = project(p, sc);
+        mu += f64::from(w) * u;
+        mv += f64::from(w) * v;
+        total += f64::from(w);
+    }
+    (total > 0.0).then(|| ((mu / total, mv / total), total))
+}
+
 /// A circle in the section plane at one candidate yaw.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Circle {
@@ -41,41 +59,48 @@ impl Circle {
     /// The weighted Kåsa fit of `pts` projected across `psi`; `None` when it
     /// is degenerate (too little weight, collinear points, no real circle).
     pub fn fit(pts: &[[f32; 3]], weights: &[f32], psi: f64) -> Option<Self> {
-        let pairs = || pts.iter().zip(weights).filter(|(_, w)| **w > 0.0);
         let sc = psi.sin_cos();
-        let (mut mu, mut mv, mut total) = (0.0, 0.0, 0.0);
-        for (p, &w) in pairs() {
-            let (u, v) = project(p, sc);
-            mu += f64::from(w) * u;
-            mv += f64::from(w) * v;
-            total += f64::from(w);
-        }
-        if total <= 0.0 {
-            return None;
-        }
-        let (mu, mv) = (mu / total, mv / total);
+        let (mean, total) = weighted_mean(pts, weights, sc)?;
         let mut m = Matrix3::<f64>::zeros();
         let mut r = Vector3::<f64>::zeros();
-        for (p, &w) in pairs() {
+        for (p, &w) in pts.iter().zip(weights).filter(|(_, w)| **w > 0.0) {
             let (u, v) = project(p, sc);
-            let (u, v) = (u - mu, v - mv);
+            let (u, v) = (u - mean.0, v - mean.1);
             let a = Vector3::new(u, v, 1.0);
             m += f64::from(w) * a * a.transpose();
             r -= f64::from(w) * (u * u + v * v) * a;
         }
         let sol = m.cholesky()?.solve(&r);
-        let (cu, cv) = (-sol[0] / 2.0, -sol[1] / 2.0);
-        let r2 = cu * cu + cv * cv - sol[2];
+        Self::of_coefficients(psi, [sol[0], sol[1], sol[2]], mean, pts, weights, total)
+    }
+
+    /// The circle u² + v² + D·u + E·v + F = 0 of `[D, E, F]`, solved on the
+    /// points centred on `mean`, with the weighted RMS distance of `pts`
+    /// (total weight `total`) from it; `None` when it is no real circle.
+    pub fn of_coefficients(
+        psi: f64,
+        [d, e, f]: [f64; 3],
+        mean: (f64, f64),
+        pts: &[[f32; 3]],
+        weights: &[f32],
+        total: f64,
+    ) -> Option<Self> {
+        let sc = psi.sin_cos();
+        let (cu, cv) = (-d / 2.0, -e / 2.0);
+        let r2 = cu * cu + cv * cv - f;
         if r2.is_nan() || r2 <= 0.0 {
             return None;
         }
         let mut c = Self {
             psi_rad: psi,
-            centre_m: [cu + mu, cv + mv],
+            centre_m: [cu + mean.0, cv + mean.1],
             radius_m: r2.sqrt(),
             rms_m: 0.0,
         };
-        let sse: f64 = pairs()
+        let sse: f64 = pts
+            .iter()
+            .zip(weights)
+            .filter(|(_, w)| **w > 0.0)
             .map(|(p, &w)| f64::from(w) * c.distance_m(project(p, sc)).powi(2))
             .sum();
         c.rms_m = (sse / total).sqrt();

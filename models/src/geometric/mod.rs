@@ -24,7 +24,8 @@
 //! rays on that side travel on into it, and a plain least-squares fit picks
 //! the ψ that best hides those points. The fit is therefore robust
 //! ([`robust`]): it starts on the points within
-//! [`GeometricConfig::trim_range_ratio`] × their median range, then
+//! [`GeometricConfig::trim_range_ratio`] × the median of their distances
+//! from the body's x axis (across the tunnel), then
 //! [`GeometricConfig::robust_rounds`] rounds of iteratively reweighted
 //! least squares weigh every point by Tukey's biweight of its distance from
 //! the last circle, and the search is run again on the weighted moments.
@@ -77,8 +78,8 @@ pub struct GeometricConfig {
     /// Points lower than the lowest point plus this fraction of the height
     /// span are ignored (the floor of a horseshoe section).
     pub floor_band_fraction: f32,
-    /// The first fit uses the points within this multiple of their median
-    /// range from the UAV (≥ 1).
+    /// The first fit uses the points within this multiple of the median of
+    /// their distances from the body's x axis (≥ 1).
     pub trim_range_ratio: f32,
     /// Rounds of reweighting after the first fit (0: a plain fit of the
     /// points within range, as the paper's).

@@ -31,8 +31,10 @@
 //! assert!((left.bearing_rad - 1.45).abs() < 0.02 && left.points == 12);
 //! ```
 
+mod after;
 mod entry;
 
+pub use after::{AfterJunction, MIN_JUNCTION_SCANS};
 pub use entry::{EntryHeading, MAX_FROM_ENTRY_RAD};
 
 use crate::distance::flown;
