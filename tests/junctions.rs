@@ -4,7 +4,8 @@
 //! valid: the junction's heading stands in), at 3 m/s; and a running
 //! executive, configured straight on, taking the left branch of a T that a
 //! mission planner commands on the bus (`tunnel branch`); a chamber with a
-//! dead-end pocket ahead on the CNN, and the geometric estimator at a fork.
+//! dead-end pocket ahead on the CNN, the geometric estimator at a fork and
+//! through a chamber (coasting over its mouth).
 //! A flight completes only by reaching the end of its route's axis, so a
 //! completed flight took the chosen branch.
 
@@ -114,6 +115,13 @@ fn at_a_fork_the_geometric_estimator_never_turns_back() {
     // Slowed after the fork, its fits of both passages turned the heading
     // round scan by scan until it was held within 100° of the entry heading.
     assert_took_its_route("y-right-geometric", "y", "right", "geometric");
+}
+
+#[test]
+fn with_the_geometric_estimator_a_chamber_is_flown_through() {
+    // Its fit goes invalid at the chamber's mouth before the openings are
+    // seen: the UAV coasts on the heading of travel instead of hovering there.
+    assert_took_its_route("chamber-geometric", "chamber", "straight", "geometric");
 }
 
 #[test]

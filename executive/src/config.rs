@@ -655,6 +655,8 @@ mod tests {
             ("forward", "confirm_m", "100.0"),
             ("forward", "confirm_spread_rad", "1.0"),
             ("forward", "max_confirmed_turn_rad", "1.6"),
+            ("forward", "coast_m", "-1.0"),
+            ("forward", "coast_m", "25.0"),
             ("ahead", "half_width_m", "0.0"),
             ("ahead", "window_m", "9.0"),
             ("ahead", "closing_slope", "1.5"),

@@ -54,6 +54,9 @@ pub struct ForwardConfig {
     /// A persisting direction farther than this from F is never taken, rad
     /// (80°; below π/2, so no reversal).
     pub max_confirmed_turn_rad: f32,
+    /// Distance after the last valid ψd over which the frame coasts on F
+    /// instead of hovering, m (`crate::coast`; 0: hover at once).
+    pub coast_m: f32,
 }
 
 impl Default for ForwardConfig {
@@ -65,13 +68,14 @@ impl Default for ForwardConfig {
             confirm_m: 2.0,
             confirm_spread_rad: 20f32.to_radians(),
             max_confirmed_turn_rad: 80f32.to_radians(),
+            coast_m: 3.0,
         }
     }
 }
 
 impl ForwardConfig {
     /// Checks the bounds: `max_turn_rad` within [10°, 85°], `follow_m` and
-    /// `confirm_m` within [0.1, 50] m, `confirm_spread_rad` within (0, 45°],
+    /// `confirm_m` within [0.1, 50] m, `coast_m` within [0, 20] m, `confirm_spread_rad` within (0, 45°],
     /// and `max_turn_rad` ≤ `max_confirmed_turn_rad` < 90°.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("forward", key, why));
@@ -86,6 +90,9 @@ impl ForwardConfig {
         }
         if !within(self.confirm_m, 0.1, 50.0) {
             return err("confirm_m", "must be within [0.1, 50] m");
+        }
+        if !within(self.coast_m, 0.0, 20.0) {
+            return err("coast_m", "must be within [0, 20] m");
         }
         if !within(self.confirm_spread_rad, 1e-3, 45f32.to_radians()) {
             return err("confirm_spread_rad", "must be within [0.001, 0.785] rad");

@@ -24,6 +24,7 @@ pub mod ahead;
 pub mod angle;
 pub mod attitude;
 pub mod chain;
+pub mod coast;
 pub mod control;
 pub mod distance;
 pub mod forward;

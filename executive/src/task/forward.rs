@@ -17,6 +17,7 @@ use crate::frame_error::FrameError;
 use std::f32::consts::FRAC_PI_2;
 use tunnel_ipc::PsiSource;
 use tunnel_tasks::angle::wrap_pi;
+use tunnel_tasks::coast::Coast;
 use tunnel_tasks::forward::{ForwardConfig, ForwardGuard};
 use tunnel_tasks::junction::{
     Abreast, AfterJunction, Branch, BranchArm, EntryHeading, JunctionConfig, JunctionView,
@@ -63,6 +64,8 @@ pub struct ForwardTask {
     after: AfterJunction,
     /// The heading of travel the junction near was entered on.
     entry: EntryHeading,
+    /// Since the last valid ψd.
+    coast: Coast,
 }
 
 impl FrameTask for ForwardTask {
@@ -111,6 +114,21 @@ impl FrameTask for ForwardTask {
                 e.psi_source = PsiSource::Heading;
             }
         }
+        let coasting = self.coast.step(
+            e.psi_missing,
+            d.scan_travelled_m,
+            self.guard.config().coast_m,
+        );
+        if let Some(f) = self.guard.forward_rad().filter(|_| coasting) {
+            // No estimator's ψd, a few metres after the last: on along the
+            // heading of travel, slowed (outside the envelope: Degraded).
+            e.psi_missing = false;
+            e.valid = true;
+            e.psi_source = PsiSource::Heading;
+            e.psi_d_rad = wrap_pi(yaw - f);
+            e.forward_held = true;
+            e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
+        }
         if let Some(psi_d_rad) = self.hold_to_entry(yaw) {
             e.psi_d_rad = psi_d_rad;
             e.forward_held = true;
@@ -130,6 +148,7 @@ impl ForwardTask {
             radius_m: None,
             after: AfterJunction::default(),
             entry: EntryHeading::default(),
+            coast: Coast::default(),
         }
     }
 
