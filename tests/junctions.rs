@@ -5,7 +5,8 @@
 //! executive, configured straight on, taking the left branch of a T that a
 //! mission planner commands on the bus (`tunnel branch`); a chamber with a
 //! dead-end pocket ahead on the CNN, the geometric estimator at a fork and
-//! through a chamber (coasting over its mouth).
+//! through a chamber (coasting over its mouth), and the multi-scan estimate
+//! into the 90° gallery.
 //! A flight completes only by reaching the end of its route's axis, so a
 //! completed flight took the chosen branch.
 
@@ -122,6 +123,13 @@ fn with_the_geometric_estimator_a_chamber_is_flown_through() {
     // Its fit goes invalid at the chamber's mouth before the openings are
     // seen: the UAV coasts on the heading of travel instead of hovering there.
     assert_took_its_route("chamber-geometric", "chamber", "straight", "geometric");
+}
+
+#[test]
+fn with_the_multi_scan_estimate_the_90_degree_gallery_s_left_branch_is_taken() {
+    // The CNN alone stops at this mouth and then faces its corner; the
+    // multi-scan estimate, gated against the scans the mouth skews, turns in.
+    assert_took_its_route("g90-left-multi-scan", "gallery-90", "left", "multi_scan");
 }
 
 #[test]

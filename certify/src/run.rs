@@ -165,9 +165,7 @@ fn prepare_config(opt: &CertifyOptions) -> Result<(Config, String, u64)> {
     }
     let mut cfg = opt.config.clone();
     let e = &cfg.estimator;
-    let uses_cnn =
-        e.primary == Estimator::Cnn || (e.primary == Estimator::Geometric && e.cross_check);
-    if uses_cnn && !e.weights.is_file() {
+    if e.uses_cnn() && !e.weights.is_file() {
         return Err(CertifyError::MissingWeights {
             weights: cfg.estimator.weights.clone(),
         });

@@ -26,6 +26,7 @@ use tunnel_tasks::attitude::AttitudeConfig;
 use tunnel_tasks::control::ControlConfig;
 use tunnel_tasks::forward::ForwardConfig;
 use tunnel_tasks::junction::JunctionConfig;
+use tunnel_tasks::multi_scan::MultiScanConfig;
 use tunnel_tasks::polylabel::{DEFAULT_PRECISION_M, MAX_PROBED_CELLS};
 use tunnel_tasks::rdp::DEFAULT_EPSILON_M;
 use tunnel_tasks::section::SectionConfig;
@@ -51,6 +52,10 @@ pub enum Estimator {
     Geometric,
     /// The simulator's ground truth (bench only).
     Truth,
+    /// The multi-scan estimate: the CNN's and the geometric ψd fused over
+    /// scans with the gyro (`tunnel_tasks::multi_scan`, `[multi_scan]`).
+    #[serde(rename = "multi_scan")]
+    MultiScan,
 }
 
 impl Estimator {
@@ -60,6 +65,7 @@ impl Estimator {
             Self::Cnn => "cnn",
             Self::Geometric => "geometric",
             Self::Truth => "truth",
+            Self::MultiScan => "multi_scan",
         }
     }
 }
@@ -117,7 +123,7 @@ impl EstimatorConfig {
     /// The CNN runs: it flies, or it cross-checks the geometric estimator.
     pub fn uses_cnn(&self) -> bool {
         match self.primary {
-            Estimator::Cnn => true,
+            Estimator::Cnn | Estimator::MultiScan => true,
             Estimator::Geometric => self.cross_check,
             Estimator::Truth => false,
         }
@@ -126,7 +132,7 @@ impl EstimatorConfig {
     /// The geometric estimator runs: it flies, or it cross-checks the CNN.
     pub fn uses_geometric(&self) -> bool {
         match self.primary {
-            Estimator::Geometric => true,
+            Estimator::Geometric | Estimator::MultiScan => true,
             Estimator::Cnn => self.cross_check,
             Estimator::Truth => false,
         }
@@ -452,6 +458,8 @@ pub struct Config {
     pub ahead: AheadConfig,
     /// `[junction]`: openings, their speed and the branch to take.
     pub junction: JunctionConfig,
+    /// `[multi_scan]`: the multi-scan ψd (with `primary = "multi_scan"`).
+    pub multi_scan: MultiScanConfig,
     /// `[health]`: watchdog thresholds.
     pub health: HealthConfig,
     /// `[envelope]`: the scans the executive flies on.
@@ -657,6 +665,14 @@ mod tests {
             ("forward", "max_confirmed_turn_rad", "1.6"),
             ("forward", "coast_m", "-1.0"),
             ("forward", "coast_m", "25.0"),
+            ("multi_scan", "cnn_sigma_rad", "0.0"),
+            ("multi_scan", "geometric_sigma_rad", "0.6"),
+            ("multi_scan", "geometric_sigma_per_residual", "-1.0"),
+            ("multi_scan", "heading_noise", "11.0"),
+            ("multi_scan", "turn_rate_noise", "-0.1"),
+            ("multi_scan", "gate_sigmas", "0.5"),
+            ("multi_scan", "restart_after_scans", "0"),
+            ("multi_scan", "max_sigma_rad", "1.0"),
             ("ahead", "half_width_m", "0.0"),
             ("ahead", "window_m", "9.0"),
             ("ahead", "closing_slope", "1.5"),

@@ -134,6 +134,9 @@ pub struct FrameData {
     /// times the time between the scans' stamps (0 after a gap longer than
     /// [`MAX_SCAN_GAP_S`], where it would be a guess).
     pub scan_travelled_m: f32,
+    /// The time between the newest scan's stamp and the previous one's, s
+    /// (0 at the first scan).
+    pub scan_gap_s: f32,
     /// The newest scan's stamp, ns (None before the first).
     last_scan_stamp_ns: Option<u64>,
     /// The attitude filter started again (its gyro yaw with it) since the
@@ -159,6 +162,7 @@ impl FrameData {
             control_ok: false,
             sent_vx_mps: 0.0,
             scan_travelled_m: 0.0,
+            scan_gap_s: 0.0,
             last_scan_stamp_ns: None,
             gyro_yaw_restarted: false,
             branch: config.junction.branch,
@@ -179,6 +183,7 @@ impl FrameData {
             .last_scan_stamp_ns
             .map_or(0.0, |t| scan_stamp_ns.saturating_sub(t) as f32 * 1e-9);
         self.last_scan_stamp_ns = Some(scan_stamp_ns);
+        self.scan_gap_s = gap_s;
         self.scan_travelled_m = if gap_s <= MAX_SCAN_GAP_S {
             self.sent_vx_mps.max(0.0) * gap_s
         } else {

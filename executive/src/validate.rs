@@ -22,6 +22,7 @@ pub(crate) fn config(c: &Config) -> Result<(), ConfigError> {
     c.forward.validate().map_err(key_error)?;
     c.ahead.validate().map_err(key_error)?;
     c.junction.validate().map_err(key_error)?;
+    c.multi_scan.validate().map_err(key_error)?;
     health(c)?;
     c.envelope.validate().map_err(key_error)?;
     budgets(c)?;

@@ -12,7 +12,8 @@
 //! positive control: the counter must see it. The flight recorder's tap is
 //! on: every step pushes its copies, drained between the counted steps (the
 //! recorder's own thread allocates as it writes; the frame side must not),
-//! and left undrained for a stretch so the full queue drops and counts.
+//! and left undrained for a stretch so the full queue drops and counts. The
+//! multi-scan estimate (`primary = "multi_scan"`) is counted on the same scans.
 
 mod common;
 
@@ -323,4 +324,46 @@ fn time_triggered_frames_of_the_flying_configuration_allocate_nothing() {
         exec.step_time_triggered(&mut trigger);
     });
     assert_eq!(exec.frame_records().len(), 2_401);
+}
+
+#[test]
+fn lock_step_frames_of_the_multi_scan_estimate_allocate_nothing() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    assert_counting();
+    let scans = tunnel_scans();
+    let nan = nan_scan(&scans[0]);
+    let p = prefix("alloc-multi");
+    let bus = Bus::<ipc::Service>::open("exec", &p).unwrap();
+    let mut config = flying_config(&p, ReleaseMode::Data);
+    config.set_estimator(tunnel_executive::config::Estimator::MultiScan);
+    let mut exec = flying_executive(config, &bus);
+    let mut plant = FakePlant::new(&bus);
+    let mut step = |k: usize, plant: &mut Plant| match cycle_scan(k, &scans, &nan) {
+        Some(s) => plant.publish(*s, 0.0),
+        None => {
+            plant.scan_notifier.notify().unwrap();
+        }
+    };
+    for k in 0..600 {
+        step(k, &mut plant);
+        exec.step_data_triggered();
+    }
+    let (mut seen, mut multi_scan_frames, mut hover_frames) = (Allocations::default(), 0, 0);
+    for k in 0..1_200 {
+        step(k, &mut plant);
+        let (d, n) = count_allocations(|| exec.step_data_triggered());
+        seen += n;
+        hover_frames += u32::from(d.mode == Mode::Hover);
+        let source = PsiSource::from_code(plant.outputs.telemetry().psi_source);
+        multi_scan_frames += u32::from(source == Some(PsiSource::MultiScan));
+    }
+    assert!(
+        multi_scan_frames > 500 && hover_frames > 0,
+        "{multi_scan_frames} {hover_frames}"
+    );
+    assert_eq!(seen.process, 0, "heap allocations in 1200 steps");
+    assert_a_deliberate_allocation_is_seen(|| {
+        plant.publish(scans[0], 0.0);
+        exec.step_data_triggered();
+    });
 }

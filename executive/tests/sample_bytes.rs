@@ -290,19 +290,20 @@ fn arbitrary_sample_bytes_never_panic_and_every_command_is_safe() {
         .unwrap_or(100_000);
     let valid = SyntheticTunnel::circle(2.0).scan();
     // The shipped configuration (CNN cross-checked by the geometric
-    // estimator), the geometric estimator alone, and ground truth (whose ψd
-    // comes from the truth sample's bytes).
+    // estimator), the geometric estimator alone, ground truth (whose ψd
+    // comes from the truth sample's bytes) and the multi-scan estimate.
     let subjects = RefCell::new([
         Subject::new(Estimator::Cnn, true),
         Subject::new(Estimator::Geometric, false),
         Subject::new(Estimator::Truth, false),
+        Subject::new(Estimator::MultiScan, false),
     ]);
     let mut runner = TestRunner::new(RunnerConfig {
         cases,
         failure_persistence: None,
         ..RunnerConfig::default()
     });
-    let strategy = (0usize..3, prop::collection::vec(frame_bytes(), 3));
+    let strategy = (0usize..4, prop::collection::vec(frame_bytes(), 3));
     let start = Instant::now();
     let result = runner.run(&strategy, |(which, case)| {
         subjects.borrow_mut()[which].run(&case, &valid)

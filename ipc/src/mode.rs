@@ -49,6 +49,9 @@ pub enum PsiSource {
     /// The heading held through a junction (gyro yaw against the heading
     /// of travel), while no estimator's ψd is valid.
     Heading = 3,
+    /// The multi-scan estimate (CNN and geometric ψd fused over scans with
+    /// the gyro).
+    MultiScan = 4,
     /// No estimate was usable this frame.
     None = 255,
 }
@@ -61,6 +64,7 @@ impl PsiSource {
             1 => Some(Self::Geometric),
             2 => Some(Self::Truth),
             3 => Some(Self::Heading),
+            4 => Some(Self::MultiScan),
             255 => Some(Self::None),
             _ => None,
         }
@@ -73,6 +77,7 @@ impl PsiSource {
             Self::Geometric => "geometric",
             Self::Truth => "truth",
             Self::Heading => "heading",
+            Self::MultiScan => "multi_scan",
             Self::None => "none",
         }
     }
@@ -217,6 +222,7 @@ mod tests {
             PsiSource::Geometric,
             PsiSource::Truth,
             PsiSource::Heading,
+            PsiSource::MultiScan,
             PsiSource::None,
         ] {
             assert_eq!(PsiSource::from_code(s as u8), Some(s));

@@ -65,6 +65,9 @@ pub enum EstimatorArg {
     Geometric,
     /// Simulator ground truth (bench only).
     Truth,
+    /// The CNN and the geometric estimator fused over scans with the gyro.
+    #[value(name = "multi_scan")]
+    MultiScan,
 }
 
 impl EstimatorArg {
@@ -74,6 +77,7 @@ impl EstimatorArg {
             Self::Cnn => Estimator::Cnn,
             Self::Geometric => Estimator::Geometric,
             Self::Truth => Estimator::Truth,
+            Self::MultiScan => Estimator::MultiScan,
         }
     }
 }

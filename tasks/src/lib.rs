@@ -31,6 +31,7 @@ pub mod forward;
 pub mod fusion;
 pub mod junction;
 pub mod key_error;
+pub mod multi_scan;
 pub mod points;
 pub mod polylabel;
 pub mod raster;

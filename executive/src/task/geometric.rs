@@ -1,6 +1,7 @@
 //! The geometric task: points → ψd by the geometric estimator
 //! (`tunnel_models::geometric`), then the choice of the ψd the frame steers
-//! on (CNN, geometric or truth, with the CNN's fallback).
+//! on (CNN, geometric, the multi-scan estimate of the two or truth, with the
+//! CNN's fallback).
 //!
 //! The geometric ψd is valid only inside its envelope ([`crate::envelope`]):
 //! both rings whole, a tunnel no wider than `max_geometric_radius_m`, a fit
@@ -17,6 +18,7 @@ use crate::task::Estimate;
 use tunnel_ipc::PsiSource;
 use tunnel_models::GeometricYaw;
 use tunnel_models::geometric::GeometricConfig;
+use tunnel_tasks::multi_scan::{GeometricPsi, MultiScanPsi};
 
 /// Points → ψd(geometric) and the ψd to steer on, in frames with a new scan.
 pub struct GeometricTask {
@@ -27,6 +29,7 @@ pub struct GeometricTask {
     disagree_rad: f32,
     envelope: EnvelopeConfig,
     fallback: Fallback,
+    multi_scan: MultiScanPsi,
 }
 
 impl FrameTask for GeometricTask {
@@ -40,6 +43,7 @@ impl FrameTask for GeometricTask {
             disagree_rad: c.health.disagree_rad,
             envelope: c.envelope,
             fallback: Fallback::new(c.health.recovery_frames),
+            multi_scan: MultiScanPsi::new(c.multi_scan),
         })
     }
 
@@ -61,6 +65,12 @@ impl FrameTask for GeometricTask {
             }
             self.judge(e);
         }
+        if self.estimator == Estimator::MultiScan {
+            if d.gyro_yaw_restarted {
+                self.multi_scan.reset();
+            }
+            self.fuse(&d.estimate, d.scan_gap_s);
+        }
         self.select_psi(&mut d.estimate, step.input.truth_psi_rad);
     }
 }
@@ -76,6 +86,17 @@ impl GeometricTask {
             && e.wall_distance_m <= v.max_geometric_radius_m;
     }
 
+    /// Takes this scan's valid estimates into the multi-scan estimate.
+    fn fuse(&mut self, e: &Estimate, scan_gap_s: f32) {
+        let cnn = e.cnn_valid.then_some(e.psi_cnn_rad);
+        let geometric = e.geometric_valid.then_some(GeometricPsi {
+            psi_d_rad: e.psi_geometric_rad,
+            residual_m: e.geometric_residual_m,
+        });
+        self.multi_scan
+            .step(scan_gap_s, e.attitude.gyro_yaw_rad, cnn, geometric);
+    }
+
     /// Chooses the ψd this frame steers on, from the valid estimates only.
     /// The CNN, cross-checked, gives way to the geometric estimate while the
     /// two disagree by more than the watchdog's `disagree_rad` and for
@@ -84,7 +105,9 @@ impl GeometricTask {
     /// tunnel unlike its training set), where the geometric fit of this very
     /// scan is checked by its residual. When only one of the two is valid the
     /// frame steers on it and is outside the envelope (Degraded); when none
-    /// is, ψd is NaN (Hover).
+    /// is, ψd is NaN (Hover). The multi-scan estimate steers while it is close
+    /// enough, and is outside the envelope in a scan that lacks either
+    /// estimate, as the cross-checked CNN is.
     fn select_psi(&mut self, e: &mut Estimate, truth: Option<f32>) {
         let (cnn, geo) = (e.cnn_valid, e.geometric_valid && self.cross_check);
         e.disagreement_rad = if cnn && geo {
@@ -116,6 +139,17 @@ impl GeometricTask {
                 (f32::NAN, PsiSource::None)
             }
             Estimator::Truth => (truth.unwrap_or(f32::NAN), PsiSource::Truth),
+            Estimator::MultiScan => {
+                // As the cross-checked CNN: a scan that lacks either
+                // estimate is outside the envelope (with neither, the
+                // estimate runs on the gyro alone).
+                e.outside_envelope |= !(e.cnn_valid && e.geometric_valid);
+                self.multi_scan
+                    .estimate(e.attitude.gyro_yaw_rad)
+                    .map_or((f32::NAN, PsiSource::None), |m| {
+                        (m.psi_d_rad, PsiSource::MultiScan)
+                    })
+            }
         };
         e.psi_d_rad = psi;
         e.psi_source = if psi.is_finite() {
@@ -207,6 +241,33 @@ mod tests {
             (e.psi_source, e.outside_envelope),
             (PsiSource::Geometric, false)
         );
+    }
+
+    #[test]
+    fn the_multi_scan_estimate_steers_and_carries_through_scans_without_an_estimate() {
+        let mut t = task(Estimator::MultiScan, false);
+        let mut e = estimate(true, true);
+        e.geometric_residual_m = 0.02;
+        for _ in 0..40 {
+            t.fuse(&e, 0.025);
+        }
+        t.select_psi(&mut e, None);
+        assert_eq!(e.psi_source, PsiSource::MultiScan);
+        assert!((e.psi_d_rad - 0.11).abs() < 0.015, "{e:?}");
+        assert!(!e.outside_envelope && e.valid);
+        // A scan with neither estimate valid: ψd from the gyro, Degraded.
+        let mut e = estimate(false, false);
+        t.fuse(&e, 0.025);
+        t.select_psi(&mut e, None);
+        assert_eq!(e.psi_source, PsiSource::MultiScan);
+        assert!(e.outside_envelope && e.valid);
+        // Long without any: the estimate expires, Hover.
+        for _ in 0..400 {
+            t.fuse(&e, 0.025);
+        }
+        t.select_psi(&mut e, None);
+        assert_eq!(e.psi_source, PsiSource::None);
+        assert!(!e.valid && e.psi_missing);
     }
 
     #[test]
