@@ -49,7 +49,7 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     let r: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
     assert_eq!(r["samples"], 60);
-    for key in ["cnn", "geometric", "cnn_vs_geometric"] {
+    for key in ["cnn", "geometric", "multi_scan", "cnn_vs_geometric"] {
         let e = &r[key];
         let (rmse, max, bias) = (
             e["rmse_deg"].as_f64().expect("rmse"),
@@ -69,7 +69,9 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad")
+        Some(
+            "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad"
+        )
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| {
@@ -104,6 +106,80 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
         rows.iter().all(|r| r[7].is_finite()) && rows.iter().any(|r| r[7] != r[5]),
         "cnn_raw_rad is the uncalibrated output"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The multi-scan goal on smooth held-out tunnels: ≤ 1.0° RMSE, better than
+/// the CNN per scan.
+#[test]
+fn the_multi_scan_estimate_is_within_a_degree_on_smooth_held_out_tunnels() {
+    let dir = std::env::temp_dir().join(format!("tunnel-eval-multi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    for scenario in ["bent", "double-s"] {
+        let path = dir.join(format!("{scenario}.json"));
+        eval_yaw([
+            "--scenario".as_ref(),
+            scenario.as_ref(),
+            "--report".as_ref(),
+            path.as_os_str(),
+        ]);
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
+        let rmse = |key: &str| r[key]["rmse_deg"].as_f64().expect("rmse");
+        assert_eq!(r["multi_scan"]["failures"], 0, "{scenario}");
+        assert!(
+            rmse("multi_scan") <= 1.0 && rmse("multi_scan") < rmse("cnn"),
+            "{scenario}: multi-scan {}°, CNN {}°",
+            rmse("multi_scan"),
+            rmse("cnn")
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// On a network the report splits the poses near its junctions from the
+/// rest; a crossing's openings are where the CNN errs most.
+#[test]
+fn a_network_evaluation_reports_the_error_near_junctions_apart() {
+    let dir = std::env::temp_dir().join(format!("tunnel-eval-net-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("x.json");
+    eval_yaw([
+        "--network".as_ref(),
+        "x".as_ref(),
+        "--route".as_ref(),
+        "straight".as_ref(),
+        "--samples".as_ref(),
+        "300".as_ref(),
+        "--report".as_ref(),
+        path.as_os_str(),
+    ]);
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
+    let (near, away) = (&r["near_junctions"], &r["away_from_junctions"]);
+    let poses = |e: &serde_json::Value| e["poses"].as_u64().expect("poses");
+    assert!(poses(near) > 20 && poses(away) > 100, "{r:#}");
+    assert_eq!(poses(near) + poses(away), 300);
+    let rmse = |e: &serde_json::Value, key: &str| e[key]["rmse_deg"].as_f64().expect("rmse");
+    assert!(
+        rmse(near, "cnn") > 2.0 * rmse(away, "cnn"),
+        "near {}° away {}°",
+        rmse(near, "cnn"),
+        rmse(away, "cnn")
+    );
+    // A tube has no junctions to split by.
+    let tube = dir.join("bent.json");
+    eval_yaw([
+        "--scenario".as_ref(),
+        "bent".as_ref(),
+        "--samples".as_ref(),
+        "20".as_ref(),
+        "--report".as_ref(),
+        tube.as_os_str(),
+    ]);
+    let t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&tube).expect("report")).expect("json");
+    assert!(t["near_junctions"].is_null() && t["away_from_junctions"].is_null());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,21 +1,33 @@
 //! `tunnel eval-yaw`: the paper's CNN evaluation (`tunnel_training::eval_yaw`)
 //! on a scenario's tunnel or an imported mesh, with its report, chart and CSV.
 
+use super::r#gen::RouteArg;
 use anyhow::{Context, Result, bail};
 use std::path::PathBuf;
 use tunnel_models::YawNet;
+use tunnel_sim::network::{PRESET_RADIUS_M, Preset, build_mesh};
 use tunnel_sim::scenario::Scenario;
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::World;
-use tunnel_training::eval_yaw::{EvalTunnel, SMALL_PSI_RAD, evaluate, plot, write_csv};
+use tunnel_training::eval_yaw::{
+    Errors, EvalTunnel, NEAR_JUNCTION_M, SMALL_PSI_RAD, evaluate, plot, write_csv,
+};
 use tunnel_training::yaw_samples::YawLabel;
 
 /// Arguments of `tunnel eval-yaw`.
 #[derive(Debug, clap::Args)]
 pub struct EvalYawArgs {
     /// Scenario whose tunnel is used (default `bent`).
-    #[arg(long, conflicts_with = "mesh")]
+    #[arg(long, conflicts_with_all = ["mesh", "network"])]
     pub scenario: Option<String>,
+    /// A tunnel network preset instead (t, y, x, gallery-45, gallery-90,
+    /// chamber, chamber-ahead, dead-end), along `--route`: the report splits
+    /// the poses near its junctions from the rest.
+    #[arg(long, conflicts_with = "mesh")]
+    pub network: Option<String>,
+    /// The network's route (default: straight, or the preset's first).
+    #[arg(long, value_enum, requires = "network")]
+    pub route: Option<RouteArg>,
     /// An imported tunnel mesh instead (needs `--axis`).
     #[arg(long, requires = "axis")]
     pub mesh: Option<PathBuf>,
@@ -42,7 +54,8 @@ pub struct EvalYawArgs {
     pub plot: Option<PathBuf>,
     /// Write every pose as a CSV row: `s_m` (distance along the axis),
     /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
-    /// `geometric_rad` (empty where the geometric estimator gave none).
+    /// `geometric_rad` (empty where the geometric estimator gave none),
+    /// `cnn_raw_rad`, `multi_scan_rad` (empty where it gave none).
     #[arg(long)]
     pub csv: Option<PathBuf>,
 }
@@ -65,18 +78,30 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         ("cnn", &report.cnn),
         ("cnn raw", &report.cnn_raw),
         ("geometric", &report.geometric),
+        ("multi-scan", &report.multi_scan),
         ("cnn−geo", &report.cnn_vs_geometric),
     ] {
-        println!(
-            "{n:<10} rmse {:.2}°  max {:.2}°  bias {:+.2}°  failures {}  slope {:.3}  slope |ψd|<{SMALL_PSI_RAD} {:.3} ({} poses)",
-            e.rmse_deg,
-            e.max_abs_deg,
-            e.bias_deg,
-            e.failures,
-            e.slope,
-            e.slope_small,
-            e.samples_small
-        );
+        print_errors(n, e);
+    }
+    for (share, e) in [
+        (
+            format!("near junctions (within {NEAR_JUNCTION_M} m)"),
+            &report.near_junctions,
+        ),
+        (
+            "away from junctions".to_string(),
+            &report.away_from_junctions,
+        ),
+    ] {
+        let Some(e) = e else { continue };
+        println!("{share}, {} poses:", e.poses);
+        for (n, e) in [
+            ("  cnn", &e.cnn),
+            ("  geometric", &e.geometric),
+            ("  multi-scan", &e.multi_scan),
+        ] {
+            print_errors(n, e);
+        }
     }
     if let Some(p) = &args.report {
         std::fs::write(p, serde_json::to_string_pretty(report)?)
@@ -91,8 +116,20 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     Ok(())
 }
 
-/// The tunnel of `--scenario` (default `bent`) or of `--mesh` and `--axis`.
+/// One estimator's line of figures.
+fn print_errors(name: &str, e: &Errors) {
+    println!(
+        "{name:<12} rmse {:.2}°  max {:.2}°  bias {:+.2}°  failures {}  slope {:.3}  slope |ψd|<{SMALL_PSI_RAD} {:.3} ({} poses)",
+        e.rmse_deg, e.max_abs_deg, e.bias_deg, e.failures, e.slope, e.slope_small, e.samples_small
+    );
+}
+
+/// The tunnel of `--scenario` (default `bent`), of `--network` along
+/// `--route`, or of `--mesh` and `--axis`.
 fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
+    if let Some(name) = &args.network {
+        return network_tunnel(args, name);
+    }
     if let (Some(m), Some(a)) = (&args.mesh, &args.axis) {
         if args.label == YawLabel::Passage {
             bail!("--label passage needs --scenario (the ring structure of a generated tunnel)");
@@ -115,6 +152,7 @@ fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
             world,
             radius_m: None,
             passage: None,
+            junctions_s_m: Vec::new(),
         });
     }
     let sc = Scenario::by_name(args.scenario.as_deref().unwrap_or("bent"))?;
@@ -124,5 +162,24 @@ fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
         world: World::from_tunnel(&t)?,
         radius_m: Some(sc.spec.radius_m),
         passage: (args.label == YawLabel::Passage).then(|| Passage::new(&t, sc.spec.segments)),
+        junctions_s_m: Vec::new(),
+    })
+}
+
+/// The network preset `name` along `--route`, with its junctions.
+fn network_tunnel(args: &EvalYawArgs, name: &str) -> Result<EvalTunnel> {
+    if args.label == YawLabel::Passage {
+        bail!("--label passage needs --scenario (the ring structure of a generated tunnel)");
+    }
+    let preset = Preset::by_name(name)?;
+    let kind = args.route.map_or(preset.default_route(), RouteArg::kind);
+    let route = preset.route(kind)?;
+    let mesh = build_mesh(&preset.spec).context("cannot mesh the network")?;
+    Ok(EvalTunnel {
+        name: format!("{name} ({})", kind.name()),
+        world: World::new(&mesh, Some(route.axis.clone()))?,
+        radius_m: Some(PRESET_RADIUS_M),
+        passage: None,
+        junctions_s_m: route.junctions.iter().map(|j| j.s_m).collect(),
     })
 }

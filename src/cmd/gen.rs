@@ -60,6 +60,17 @@ pub enum RouteArg {
     Right,
 }
 
+impl RouteArg {
+    /// The network's route kind.
+    pub fn kind(self) -> RouteKind {
+        match self {
+            Self::Straight => RouteKind::Straight,
+            Self::Left => RouteKind::Left,
+            Self::Right => RouteKind::Right,
+        }
+    }
+}
+
 /// Arguments of `tunnel gen`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct GenArgs {
@@ -257,12 +268,7 @@ fn run_network(args: &GenArgs, name: &str) -> Result<()> {
     if let Some(s) = args.seed {
         preset.spec.seed = s;
     }
-    let kind = match args.route {
-        Some(RouteArg::Straight) => RouteKind::Straight,
-        Some(RouteArg::Left) => RouteKind::Left,
-        Some(RouteArg::Right) => RouteKind::Right,
-        None => preset.default_route(),
-    };
+    let kind = args.route.map_or(preset.default_route(), RouteArg::kind);
     let route = preset.route(kind)?;
     let started = std::time::Instant::now();
     let mesh = build_mesh(&preset.spec).context("cannot mesh the network")?;

@@ -1,10 +1,13 @@
 //! The paper's CNN evaluation: the UAV is moved along a tunnel never used in
 //! training with ψd, roll, pitch and lateral offset varied sinusoidally
 //! ([`profile`]), each starting at a different time; the CNN and the
-//! geometric estimator are compared with the ground truth.
+//! geometric estimator are compared with the ground truth, and so is the
+//! multi-scan estimate that fuses the two over the poses taken as the scans of
+//! a flight at [`EVAL_SPEED_MPS`] (`tunnel_tasks::multi_scan`, the gyro being
+//! the pose's yaw with a drift of [`GYRO_DRIFT_RADPS`]).
 //!
 //! ```no_run
-//! use tunnel_models::YawNet;
+//! use tunnel_models::{YawEstimate, YawNet};
 //! use tunnel_sim::scenario::Scenario;
 //! use tunnel_sim::world::World;
 //! use tunnel_training::eval_yaw::{EvalTunnel, evaluate};
@@ -16,6 +19,7 @@
 //!     world: World::from_tunnel(&sc.generate()?)?,
 //!     radius_m: Some(sc.spec.radius_m),
 //!     passage: None,
+//!     junctions_s_m: Vec::new(),
 //! };
 //! let mut net = YawNet::load("models/weights/yaw_cnn.safetensors")?;
 //! let eval = evaluate(&tunnel, YawLabel::Axis, &mut net, 1500, 11)?;
@@ -31,10 +35,11 @@ use std::path::Path;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use tunnel_models::YawNet;
 use tunnel_models::geometric::{GeometricConfig, GeometricYaw};
+use tunnel_models::{YawEstimate, YawNet};
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::{AxisUnavailable, World};
+use tunnel_tasks::multi_scan::{GeometricPsi, MultiScanConfig, MultiScanPsi};
 use tunnel_tasks::raster::{IMAGE_LEN, Image};
 
 pub use plot::{PlotError, plot};
@@ -51,7 +56,14 @@ pub struct EvalTunnel {
     pub radius_m: Option<f64>,
     /// The passage as built, for [`YawLabel::Passage`] (generated tunnels).
     pub passage: Option<Passage>,
+    /// Arc lengths of the junctions along the axis, m (a network's route;
+    /// empty for one tube): the report splits the poses within
+    /// [`NEAR_JUNCTION_M`] of one from the rest.
+    pub junctions_s_m: Vec<f64>,
 }
+
+/// A pose within this distance along the axis of a junction is near it, m.
+pub const NEAR_JUNCTION_M: f64 = 10.0;
 
 /// Error figures of one estimator.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -80,6 +92,13 @@ pub const SMALL_PSI_RAD: f64 = 0.11;
 
 pub use tunnel_models::calibration::slope;
 
+/// The speed at which the poses are taken as the scans of a flight, m/s: the
+/// multi-scan estimate sees two poses Δs / this apart.
+pub const EVAL_SPEED_MPS: f64 = 3.0;
+
+/// Drift of the gyro's integrated yaw the multi-scan estimate is given, rad/s.
+pub const GYRO_DRIFT_RADPS: f64 = 0.002;
+
 /// The JSON report.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
@@ -96,12 +115,33 @@ pub struct EvalReport {
     pub cnn_raw: Errors,
     /// The geometric estimator.
     pub geometric: Errors,
+    /// The multi-scan estimate of the CNN and the geometric estimator with
+    /// the gyro (`tunnel_tasks::multi_scan`, default settings).
+    pub multi_scan: Errors,
     /// The CNN measured against the geometric estimate instead of the label
     /// (poses where both gave one): how far the two independent estimators
     /// disagree. Much smaller than either one's error means both read the
     /// walls alike and the label (the generator's smooth axis) is what they
     /// miss.
     pub cnn_vs_geometric: Errors,
+    /// The poses within [`NEAR_JUNCTION_M`] of a junction (None without
+    /// junctions).
+    pub near_junctions: Option<Estimators>,
+    /// The other poses (None without junctions).
+    pub away_from_junctions: Option<Estimators>,
+}
+
+/// The error figures of each estimator over a share of the poses.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Estimators {
+    /// Poses in the share.
+    pub poses: usize,
+    /// The CNN (calibrated).
+    pub cnn: Errors,
+    /// The geometric estimator.
+    pub geometric: Errors,
+    /// The multi-scan estimate.
+    pub multi_scan: Errors,
 }
 
 /// One evaluated pose.
@@ -125,6 +165,10 @@ pub struct EvalRow {
     pub cnn_raw_rad: f64,
     /// The geometric ψd, rad (NaN where it gave none).
     pub geometric_rad: f64,
+    /// The multi-scan ψd, rad (NaN where it gave none).
+    pub multi_scan_rad: f64,
+    /// Within [`NEAR_JUNCTION_M`] of a junction along the axis.
+    pub near_junction: bool,
 }
 
 /// The evaluation: every pose and the report.
@@ -208,12 +252,14 @@ pub fn evaluate(
     }
     let axis = tunnel.world.require_axis().map_err(EvalError::NoAxis)?;
     let mut geo = GeometricYaw::new(GeometricConfig::default());
+    let mut multi = MultiScanPsi::new(MultiScanConfig::default());
     let mut imager = Imager::new()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
     let margin = 6.0f64.min(axis.length_m() / 4.0);
     let mut rows = Vec::with_capacity(samples);
     let station = |u: f64| margin + u * (axis.length_m() - 2.0 * margin);
+    let scan_dt_s = (station(1.0) - station(0.0)) / (samples - 1) as f64 / EVAL_SPEED_MPS;
     for k in 0..samples {
         let u = k as f64 / (samples - 1) as f64;
         let a = axis.at(station(u));
@@ -233,11 +279,13 @@ pub fn evaluate(
             &mut rng,
             &mut image,
         )?;
-        let g = geo
-            .estimate(cloud.top(), cloud.bottom())
-            .map_or(f64::NAN, |e| f64::from(e.psi_d_rad));
+        let fit = geo.estimate(cloud.top(), cloud.bottom()).ok();
+        let g = fit.map_or(f64::NAN, |e| f64::from(e.psi_d_rad));
         let raw = net.infer_raw(&image);
         let c = f64::from(net.output_map().apply(raw));
+        let heading = a.tangent.y.atan2(a.tangent.x);
+        let gyro_yaw = heading + psi + GYRO_DRIFT_RADPS * k as f64 * scan_dt_s;
+        let m = multi_scan_psi(&mut multi, scan_dt_s, gyro_yaw, c, fit);
         rows.push(EvalRow {
             u,
             s_m: station(u),
@@ -248,22 +296,60 @@ pub fn evaluate(
             cnn_rad: c,
             cnn_raw_rad: f64::from(raw),
             geometric_rad: g,
+            multi_scan_rad: m,
+            near_junction: tunnel
+                .junctions_s_m
+                .iter()
+                .any(|j| (station(u) - j).abs() <= NEAR_JUNCTION_M),
         });
     }
-    let report = report(&tunnel.name, label, &rows);
+    let report = report(tunnel, label, &rows);
     Ok(Evaluation { rows, report })
 }
 
+/// The multi-scan ψd after one more pose, rad (NaN where it gives none): the
+/// CNN's `cnn_rad` and the geometric `fit` at gyro yaw `gyro_yaw_rad`, `dt_s`
+/// after the previous pose.
+fn multi_scan_psi(
+    multi: &mut MultiScanPsi,
+    dt_s: f64,
+    gyro_yaw_rad: f64,
+    cnn_rad: f64,
+    fit: Option<YawEstimate>,
+) -> f64 {
+    let geometric = fit.map(|e| GeometricPsi {
+        psi_d_rad: e.psi_d_rad,
+        residual_m: e.residual_m,
+    });
+    let yaw = gyro_yaw_rad as f32;
+    multi.step(dt_s as f32, yaw, Some(cnn_rad as f32), geometric);
+    multi
+        .estimate(yaw)
+        .map_or(f64::NAN, |e| f64::from(e.psi_d_rad))
+}
+
 /// The error figures of `rows`.
-fn report(tunnel: &str, label: YawLabel, rows: &[EvalRow]) -> EvalReport {
+fn report(tunnel: &EvalTunnel, label: YawLabel, rows: &[EvalRow]) -> EvalReport {
     let pairs = |f: fn(&EvalRow) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
+    let share = |near: bool| {
+        let part: Vec<EvalRow> = rows
+            .iter()
+            .filter(|r| r.near_junction == near)
+            .copied()
+            .collect();
+        (!tunnel.junctions_s_m.is_empty()).then(|| estimators(&part))
+    };
+    let all = estimators(rows);
     EvalReport {
-        tunnel: tunnel.to_string(),
+        tunnel: tunnel.name.clone(),
         label,
         samples: rows.len(),
-        cnn: errors(&pairs(|r| (r.truth_rad, r.cnn_rad))),
+        cnn: all.cnn,
         cnn_raw: errors(&pairs(|r| (r.truth_rad, r.cnn_raw_rad))),
-        geometric: errors(&pairs(|r| (r.truth_rad, r.geometric_rad))),
+        geometric: all.geometric,
+        multi_scan: all.multi_scan,
+        near_junctions: share(true),
+        away_from_junctions: share(false),
         cnn_vs_geometric: errors(
             &rows
                 .iter()
@@ -274,24 +360,40 @@ fn report(tunnel: &str, label: YawLabel, rows: &[EvalRow]) -> EvalReport {
     }
 }
 
+/// The figures of the three estimators over `rows`.
+fn estimators(rows: &[EvalRow]) -> Estimators {
+    let pairs =
+        |f: fn(&EvalRow) -> f64| rows.iter().map(|r| (r.truth_rad, f(r))).collect::<Vec<_>>();
+    Estimators {
+        poses: rows.len(),
+        cnn: errors(&pairs(|r| r.cnn_rad)),
+        geometric: errors(&pairs(|r| r.geometric_rad)),
+        multi_scan: errors(&pairs(|r| r.multi_scan_rad)),
+    }
+}
+
 /// Writes every pose as a CSV row: `s_m` (distance along the axis),
 /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
 /// `geometric_rad` (empty where the geometric estimator gave none),
-/// `cnn_raw_rad` (the CNN without its output calibration).
+/// `cnn_raw_rad` (the CNN without its output calibration), `multi_scan_rad`
+/// (empty where the multi-scan estimate gave none).
 pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
     use std::fmt::Write as _;
     let mut out = String::from(
-        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad\n",
+        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad\n",
     );
     for r in rows {
-        let geo = if r.geometric_rad.is_finite() {
-            r.geometric_rad.to_string()
-        } else {
-            String::new()
+        let or_empty = |v: f64| {
+            if v.is_finite() {
+                v.to_string()
+            } else {
+                String::new()
+            }
         };
+        let (geo, multi) = (or_empty(r.geometric_rad), or_empty(r.multi_scan_rad));
         let _ = writeln!(
             out,
-            "{:.4},{},{},{},{},{},{geo},{}",
+            "{:.4},{},{},{},{},{},{geo},{},{multi}",
             r.s_m, r.truth_rad, r.roll_rad, r.pitch_rad, r.lateral_m, r.cnn_rad, r.cnn_raw_rad
         );
     }
