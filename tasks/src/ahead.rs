@@ -13,7 +13,13 @@
 //! The stop holds while the wall is seen: a hovering UAV flies no metres, so
 //! the closing reaches stay the evidence, and it goes on only once a ring no
 //! longer sees the wall in the corridor (the passage opened, or the UAV was
-//! turned away).
+//! turned away), or the nearer reach has grown [`WALL_GONE_M`] beyond its
+//! newest sample: the points are levelled, so a wall across the passage stays
+//! where it is whatever the pitch, and what grows back is the ceiling or floor
+//! of a tunnel whose reach a braking pitch-up had shortened. For
+//! [`RELEASED_SIGHT_M`] flown after such an end the UAV flies no faster than it
+//! can stop within the reach (as with `sight_limited`): a UAV that drifted back
+//! from a real wall sees it again before it can reach it.
 //!
 //! The rings see a wall only once it is nearer than where they meet the
 //! tunnel, about one tunnel radius for 45° tilts, so the speed it can stop
@@ -44,6 +50,14 @@ pub const REACH_HISTORY: usize = 32;
 /// The heading may turn this much over the history before it starts again,
 /// rad (10°).
 pub const MAX_TURN_IN_WINDOW_RAD: f32 = 0.175;
+
+/// A stop ends when the nearer reach grows this much beyond its newest
+/// sample while hovering, m: no wall across the passage was there.
+pub const WALL_GONE_M: f32 = 0.5;
+
+/// Distance after a stop ended by a growing reach over which the speed stays
+/// one that stops within the reach, m.
+pub const RELEASED_SIGHT_M: f32 = 3.0;
 
 /// Points nearer than this ahead are the airframe's own surroundings, m.
 const MIN_AHEAD_M: f32 = 0.05;
@@ -148,6 +162,8 @@ pub struct WallAhead {
     flown_m: f32,
     history: Deque<Reach, REACH_HISTORY>,
     stopped: bool,
+    /// Distance flown since a stop ended by a growing reach, m.
+    released_m: Option<f32>,
 }
 
 impl WallAhead {
@@ -158,6 +174,7 @@ impl WallAhead {
             flown_m: 0.0,
             history: Deque::new(),
             stopped: false,
+            released_m: None,
         }
     }
 
@@ -197,6 +214,15 @@ impl WallAhead {
             return none;
         }
         self.record(heading_rad, top_m, bottom_m, flown(travelled_m));
+        self.released_m = self
+            .released_m
+            .map(|m| m + flown(travelled_m))
+            .filter(|m| *m < RELEASED_SIGHT_M);
+        if self.stopped && self.wall_gone(free_m) {
+            self.history.clear();
+            self.stopped = false;
+            self.released_m = Some(0.0);
+        }
         let wall = self.closing(|r| r.top_m) && self.closing(|r| r.bottom_m);
         let v = flown(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
@@ -205,7 +231,7 @@ impl WallAhead {
         AheadStep {
             wall,
             stop: self.stopped,
-            sight_speed_mps: if self.config.sight_limited {
+            sight_speed_mps: if self.config.sight_limited || self.released_m.is_some() {
                 stoppable_mps
             } else {
                 f32::INFINITY
@@ -213,6 +239,14 @@ impl WallAhead {
             stoppable_mps,
             ..none
         }
+    }
+
+    /// The nearer reach `free_m` lies [`WALL_GONE_M`] beyond the newest
+    /// sample's.
+    fn wall_gone(&self, free_m: f32) -> bool {
+        self.history
+            .back()
+            .is_some_and(|r| free_m > r.top_m.min(r.bottom_m) + WALL_GONE_M)
     }
 
     /// The speed v with v²/(2a) + v·latency = `free_m` − margin.
@@ -358,14 +392,42 @@ mod tests {
             free - c.margin_m <= braking && free - c.margin_m > braking - 0.2,
             "{free}"
         );
-        // Hovering, the stop holds while the cap is seen, and ends once the
-        // corridor opens.
-        let (top, bottom) = rings(free, free);
+        // Hovering where the run ended, the stop holds while the cap is seen,
+        // and ends once the corridor opens.
+        let last_m = steps.last().unwrap().free_m;
+        let (top, bottom) = rings(last_m, last_m);
         for _ in 0..100 {
             assert!(w.step(&top, &bottom, 0.0, 0.0, 0.0).stop);
         }
         let open = w.step(&[[1.0, 1.5, 1.0]], &bottom, 0.0, 0.0, 0.0);
         assert!(!open.stop && !open.wall);
+    }
+
+    #[test]
+    fn a_reach_that_grows_back_while_hovering_was_no_wall() {
+        // Braking pitches the nose up: both rings meet the 2 m tunnel's
+        // ceiling and floor nearer, 1.5 m → 0.5 m over the last metre flown.
+        let mut w = WallAhead::new(AheadConfig::default());
+        let steps = fly(&mut w, 1.0, 1.0, |s| {
+            let d = 1.5 - s;
+            (d, d)
+        });
+        assert!(steps.last().unwrap().stop, "taken for a wall");
+        // Level again and hovering: the reach grows back to 1.4 m.
+        let (top, bottom) = rings(0.9, 0.9);
+        assert!(
+            w.step(&top, &bottom, 0.0, 0.0, 0.0).stop,
+            "0.4 m is within the cap's noise"
+        );
+        let (top, bottom) = rings(1.4, 1.4);
+        let s = w.step(&top, &bottom, 0.0, 0.0, 0.0);
+        assert!(!s.stop && !s.wall, "{s:?}");
+        assert!(w.history.is_empty(), "the history starts again");
+        // For the next metres no faster than stops within the reach.
+        assert_eq!(s.sight_speed_mps, s.stoppable_mps);
+        let steps = fly(&mut w, RELEASED_SIGHT_M + 0.5, 1.0, |_| (1.4, 1.4));
+        assert!(steps[10].sight_speed_mps.is_finite());
+        assert_eq!(steps.last().unwrap().sight_speed_mps, f32::INFINITY);
     }
 
     #[test]
