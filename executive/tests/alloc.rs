@@ -338,7 +338,7 @@ fn lock_step_frames_of_the_multi_scan_estimate_allocate_nothing() {
     config.set_estimator(tunnel_executive::config::Estimator::MultiScan);
     let mut exec = flying_executive(config, &bus);
     let mut plant = FakePlant::new(&bus);
-    let mut step = |k: usize, plant: &mut Plant| match cycle_scan(k, &scans, &nan) {
+    let step = |k: usize, plant: &mut Plant| match cycle_scan(k, &scans, &nan) {
         Some(s) => plant.publish(*s, 0.0),
         None => {
             plant.scan_notifier.notify().unwrap();
