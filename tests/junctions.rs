@@ -5,8 +5,8 @@
 //! executive, configured straight on, taking the left branch of a T that a
 //! mission planner commands on the bus (`tunnel branch`); a chamber with a
 //! dead-end pocket ahead on the CNN, the geometric estimator at a fork and
-//! through a chamber (coasting over its mouth), and the multi-scan estimate
-//! into the 90° gallery.
+//! through a chamber (coasting over its mouth), and the CNN and the
+//! multi-scan estimate into the 90° gallery.
 //! A flight completes only by reaching the end of its route's axis, so a
 //! completed flight took the chosen branch.
 
@@ -126,9 +126,16 @@ fn with_the_geometric_estimator_a_chamber_is_flown_through() {
 }
 
 #[test]
+fn at_the_90_degree_gallery_the_cnn_is_not_held_by_a_stop_its_pitch_made() {
+    // Braking at the mouth pitches the nose up and the rings' reach falls
+    // as if a wall came; hovering, the reach grows back, and the stop ends.
+    assert_took_its_route("g90-left", "gallery-90", "left", "cnn");
+}
+
+#[test]
 fn with_the_multi_scan_estimate_the_90_degree_gallery_s_left_branch_is_taken() {
-    // The CNN alone stops at this mouth and then faces its corner; the
-    // multi-scan estimate, gated against the scans the mouth skews, turns in.
+    // The same mouth on the multi-scan estimate, gated against the scans
+    // the mouth skews.
     assert_took_its_route("g90-left-multi-scan", "gallery-90", "left", "multi_scan");
 }
 
