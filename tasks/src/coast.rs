@@ -5,7 +5,8 @@
 //! openings themselves are seen; coasting carries the UAV to where the
 //! junction logic takes over. It never starts before a first valid ψd, and
 //! ends after [`MAX_COAST_SCANS`] scans even where nothing is flown (stopped
-//! before a wall).
+//! before a wall). Whether the scan itself is sound (both rings whole) is the
+//! caller's to judge: a blind LiDAR is no passage to coast through.
 //!
 //! ```
 //! use tunnel_tasks::coast::Coast;

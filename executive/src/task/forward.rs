@@ -66,16 +66,22 @@ pub struct ForwardTask {
     entry: EntryHeading,
     /// Since the last valid ψd.
     coast: Coast,
+    /// The envelope's bound on whole rings (coasting needs both).
+    min_sector_returns: f32,
 }
 
 impl FrameTask for ForwardTask {
     fn new(b: &mut Build<'_>) -> Result<Self, FrameError> {
-        Ok(Self::fresh(b.config.forward, b.config.junction))
+        Ok(Self::fresh(
+            b.config.forward,
+            b.config.junction,
+            b.config.envelope.min_sector_returns,
+        ))
     }
 
     fn process(&mut self, step: &mut Step<'_, '_>) {
         if std::mem::take(&mut step.data.gyro_yaw_restarted) {
-            *self = Self::fresh(self.guard.config(), self.junction);
+            *self = Self::fresh(self.guard.config(), self.junction, self.min_sector_returns);
         }
         let d = &mut *step.data;
         let e = &mut d.estimate;
@@ -114,11 +120,14 @@ impl FrameTask for ForwardTask {
                 e.psi_source = PsiSource::Heading;
             }
         }
+        // Only a scan of both whole rings that no estimator could read is
+        // coasted through: a blind or implausible LiDAR hovers.
+        let sound = e.min_sector_returns >= self.min_sector_returns && !e.implausible_scan;
         let coasting = self.coast.step(
             e.psi_missing,
             d.scan_travelled_m,
             self.guard.config().coast_m,
-        );
+        ) && sound;
         if let Some(f) = self.guard.forward_rad().filter(|_| coasting) {
             // No estimator's ψd, a few metres after the last: on along the
             // heading of travel, slowed (outside the envelope: Degraded).
@@ -138,7 +147,7 @@ impl FrameTask for ForwardTask {
 
 impl ForwardTask {
     /// No heading, junction or radius yet.
-    fn fresh(forward: ForwardConfig, junction: JunctionConfig) -> Self {
+    fn fresh(forward: ForwardConfig, junction: JunctionConfig, min_sector_returns: f32) -> Self {
         Self {
             guard: ForwardGuard::new(forward),
             junction,
@@ -149,6 +158,7 @@ impl ForwardTask {
             after: AfterJunction::default(),
             entry: EntryHeading::default(),
             coast: Coast::default(),
+            min_sector_returns,
         }
     }
 
