@@ -25,6 +25,11 @@ fn eval_yaw<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Output {
     out
 }
 
+/// The JSON report `tunnel eval-yaw --report` wrote at `path`.
+fn read_report(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).expect("report")).expect("json")
+}
+
 #[test]
 fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     let dir = std::env::temp_dir().join(format!("tunnel-eval-yaw-{}", std::process::id()));
@@ -46,8 +51,7 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
         "--csv".as_ref(),
         csv.as_os_str(),
     ]);
-    let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
+    let r = read_report(&report);
     assert_eq!(r["samples"], 60);
     for key in ["cnn", "geometric", "multi_scan", "cnn_vs_geometric"] {
         let e = &r[key];
@@ -123,8 +127,7 @@ fn the_multi_scan_estimate_is_within_a_degree_on_smooth_held_out_tunnels() {
             "--report".as_ref(),
             path.as_os_str(),
         ]);
-        let r: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
+        let r = read_report(&path);
         let rmse = |key: &str| r[key]["rmse_deg"].as_f64().expect("rmse");
         assert_eq!(r["multi_scan"]["failures"], 0, "{scenario}");
         assert!(
@@ -154,8 +157,7 @@ fn a_network_evaluation_reports_the_error_near_junctions_apart() {
         "--report".as_ref(),
         path.as_os_str(),
     ]);
-    let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json");
+    let r = read_report(&path);
     let (near, away) = (&r["near_junctions"], &r["away_from_junctions"]);
     let poses = |e: &serde_json::Value| e["poses"].as_u64().expect("poses");
     assert!(poses(near) > 20 && poses(away) > 100, "{r:#}");
@@ -177,8 +179,7 @@ fn a_network_evaluation_reports_the_error_near_junctions_apart() {
         "--report".as_ref(),
         tube.as_os_str(),
     ]);
-    let t: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&tube).expect("report")).expect("json");
+    let t = read_report(&tube);
     assert!(t["near_junctions"].is_null() && t["away_from_junctions"].is_null());
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -201,7 +202,7 @@ fn the_passage_label_is_closer_to_both_estimators_on_the_rough_tunnel() {
             "--report".as_ref(),
             path.as_os_str(),
         ]);
-        serde_json::from_slice(&std::fs::read(&path).expect("report")).expect("json")
+        read_report(&path)
     };
     let (axis, passage) = (run("axis"), run("passage"));
     assert_eq!(
