@@ -106,8 +106,8 @@ impl GeometricTask {
     /// scan is checked by its residual. When only one of the two is valid the
     /// frame steers on it and is outside the envelope (Degraded); when none
     /// is, ψd is NaN (Hover). The multi-scan estimate steers while it is close
-    /// enough, and is outside the envelope in a scan that lacks either
-    /// estimate, as the cross-checked CNN is.
+    /// enough and the scan's rings are whole, and is outside the envelope in a
+    /// scan that lacks either estimate, as the cross-checked CNN is.
     fn select_psi(&mut self, e: &mut Estimate, truth: Option<f32>) {
         let (cnn, geo) = (e.cnn_valid, e.geometric_valid && self.cross_check);
         e.disagreement_rad = if cnn && geo {
@@ -142,10 +142,14 @@ impl GeometricTask {
             Estimator::MultiScan => {
                 // As the cross-checked CNN: a scan that lacks either
                 // estimate is outside the envelope (with neither, the
-                // estimate runs on the gyro alone).
+                // estimate runs on the gyro alone, but only through a scan of
+                // both whole, plausible rings: a blind LiDAR hovers).
                 e.outside_envelope |= !(e.cnn_valid && e.geometric_valid);
+                let sound =
+                    e.min_sector_returns >= self.envelope.min_sector_returns && !e.implausible_scan;
                 self.multi_scan
                     .estimate(e.attitude.gyro_yaw_rad)
+                    .filter(|_| sound)
                     .map_or((f32::NAN, PsiSource::None), |m| {
                         (m.psi_d_rad, PsiSource::MultiScan)
                     })
@@ -248,6 +252,7 @@ mod tests {
         let mut t = task(Estimator::MultiScan, false);
         let mut e = estimate(true, true);
         e.geometric_residual_m = 0.02;
+        e.min_sector_returns = 1.0;
         for _ in 0..40 {
             t.fuse(&e, 0.025);
         }
@@ -255,12 +260,19 @@ mod tests {
         assert_eq!(e.psi_source, PsiSource::MultiScan);
         assert!((e.psi_d_rad - 0.11).abs() < 0.015, "{e:?}");
         assert!(!e.outside_envelope && e.valid);
-        // A scan with neither estimate valid: ψd from the gyro, Degraded.
+        // A scan of whole rings with neither estimate valid: ψd from the
+        // gyro, Degraded.
         let mut e = estimate(false, false);
+        e.min_sector_returns = 1.0;
         t.fuse(&e, 0.025);
         t.select_psi(&mut e, None);
         assert_eq!(e.psi_source, PsiSource::MultiScan);
         assert!(e.outside_envelope && e.valid);
+        // The same with a blind LiDAR: Hover.
+        let mut blind = estimate(false, false);
+        t.select_psi(&mut blind, None);
+        assert_eq!(blind.psi_source, PsiSource::None);
+        assert!(!blind.valid);
         // Long without any: the estimate expires, Hover.
         for _ in 0..400 {
             t.fuse(&e, 0.025);
