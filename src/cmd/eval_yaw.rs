@@ -14,6 +14,10 @@ use tunnel_training::eval_yaw::{
 };
 use tunnel_training::yaw_samples::YawLabel;
 
+/// Why `--label passage` is refused on a mesh or a network.
+const PASSAGE_NEEDS_SCENARIO: &str =
+    "--label passage needs --scenario (the ring structure of a generated tunnel)";
+
 /// Arguments of `tunnel eval-yaw`.
 #[derive(Debug, clap::Args)]
 pub struct EvalYawArgs {
@@ -132,7 +136,7 @@ fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
     }
     if let (Some(m), Some(a)) = (&args.mesh, &args.axis) {
         if args.label == YawLabel::Passage {
-            bail!("--label passage needs --scenario (the ring structure of a generated tunnel)");
+            bail!("{PASSAGE_NEEDS_SCENARIO}");
         }
         let mut mesh = tunnel_sim::mesh::read_mesh(m)?;
         let mut axis = Some(tunnel_sim::mesh::read_axis_csv_detect(a)?);
@@ -169,7 +173,7 @@ fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
 /// The network preset `name` along `--route`, with its junctions.
 fn network_tunnel(args: &EvalYawArgs, name: &str) -> Result<EvalTunnel> {
     if args.label == YawLabel::Passage {
-        bail!("--label passage needs --scenario (the ring structure of a generated tunnel)");
+        bail!("{PASSAGE_NEEDS_SCENARIO}");
     }
     let preset = Preset::by_name(name)?;
     let kind = args.route.map_or(preset.default_route(), RouteArg::kind);
