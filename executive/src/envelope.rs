@@ -82,6 +82,12 @@ impl Default for EnvelopeConfig {
 }
 
 impl EnvelopeConfig {
+    /// Both rings of a scan whose worst sector held `min_sector_returns` of
+    /// its returns are whole (a blind or implausible LiDAR leaves 0).
+    pub fn rings_whole(&self, min_sector_returns: f32) -> bool {
+        min_sector_returns >= self.min_sector_returns
+    }
+
     /// Checks every bound is in range.
     pub fn validate(&self) -> Result<(), KeyError> {
         let fraction = |v: f32| v > 0.0 && v <= 1.0;

@@ -38,7 +38,7 @@
 //! assert!((f.estimate(0.2).unwrap().psi_d_rad - 0.3).abs() < 0.005);
 //! ```
 
-use crate::angle::wrap_pi;
+use crate::angle::{wrap_pi, wrap_pi_f64};
 use crate::key_error::{KeyError, within};
 
 /// Uncertainties and bounds of [`MultiScanPsi`] (`[multi_scan]`).
@@ -294,13 +294,6 @@ impl MultiScanPsi {
         self.p = [[n00, n01], [n01, n11]];
         true
     }
-}
-
-/// `a` wrapped into (−π, π].
-fn wrap_pi_f64(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let w = (a + PI).rem_euclid(TAU) - PI;
-    if w <= -PI { w + TAU } else { w }
 }
 
 #[cfg(test)]

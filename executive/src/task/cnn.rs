@@ -52,6 +52,6 @@ fn inside_cnn_envelope(e: &Estimate, envelope: &EnvelopeConfig) -> bool {
     e.psi_cnn_rad.is_finite()
         && e.valid_points > 0
         && in_window
-        && e.min_sector_returns >= envelope.min_sector_returns
+        && envelope.rings_whole(e.min_sector_returns)
         && e.wall_distance_m <= envelope.max_cnn_radius_m
 }

@@ -13,6 +13,7 @@
 //! hovering.
 
 use super::{Build, FrameTask, Step};
+use crate::envelope::EnvelopeConfig;
 use crate::frame_error::FrameError;
 use std::f32::consts::FRAC_PI_2;
 use tunnel_ipc::PsiSource;
@@ -66,8 +67,8 @@ pub struct ForwardTask {
     entry: EntryHeading,
     /// Since the last valid ψd.
     coast: Coast,
-    /// The envelope's bound on whole rings (coasting needs both).
-    min_sector_returns: f32,
+    /// The envelope (coasting needs both rings whole).
+    envelope: EnvelopeConfig,
 }
 
 impl FrameTask for ForwardTask {
@@ -75,13 +76,13 @@ impl FrameTask for ForwardTask {
         Ok(Self::fresh(
             b.config.forward,
             b.config.junction,
-            b.config.envelope.min_sector_returns,
+            b.config.envelope,
         ))
     }
 
     fn process(&mut self, step: &mut Step<'_, '_>) {
         if std::mem::take(&mut step.data.gyro_yaw_restarted) {
-            *self = Self::fresh(self.guard.config(), self.junction, self.min_sector_returns);
+            *self = Self::fresh(self.guard.config(), self.junction, self.envelope);
         }
         let d = &mut *step.data;
         let e = &mut d.estimate;
@@ -122,12 +123,11 @@ impl FrameTask for ForwardTask {
         }
         // Only a scan of both whole rings that no estimator could read is
         // coasted through: a blind or implausible LiDAR hovers.
-        let sound = e.min_sector_returns >= self.min_sector_returns && !e.implausible_scan;
         let coasting = self.coast.step(
             e.psi_missing,
             d.scan_travelled_m,
             self.guard.config().coast_m,
-        ) && sound;
+        ) && self.envelope.rings_whole(e.min_sector_returns);
         if let Some(f) = self.guard.forward_rad().filter(|_| coasting) {
             // No estimator's ψd, a few metres after the last: on along the
             // heading of travel, slowed (outside the envelope: Degraded).
@@ -147,7 +147,7 @@ impl FrameTask for ForwardTask {
 
 impl ForwardTask {
     /// No heading, junction or radius yet.
-    fn fresh(forward: ForwardConfig, junction: JunctionConfig, min_sector_returns: f32) -> Self {
+    fn fresh(forward: ForwardConfig, junction: JunctionConfig, envelope: EnvelopeConfig) -> Self {
         Self {
             guard: ForwardGuard::new(forward),
             junction,
@@ -158,7 +158,7 @@ impl ForwardTask {
             after: AfterJunction::default(),
             entry: EntryHeading::default(),
             coast: Coast::default(),
-            min_sector_returns,
+            envelope,
         }
     }
 

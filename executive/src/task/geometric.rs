@@ -82,7 +82,7 @@ impl GeometricTask {
         e.geometric_valid = e.psi_geometric_rad.is_finite()
             && e.geometric_residual_m <= v.max_residual_m
             && e.geometric_inlier_fraction >= v.min_inlier_fraction
-            && e.min_sector_returns >= v.min_sector_returns
+            && v.rings_whole(e.min_sector_returns)
             && e.wall_distance_m <= v.max_geometric_radius_m;
     }
 
@@ -145,11 +145,10 @@ impl GeometricTask {
                 // estimate runs on the gyro alone, but only through a scan of
                 // both whole, plausible rings: a blind LiDAR hovers).
                 e.outside_envelope |= !(e.cnn_valid && e.geometric_valid);
-                let sound =
-                    e.min_sector_returns >= self.envelope.min_sector_returns && !e.implausible_scan;
+                let whole = self.envelope.rings_whole(e.min_sector_returns);
                 self.multi_scan
                     .estimate(e.attitude.gyro_yaw_rad)
-                    .filter(|_| sound)
+                    .filter(|_| whole)
                     .map_or((f32::NAN, PsiSource::None), |m| {
                         (m.psi_d_rad, PsiSource::MultiScan)
                     })
