@@ -7,7 +7,7 @@
 //! the pose's yaw with a drift of [`GYRO_DRIFT_RADPS`]).
 //!
 //! ```no_run
-//! use tunnel_models::{YawEstimate, YawNet};
+//! use tunnel_models::YawNet;
 //! use tunnel_sim::scenario::Scenario;
 //! use tunnel_sim::world::World;
 //! use tunnel_training::eval_yaw::{EvalTunnel, evaluate};
