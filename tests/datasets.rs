@@ -137,5 +137,49 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
         let args = [&["train", "--data", d, "--out", w][..], &extra[..]].concat();
         assert_refused(&args, expect);
     }
+
+    // A network set trains beside it as one set, and the manifest names both.
+    let networks = dir.join("networks");
+    let n = networks.to_str().unwrap();
+    let made = ["dataset", "--kind", "networks", "--samples", "40"];
+    let out = tunnel(
+        &[
+            &made[..],
+            &["--per-tunnel", "20", "--seed", "7", "--out", n],
+        ]
+        .concat(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("from 2 networks"));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(networks.join("dataset.json")).unwrap())
+            .unwrap();
+    assert_eq!(info["kind"], "networks");
+    let both = ["train", "--data", d, "--data", n, "--epochs", "1"];
+    let out = tunnel(&[&both[..], &["--batch", "16", "--out", w]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("w.json")).unwrap()).unwrap();
+    let training = &manifest["training"];
+    assert_eq!(training["dataset_samples"], 100, "{manifest:#}");
+    assert_eq!(training["dataset_seed"], 7, "{manifest:#}");
+    let method = training["method"].as_str().unwrap_or("");
+    assert!(
+        method.contains("(tunnels, seed 7, 60 samples)")
+            && method.contains("(networks, seed 7, 40 samples)"),
+        "{method}"
+    );
+    assert_refused(
+        &[&made[..], &["--label", "passage", "--out", n]].concat(),
+        "--kind networks takes --label axis only",
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use tunnel_models::weights::{load_weights, manifest_path, write_manifest};
 use tunnel_training::calibrate_yaw::{DEFAULT_KNOTS_DEG, calibration_pairs, fit_calibration};
 use tunnel_training::eval_yaw::{SMALL_PSI_RAD, slope};
-use tunnel_training::generate::{DatasetSpec, roughness_range};
+use tunnel_training::generate::{DatasetKind, DatasetSpec, roughness_range};
 use tunnel_training::yaw_samples::{PAPER_ROUGHNESS, YawLabel};
 
 /// Arguments of `tunnel calibrate-yaw`.
@@ -55,6 +55,7 @@ pub fn run(args: &CalibrateYawArgs) -> Result<()> {
         per_tunnel: args.per_tunnel,
         roughness: roughness_range(*PAPER_ROUGHNESS.start(), *PAPER_ROUGHNESS.end())?,
         label: YawLabel::Axis,
+        kind: DatasetKind::Tunnels,
     };
     let bar = ProgressBar::new(args.samples as u64).with_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} poses ({eta})")

@@ -5,7 +5,9 @@
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
-use tunnel_training::generate::{DatasetInfo, DatasetSpec, generate_dataset, roughness_range};
+use tunnel_training::generate::{
+    DatasetInfo, DatasetKind, DatasetSpec, generate_dataset, roughness_range,
+};
 use tunnel_training::yaw_samples::{PAPER_ROUGHNESS, YawLabel};
 
 /// Arguments of `tunnel dataset`.
@@ -29,6 +31,10 @@ pub struct DatasetArgs {
     /// What the ψd label is measured against.
     #[arg(long, value_enum, default_value_t = YawLabel::Axis)]
     pub label: YawLabel,
+    /// Where the poses are taken: random tunnels, or random networks (galleries,
+    /// crossings, forks, chambers with pockets, dead ends; `--per-tunnel` poses each).
+    #[arg(long, value_enum, default_value_t = DatasetKind::Tunnels)]
+    pub kind: DatasetKind,
     /// Output folder (created; existing `*.tyaw` files in it are replaced).
     #[arg(long)]
     pub out: PathBuf,
@@ -45,6 +51,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         per_tunnel: args.per_tunnel,
         roughness: roughness_range(args.roughness_min, args.roughness_max)?,
         label: args.label,
+        kind: args.kind,
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -60,12 +67,17 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         per_tunnel: args.per_tunnel,
         roughness: [args.roughness_min, args.roughness_max],
         label: args.label,
+        kind: args.kind,
     };
     info.write(&args.out)?;
     println!(
-        "wrote {} samples from {} tunnels to {} ({:.1} MB, {:.0} B per sample)",
+        "wrote {} samples from {} {} to {} ({:.1} MB, {:.0} B per sample)",
         written.samples,
         written.tunnels,
+        match args.kind {
+            DatasetKind::Tunnels => "tunnels",
+            DatasetKind::Networks => "networks",
+        },
         args.out.display(),
         written.bytes as f64 / 1e6,
         written.bytes as f64 / written.samples.max(1) as f64

@@ -1,19 +1,20 @@
-//! `tunnel train`: train the yaw CNN on a dataset folder written by
+//! `tunnel train`: train the yaw CNN on dataset folders written by
 //! `tunnel dataset` and save the weights (safetensors + JSON manifest), the
 //! per-epoch curves (CSV) and a plot of them (SVG).
 //!
 //! ```text
 //! tunnel train --data ds/ --epochs 30 --out models/weights/yaw_cnn.safetensors
+//! tunnel train --data ds/ --data networks/ --epochs 30 --out w.safetensors   # both sets
 //! ```
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use tunnel_models::weights::Manifest;
 use tunnel_training::curves::plot_curves;
 use tunnel_training::dataset::{SparseDataset, YawSamples};
-use tunnel_training::generate::DatasetInfo;
+use tunnel_training::generate::{DatasetInfo, DatasetKind};
 use tunnel_training::save::save_weights;
 use tunnel_training::train::{Backend, TrainConfig, TrainEvent, train, write_csv};
 
@@ -29,9 +30,9 @@ pub enum BackendArg {
 /// Arguments of `tunnel train`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct TrainArgs {
-    /// Dataset folder (`*.tyaw` files).
-    #[arg(long)]
-    pub data: PathBuf,
+    /// Dataset folder (`*.tyaw` files); repeat it to train on several as one set.
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
     /// Maximum number of epochs.
     #[arg(long, default_value_t = 30)]
     pub epochs: usize,
@@ -51,7 +52,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Seed the dataset was generated with, recorded in the manifest (default:
-    /// the seed in the dataset's `dataset.json`).
+    /// the seed in the datasets' `dataset.json`, when they agree).
     #[arg(long)]
     pub dataset_seed: Option<u64>,
     /// Training curves CSV (default: beside `--out`, `.csv`).
@@ -80,16 +81,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if args.epochs == 0 {
         bail!("--epochs must be at least 1");
     }
-    let ds = SparseDataset::open_dir(&args.data)
-        .with_context(|| format!("reading dataset {}", args.data.display()))?;
-    let dataset_seed = match (args.dataset_seed, DatasetInfo::read(&args.data)?) {
-        (Some(given), Some(info)) if given != info.seed => bail!(
-            "--dataset-seed {given} contradicts {}: made with seed {}",
-            DatasetInfo::path(&args.data).display(),
-            info.seed
-        ),
-        (given, info) => given.or(info.map(|i| i.seed)),
-    };
+    let dirs: Vec<&Path> = args.data.iter().map(PathBuf::as_path).collect();
+    let ds = SparseDataset::open_dirs(&dirs)
+        .with_context(|| format!("reading dataset {}", data_list(&args.data)))?;
+    let infos = dirs
+        .iter()
+        .map(|d| DatasetInfo::read(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let dataset_seed = dataset_seed(args.dataset_seed, &dirs, &infos)?;
     let mut cfg = TrainConfig {
         epochs: args.epochs,
         batch_size: args.batch,
@@ -109,7 +108,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         "{} samples ({:.0} MB) from {}",
         ds.len(),
         ds.byte_len() as f64 / 1e6,
-        args.data.display()
+        data_list(&args.data)
     );
     let bar = ProgressBar::new(0);
     bar.set_style(
@@ -148,7 +147,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let info = report.training_info(&cfg, dataset_seed);
+    let mut info = report.training_info(&cfg, dataset_seed);
+    info.method
+        .push_str(&format!("; data {}", data_note(&dirs, &infos)));
     save_weights(
         &report.varmap,
         &args.out,
@@ -180,4 +181,57 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         svg.display()
     );
     Ok(())
+}
+
+/// The folders of `--data`, comma-separated.
+fn data_list(dirs: &[PathBuf]) -> String {
+    let names: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+    names.join(", ")
+}
+
+/// The seed the manifest records: `--dataset-seed`, checked against every folder's
+/// `dataset.json`, or the seed they all share.
+fn dataset_seed(
+    given: Option<u64>,
+    dirs: &[&Path],
+    infos: &[Option<DatasetInfo>],
+) -> Result<Option<u64>> {
+    for (dir, info) in dirs.iter().zip(infos) {
+        if let (Some(given), Some(info)) = (given, info)
+            && given != info.seed
+        {
+            bail!(
+                "--dataset-seed {given} contradicts {}: made with seed {}",
+                DatasetInfo::path(dir).display(),
+                info.seed
+            );
+        }
+    }
+    let seeds: Vec<u64> = infos.iter().flatten().map(|i| i.seed).collect();
+    let shared = seeds.first().filter(|s| seeds.iter().all(|x| x == *s));
+    Ok(given.or(shared.copied()))
+}
+
+/// What each folder is, for the manifest's method: `dir (kind, seed S, N samples)`.
+fn data_note(dirs: &[&Path], infos: &[Option<DatasetInfo>]) -> String {
+    let notes: Vec<String> = dirs
+        .iter()
+        .zip(infos)
+        .map(|(d, info)| match info {
+            Some(i) => {
+                let kind = match i.kind {
+                    DatasetKind::Tunnels => "tunnels",
+                    DatasetKind::Networks => "networks",
+                };
+                format!(
+                    "{} ({kind}, seed {}, {} samples)",
+                    d.display(),
+                    i.seed,
+                    i.samples
+                )
+            }
+            None => format!("{} (no dataset.json)", d.display()),
+        })
+        .collect();
+    notes.join(", ")
 }

@@ -275,6 +275,24 @@ fn record_len(b: &[u8], o: usize) -> Option<usize> {
     (o + len <= b.len()).then_some(len)
 }
 
+/// The `*.tyaw` files of `dir` in file-name order; an error if it has none.
+fn tyaw_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
+    let io = |source| DatasetError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(io)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == EXTENSION))
+        .collect();
+    if paths.is_empty() {
+        return Err(DatasetError::Empty(dir.to_path_buf()));
+    }
+    paths.sort();
+    Ok(paths)
+}
+
 impl SparseDataset {
     /// Loads one dataset file.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, DatasetError> {
@@ -288,26 +306,20 @@ impl SparseDataset {
 
     /// Loads every `*.tyaw` file of `dir`, in file-name order.
     pub fn open_dir(dir: impl AsRef<Path>) -> Result<Self, DatasetError> {
-        let dir = dir.as_ref();
-        let io = |source| DatasetError::Io {
-            path: dir.to_path_buf(),
-            source,
-        };
-        let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-            .map_err(io)?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == EXTENSION))
-            .collect();
-        if paths.is_empty() {
-            return Err(DatasetError::Empty(dir.to_path_buf()));
-        }
-        paths.sort();
+        Self::open_dirs(&[dir.as_ref()])
+    }
+
+    /// Loads every `*.tyaw` file of each of `dirs`, folder by folder, each in file-name
+    /// order (one dataset of all their samples).
+    pub fn open_dirs(dirs: &[&Path]) -> Result<Self, DatasetError> {
         let mut ds = Self {
             files: Vec::new(),
             records: Vec::new(),
         };
-        for p in paths {
-            ds.add_file(&p)?;
+        for dir in dirs {
+            for p in tyaw_files(dir)? {
+                ds.add_file(&p)?;
+            }
         }
         Ok(ds)
     }

@@ -4,7 +4,7 @@
 //! `*.tyaw` files ([`crate::dataset`]) with a [`DatasetInfo`] beside them.
 //!
 //! ```no_run
-//! use tunnel_training::generate::{DatasetSpec, generate_dataset, roughness_range};
+//! use tunnel_training::generate::{DatasetKind, DatasetSpec, generate_dataset, roughness_range};
 //! use tunnel_training::yaw_samples::YawLabel;
 //!
 //! let spec = DatasetSpec {
@@ -13,6 +13,7 @@
 //!     per_tunnel: 200,
 //!     roughness: roughness_range(0.0, 0.4)?,
 //!     label: YawLabel::Axis,
+//!     kind: DatasetKind::Tunnels,
 //! };
 //! let written = generate_dataset(&spec, "ds".as_ref(), &|_| {})?;
 //! assert_eq!(written.samples, 1000);
@@ -27,6 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::dataset::{DatasetError, DatasetWriter, encode_record};
+use crate::network_samples::{network_samples, random_network};
 use crate::yaw_samples::{
     YawLabel, YawSample, YawSamplesError, random_tunnel_spec, tunnel_samples,
 };
@@ -48,6 +50,30 @@ pub struct DatasetSpec {
     pub roughness: RangeInclusive<f64>,
     /// What the ψd label is measured against.
     pub label: YawLabel,
+    /// Where the poses are taken.
+    pub kind: DatasetKind,
+}
+
+/// Where a dataset's poses are taken.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum DatasetKind {
+    /// Random swept tunnels (the paper's training set, [`random_tunnel_spec`]).
+    #[default]
+    Tunnels,
+    /// Random networks: galleries, crossings, forks, chambers, dead ends
+    /// ([`random_network`]; axis labels only).
+    Networks,
 }
 
 /// What [`generate_dataset`] wrote.
@@ -75,6 +101,9 @@ pub enum GenerateDatasetError {
     /// Samples or poses per tunnel is zero.
     #[error("--samples and --per-tunnel must be positive")]
     Empty,
+    /// Networks are labelled against their routes' axes only.
+    #[error("--kind networks takes --label axis only (a network has no passage label)")]
+    NetworkLabel,
     /// A sample could not be made.
     #[error(transparent)]
     Samples(#[from] YawSamplesError),
@@ -123,6 +152,9 @@ pub fn generate_dataset(
     if spec.samples == 0 || spec.per_tunnel == 0 {
         return Err(GenerateDatasetError::Empty);
     }
+    if spec.kind == DatasetKind::Networks && spec.label != YawLabel::Axis {
+        return Err(GenerateDatasetError::NetworkLabel);
+    }
     let tunnels = spec.samples.div_ceil(spec.per_tunnel);
     let mut written = Written {
         samples: 0,
@@ -163,11 +195,19 @@ pub fn dataset_tunnel_samples(
 ) -> Result<Vec<YawSample>, GenerateDatasetError> {
     let seed = spec.seed.wrapping_mul(1_000_003).wrapping_add(t as u64);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let tunnel = random_tunnel_spec(&mut rng, seed, &spec.roughness);
     let want = spec
         .per_tunnel
         .min(spec.samples.saturating_sub(t * spec.per_tunnel));
-    Ok(tunnel_samples(&tunnel, want, seed ^ 0x5eed, spec.label)?)
+    Ok(match spec.kind {
+        DatasetKind::Tunnels => {
+            let tunnel = random_tunnel_spec(&mut rng, seed, &spec.roughness);
+            tunnel_samples(&tunnel, want, seed ^ 0x5eed, spec.label)?
+        }
+        DatasetKind::Networks => {
+            let network = random_network(&mut rng, seed, &spec.roughness);
+            network_samples(&network, want, seed ^ 0x5eed)?
+        }
+    })
 }
 
 /// The encoded records of tunnel `t` of `spec`, and how many they are.
@@ -194,6 +234,9 @@ pub struct DatasetInfo {
     pub roughness: [f64; 2],
     /// `--label`.
     pub label: YawLabel,
+    /// `--kind` (`tunnels` for a folder written before it existed).
+    #[serde(default)]
+    pub kind: DatasetKind,
 }
 
 impl DatasetInfo {
@@ -238,7 +281,17 @@ impl DatasetInfo {
 
 #[cfg(test)]
 mod tests {
-    use super::roughness_range;
+    use super::{DatasetInfo, DatasetKind, roughness_range};
+
+    #[test]
+    fn a_description_from_before_the_kind_reads_as_tunnels() {
+        let old = r#"{"seed":1,"samples":10,"per_tunnel":5,"roughness":[0.0,0.4],"label":"axis"}"#;
+        let info: DatasetInfo = serde_json::from_str(old).expect("parses");
+        assert_eq!(info.kind, DatasetKind::Tunnels);
+        let new = old.replace("}", r#","kind":"networks"}"#);
+        let info: DatasetInfo = serde_json::from_str(&new).expect("parses");
+        assert_eq!(info.kind, DatasetKind::Networks);
+    }
 
     #[test]
     fn roughness_range_accepts_the_generator_range_only() {

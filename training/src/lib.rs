@@ -39,6 +39,7 @@ pub mod eval_yaw;
 pub mod generate;
 pub mod init;
 pub mod net;
+pub mod network_samples;
 pub mod rmsprop;
 pub mod save;
 pub mod train;

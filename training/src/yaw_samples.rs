@@ -35,6 +35,9 @@ pub enum YawSamplesError {
     /// The scans cannot be fused.
     #[error(transparent)]
     Fusion(#[from] FusionError),
+    /// The network or a route of it cannot be made.
+    #[error(transparent)]
+    Network(#[from] tunnel_sim::network::NetworkError),
 }
 
 /// Largest |ψd| of a sample, rad (paper: 40°).
@@ -207,8 +210,36 @@ pub fn tunnel_samples(
         attempts += 1;
         let s = rng.random_range(margin..axis.length_m() - margin);
         let a = axis.at(s);
-        let radius = a.radius_m.unwrap_or(spec.radius_m);
-        let max_off = MAX_OFFSET_M.min(0.6 * radius);
+        let drawn = RandomPose::draw(&mut rng, &a, a.radius_m.unwrap_or(spec.radius_m));
+        if world.clearance(&Point3::from(drawn.pose.translation.vector)) < MIN_CLEARANCE_M {
+            continue;
+        }
+        let label = passage.as_ref().map_or(drawn.psi_d_rad, |p| {
+            p.psi_d_rad(drawn.psi_d_rad, s, PASSAGE_WINDOW_M)
+        });
+        out.push(drawn.sample(&mut imager, &world, label, &mut rng)?);
+    }
+    Ok(out)
+}
+
+/// A pose drawn as the paper drew its training poses: within [`MAX_OFFSET_M`] (at most 0.6
+/// of the radius) of an axis sample, ψd within ±[`MAX_PSI_RAD`], roll and pitch within
+/// ±[`MAX_TILT_RAD`].
+pub struct RandomPose {
+    /// The pose.
+    pub pose: Isometry3<f64>,
+    /// Its ψd against the axis sample, rad.
+    pub psi_d_rad: f64,
+    /// Its roll, rad.
+    pub roll_rad: f64,
+    /// Its pitch, rad.
+    pub pitch_rad: f64,
+}
+
+impl RandomPose {
+    /// Draws a pose about the axis sample `a` of a tunnel of radius `radius_m`.
+    pub fn draw(rng: &mut impl Rng, a: &tunnel_sim::tunnel::AxisSample, radius_m: f64) -> Self {
+        let max_off = MAX_OFFSET_M.min(0.6 * radius_m);
         let (rho, phi) = (
             max_off * rng.random::<f64>().sqrt(),
             rng.random_range(0.0..core::f64::consts::TAU),
@@ -216,32 +247,40 @@ pub fn tunnel_samples(
         let psi = rng.random_range(-MAX_PSI_RAD..MAX_PSI_RAD);
         let roll = rng.random_range(-MAX_TILT_RAD..MAX_TILT_RAD);
         let pitch = rng.random_range(-MAX_TILT_RAD..MAX_TILT_RAD);
-        let pose = pose_in_tunnel(&a, rho * phi.cos(), rho * phi.sin(), psi, roll, pitch);
-        if world.clearance(&Point3::from(pose.translation.vector)) < MIN_CLEARANCE_M {
-            continue;
+        Self {
+            pose: pose_in_tunnel(a, rho * phi.cos(), rho * phi.sin(), psi, roll, pitch),
+            psi_d_rad: psi,
+            roll_rad: roll,
+            pitch_rad: pitch,
         }
-        // The executive stabilizes with its attitude estimate, not the truth:
-        // train on slightly wrong roll and pitch (σ = 0.5°).
+    }
+
+    /// The sample the executive's view from the pose makes, labelled `psi_d_rad`. The
+    /// executive stabilizes with its attitude estimate, not the truth: the view is fused
+    /// with slightly wrong roll and pitch (σ = 0.5°).
+    pub fn sample(
+        &self,
+        imager: &mut Imager,
+        world: &World,
+        psi_d_rad: f64,
+        rng: &mut impl Rng,
+    ) -> Result<YawSample, YawSamplesError> {
         let err = 0.5f64.to_radians();
         let (r_est, p_est) = (
-            (roll + err * gauss(&mut rng)) as f32,
-            (pitch + err * gauss(&mut rng)) as f32,
+            (self.roll_rad + err * gauss(rng)) as f32,
+            (self.pitch_rad + err * gauss(rng)) as f32,
         );
         let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
-        imager.view(&world, &pose, r_est, p_est, &mut rng, &mut image)?;
-        out.push(YawSample {
+        imager.view(world, &self.pose, r_est, p_est, rng, &mut image)?;
+        Ok(YawSample {
             meta: SampleMeta {
-                psi_d_rad: passage
-                    .as_ref()
-                    .map_or(psi, |p| p.psi_d_rad(psi, s, PASSAGE_WINDOW_M))
-                    as f32,
+                psi_d_rad: psi_d_rad as f32,
                 roll_rad: r_est,
                 pitch_rad: p_est,
             },
             image,
-        });
+        })
     }
-    Ok(out)
 }
 
 fn gauss(rng: &mut impl Rng) -> f64 {

@@ -25,6 +25,7 @@
 //! ```
 
 mod field;
+mod layout;
 mod presets;
 mod primitive;
 mod route;
@@ -34,7 +35,10 @@ mod spec;
 mod tests;
 
 pub use field::FreeSpace;
-pub use presets::{ARM_M, POCKET_M, PRESET_NAMES, PRESET_RADIUS_M, Preset};
+pub use layout::{Layout, POCKET_M, Pocket, chamber, dead_end, fork, main_line};
+pub use presets::{
+    ARM_M, CHAMBER_HALF_M, DEAD_END_M, PRESET_LAYOUT, PRESET_NAMES, PRESET_RADIUS_M, Preset,
+};
 pub use route::{
     END_MARGIN_M, Junction, JunctionKind, ROUTE_STEP_M, Route, RouteKind, RouteSpec, START_S_M,
     filleted,

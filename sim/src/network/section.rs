@@ -83,6 +83,15 @@ impl Section {
         }
     }
 
+    /// Distance from the axis down to the floor (the section's lowest point), m.
+    pub fn floor_depth_m(&self) -> f64 {
+        match *self {
+            Section::Circular { radius_m } => radius_m,
+            Section::Horseshoe { floor_depth_m, .. } => floor_depth_m,
+            Section::Elliptic { half_height_m, .. } => half_height_m,
+        }
+    }
+
     /// Smallest half-extent of the section (half the narrower of width and height), m: what
     /// the grid must resolve.
     pub fn min_half_extent_m(&self) -> f64 {
