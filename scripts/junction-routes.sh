@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Flies every junction route of docs/RESULTS.md ("Junctions, chambers and dead ends") at
 # 3 m/s with `[junction] branch` set to the route, and prints one line per flight.
-# Usage: scripts/junction-routes.sh [cnn|geometric] [PRESET:ROUTE ...]
+# Usage: scripts/junction-routes.sh [cnn|geometric|multi_scan] [PRESET:ROUTE ...]
+# WEIGHTS=F.safetensors flies other CNN weights than the shipped ones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 est="${1:-cnn}"
@@ -19,6 +20,7 @@ for pr in "${routes[@]}"; do
   mkdir -p "$d"
   fly=$("$bin" gen --network "$p" --route "$r" --out "$d/n.obj" --axis "$d/n.csv" | sed -n 's/^fly: //p')
   printf '[junction]\nbranch = "%s"\n' "$r" > "$d/exec.toml"
+  if [[ -n "${WEIGHTS:-}" ]]; then printf '[estimator]\nweights = "%s"\n' "$WEIGHTS" >> "$d/exec.toml"; fi
   # shellcheck disable=SC2086 # the fly line is a list of arguments
   "$bin" fly --mesh "$d/n.obj" --axis "$d/n.csv" $fly --speed 3 --estimator "$est" \
     --max-time 60 --config "$d/exec.toml" --report "$d/r.json" >/dev/null 2>&1 || true
