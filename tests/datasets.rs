@@ -13,6 +13,18 @@ fn tunnel(args: &[&str]) -> Output {
         .output_within(FLIGHT)
 }
 
+fn assert_ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -24,11 +36,7 @@ fn gen_writes_obj_and_refuses_another_format() {
     let dir = scratch("gen-format");
     let obj = dir.join("t.obj");
     let out = tunnel(&["gen", "--shape", "curve", "--out", obj.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     assert!(std::fs::read_to_string(&obj).unwrap().contains("\nf "));
     let stl = dir.join("t.stl");
     assert_refused(
@@ -55,11 +63,7 @@ fn gen_network_writes_the_route_and_refuses_a_route_it_lacks() {
     ];
     let out = tunnel(&[&args[..], &["--out", o, "--axis", c]].concat());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     assert!(
         text.contains("fly: --start=5.000,0.000,0.000,0.000000 --distance"),
         "{text}"
@@ -104,13 +108,8 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
         "--out",
         d,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let info: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(data.join("dataset.json")).unwrap()).unwrap();
+    assert_ok(&out);
+    let info = json(&data.join("dataset.json"));
     assert_eq!(info["seed"], 7);
     assert_eq!(info["samples"], 60);
     assert_eq!(info["label"], "axis");
@@ -120,13 +119,8 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
     let out = tunnel(&[
         "train", "--data", d, "--epochs", "1", "--batch", "16", "--out", w,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let manifest: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("w.json")).unwrap()).unwrap();
+    assert_ok(&out);
+    let manifest = json(&dir.join("w.json"));
     assert_eq!(manifest["training"]["dataset_seed"], 7, "{manifest:#}");
     assert_eq!(manifest["training"]["dataset_samples"], 60, "{manifest:#}");
 
@@ -149,25 +143,14 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
         ]
         .concat(),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("from 2 networks"));
-    let info: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(networks.join("dataset.json")).unwrap())
-            .unwrap();
+    let info = json(&networks.join("dataset.json"));
     assert_eq!(info["kind"], "networks");
     let both = ["train", "--data", d, "--data", n, "--epochs", "1"];
     let out = tunnel(&[&both[..], &["--batch", "16", "--out", w]].concat());
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let manifest: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("w.json")).unwrap()).unwrap();
+    assert_ok(&out);
+    let manifest = json(&dir.join("w.json"));
     let training = &manifest["training"];
     assert_eq!(training["dataset_samples"], 100, "{manifest:#}");
     assert_eq!(training["dataset_seed"], 7, "{manifest:#}");
