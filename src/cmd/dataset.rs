@@ -74,10 +74,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         "wrote {} samples from {} {} to {} ({:.1} MB, {:.0} B per sample)",
         written.samples,
         written.tunnels,
-        match args.kind {
-            DatasetKind::Tunnels => "tunnels",
-            DatasetKind::Networks => "networks",
-        },
+        args.kind.name(),
         args.out.display(),
         written.bytes as f64 / 1e6,
         written.bytes as f64 / written.samples.max(1) as f64

@@ -14,7 +14,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use tunnel_models::weights::Manifest;
 use tunnel_training::curves::plot_curves;
 use tunnel_training::dataset::{SparseDataset, YawSamples};
-use tunnel_training::generate::{DatasetInfo, DatasetKind};
+use tunnel_training::generate::DatasetInfo;
 use tunnel_training::save::save_weights;
 use tunnel_training::train::{Backend, TrainConfig, TrainEvent, train, write_csv};
 
@@ -218,18 +218,13 @@ fn data_note(dirs: &[&Path], infos: &[Option<DatasetInfo>]) -> String {
         .iter()
         .zip(infos)
         .map(|(d, info)| match info {
-            Some(i) => {
-                let kind = match i.kind {
-                    DatasetKind::Tunnels => "tunnels",
-                    DatasetKind::Networks => "networks",
-                };
-                format!(
-                    "{} ({kind}, seed {}, {} samples)",
-                    d.display(),
-                    i.seed,
-                    i.samples
-                )
-            }
+            Some(i) => format!(
+                "{} ({}, seed {}, {} samples)",
+                d.display(),
+                i.kind.name(),
+                i.seed,
+                i.samples
+            ),
             None => format!("{} (no dataset.json)", d.display()),
         })
         .collect();

@@ -76,6 +76,16 @@ pub enum DatasetKind {
     Networks,
 }
 
+impl DatasetKind {
+    /// `tunnels` or `networks`, as `--kind` takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            DatasetKind::Tunnels => "tunnels",
+            DatasetKind::Networks => "networks",
+        }
+    }
+}
+
 /// What [`generate_dataset`] wrote.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Written {
