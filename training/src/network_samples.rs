@@ -26,8 +26,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::ops::RangeInclusive;
 use tunnel_sim::network::{
-    JunctionKind, Layout, NetworkError, NetworkSpec, Pocket, Route, RouteKind, RouteSpec, Section,
-    build_mesh, chamber, dead_end, fork, main_line,
+    CELLS_PER_HALF_EXTENT, JunctionKind, Layout, MAX_CHAMBER_HALF_EXTENT_M, NetworkError,
+    NetworkSpec, Pocket, Route, RouteKind, RouteSpec, Section, build_mesh, chamber, dead_end, fork,
+    main_line,
 };
 use tunnel_sim::world::World;
 
@@ -94,7 +95,7 @@ pub fn random_network(
                 rng.random_range(2.2..3.0) * r,
                 rng.random_range(1.2..2.0) * layout.section.floor_depth_m().max(r),
             ]
-            .map(|h: f64| h.min(40.0));
+            .map(|h: f64| h.min(MAX_CHAMBER_HALF_EXTENT_M));
             let pocket = if rng.random_bool(0.5) {
                 Pocket::Side {
                     left: rng.random_bool(0.5),
@@ -115,7 +116,7 @@ pub fn random_network(
         lo
     };
     spec.seed = seed;
-    spec.grid_m = (spec.min_half_extent_m() / 6.0).min(0.25);
+    spec.grid_m = (spec.min_half_extent_m() / CELLS_PER_HALF_EXTENT).min(0.25);
     TrainingNetwork { spec, routes }
 }
 

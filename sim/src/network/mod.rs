@@ -45,8 +45,8 @@ pub use route::{
 };
 pub use section::{End, MAX_HALF_EXTENT_M, MIN_HALF_EXTENT_M, Section};
 pub use spec::{
-    CELLS_PER_HALF_EXTENT, ChamberShape, ChamberSpec, DEFAULT_GRID_M, MAX_TANGENT_Z, NetworkSpec,
-    PassageSpec, SMOOTH_STEP_M,
+    CELLS_PER_HALF_EXTENT, ChamberShape, ChamberSpec, DEFAULT_GRID_M, MAX_CHAMBER_HALF_EXTENT_M,
+    MAX_TANGENT_Z, NetworkSpec, PassageSpec, SMOOTH_STEP_M,
 };
 
 use crate::mesh::Mesh;
