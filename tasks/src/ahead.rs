@@ -13,7 +13,8 @@
 //! The stop holds while the wall is seen: a hovering UAV flies no metres, so
 //! the closing reaches stay the evidence, and it goes on only once a ring no
 //! longer sees the wall in the corridor (the passage opened, or the UAV was
-//! turned away), or the nearer reach has grown [`WALL_GONE_M`] beyond its
+//! turned away — but not while the nearer reach is within [`STOP_HELD_M`]
+//! beyond `margin_m`: a nose swinging before an end cap is no passage), or the nearer reach has grown [`WALL_GONE_M`] beyond its
 //! newest sample: the points are levelled, so a wall across the passage stays
 //! where it is whatever the pitch, and what grows back is the ceiling or floor
 //! of a tunnel whose reach a braking pitch-up had shortened. For
@@ -54,6 +55,10 @@ pub const MAX_TURN_IN_WINDOW_RAD: f32 = 0.175;
 /// A stop ends when the nearer reach grows this much beyond its newest
 /// sample while hovering, m: no wall across the passage was there.
 pub const WALL_GONE_M: f32 = 0.5;
+
+/// A stop holds through a turn while the nearer reach lies within this much
+/// beyond `margin_m`, m.
+pub const STOP_HELD_M: f32 = 0.5;
 
 /// Distance after a stop ended by a growing reach over which the speed stays
 /// one that stops within the reach, m.
@@ -164,6 +169,16 @@ pub struct WallAhead {
     stopped: bool,
     /// Distance flown since a stop ended by a growing reach, m.
     released_m: Option<f32>,
+    /// The corridor seen free ([`Sight`]).
+    sight: Option<Sight>,
+}
+
+/// The farthest the corridor was seen free, less the metres flown since, and
+/// the heading it was seen on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Sight {
+    free_m: f32,
+    heading_rad: f32,
 }
 
 impl WallAhead {
@@ -175,6 +190,7 @@ impl WallAhead {
             history: Deque::new(),
             stopped: false,
             released_m: None,
+            sight: None,
         }
     }
 
@@ -211,8 +227,10 @@ impl WallAhead {
         if !seen {
             self.history.clear();
             self.stopped = false;
+            self.sight = None;
             return none;
         }
+        let sight_m = self.sight_m(free_m, heading_rad, flown(travelled_m));
         self.record(heading_rad, top_m, bottom_m, flown(travelled_m));
         self.released_m = self
             .released_m
@@ -226,8 +244,12 @@ impl WallAhead {
         let wall = self.closing(|r| r.top_m) && self.closing(|r| r.bottom_m);
         let v = flown(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
-        self.stopped = wall && (self.stopped || free_m - self.config.margin_m <= braking_m);
-        let stoppable_mps = self.stoppable_mps(free_m);
+        let room_m = free_m - self.config.margin_m;
+        // A turn starts the history again, but a wall just beyond the margin
+        // holds the stop it made: the nose swinging before it is no passage.
+        let held = self.stopped && room_m <= STOP_HELD_M;
+        self.stopped = (self.stopped || room_m <= braking_m) && (wall || held);
+        let stoppable_mps = self.stoppable_mps(sight_m);
         AheadStep {
             wall,
             stop: self.stopped,
@@ -249,6 +271,36 @@ impl WallAhead {
             .is_some_and(|r| free_m > r.top_m.min(r.bottom_m) + WALL_GONE_M)
     }
 
+    /// How far the corridor is known free: this scan's nearer reach
+    /// `free_m`, or an earlier scan's less the metres flown since when that
+    /// is farther (a wall across the passage nearer than an earlier reach
+    /// would have cut that scan's rings too). A pitch that shortens one
+    /// ring's reach for a few scans — braking, say — does not shorten the
+    /// sight; a turn of more than [`MAX_TURN_IN_WINDOW_RAD`] forgets it (another
+    /// corridor).
+    fn sight_m(&mut self, free_m: f32, heading_rad: f32, travelled_m: f32) -> f32 {
+        let remembered = self
+            .sight
+            .filter(|s| {
+                heading_rad.is_finite()
+                    && crate::angle::wrap_pi(heading_rad - s.heading_rad).abs()
+                        <= MAX_TURN_IN_WINDOW_RAD
+            })
+            .map(|s| Sight {
+                free_m: s.free_m - travelled_m,
+                ..s
+            });
+        let sight = match remembered {
+            Some(r) if r.free_m > free_m => r,
+            _ => Sight {
+                free_m,
+                heading_rad,
+            },
+        };
+        self.sight = Some(sight);
+        sight.free_m
+    }
+
     /// The speed v with v²/(2a) + v·latency = `free_m` − margin.
     fn stoppable_mps(&self, free_m: f32) -> f32 {
         let c = &self.config;
@@ -268,7 +320,6 @@ impl WallAhead {
         };
         if self.history.front().is_some_and(turned) {
             self.history.clear();
-            self.stopped = false;
         }
         self.flown_m += travelled_m;
         let step_m = self.config.window_m / 8.0;
@@ -474,10 +525,10 @@ mod tests {
         let v = w.step(&top, &bottom, 0.0, 0.0, 3.0).sight_speed_mps;
         let braking = v * v / (2.0 * c.brake_mps2) + v * c.latency_s;
         assert!((braking - (1.5 - c.margin_m)).abs() < 1e-4, "{v} m/s");
-        let (top, bottom) = rings(0.5, 0.5);
-        assert_eq!(w.step(&top, &bottom, 0.0, 0.0, 0.0).sight_speed_mps, 0.0);
         let s = w.step(&[], &bottom, 0.0, 0.0, 0.0);
         assert_eq!(s.sight_speed_mps, 0.0, "no reach: no speed");
+        let (top, bottom) = rings(0.5, 0.5);
+        assert_eq!(w.step(&top, &bottom, 0.0, 0.0, 0.0).sight_speed_mps, 0.0);
         let mut off = WallAhead::new(AheadConfig::default());
         assert_eq!(
             off.step(&top, &bottom, 0.0, 0.0, 0.0).sight_speed_mps,
@@ -488,6 +539,44 @@ mod tests {
         let off_step = off.step(&top, &bottom, 0.0, 0.0, 3.0);
         assert_eq!(off_step.stoppable_mps, v);
         assert_eq!(off.step(&[], &bottom, 0.0, 0.0, 0.0).stoppable_mps, 0.0);
+    }
+
+    #[test]
+    fn a_reach_shortened_for_a_few_scans_keeps_the_sight_an_earlier_scan_had() {
+        let mut w = WallAhead::new(AheadConfig::default());
+        let stoppable = |w: &mut WallAhead, reach: f32, heading: f32, flown: f32| {
+            let (top, bottom) = rings(reach, reach);
+            w.step(&top, &bottom, heading, flown, 1.0).stoppable_mps
+        };
+        let v_2m = stoppable(&mut w, 2.0, 0.0, 0.0);
+        // A pitch brings the top ring's reach to 0.8 m: the corridor seen free
+        // to 2 m a scan before is still free to 2 m less the 0.1 m flown.
+        let v = stoppable(&mut w, 0.8, 0.0, 0.1);
+        assert!(v < v_2m && v > stoppable(&mut WallAhead::new(w.config), 1.85, 0.0, 0.0));
+        // What was seen runs out metre for metre flown.
+        for _ in 0..12 {
+            stoppable(&mut w, 0.8, 0.0, 0.1);
+        }
+        let v_0_8m = stoppable(&mut WallAhead::new(w.config), 0.8, 0.0, 0.0);
+        assert_eq!(stoppable(&mut w, 0.8, 0.0, 0.1), v_0_8m);
+        // A turn of more than 10° forgets it: another corridor.
+        stoppable(&mut w, 2.0, 0.0, 0.0);
+        assert_eq!(stoppable(&mut w, 0.8, 0.2, 0.0), v_0_8m);
+    }
+
+    #[test]
+    fn a_stop_holds_through_a_turn_while_the_wall_is_just_beyond_the_margin() {
+        let mut w = WallAhead::new(AheadConfig::default());
+        let steps = fly(&mut w, 1.6, 3.0, |s| (2.0 - s, 2.0 - s));
+        assert!(steps.last().unwrap().stop);
+        // The nose swings 20° before the wall 1.1 m ahead (0.4 m beyond the
+        // margin): the stop holds.
+        let (top, bottom) = rings(1.1, 1.1);
+        let s = w.step(&top, &bottom, 0.35, 0.0, 0.0);
+        assert!(s.stop && !s.wall, "{s:?}");
+        // Turned toward a passage: the reach beyond the margin ends it.
+        let (top, bottom) = rings(3.0, 3.0);
+        assert!(!w.step(&top, &bottom, 0.7, 0.0, 0.0).stop);
     }
 
     #[test]
