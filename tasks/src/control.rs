@@ -240,6 +240,7 @@ pub struct VelocityCommand {
 pub struct Controller {
     config: ControlConfig,
     speed_override_mps: Option<f32>,
+    centring: bool,
     last: [f32; 4],
 }
 
@@ -250,6 +251,7 @@ impl Controller {
         Ok(Self {
             config,
             speed_override_mps: None,
+            centring: false,
             last: [0.0; 4],
         })
     }
@@ -267,6 +269,13 @@ impl Controller {
         }
         self.speed_override_mps = speed_mps;
         Ok(())
+    }
+
+    /// Sets whether the UAV is held at C's centre whatever the deadband
+    /// (true: vy = ky·yc and vz = kz·zc always) or, as by the paper, only
+    /// corrected once the safety circle leaves C (false, the default).
+    pub fn set_centring(&mut self, on: bool) {
+        self.centring = on;
     }
 
     /// Forgets the previous command (e.g. after the executive sent Hover):
@@ -317,7 +326,7 @@ impl Controller {
         }
         let r_ratio = rc / c.rsc_m;
         let (vx_target, speed_branch) = self.speed_target(r_ratio);
-        let in_deadband = yc.hypot(zc) + c.rsc_m <= rc;
+        let in_deadband = !self.centring && yc.hypot(zc) + c.rsc_m <= rc;
         let (vy_target, vz_target) = if in_deadband {
             (0.0, 0.0)
         } else {
@@ -449,6 +458,15 @@ mod tests {
         // Clamped to the lateral limit.
         let cmd = settle(&mut ctl, 0.0, &circle(3.0, 0.0, 1.2));
         assert_eq!(cmd.vy_mps, cfg.max_vy_mps);
+        // Centring: held at C's centre inside the deadband too, until cleared.
+        ctl.set_centring(true);
+        let cmd = settle(&mut ctl, 0.0, &circle(0.3, -0.2, 1.2));
+        assert!(!cmd.in_deadband);
+        assert!(
+            (cmd.vy_mps - cfg.ky * 0.3).abs() < 1e-5 && (cmd.vz_mps + cfg.kz * 0.2).abs() < 1e-5
+        );
+        ctl.set_centring(false);
+        assert!(settle(&mut ctl, 0.0, &circle(0.3, -0.2, 1.2)).in_deadband);
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //! (`tunnel_tasks::control`), every frame with a valid estimate, its forward
 //! speed never above the sight speed of the ahead task. Its slew limits
 //! continue from what was really commanded when the watchdog or the sight
-//! speed overrides it.
+//! speed overrides it. Past a junction the UAV is held at C's centre, the
+//! deadband off: centred, the rings see as far ahead as the passage lets them.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -24,6 +25,7 @@ impl FrameTask for ControlTask {
     fn process(&mut self, step: &mut Step<'_, '_>) {
         let d = &mut *step.data;
         let e = &d.estimate;
+        self.controller.set_centring(e.after_junction);
         if let (true, Some(c)) = (e.valid, e.circle.as_ref())
             && let Ok(v) = self.controller.step(e.psi_d_rad, c, step.dt_s)
         {
