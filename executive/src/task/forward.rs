@@ -10,9 +10,12 @@
 //! ambiguous (the fit sees two passages, the CNN was trained on one), so
 //! while one is in view its heading also stands in for a ψd that no
 //! estimator could give ([`PsiSource::Heading`], Degraded) instead of
-//! hovering.
+//! hovering. At or just past a junction (`[junction] after_junction_m`) a ψd
+//! that no second estimate backs does not steer either, the heading of
+//! travel standing in for it, and a coast may carry that far (docs/DESIGN.md,
+//! "Past a junction").
 
-use super::{Build, FrameTask, Step};
+use super::{Build, Estimate, FrameTask, Step};
 use crate::envelope::EnvelopeConfig;
 use crate::frame_error::FrameError;
 use std::f32::consts::FRAC_PI_2;
@@ -103,10 +106,23 @@ impl FrameTask for ForwardTask {
         // Stopped before the junction (a wall across the way on): turn now.
         let stopped = d.sent_vx_mps < STOPPED_MPS;
         self.take_branch(&view, d.branch, yaw, d.scan_travelled_m, stopped);
+        let unchecked = (e.junction || e.after_junction) && unchecked(e);
+        if unchecked {
+            // Nor does it move the heading of travel.
+            e.psi_d_rad = f32::NAN;
+        }
         let kept = self.guard.step(yaw, e.psi_d_rad, d.scan_travelled_m);
         e.psi_d_rad = kept.psi_d_rad;
         e.forward_deviation_rad = kept.deviation_rad;
         e.forward_held = kept.held;
+        if let Some(f) = self.guard.forward_rad().filter(|_| unchecked) {
+            // The heading of travel stands in for a ψd no second estimate
+            // backs, slowed (outside the envelope: Degraded).
+            e.psi_d_rad = wrap_pi(yaw - f);
+            e.psi_source = PsiSource::Heading;
+            e.forward_held = true;
+            e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
+        }
         if let Some(through) = self.through {
             // Steer on the junction's heading: a junction makes ψd ambiguous.
             let heading = through.heading_rad();
@@ -123,11 +139,10 @@ impl FrameTask for ForwardTask {
         }
         // Only a scan of both whole rings that no estimator could read is
         // coasted through: a blind or implausible LiDAR hovers.
-        let coasting = self.coast.step(
-            e.psi_missing,
-            d.scan_travelled_m,
-            self.guard.config().coast_m,
-        ) && self.envelope.rings_whole(e.min_sector_returns);
+        let coasting = self
+            .coast
+            .step(e.psi_missing, d.scan_travelled_m, self.coast_m(e))
+            && self.envelope.rings_whole(e.min_sector_returns);
         if let Some(f) = self.guard.forward_rad().filter(|_| coasting) {
             // No estimator's ψd, a few metres after the last: on along the
             // heading of travel, slowed (outside the envelope: Degraded).
@@ -143,6 +158,15 @@ impl FrameTask for ForwardTask {
             e.forward_held = true;
         }
     }
+}
+
+/// A ψd that no second estimate backs: the CNN's alone, or the multi-scan
+/// estimate's with one measurement (outside the envelope). At or just past a
+/// junction it does not steer: a CNN reads a chamber's pocket or a branch as
+/// the passage, and the section rotated by that ψd draws the UAV into it.
+fn unchecked(e: &Estimate) -> bool {
+    let single = matches!(e.psi_source, PsiSource::Cnn | PsiSource::MultiScan);
+    e.valid && e.outside_envelope && single && e.psi_d_rad.is_finite()
 }
 
 impl ForwardTask {
@@ -170,6 +194,19 @@ impl ForwardTask {
         let f = self.entry.clamp(self.guard.forward_rad()?)?;
         self.guard.turn_to(yaw_rad, wrap_pi(f - yaw_rad));
         Some(wrap_pi(yaw_rad - f))
+    }
+
+    /// How far a coast may carry: `[forward] coast_m`, or just past a
+    /// junction `[junction] after_junction_m` when that is longer (in a
+    /// chamber no estimator sees one passage's axis for metres, and the
+    /// speed there is already one the rings can stop from).
+    fn coast_m(&self, e: &Estimate) -> f32 {
+        let coast_m = self.guard.config().coast_m;
+        if e.after_junction {
+            coast_m.max(self.junction.after_junction_m)
+        } else {
+            coast_m
+        }
     }
 
     /// The radius openings are judged against: the scan's mean wall distance,
@@ -244,5 +281,41 @@ impl ForwardTask {
             now_rad: chosen_rad,
             chosen_rad,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::task::FrameData;
+
+    #[test]
+    fn only_a_psi_that_no_second_estimate_backs_is_unchecked() {
+        use PsiSource::{Cnn, Geometric, Heading, MultiScan};
+        let mut data = FrameData::new(&Config::default());
+        data.start_perception(0);
+        let mut e = data.estimate;
+        e.psi_d_rad = 0.3;
+        // (source, outside the envelope) → unchecked.
+        let cases = [
+            (Cnn, true, true),
+            (MultiScan, true, true),
+            (Cnn, false, false),
+            (MultiScan, false, false),
+            (Geometric, true, false),
+            (Heading, true, false),
+        ];
+        for (source, outside, want) in cases {
+            e.psi_source = source;
+            e.outside_envelope = outside;
+            assert_eq!(unchecked(&e), want, "{source:?}, outside {outside}");
+        }
+        e.psi_source = Cnn;
+        e.psi_d_rad = f32::NAN;
+        assert!(!unchecked(&e), "no ψd: nothing to drop");
+        e.psi_d_rad = 0.3;
+        e.valid = false;
+        assert!(!unchecked(&e), "an invalid estimate hovers anyway");
     }
 }
