@@ -5,7 +5,8 @@
 //! executive, configured straight on, taking the left branch of a T that a
 //! mission planner commands on the bus (`tunnel branch`); a chamber with a
 //! dead-end pocket ahead on the CNN, the geometric estimator at a fork and
-//! through a chamber (coasting over its mouth), and the CNN and the
+//! through a chamber (coasting over its mouth), the CNN through both
+//! chambers at noise seeds that once failed them, and the CNN and the
 //! multi-scan estimate into the 90° gallery.
 //! A flight completes only by reaching the end of its route's axis, so a
 //! completed flight took the chosen branch.
@@ -66,8 +67,20 @@ fn network(name: &str, preset: &str, route_name: &str, estimator: &str) -> (Path
 }
 
 fn assert_took_its_route(name: &str, preset: &str, route: &str, estimator: &str) {
+    assert_took_its_route_flying(name, preset, route, estimator, &[]);
+}
+
+/// As [`assert_took_its_route`], with `extra` arguments to `tunnel fly`.
+fn assert_took_its_route_flying(
+    name: &str,
+    preset: &str,
+    route: &str,
+    estimator: &str,
+    extra: &[&str],
+) {
     let (dir, args) = network(name, preset, route, estimator);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut args: Vec<&str> = args.iter().map(String::as_str).collect();
+    args.extend_from_slice(extra);
     let r = fly(name, &args);
     assert_eq!(r["completed"], true, "{preset} {route}: {r:#}");
     assert_eq!(r["collisions"], 0, "{r:#}");
@@ -109,6 +122,33 @@ fn through_a_chamber_the_uav_does_not_enter_the_pocket_ahead_at_speed() {
     // 15 m in: after the junction the UAV flies no faster than the rings can
     // stop from, and takes the passage on.
     assert_took_its_route("chamber-ahead", "chamber-ahead", "straight", "cnn");
+}
+
+#[test]
+fn in_a_chamber_a_cnn_reading_the_pocket_as_the_passage_does_not_steer() {
+    // Near the far wall the fit is invalid and the CNN alone reads the
+    // pocket 30° left as the passage: the section rotated by its ψd drew the
+    // UAV into the pocket (noise seed 2, to the pocket's end at 73 m). Past
+    // the chamber's mouth the heading of travel stands in for it.
+    let extra = ["--seed", "2", "--max-time", "60"];
+    assert_took_its_route_flying(
+        "chamber-ahead-2",
+        "chamber-ahead",
+        "straight",
+        "cnn",
+        &extra,
+    );
+}
+
+#[test]
+fn past_a_chamber_the_uav_is_centred_and_flies_on_at_the_speed_it_can_stop_from() {
+    // Out of the chamber 0.6 m high in the exit, the top ring met the
+    // ceiling within 1.3 m, less when pitched: the speed the rings can stop
+    // from fell to 0 and back each second (noise seed 4: the 60 s limit at
+    // 87 m of 106). Past a junction the UAV is held at C's centre, and a
+    // braking pitch no longer shortens the sight an earlier scan had.
+    let extra = ["--seed", "4", "--max-time", "60"];
+    assert_took_its_route_flying("chamber-4", "chamber", "straight", "cnn", &extra);
 }
 
 #[test]
