@@ -14,10 +14,11 @@
 //! the closing reaches stay the evidence, and it goes on only once a ring no
 //! longer sees the wall in the corridor (the passage opened, or the UAV was
 //! turned away — but not while the nearer reach is within [`STOP_HELD_M`]
-//! beyond `margin_m`: a nose swinging before an end cap is no passage), or the nearer reach has grown [`WALL_GONE_M`] beyond its
-//! newest sample: the points are levelled, so a wall across the passage stays
-//! where it is whatever the pitch, and what grows back is the ceiling or floor
-//! of a tunnel whose reach a braking pitch-up had shortened. For
+//! beyond `margin_m`: a nose swinging before an end cap is no passage), or
+//! the nearer reach has grown [`WALL_GONE_M`] beyond its newest sample: the
+//! points are levelled, so a wall across the passage stays where it is
+//! whatever the pitch, and what grows back is the ceiling or floor of a
+//! tunnel whose reach a braking pitch-up had shortened. For
 //! [`RELEASED_SIGHT_M`] flown after such an end the UAV flies no faster than it
 //! can stop within the reach (as with `sight_limited`): a UAV that drifted back
 //! from a real wall sees it again before it can reach it.

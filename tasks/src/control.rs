@@ -228,7 +228,8 @@ pub struct VelocityCommand {
     pub yaw_rate_radps: f32,
     /// R = rc / rsc of this frame.
     pub r_ratio: f32,
-    /// True when the safety circle lay inside C (no y/z correction).
+    /// True when the safety circle lay inside C and no y/z correction was
+    /// made (never while centring: [`Controller::set_centring`]).
     pub in_deadband: bool,
     /// The Eq. (1) branch that set the vx target.
     pub speed_branch: SpeedBranch,
