@@ -116,12 +116,8 @@ impl FrameTask for ForwardTask {
         e.forward_deviation_rad = kept.deviation_rad;
         e.forward_held = kept.held;
         if let Some(f) = self.guard.forward_rad().filter(|_| unchecked) {
-            // The heading of travel stands in for a ψd no second estimate
-            // backs, slowed (outside the envelope: Degraded).
-            e.psi_d_rad = wrap_pi(yaw - f);
-            e.psi_source = PsiSource::Heading;
-            e.forward_held = true;
-            e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
+            // For a ψd no second estimate backs (outside the envelope: Degraded).
+            self.steer_on_travel(e, yaw, f);
         }
         if let Some(through) = self.through {
             // Steer on the junction's heading: a junction makes ψd ambiguous.
@@ -148,10 +144,7 @@ impl FrameTask for ForwardTask {
             // heading of travel, slowed (outside the envelope: Degraded).
             e.psi_missing = false;
             e.valid = true;
-            e.psi_source = PsiSource::Heading;
-            e.psi_d_rad = wrap_pi(yaw - f);
-            e.forward_held = true;
-            e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
+            self.steer_on_travel(e, yaw, f);
         }
         if let Some(psi_d_rad) = self.hold_to_entry(yaw) {
             e.psi_d_rad = psi_d_rad;
@@ -194,6 +187,15 @@ impl ForwardTask {
         let f = self.entry.clamp(self.guard.forward_rad()?)?;
         self.guard.turn_to(yaw_rad, wrap_pi(f - yaw_rad));
         Some(wrap_pi(yaw_rad - f))
+    }
+
+    /// The heading of travel `forward_rad` stands in for ψd, slowed to the
+    /// junction speed.
+    fn steer_on_travel(&self, e: &mut Estimate, yaw_rad: f32, forward_rad: f32) {
+        e.psi_source = PsiSource::Heading;
+        e.psi_d_rad = wrap_pi(yaw_rad - forward_rad);
+        e.forward_held = true;
+        e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
     }
 
     /// How far a coast may carry: `[forward] coast_m`, or just past a
