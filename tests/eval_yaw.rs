@@ -254,3 +254,43 @@ fn an_axis_that_does_not_run_inside_the_mesh_is_refused() {
     assert!(err.contains("does not run inside the mesh"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--roughness` regenerates the scenario's tunnel with other walls (what
+/// `scripts/roughness-sweep.sh` sweeps); a roughness the generator refuses is named.
+#[test]
+fn a_scenario_regenerated_at_another_roughness_is_evaluated_on_those_walls() {
+    let dir = std::env::temp_dir().join(format!("tunnel-eval-rough-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let rmse_at = |roughness: &str| {
+        let path = dir.join(format!("r{roughness}.json"));
+        eval_yaw([
+            "--scenario".as_ref(),
+            "rough-triple-s".as_ref(),
+            "--roughness".as_ref(),
+            roughness.as_ref(),
+            "--samples".as_ref(),
+            "200".as_ref(),
+            "--report".as_ref(),
+            path.as_os_str(),
+        ]);
+        read_report(&path)["geometric"]["rmse_deg"]
+            .as_f64()
+            .expect("rmse")
+    };
+    // The scenario's own walls are roughness 0.4; smooth ones fit a circle.
+    let (smooth, own) = (rmse_at("0"), rmse_at("0.4"));
+    assert!(smooth < 1.5 && own > 2.0 * smooth, "{smooth}° vs {own}°");
+    let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
+        .args([
+            "eval-yaw",
+            "--scenario",
+            "rough-triple-s",
+            "--roughness",
+            "0.7",
+        ])
+        .output_within(FLIGHT);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("roughness = 0.7"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

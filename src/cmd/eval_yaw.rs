@@ -24,6 +24,10 @@ pub struct EvalYawArgs {
     /// Scenario whose tunnel is used (default `bent`).
     #[arg(long, conflicts_with_all = ["mesh", "network"])]
     pub scenario: Option<String>,
+    /// The scenario's tunnel generated at this wall roughness instead of its
+    /// own (0–0.5; the same shape, radius and seed): `scripts/roughness-sweep.sh`.
+    #[arg(long, conflicts_with_all = ["mesh", "network"])]
+    pub roughness: Option<f64>,
     /// A tunnel network preset instead (t, y, x, gallery-45, gallery-90,
     /// chamber, chamber-ahead, dead-end), along `--route`: the report splits
     /// the poses near its junctions from the rest.
@@ -159,7 +163,10 @@ fn eval_tunnel(args: &EvalYawArgs) -> Result<EvalTunnel> {
             junctions_s_m: Vec::new(),
         });
     }
-    let sc = Scenario::by_name(args.scenario.as_deref().unwrap_or("bent"))?;
+    let mut sc = Scenario::by_name(args.scenario.as_deref().unwrap_or("bent"))?;
+    if let Some(r) = args.roughness {
+        sc.spec.roughness = r;
+    }
     let t = sc.generate()?;
     Ok(EvalTunnel {
         name: sc.name.to_string(),
