@@ -25,11 +25,15 @@ use tunnel_tasks::coast::Coast;
 use tunnel_tasks::forward::{ForwardConfig, ForwardGuard};
 use tunnel_tasks::junction::{
     Abreast, AfterJunction, Branch, BranchArm, EntryHeading, JunctionConfig, JunctionView,
-    follow_branch, openings,
+    fitted_branch, follow_branch, openings,
 };
 
 /// Below this forward speed the UAV has stopped (before a wall, say), m/s.
 const STOPPED_MPS: f32 = 0.2;
+
+/// After a turn into a side branch, a nose this far from the heading of
+/// travel is still turning into it, rad (20°).
+const STILL_TURNING_RAD: f32 = 20.0 * std::f32::consts::PI / 180.0;
 
 /// Distance constant of the tunnel radius openings are judged against, m: a
 /// wall ahead brings the scan's mean wall distance down within a metre, which
@@ -42,8 +46,9 @@ enum Through {
     /// On the heading of travel as the junction came into view.
     Holding(f32),
     /// Into the chosen side branch: its heading now and when it was chosen
-    /// (refinements stay within 45° of that, so the passage the UAV came
-    /// from, turning beside it, is never taken).
+    /// (an opening refines it within 45° of that, a fit only on the branch's
+    /// side of the entry heading, so the passage the UAV came from, turning
+    /// beside it, is never taken).
     Turning { now_rad: f32, chosen_rad: f32 },
 }
 
@@ -62,6 +67,10 @@ pub struct ForwardTask {
     arm: BranchArm,
     abreast: Abreast,
     through: Option<Through>,
+    /// The side branch turned into and the heading it was chosen on, until
+    /// the next turn is armed: a junction that drops out of view for a scan
+    /// and comes back is still that turn.
+    turned: Option<(Branch, f32)>,
     /// The tunnel's radius over the last metres flown ([`RADIUS_FOLLOW_M`]), m.
     radius_m: Option<f32>,
     /// At or just past a junction.
@@ -100,12 +109,15 @@ impl FrameTask for ForwardTask {
             d.scan_travelled_m,
             self.junction.after_junction_m,
         );
-        self.entry
-            .step(e.junction || e.after_junction, self.guard.forward_rad());
+        // A turn taken at a junction's first scans is still at that junction
+        // when its view drops out before it counts as one passed.
+        let near = e.junction || e.after_junction || self.turned.is_some();
+        self.entry.step(near, self.guard.forward_rad());
         let yaw = e.attitude.gyro_yaw_rad;
         // Stopped before the junction (a wall across the way on): turn now.
         let stopped = d.sent_vx_mps < STOPPED_MPS;
-        self.take_branch(&view, d.branch, yaw, d.scan_travelled_m, stopped);
+        let fit_rad = Some(e.psi_geometric_rad).filter(|_| e.geometric_valid);
+        self.take_branch(&view, d.branch, yaw, fit_rad, d.scan_travelled_m, stopped);
         let unchecked = (e.junction || e.after_junction) && unchecked(e);
         if unchecked {
             // Nor does it move the heading of travel.
@@ -133,6 +145,7 @@ impl FrameTask for ForwardTask {
                 e.psi_source = PsiSource::Heading;
             }
         }
+        e.turning_into_branch |= self.still_turning(yaw);
         // Only a scan of both whole rings that no estimator could read is
         // coasted through: a blind or implausible LiDAR hovers.
         let coasting = self
@@ -171,6 +184,7 @@ impl ForwardTask {
             arm: BranchArm::new(&junction),
             abreast: Abreast::default(),
             through: None,
+            turned: None,
             radius_m: None,
             after: AfterJunction::default(),
             entry: EntryHeading::default(),
@@ -187,6 +201,15 @@ impl ForwardTask {
         let f = self.entry.clamp(self.guard.forward_rad()?)?;
         self.guard.turn_to(yaw_rad, wrap_pi(f - yaw_rad));
         Some(wrap_pi(yaw_rad - f))
+    }
+
+    /// A turn into a side branch is still being flown though its junction
+    /// dropped out of view: the nose beyond [`STILL_TURNING_RAD`] of the
+    /// heading of travel before the next turn is armed (at a fork's septum
+    /// the view comes and goes as the nose turns).
+    fn still_turning(&self, yaw_rad: f32) -> bool {
+        let off = |f: f32| wrap_pi(f - yaw_rad).abs() > STILL_TURNING_RAD;
+        self.turned.is_some() && self.guard.forward_rad().is_some_and(off)
     }
 
     /// The heading of travel `forward_rad` stands in for ψd, slowed to the
@@ -228,23 +251,38 @@ impl ForwardTask {
     /// While a junction is in view the frame steers on the junction's heading:
     /// the heading of travel as it came into view, then, for a side branch,
     /// its opening's once the UAV is abreast of it or has stopped (once per
-    /// junction), refined by the opening nearest it as the UAV turns.
+    /// junction), refined as the UAV turns by the valid geometric fit's ψd
+    /// `fit_rad` when its axis is the branch's, else by the opening nearest it.
     fn take_branch(
         &mut self,
         view: &JunctionView,
         branch: Branch,
         yaw_rad: f32,
+        fit_rad: Option<f32>,
         travelled_m: f32,
         stopped: bool,
     ) {
         let armed = self.arm.armed(travelled_m);
+        if armed {
+            self.turned = None;
+        }
         if !view.junction() {
             self.through = None;
             self.abreast.reset();
             return;
         }
+        let fitted = |chosen: (Branch, f32)| {
+            let entry = self.entry.entry_rad()?;
+            fitted_branch(yaw_rad, fit_rad?, entry, chosen.0)
+        };
         self.through = match self.through {
-            None => self.guard.forward_rad().map(Through::Holding),
+            None => self.guard.forward_rad().map(|f| match self.turned {
+                Some((_, chosen_rad)) => Through::Turning {
+                    now_rad: f,
+                    chosen_rad,
+                },
+                None => Through::Holding(f),
+            }),
             Some(Through::Holding(h)) => Some(
                 self.side_branch(view, branch, yaw_rad, travelled_m, stopped, armed)
                     .unwrap_or(Through::Holding(h)),
@@ -253,7 +291,11 @@ impl ForwardTask {
                 now_rad,
                 chosen_rad,
             }) => Some(Through::Turning {
-                now_rad: follow_branch(view, yaw_rad, chosen_rad).unwrap_or(now_rad),
+                now_rad: self
+                    .turned
+                    .and_then(fitted)
+                    .or_else(|| follow_branch(view, yaw_rad, chosen_rad))
+                    .unwrap_or(now_rad),
                 chosen_rad,
             }),
         };
@@ -279,6 +321,7 @@ impl ForwardTask {
         }
         self.arm.turned();
         let chosen_rad = wrap_pi(yaw_rad + o.bearing_rad.clamp(-FRAC_PI_2, FRAC_PI_2));
+        self.turned = Some((branch, chosen_rad));
         Some(Through::Turning {
             now_rad: chosen_rad,
             chosen_rad,
@@ -291,6 +334,30 @@ mod tests {
     use super::*;
     use crate::config::Config;
     use crate::task::FrameData;
+
+    #[test]
+    fn a_turn_whose_junction_dropped_out_of_view_is_still_turning() {
+        let c = Config::default();
+        let mut t = ForwardTask::fresh(c.forward, c.junction, c.envelope);
+        t.guard.turn_to(0.0, 1.2);
+        assert!(!t.still_turning(0.0), "no branch turned into");
+        t.turned = Some((Branch::Left, 1.2));
+        t.arm.turned();
+        assert!(
+            t.still_turning(0.0),
+            "the nose 69° from the heading of travel"
+        );
+        assert!(t.still_turning(-3.0), "either way round");
+        assert!(!t.still_turning(1.0), "within 20°: turned");
+        // Out of the junction's view, before the next turn is armed: still
+        // that turn; once it is armed, the turn is over.
+        let none = JunctionView::default();
+        let rearm_m = c.junction.rearm_m;
+        t.take_branch(&none, Branch::Left, 0.0, None, 0.5 * rearm_m, false);
+        assert!(t.still_turning(0.0));
+        t.take_branch(&none, Branch::Left, 0.0, None, 0.5 * rearm_m, false);
+        assert!(t.turned.is_none() && !t.still_turning(0.0));
+    }
 
     #[test]
     fn only_a_psi_that_no_second_estimate_backs_is_unchecked() {

@@ -38,6 +38,11 @@ impl EntryHeading {
         }
     }
 
+    /// The heading the junction near was entered on (None away from one).
+    pub fn entry_rad(&self) -> Option<f32> {
+        self.entry_rad
+    }
+
     /// `heading_rad` turned back to within [`MAX_FROM_ENTRY_RAD`] of the entry
     /// heading, or `None` when it already is (or no junction was entered).
     pub fn clamp(&self, heading_rad: f32) -> Option<f32> {

@@ -13,8 +13,8 @@
 //! (configuration). Going straight holds the heading of travel through the
 //! junction. Taking a side branch turns it to the branch's opening once the UAV
 //! is abreast of it ([`Abreast`], [`crate::forward::ForwardGuard::turn_to`]); while the junction is
-//! in view the branch's heading is refined by the opening nearest it
-//! ([`follow_branch`]), and the UAV steers on that heading, not on the scans'
+//! in view the branch's heading is refined by a fit of the section along it,
+//! else by the opening nearest it ([`fitted_branch`], [`follow_branch`]), and the UAV steers on that heading, not on the scans'
 //! ψd (which a junction makes ambiguous). Another turn is armed only after
 //! `rearm_m` flown, so the passage just left, now beside the UAV, is not taken
 //! for a new opening. While a junction is in view the UAV flies no faster
@@ -33,9 +33,11 @@
 
 mod after;
 mod entry;
+mod follow;
 
 pub use after::{AfterJunction, MIN_JUNCTION_SCANS};
 pub use entry::{EntryHeading, MAX_FROM_ENTRY_RAD};
+pub use follow::{MIN_FROM_ENTRY_FIT_RAD, SAME_BRANCH_RAD, fitted_branch, follow_branch};
 
 use crate::distance::flown;
 use crate::key_error::{KeyError, within};
@@ -186,25 +188,6 @@ pub fn openings(points: &[[f32; 3]], radius_m: f32, config: &JunctionConfig) -> 
         left: side(1.0),
         right: side(-1.0),
     }
-}
-
-/// How far from the branch's heading an opening may lie and still be that
-/// branch, seen from farther on, rad (45°).
-pub const SAME_BRANCH_RAD: f32 = std::f32::consts::FRAC_PI_4;
-
-/// The heading (in the gyro's yaw frame) of the opening nearest the branch
-/// heading `target_rad`, within [`SAME_BRANCH_RAD`] of it, with the UAV's
-/// heading `gyro_yaw_rad`: the same branch, its direction better known from
-/// where the UAV is now (none when no opening is that branch).
-pub fn follow_branch(view: &JunctionView, gyro_yaw_rad: f32, target_rad: f32) -> Option<f32> {
-    [view.left, view.right]
-        .into_iter()
-        .flatten()
-        .map(|o| crate::angle::wrap_pi(gyro_yaw_rad + o.bearing_rad))
-        .map(|h| (h, crate::angle::wrap_pi(h - target_rad).abs()))
-        .filter(|(_, off)| *off <= SAME_BRANCH_RAD)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(h, _)| h)
 }
 
 /// An opening this far from ahead is abreast of the UAV: turn now, rad (80°).
@@ -366,27 +349,6 @@ mod tests {
         for r in [f32::NAN, 0.0, -1.0] {
             assert!(!openings(&p, r, &c).junction());
         }
-    }
-
-    #[test]
-    fn the_branch_is_followed_by_the_opening_nearest_its_heading() {
-        let o = |b: f32| {
-            Some(Opening {
-                bearing_rad: b,
-                points: 10,
-            })
-        };
-        // Nose at 0.5 rad; openings 1.0 rad left and 1.2 rad right of it.
-        let v = JunctionView {
-            left: o(1.0),
-            right: o(-1.2),
-        };
-        let h = follow_branch(&v, 0.5, 1.3).unwrap();
-        assert!((h - 1.5).abs() < 1e-6, "{h}");
-        assert!((follow_branch(&v, 0.5, -0.9).unwrap() + 0.7).abs() < 1e-6);
-        // Nothing within 45° of straight behind.
-        assert!(follow_branch(&v, 0.5, 3.0).is_none());
-        assert!(follow_branch(&JunctionView::default(), 0.0, 0.0).is_none());
     }
 
     #[test]
