@@ -159,6 +159,42 @@ fn at_a_fork_the_geometric_estimator_never_turns_back() {
 }
 
 #[test]
+fn from_a_fork_s_septum_the_geometric_estimator_turns_along_the_branch() {
+    // Stopped at the septum (noise seed 2), the 30° branch opens abreast: the
+    // turn was chosen 90° left, its openings held the heading 60° across the
+    // branch, and the UAV flew it sideways until the time limit at 63 m, then
+    // turned back. A fit of the branch beside the way in now turns it along.
+    let extra = ["--seed", "2", "--max-time", "60"];
+    assert_took_its_route_flying("y-left-geometric-2", "y", "left", "geometric", &extra);
+}
+
+#[test]
+fn a_gallery_turned_into_at_its_first_scan_keeps_the_way_in_as_its_entry() {
+    // The 45° gallery turned into at the first scan that saw it (noise seed
+    // 1): its view dropped out for a scan, the entry heading was forgotten
+    // and retaken on the branch's, and the bound of 100° from it let a fit of
+    // the passage behind turn the UAV back (−4 m).
+    let extra = ["--seed", "1", "--max-time", "60"];
+    assert_took_its_route_flying(
+        "g45-left-geometric-1",
+        "gallery-45",
+        "left",
+        "geometric",
+        &extra,
+    );
+}
+
+#[test]
+fn at_a_fork_s_septum_a_section_narrow_across_the_branch_does_not_hold_the_uav() {
+    // Noise seed 4 on the multi-scan estimate: stopped at the septum with the
+    // branch's heading 83° left of the nose, the section across it was
+    // narrower than the UAV, and Hover (`NARROW`) kept the nose from turning
+    // until the time limit. While turning it is only a stop.
+    let extra = ["--seed", "4", "--max-time", "60"];
+    assert_took_its_route_flying("y-left-multi-scan-4", "y", "left", "multi_scan", &extra);
+}
+
+#[test]
 fn with_the_geometric_estimator_a_chamber_is_flown_through() {
     // Its fit goes invalid at the chamber's mouth before the openings are
     // seen: the UAV coasts on the heading of travel instead of hovering there.

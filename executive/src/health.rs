@@ -50,7 +50,8 @@ pub struct HealthConfig {
     pub disagree_rad: f32,
     /// Good frames needed after the last bad one to return to Nominal.
     pub recovery_frames: u32,
-    /// The UAV's half span, m: a free radius rc below it is Hover.
+    /// The UAV's half span, m: a free radius rc below it is Hover (while
+    /// turning into a chosen branch, no forward speed: [`HealthConfig::narrow`]).
     pub half_span_m: f32,
     /// Forward speed while Degraded, m/s (paper's vmin).
     pub degraded_speed_mps: f32,
@@ -74,6 +75,15 @@ impl Default for HealthConfig {
 }
 
 impl HealthConfig {
+    /// Circle C's radius `rc_m` leaves the UAV no room: below the half span.
+    /// Hover, except while the frame turns into a chosen branch: then no
+    /// forward speed, the yaw and the centring going on (Degraded), since at a
+    /// fork's septum the section across the branch's heading is narrow until
+    /// the nose has turned to it.
+    pub fn narrow(&self, rc_m: f32) -> bool {
+        rc_m.is_finite() && rc_m < self.half_span_m
+    }
+
     /// `max_release_lateness_periods` in ns, for frames of `period_ns`.
     pub fn max_release_lateness_ns(&self, period_ns: u64) -> u64 {
         (f64::from(self.max_release_lateness_periods) * period_ns as f64) as u64
@@ -333,7 +343,7 @@ impl Watchdog {
             if o.valid_points < c.min_points {
                 hover |= Reason::TOO_FEW_POINTS;
             }
-            if o.radius_m.is_finite() && o.radius_m < c.half_span_m {
+            if c.narrow(o.radius_m) && !o.turning_into_branch {
                 hover |= Reason::NARROW;
             }
             if o.implausible_scan {
@@ -357,6 +367,9 @@ impl Watchdog {
         }
         if self.seen_scan && o.wall_ahead && o.turning_into_branch {
             degrade |= Reason::WALL_AHEAD;
+        }
+        if self.seen_scan && c.narrow(o.radius_m) && o.turning_into_branch {
+            degrade |= Reason::NARROW;
         }
 
         let decision = if !hover.is_empty() {
@@ -605,6 +618,15 @@ mod tests {
                     ..FrameObservation::good()
                 },
                 Reason::WALL_AHEAD,
+                Mode::Degraded,
+            ),
+            (
+                FrameObservation {
+                    radius_m: 0.3,
+                    turning_into_branch: true,
+                    ..FrameObservation::good()
+                },
+                Reason::NARROW,
                 Mode::Degraded,
             ),
             (

@@ -3,25 +3,31 @@
 //! braking distance at the speed sent stops the UAV: Hover (`WALL_AHEAD`),
 //! or, while the frame steers into a chosen side branch, no forward speed at
 //! once with the yaw and the centring going on (Degraded), so the nose can
-//! turn to the branch that leaves the wall's side. For `[junction]
+//! turn to the branch that leaves the wall's side; likewise a circle C too
+//! narrow for the UAV while it turns ([`crate::health::HealthConfig::narrow`]:
+//! at a fork's septum the section across the branch's heading is narrow until
+//! the nose has turned to it). For `[junction]
 //! after_junction_m` after a junction the speed is also held to the one the
 //! rings can stop from (a pocket or a branch may be a dead end), whatever
 //! `[ahead] sight_limited`.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
+use crate::health::HealthConfig;
 use tunnel_tasks::ahead::WallAhead;
 
 /// Stabilized points → the free distance ahead and the stop, in frames with a
 /// new scan.
 pub struct AheadTask {
     wall: WallAhead,
+    health: HealthConfig,
 }
 
 impl FrameTask for AheadTask {
     fn new(b: &mut Build<'_>) -> Result<Self, FrameError> {
         Ok(Self {
             wall: WallAhead::new(b.config.ahead),
+            health: b.config.health,
         })
     }
 
@@ -36,8 +42,10 @@ impl FrameTask for AheadTask {
         );
         d.estimate.free_ahead_m = seen.free_m;
         d.estimate.wall_ahead = seen.stop;
+        let rc_m = d.estimate.circle.map_or(f32::NAN, |c| c.radius_m);
+        let narrow_turn = d.estimate.turning_into_branch && self.health.narrow(rc_m);
         let limit = &mut d.estimate.speed_limit_mps;
-        *limit = if seen.stop {
+        *limit = if seen.stop || narrow_turn {
             0.0
         } else {
             limit.min(seen.sight_speed_mps)
