@@ -87,7 +87,10 @@ pub struct GeometricConfig {
     /// Tukey's cut-off, in robust scales of the distance from the circle.
     pub tukey_cutoff: f32,
     /// The robust scale is never below this, m (a smooth tunnel's residual
-    /// is millimetres, and the fit must keep its points).
+    /// is millimetres, and the fit must keep its points; 10 cm: at 3 cm the
+    /// fit dropped enough wall points at the `eight`'s crossing to fly it
+    /// 0.208 rad off at most, against 0.189 for the plain fit and 0.192 at
+    /// 10 cm, docs/RESULTS.md).
     pub min_scale_m: f32,
 }
 
@@ -103,7 +106,7 @@ impl Default for GeometricConfig {
             trim_range_ratio: 1.3,
             robust_rounds: 4,
             tukey_cutoff: 4.685,
-            min_scale_m: 0.03,
+            min_scale_m: 0.10,
         }
     }
 }
