@@ -88,9 +88,8 @@ pub struct GeometricConfig {
     pub tukey_cutoff: f32,
     /// The robust scale is never below this, m (a smooth tunnel's residual
     /// is millimetres, and the fit must keep its points; 10 cm: at 3 cm the
-    /// fit dropped enough wall points at the `eight`'s crossing to fly it
-    /// 0.208 rad off at most, against 0.189 for the plain fit and 0.192 at
-    /// 10 cm, docs/RESULTS.md).
+    /// geometric estimator flew the `eight` up to 0.208 rad off, against
+    /// 0.189 for the plain fit and 0.192 at 10 cm, docs/RESULTS.md).
     pub min_scale_m: f32,
 }
 
