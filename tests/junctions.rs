@@ -96,6 +96,18 @@ fn assert_took_its_route_flying(
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// The route flown at noise seed `seed`, within 60 s.
+fn assert_took_its_route_at_seed(
+    name: &str,
+    preset: &str,
+    route: &str,
+    estimator: &str,
+    seed: &str,
+) {
+    let extra = ["--seed", seed, "--max-time", "60"];
+    assert_took_its_route_flying(name, preset, route, estimator, &extra);
+}
+
 #[test]
 fn at_a_t_junction_the_left_branch_is_taken_when_chosen() {
     assert_took_its_route("t-left", "t", "left", "cnn");
@@ -130,14 +142,7 @@ fn in_a_chamber_a_cnn_reading_the_pocket_as_the_passage_does_not_steer() {
     // pocket 30° left as the passage: the section rotated by its ψd drew the
     // UAV into the pocket (noise seed 2, to the pocket's end at 73 m). Past
     // the chamber's mouth the heading of travel stands in for it.
-    let extra = ["--seed", "2", "--max-time", "60"];
-    assert_took_its_route_flying(
-        "chamber-ahead-2",
-        "chamber-ahead",
-        "straight",
-        "cnn",
-        &extra,
-    );
+    assert_took_its_route_at_seed("chamber-ahead-2", "chamber-ahead", "straight", "cnn", "2");
 }
 
 #[test]
@@ -147,8 +152,7 @@ fn past_a_chamber_the_uav_is_centred_and_flies_on_at_the_speed_it_can_stop_from(
     // from fell to 0 and back each second (noise seed 4: the 60 s limit at
     // 87 m of 106). Past a junction the UAV is held at C's centre, and a
     // braking pitch no longer shortens the sight an earlier scan had.
-    let extra = ["--seed", "4", "--max-time", "60"];
-    assert_took_its_route_flying("chamber-4", "chamber", "straight", "cnn", &extra);
+    assert_took_its_route_at_seed("chamber-4", "chamber", "straight", "cnn", "4");
 }
 
 #[test]
@@ -164,8 +168,7 @@ fn from_a_fork_s_septum_the_geometric_estimator_turns_along_the_branch() {
     // turn was chosen 90° left, its openings held the heading 60° across the
     // branch, and the UAV flew it sideways until the time limit at 63 m, then
     // turned back. A fit of the branch beside the way in now turns it along.
-    let extra = ["--seed", "2", "--max-time", "60"];
-    assert_took_its_route_flying("y-left-geometric-2", "y", "left", "geometric", &extra);
+    assert_took_its_route_at_seed("y-left-geometric-2", "y", "left", "geometric", "2");
 }
 
 #[test]
@@ -174,13 +177,12 @@ fn a_gallery_turned_into_at_its_first_scan_keeps_the_way_in_as_its_entry() {
     // 1): its view dropped out for a scan, the entry heading was forgotten
     // and retaken on the branch's, and the bound of 100° from it let a fit of
     // the passage behind turn the UAV back (−4 m).
-    let extra = ["--seed", "1", "--max-time", "60"];
-    assert_took_its_route_flying(
+    assert_took_its_route_at_seed(
         "g45-left-geometric-1",
         "gallery-45",
         "left",
         "geometric",
-        &extra,
+        "1",
     );
 }
 
@@ -190,8 +192,7 @@ fn at_a_fork_s_septum_a_section_narrow_across_the_branch_does_not_hold_the_uav()
     // branch's heading 83° left of the nose, the section across it was
     // narrower than the UAV, and Hover (`NARROW`) kept the nose from turning
     // until the time limit. While turning it is only a stop.
-    let extra = ["--seed", "4", "--max-time", "60"];
-    assert_took_its_route_flying("y-left-multi-scan-4", "y", "left", "multi_scan", &extra);
+    assert_took_its_route_at_seed("y-left-multi-scan-4", "y", "left", "multi_scan", "4");
 }
 
 #[test]
