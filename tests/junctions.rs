@@ -166,8 +166,8 @@ fn at_a_fork_the_geometric_estimator_never_turns_back() {
 fn from_a_fork_s_septum_the_geometric_estimator_turns_along_the_branch() {
     // Stopped at the septum (noise seed 2), the 30° branch opens abreast: the
     // turn was chosen 90° left, its openings held the heading 60° across the
-    // branch, and the UAV flew it sideways until the time limit at 63 m, then
-    // turned back. A fit of the branch beside the way in now turns it along.
+    // branch, and the UAV flew it sideways, turned back and was at 63 m at the
+    // time limit. A fit of the branch beside the way in now turns it along.
     assert_took_its_route_at_seed("y-left-geometric-2", "y", "left", "geometric", "2");
 }
 
