@@ -282,11 +282,7 @@ impl WallAhead {
     fn sight_m(&mut self, free_m: f32, heading_rad: f32, travelled_m: f32) -> f32 {
         let remembered = self
             .sight
-            .filter(|s| {
-                heading_rad.is_finite()
-                    && crate::angle::wrap_pi(heading_rad - s.heading_rad).abs()
-                        <= MAX_TURN_IN_WINDOW_RAD
-            })
+            .filter(|s| same_corridor(heading_rad, s.heading_rad))
             .map(|s| Sight {
                 free_m: s.free_m - travelled_m,
                 ..s
@@ -315,10 +311,7 @@ impl WallAhead {
     /// [`MAX_TURN_IN_WINDOW_RAD`] from the oldest sample starts the history
     /// again: the reaches of another heading are another corridor.
     fn record(&mut self, heading_rad: f32, top_m: f32, bottom_m: f32, travelled_m: f32) {
-        let turned = |r: &Reach| {
-            !heading_rad.is_finite()
-                || crate::angle::wrap_pi(heading_rad - r.heading_rad).abs() > MAX_TURN_IN_WINDOW_RAD
-        };
+        let turned = |r: &Reach| !same_corridor(heading_rad, r.heading_rad);
         if self.history.front().is_some_and(turned) {
             self.history.clear();
         }
@@ -374,6 +367,13 @@ pub fn ring_reach_m(points: &[[f32; 3]], half_width_m: f32) -> f32 {
         .filter(|p| p[0] > MIN_AHEAD_M && p[1].abs() <= half_width_m)
         .map(|p| p[0])
         .fold(f32::INFINITY, f32::min)
+}
+
+/// A heading `heading_rad` looks down the corridor seen on `seen_rad`:
+/// finite and within [`MAX_TURN_IN_WINDOW_RAD`] of it.
+fn same_corridor(heading_rad: f32, seen_rad: f32) -> bool {
+    heading_rad.is_finite()
+        && crate::angle::wrap_pi(heading_rad - seen_rad).abs() <= MAX_TURN_IN_WINDOW_RAD
 }
 
 #[cfg(test)]

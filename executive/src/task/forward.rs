@@ -271,9 +271,8 @@ impl ForwardTask {
             self.abreast.reset();
             return;
         }
-        let fitted = |chosen: (Branch, f32)| {
-            let entry = self.entry.entry_rad()?;
-            fitted_branch(yaw_rad, fit_rad?, entry, chosen.0)
+        let fitted = |(turned_into, _): (Branch, f32)| {
+            fitted_branch(yaw_rad, fit_rad?, self.entry.entry_rad()?, turned_into)
         };
         self.through = match self.through {
             None => self.guard.forward_rad().map(|f| match self.turned {
