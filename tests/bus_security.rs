@@ -156,7 +156,7 @@ fn a_stopped_executive_is_followed_at_once_by_its_restart() {
     let p = prefix("restart-exec");
     let record = temp("restart-exec.json");
     // Real time, so the flight lasts long enough for the restart.
-    let first = exec(&p, "time", &[]);
+    let mut first = exec(&p, "time", &[]);
     let mut plant = Proc(
         plant(
             &p,
@@ -177,11 +177,13 @@ fn a_stopped_executive_is_followed_at_once_by_its_restart() {
         c.reason().contains(Reason::STOPPED)
     });
     assert_eq!((stop.mode(), stop.epoch), (Some(Mode::Hover), epoch_a));
-    // Let go of the old board so the new run can create its own.
-    drop(board);
-    drop(first);
-    std::thread::sleep(Duration::from_millis(300));
+    // An orderly stop: the first run exits by itself.
+    assert!(wait_within(&mut first.0, FLIGHT, "the first run").success());
+    // The new run starts while this observer still holds the ended run's
+    // board, as a slow reader would: it claims the board once let go.
     let _second = exec(&p, "time", &[]);
+    std::thread::sleep(Duration::from_millis(300));
+    drop(board);
     let board = open_board(&bus, Some(epoch_a));
     let b = wait_for(&board, Duration::from_secs(20), "second run", |c| {
         c.mode() == Some(Mode::Nominal)

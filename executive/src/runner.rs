@@ -98,7 +98,7 @@ impl<S: Service> Ports<S> {
             } else {
                 None
             },
-            outputs: bus.create_output_board(epoch)?,
+            outputs: bus.claim_output_board(epoch, BOARD_CLAIM_WAIT)?,
             scan_listener: bus.listener(SCAN)?,
             command_notifier: bus.notifier(COMMAND)?,
         })
@@ -288,6 +288,10 @@ pub struct Executive<S: Service> {
 /// Most wake-ups of the scan event one lock-step wait goes through (a bound
 /// on the loop; a notifier gone mad ends the wait as a timeout).
 const MAX_WAKEUPS: u32 = 64;
+
+/// How long a starting run waits for the readers of an ended run to let go of the
+/// output board before the board counts as another's (start-up only).
+const BOARD_CLAIM_WAIT: Duration = Duration::from_secs(2);
 
 /// Most IMU samples one frame takes: the subscriber's whole queue.
 const IMU_BATCH: usize = IMU_TOPIC.buffer + 1;

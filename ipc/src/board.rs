@@ -12,8 +12,11 @@
 //! The board has one writer, and only the executive creates it: a board that
 //! already exists when the executive starts is an error naming the processes
 //! attached to it ([`BusError::BoardExists`]); one left behind by dead
-//! processes only is cleaned up first. Its initial command, a Hover with
-//! `seq` 0, announces the run's epoch ([`crate::epoch`]).
+//! processes only is cleaned up first. A restarted executive claims the board
+//! ([`Bus::claim_output_board`]): it waits a bounded time for the readers of
+//! the ended run (a plant, a bridge, a monitor reopening the old board) to let
+//! go, and only a board still held after that is an error. Its initial
+//! command, a Hover with `seq` 0, announces the run's epoch ([`crate::epoch`]).
 
 use crate::bus::{Bus, BusError};
 use crate::{CommandSample, TelemetrySample, Zeroed};
@@ -25,6 +28,7 @@ use iceoryx2::service::builder::blackboard::BlackboardCreateError;
 use iceoryx2::service::messaging_pattern::MessagingPattern;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::blackboard::PortFactory;
+use std::time::{Duration, Instant};
 
 /// Leaf name of the output board.
 pub const OUTPUT_BOARD: &str = "out";
@@ -34,6 +38,8 @@ pub const COMMAND_KEY: u64 = 0;
 pub const TELEMETRY_KEY: u64 = 1;
 /// Most readers of the board (plant or bridge, loggers, monitors).
 const MAX_READERS: usize = 8;
+/// How often a claim retries creating a board that is still held.
+const CLAIM_RETRY: Duration = Duration::from_millis(10);
 
 /// The executive's side of the board: the only writer.
 pub struct OutputWriter<S: Service> {
@@ -204,6 +210,26 @@ impl<S: Service> Bus<S> {
             _writer: writer,
             _board: board,
         })
+    }
+
+    /// As [`Bus::create_output_board`], retrying for up to `wait` while the
+    /// board is still held ([`BusError::BoardExists`]): the readers of an
+    /// ended run let go of it once they see its `STOPPED`, but a reader may
+    /// be reopening the old board at the moment the new run starts.
+    pub fn claim_output_board(
+        &self,
+        epoch: u64,
+        wait: Duration,
+    ) -> Result<OutputWriter<S>, BusError> {
+        let start = Instant::now();
+        loop {
+            match self.create_output_board(epoch) {
+                Err(BusError::BoardExists { .. }) if start.elapsed() < wait => {
+                    std::thread::sleep(CLAIM_RETRY);
+                }
+                other => return other,
+            }
+        }
     }
 
     fn try_create_board(

@@ -85,6 +85,41 @@ fn a_board_that_exists_before_the_executive_is_an_error_naming_its_holder() {
 }
 
 #[test]
+fn a_board_held_by_a_reader_of_the_ended_run_is_claimed_once_the_reader_lets_go() {
+    let prefix = unique_prefix("board-claim");
+    let first = Bus::<ipc::Service>::open("tunnel-exec", &prefix).unwrap();
+    let old = first.create_output_board(1).unwrap();
+    let (held_tx, held_rx) = std::sync::mpsc::channel();
+    let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+    let reader_prefix = prefix.clone();
+    // The plant: it holds the ended run's board until told to let go.
+    let plant = std::thread::spawn(move || {
+        let bus = Bus::<ipc::Service>::open("plant", &reader_prefix).unwrap();
+        let board = bus.open_output_board().unwrap();
+        held_tx.send(board.epoch()).unwrap();
+        go_rx.recv().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    });
+    assert_eq!(held_rx.recv().unwrap(), 1);
+    drop((old, first));
+    let second = Bus::<ipc::Service>::open("tunnel-exec", &prefix).unwrap();
+    // Still held: a short claim ends in the error naming the holder.
+    let short = std::time::Duration::from_millis(50);
+    let Err(err) = second.claim_output_board(2, short) else {
+        panic!("claimed a board another process holds")
+    };
+    assert!(err.to_string().contains("plant (pid"), "{err}");
+    // Let go while the claim waits: the new run's board is created.
+    go_tx.send(()).unwrap();
+    let board = second
+        .claim_output_board(2, std::time::Duration::from_secs(5))
+        .unwrap();
+    plant.join().unwrap();
+    assert_eq!(second.open_output_board().unwrap().epoch(), 2);
+    drop(board);
+}
+
+#[test]
 fn the_private_root_must_belong_to_this_user_and_be_unwritable_by_others() {
     let dir = std::env::temp_dir().join(format!("writers-root-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
