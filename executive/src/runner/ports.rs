@@ -39,7 +39,8 @@ const BOARD_CLAIM_WAIT: Duration = Duration::from_secs(2);
 impl<S: Service> Ports<S> {
     /// Opens every port the executive needs on `bus`; the truth subscriber
     /// only when the truth estimator is configured. The output board is
-    /// created for the run `epoch`.
+    /// claimed for the run `epoch` ([`Bus::claim_output_board`], waiting up to
+    /// [`BOARD_CLAIM_WAIT`] for an ended run's readers to let go of it).
     pub fn open(bus: &Bus<S>, with_truth: bool, epoch: u64) -> Result<Self, BusError> {
         Ok(Self {
             scans: [
