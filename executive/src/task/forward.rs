@@ -97,68 +97,16 @@ impl FrameTask for ForwardTask {
             *self = Self::fresh(self.guard.config(), self.junction, self.envelope);
         }
         let d = &mut *step.data;
+        let view = self.see_junction(d.cloud.points(), &mut d.estimate, d.scan_travelled_m);
         let e = &mut d.estimate;
-        let radius_m = self.radius(e.wall_distance_m, d.scan_travelled_m);
-        let view = openings(d.cloud.points(), radius_m, &self.junction);
-        e.junction = view.junction();
-        if e.junction {
-            e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
-        }
-        e.after_junction = self.after.step(
-            e.junction,
-            d.scan_travelled_m,
-            self.junction.after_junction_m,
-        );
-        // A turn taken at a junction's first scans is still at that junction
-        // when its view drops out before it counts as one passed.
-        let near = e.junction || e.after_junction || self.turned.is_some();
-        self.entry.step(near, self.guard.forward_rad());
         let yaw = e.attitude.gyro_yaw_rad;
         // Stopped before the junction (a wall across the way on): turn now.
         let stopped = d.sent_vx_mps < STOPPED_MPS;
         let fit_rad = Some(e.psi_geometric_rad).filter(|_| e.geometric_valid);
         self.take_branch(&view, d.branch, yaw, fit_rad, d.scan_travelled_m, stopped);
-        let unchecked = (e.junction || e.after_junction) && unchecked(e);
-        if unchecked {
-            // Nor does it move the heading of travel.
-            e.psi_d_rad = f32::NAN;
-        }
-        let kept = self.guard.step(yaw, e.psi_d_rad, d.scan_travelled_m);
-        e.psi_d_rad = kept.psi_d_rad;
-        e.forward_deviation_rad = kept.deviation_rad;
-        e.forward_held = kept.held;
-        if let Some(f) = self.guard.forward_rad().filter(|_| unchecked) {
-            // For a ψd no second estimate backs (outside the envelope: Degraded).
-            self.steer_on_travel(e, yaw, f);
-        }
-        if let Some(through) = self.through {
-            // Steer on the junction's heading: a junction makes ψd ambiguous.
-            let heading = through.heading_rad();
-            self.guard.turn_to(yaw, wrap_pi(heading - yaw));
-            e.psi_d_rad = wrap_pi(yaw - heading);
-            e.forward_held = true;
-            e.turning_into_branch = matches!(through, Through::Turning { .. });
-            if std::mem::take(&mut e.psi_missing) {
-                // The junction's heading stands in for a ψd no estimator
-                // could give (outside the envelope: Degraded).
-                e.valid = true;
-                e.psi_source = PsiSource::Heading;
-            }
-        }
-        e.turning_into_branch |= self.still_turning(yaw);
-        // Only a scan of both whole rings that no estimator could read is
-        // coasted through: a blind or implausible LiDAR hovers.
-        let coasting = self
-            .coast
-            .step(e.psi_missing, d.scan_travelled_m, self.coast_m(e))
-            && self.envelope.rings_whole(e.min_sector_returns);
-        if let Some(f) = self.guard.forward_rad().filter(|_| coasting) {
-            // No estimator's ψd, a few metres after the last: on along the
-            // heading of travel, slowed (outside the envelope: Degraded).
-            e.psi_missing = false;
-            e.valid = true;
-            self.steer_on_travel(e, yaw, f);
-        }
+        self.keep_forward(e, yaw, d.scan_travelled_m);
+        self.steer_through(e, yaw);
+        self.coast_on(e, yaw, d.scan_travelled_m);
         if let Some(psi_d_rad) = self.hold_to_entry(yaw) {
             e.psi_d_rad = psi_d_rad;
             e.forward_held = true;
@@ -176,6 +124,85 @@ fn unchecked(e: &Estimate) -> bool {
 }
 
 impl ForwardTask {
+    /// The openings beside the UAV: flags a junction (and limits the speed at
+    /// one) and the metres just past it, and keeps the entry heading while
+    /// near one.
+    fn see_junction(
+        &mut self,
+        points: &[[f32; 3]],
+        e: &mut Estimate,
+        travelled_m: f32,
+    ) -> JunctionView {
+        let radius_m = self.radius(e.wall_distance_m, travelled_m);
+        let view = openings(points, radius_m, &self.junction);
+        e.junction = view.junction();
+        if e.junction {
+            e.speed_limit_mps = e.speed_limit_mps.min(self.junction.junction_speed_mps);
+        }
+        e.after_junction = self
+            .after
+            .step(e.junction, travelled_m, self.junction.after_junction_m);
+        // A turn taken at a junction's first scans is still at that junction
+        // when its view drops out before it counts as one passed.
+        let near = e.junction || e.after_junction || self.turned.is_some();
+        self.entry.step(near, self.guard.forward_rad());
+        view
+    }
+
+    /// Holds ψd against the heading of travel; at or just past a junction a
+    /// ψd no second estimate backs does not steer, the heading of travel
+    /// standing in for it.
+    fn keep_forward(&mut self, e: &mut Estimate, yaw_rad: f32, travelled_m: f32) {
+        let unchecked = (e.junction || e.after_junction) && unchecked(e);
+        if unchecked {
+            // Nor does it move the heading of travel.
+            e.psi_d_rad = f32::NAN;
+        }
+        let kept = self.guard.step(yaw_rad, e.psi_d_rad, travelled_m);
+        e.psi_d_rad = kept.psi_d_rad;
+        e.forward_deviation_rad = kept.deviation_rad;
+        e.forward_held = kept.held;
+        if let Some(f) = self.guard.forward_rad().filter(|_| unchecked) {
+            // For a ψd no second estimate backs (outside the envelope: Degraded).
+            self.steer_on_travel(e, yaw_rad, f);
+        }
+    }
+
+    /// While a junction is in view: steers on its heading, which also stands
+    /// in for a ψd no estimator could give.
+    fn steer_through(&mut self, e: &mut Estimate, yaw_rad: f32) {
+        if let Some(through) = self.through {
+            // Steer on the junction's heading: a junction makes ψd ambiguous.
+            let heading = through.heading_rad();
+            self.guard.turn_to(yaw_rad, wrap_pi(heading - yaw_rad));
+            e.psi_d_rad = wrap_pi(yaw_rad - heading);
+            e.forward_held = true;
+            e.turning_into_branch = matches!(through, Through::Turning { .. });
+            if std::mem::take(&mut e.psi_missing) {
+                // The junction's heading stands in for a ψd no estimator
+                // could give (outside the envelope: Degraded).
+                e.valid = true;
+                e.psi_source = PsiSource::Heading;
+            }
+        }
+        e.turning_into_branch |= self.still_turning(yaw_rad);
+    }
+
+    /// Only a scan of both whole rings that no estimator could read is
+    /// coasted through, on along the heading of travel: a blind or
+    /// implausible LiDAR hovers.
+    fn coast_on(&mut self, e: &mut Estimate, yaw_rad: f32, travelled_m: f32) {
+        let coasting = self.coast.step(e.psi_missing, travelled_m, self.coast_m(e))
+            && self.envelope.rings_whole(e.min_sector_returns);
+        if let Some(f) = self.guard.forward_rad().filter(|_| coasting) {
+            // No estimator's ψd, a few metres after the last: on along the
+            // heading of travel, slowed (outside the envelope: Degraded).
+            e.psi_missing = false;
+            e.valid = true;
+            self.steer_on_travel(e, yaw_rad, f);
+        }
+    }
+
     /// No heading, junction or radius yet.
     fn fresh(forward: ForwardConfig, junction: JunctionConfig, envelope: EnvelopeConfig) -> Self {
         Self {
