@@ -1,6 +1,7 @@
 //! One writer per service: a second publisher, notifier or board is refused,
 //! a service created by someone else with room for more writers is refused,
-//! and a private root must really be private.
+//! a board an ended run's reader still holds is claimed once it lets go, and a
+//! private root must really be private.
 
 use iceoryx2::prelude::*;
 use std::os::unix::fs::PermissionsExt;
