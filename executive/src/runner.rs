@@ -41,6 +41,7 @@ use crate::health::Decision;
 use crate::pairing::Pairing;
 use crate::signals::termination_requested;
 use crate::tap::{StepKind, StepTap, Tap, TapReader, TapRecord};
+use core::time::Duration;
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
@@ -100,6 +101,9 @@ struct Taken {
     late_release: bool,
 }
 
+/// How often a lock-step frame looks again for room in the recorder's queue.
+const TAP_POLL: Duration = Duration::from_micros(200);
+
 /// The cyclic executive: configuration, frame, ports and statistics.
 pub struct Executive<S: Service> {
     config: Config,
@@ -124,6 +128,9 @@ pub struct Executive<S: Service> {
     imu_batch: Box<[ImuSample; IMU_BATCH]>,
     tap: Option<Tap>,
     tap_block: Option<u64>,
+    /// Lock-step: how long a frame waits for the recorder to make room for
+    /// its step (`None`: it never waits, and a step without room is dropped).
+    tap_wait: Option<Duration>,
     stopped: bool,
 }
 
@@ -158,6 +165,7 @@ impl<S: Service> Executive<S> {
             imu_batch: Box::new([ImuSample::zeroed(); IMU_BATCH]),
             tap: None,
             tap_block: None,
+            tap_wait: None,
             stopped: false,
         })
     }
@@ -177,6 +185,29 @@ impl<S: Service> Executive<S> {
     /// in one run ([`FrameRecord::tapped`]).
     pub fn alternate_tap(&mut self, frames: u64) {
         self.tap_block = Some(frames.max(1));
+    }
+
+    /// Lock-step: before each frame, wait up to `wait` for the recorder to
+    /// make room for the step, so a bench flight that outruns its recorder
+    /// loses no step (a step still without room is dropped and counted).
+    /// Time-triggered frames never wait: their release is the clock's.
+    pub fn wait_for_recorder_in_lock_step(&mut self, wait: Duration) {
+        self.tap_wait = Some(wait);
+    }
+
+    /// Lock-step: waits (bounded by `tap_wait`, polling every
+    /// [`TAP_POLL`]) until the tap has room for a whole step.
+    fn wait_for_tap_room(&self) {
+        let (Some(tap), Some(wait)) = (&self.tap, self.tap_wait) else {
+            return;
+        };
+        let polls = wait.as_nanos() / TAP_POLL.as_nanos();
+        for _ in 0..polls {
+            if tap.has_room() {
+                return;
+            }
+            std::thread::sleep(TAP_POLL);
+        }
     }
 
     /// Steps the recorder did not get because its queue was full.
@@ -344,6 +375,7 @@ impl<S: Service> Executive<S> {
             self.hold();
             return self.frame.last_decision();
         }
+        self.wait_for_tap_room();
         let start = now_ns();
         let info = ReleaseInfo {
             scheduled_ns: start,

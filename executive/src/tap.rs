@@ -160,7 +160,7 @@ impl Tap {
             self.dropped_since += 1;
             return false;
         }
-        self.open = self.producer.slots() >= MAX_RECORDS_PER_STEP;
+        self.open = self.has_room();
         if !self.open {
             self.dropped_frames += 1;
             self.dropped_since += 1;
@@ -194,6 +194,11 @@ impl Tap {
     /// alternating blocks of frames).
     pub fn set_paused(&mut self, paused: bool) {
         self.paused = paused;
+    }
+
+    /// The queue has room for a whole step ([`MAX_RECORDS_PER_STEP`] records).
+    pub fn has_room(&self) -> bool {
+        self.producer.slots() >= MAX_RECORDS_PER_STEP
     }
 
     /// The current step is being recorded.

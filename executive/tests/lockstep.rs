@@ -418,3 +418,50 @@ fn a_branch_command_is_in_force_from_its_frame_on_and_an_unknown_code_is_refused
     let c = plant.newest_command().unwrap();
     assert_eq!(c.mode(), Some(Mode::Nominal), "{}", c.reason());
 }
+
+/// Lock-step frames on a tap of two steps' room, drained by a recorder that
+/// takes 1 ms a record: the steps the tap dropped, and the frame steps the
+/// recorder got.
+fn frames_with_a_slow_recorder(test: &str, wait: Option<std::time::Duration>) -> (u64, u64) {
+    let p = prefix(test);
+    let bus = Bus::<local::Service>::open("exec", &p).unwrap();
+    let mut exec = Executive::new(truth_config(&p), &bus).unwrap();
+    let mut reader = exec.tap(2 * tunnel_executive::tap::MAX_RECORDS_PER_STEP);
+    if let Some(w) = wait {
+        exec.wait_for_recorder_in_lock_step(w);
+    }
+    let recorder = std::thread::spawn(move || {
+        let mut frames = 0;
+        loop {
+            match reader.pop() {
+                Some(tunnel_executive::tap::TapRecord::Step(s)) => {
+                    frames += u64::from(s.kind == tunnel_executive::tap::StepKind::Frame);
+                }
+                Some(_) => {}
+                None if reader.is_abandoned() => return frames,
+                None => {}
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    });
+    let mut plant = FakePlant::new(&bus);
+    for _ in 0..60 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+        plant.assert_answered();
+    }
+    let dropped = exec.record_dropped_frames();
+    drop(exec);
+    (dropped, recorder.join().unwrap())
+}
+
+#[test]
+fn a_lock_step_frame_waits_for_a_slow_recorder_and_loses_no_step() {
+    // Without the wait the frames outrun the recorder and drop whole steps.
+    let (dropped, _) = frames_with_a_slow_recorder("slow-recorder-lossy", None);
+    assert!(dropped > 0, "no step dropped: the recorder was not slow");
+    let wait = Some(std::time::Duration::from_secs(1));
+    let (dropped, frames) = frames_with_a_slow_recorder("slow-recorder-waited", wait);
+    assert_eq!(dropped, 0);
+    assert_eq!(frames, 60);
+}

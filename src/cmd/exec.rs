@@ -183,7 +183,13 @@ pub fn run(args: &ExecArgs) -> Result<()> {
     Ok(())
 }
 
-/// Taps the executive and starts the recorder thread writing `path`.
+/// Lock-step: how long a frame waits for the recorder to make room, well under the
+/// plant's 1 s wait for each command; a lock-step flight runs many times faster than real
+/// time, and its recorder, on an ordinary thread, can fall behind on a loaded machine.
+const LOCK_STEP_RECORDER_WAIT: std::time::Duration = std::time::Duration::from_millis(250);
+
+/// Taps the executive and starts the recorder thread writing `path` (in lock-step, a
+/// frame waits for the recorder rather than drop a step).
 fn start_recorder(
     exec: &mut Executive<ipc::Service>,
     cfg: &Config,
@@ -192,6 +198,9 @@ fn start_recorder(
 ) -> Result<Recorder> {
     let info = RunInfo::of(cfg, env!("CARGO_PKG_VERSION"))?;
     let reader = exec.tap(tunnel_executive::tap::DEFAULT_CAPACITY);
+    if cfg.frame.release == ReleaseMode::Data {
+        exec.wait_for_recorder_in_lock_step(LOCK_STEP_RECORDER_WAIT);
+    }
     let truth = truth.then(|| TruthSource {
         prefix: cfg.ipc.prefix.clone(),
         root: cfg.ipc.root_path.clone(),
