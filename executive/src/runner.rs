@@ -195,15 +195,17 @@ impl<S: Service> Executive<S> {
         self.tap_wait = Some(wait);
     }
 
-    /// Lock-step: waits (bounded by `tap_wait`, polling every
-    /// [`TAP_POLL`]) until the tap has room for a whole step.
+    /// Lock-step: waits until the tap has room for a whole step, polling
+    /// every [`TAP_POLL`], for at most `tap_wait` (wall time, however long
+    /// each sleep overslept).
     fn wait_for_tap_room(&self) {
         let (Some(tap), Some(wait)) = (&self.tap, self.tap_wait) else {
             return;
         };
+        let deadline_ns = now_ns().saturating_add(wait.as_nanos() as u64);
         let polls = wait.as_nanos() / TAP_POLL.as_nanos();
         for _ in 0..polls {
-            if tap.has_room() {
+            if tap.has_room() || now_ns() >= deadline_ns {
                 return;
             }
             std::thread::sleep(TAP_POLL);
