@@ -101,9 +101,6 @@ struct Taken {
     late_release: bool,
 }
 
-/// How often a lock-step frame looks again for room in the recorder's queue.
-const TAP_POLL: Duration = Duration::from_micros(200);
-
 /// The cyclic executive: configuration, frame, ports and statistics.
 pub struct Executive<S: Service> {
     config: Config,
@@ -195,20 +192,11 @@ impl<S: Service> Executive<S> {
         self.tap_wait = Some(wait);
     }
 
-    /// Lock-step: waits until the tap has room for a whole step, polling
-    /// every [`TAP_POLL`], for at most `tap_wait` (wall time, however long
-    /// each sleep overslept).
+    /// Lock-step: waits up to `tap_wait` for the tap to have room for a
+    /// whole step ([`Tap::wait_for_room`]).
     fn wait_for_tap_room(&self) {
-        let (Some(tap), Some(wait)) = (&self.tap, self.tap_wait) else {
-            return;
-        };
-        let deadline_ns = now_ns().saturating_add(wait.as_nanos() as u64);
-        let polls = wait.as_nanos() / TAP_POLL.as_nanos();
-        for _ in 0..polls {
-            if tap.has_room() || now_ns() >= deadline_ns {
-                return;
-            }
-            std::thread::sleep(TAP_POLL);
+        if let (Some(tap), Some(wait)) = (&self.tap, self.tap_wait) {
+            tap.wait_for_room(wait);
         }
     }
 

@@ -24,6 +24,10 @@
 
 use tunnel_ipc::{CommandSample, IMU_TOPIC, ImuSample, LidarSample, Mount, TelemetrySample};
 use tunnel_tasks::junction::Branch;
+use tunnel_timing::now_ns;
+
+/// How often [`Tap::wait_for_room`] looks again for room.
+const ROOM_POLL: core::time::Duration = core::time::Duration::from_micros(200);
 
 /// Most records one step pushes: every sweep both subscribers can hold, the
 /// whole IMU batch, the step, the command and the telemetry.
@@ -199,6 +203,20 @@ impl Tap {
     /// The queue has room for a whole step ([`MAX_RECORDS_PER_STEP`] records).
     pub fn has_room(&self) -> bool {
         self.producer.slots() >= MAX_RECORDS_PER_STEP
+    }
+
+    /// Waits until the queue has room for a whole step, polling every
+    /// [`ROOM_POLL`], for at most `wait` (wall time, however long each sleep
+    /// overslept). Blocks: lock-step only, never a time-triggered frame.
+    pub fn wait_for_room(&self, wait: core::time::Duration) {
+        let deadline_ns = now_ns().saturating_add(wait.as_nanos() as u64);
+        let polls = wait.as_nanos() / ROOM_POLL.as_nanos();
+        for _ in 0..polls {
+            if self.has_room() || now_ns() >= deadline_ns {
+                return;
+            }
+            std::thread::sleep(ROOM_POLL);
+        }
     }
 
     /// The current step is being recorded.
