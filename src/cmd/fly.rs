@@ -180,6 +180,40 @@ enum Ended {
     Signal,
 }
 
+/// The files of one flight in its scratch folder.
+struct Paths {
+    /// The executive's configuration.
+    cfg: PathBuf,
+    /// The executive's `--summary`.
+    summary: PathBuf,
+    /// The plant's record of the flight.
+    record: PathBuf,
+    /// The bridge's `--stats`.
+    bridge_stats: PathBuf,
+}
+
+impl Paths {
+    fn in_dir(dir: &Path) -> Self {
+        Self {
+            cfg: dir.join("exec.toml"),
+            summary: dir.join("exec-summary.json"),
+            record: dir.join("flight.json"),
+            bridge_stats: dir.join("bridge-stats.json"),
+        }
+    }
+}
+
+/// The processes of one flight.
+struct Loop {
+    exec: Reaped,
+    sim: Reaped,
+    bridge: Option<Reaped>,
+    drivers: Vec<Reaped>,
+}
+
+/// How long a child is given to stop on SIGTERM.
+const GRACE: Duration = Duration::from_secs(10);
+
 /// Runs the bench.
 pub fn run(args: &FlyArgs) -> Result<()> {
     signals::install_termination_handler();
@@ -192,208 +226,15 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     let course = args.course.course()?;
     let mut flight = Flight::new(&course, args.course.laps)?;
     flight.lidars = args.lidar.models()?;
-    let lap_len = flight
-        .world
-        .axis()
-        .filter(|a| a.is_closed())
-        .map(|a| a.length_m());
     let prefix = unique_prefix("fly");
     let dir = ScratchDir::create(&prefix.replace('/', "-"))?;
     let cfg = exec_config(args, &prefix, &flight)?;
-    let cfg_path = dir.path().join("exec.toml");
-    std::fs::write(&cfg_path, cfg.to_toml())?;
-    let summary_path = dir.path().join("exec-summary.json");
-    let record_path = dir.path().join("flight.json");
-    let exe = std::env::current_exe().context("locating the tunnel executable")?;
-
-    let mut exec_cmd = Command::new(&exe);
-    exec_cmd
-        .arg("exec")
-        .arg("--config")
-        .arg(&cfg_path)
-        .arg("--summary")
-        .arg(&summary_path);
-    if let Some(path) = &args.record {
-        exec_cmd.arg("--record").arg(path).arg("--record-truth");
-    }
-    let mut exec = Reaped::new(
-        exec_cmd
-            .stdout(Stdio::null())
-            .spawn()
-            .context("starting the executive process")?,
-    );
-    let min_speed = args.speed.unwrap_or(flight.speed_law.1).max(0.5);
-    let distance = match flight.end {
-        End::Distance(d) | End::Flown(d) => d,
-        End::Laps(l) => f64::from(l) * lap_len.unwrap_or(100.0),
-    };
-    let max_time = args.max_time_s(distance, min_speed);
-    let mut sim_cmd = Command::new(&exe);
-    sim_cmd
-        .arg("sim")
-        .args(course_args(&args.course))
-        .arg("--prefix")
-        .arg(&prefix)
-        .arg("--seed")
-        .arg(args.seed.to_string())
-        .arg("--max-time")
-        .arg(max_time.to_string())
-        .arg("--record")
-        .arg(&record_path)
-        .args(args.lidar.args())
-        .stdout(Stdio::null());
-    if args.realtime() {
-        sim_cmd.arg("--realtime");
-    }
-    let mut drivers = Vec::new();
-    let mut bridge = None;
-    let bridge_stats_path = dir.path().join("bridge-stats.json");
-    if args.hil {
-        let port = free_udp_port()?;
-        sim_cmd.arg(format!("--mavlink=udpin:127.0.0.1:{port}"));
-        sim_cmd.arg(format!("--offboard-loss-s={}", args.offboard_loss_s));
-        let mut bridge_cmd = Command::new(&exe);
-        bridge_cmd
-            .args(["bridge", "--fc"])
-            .arg(format!("udpout:127.0.0.1:{port}"))
-            .arg("--prefix")
-            .arg(&prefix)
-            .arg("--stats")
-            .arg(&bridge_stats_path);
-        if let Some(path) = &args.record {
-            bridge_cmd.arg("--record").arg(beside(path, "bridge"));
-        }
-        bridge = Some(Reaped::new(
-            bridge_cmd
-                .stdout(Stdio::null())
-                .spawn()
-                .context("starting the bridge")?,
-        ));
-    }
-    if let Some(kill) = args.kill {
-        let pid = match kill {
-            KillArg::Exec => exec.id(),
-            KillArg::Bridge => bridge.as_ref().and_then(Reaped::id),
-        }
-        .context("the process to kill is not running")?;
-        let fault = match kill {
-            KillArg::Exec => "exec-kill",
-            KillArg::Bridge => "bridge-kill",
-        };
-        sim_cmd
-            .args(["--fault", fault, "--fault-at-s"])
-            .arg(args.kill_at.to_string())
-            .arg("--fault-pid")
-            .arg(pid.to_string());
-    }
-    if args.lidars_on_wire() {
-        let ports = free_ports()?;
-        sim_cmd.arg(format!(
-            "--lidar-server=top=127.0.0.1:{},bottom=127.0.0.1:{}",
-            ports[0], ports[1]
-        ));
-        for (mount, port) in ["top", "bottom"].into_iter().zip(ports) {
-            let mut driver = Command::new(&exe);
-            driver
-                .args(["lidar", "--mount", mount, "--addr"])
-                .arg(format!("127.0.0.1:{port}"))
-                .arg("--config")
-                .arg(&cfg_path);
-            if let Some(path) = &args.record {
-                driver
-                    .arg("--record")
-                    .arg(beside(path, &format!("lidar-{mount}")));
-            }
-            drivers.push(Reaped::new(
-                driver
-                    .stdout(Stdio::null())
-                    .spawn()
-                    .context("starting a LiDAR driver")?,
-            ));
-        }
-    }
-    if args.no_noise {
-        sim_cmd.arg("--no-noise");
-    }
-    let mut sim = Reaped::new(sim_cmd.spawn().context("starting the plant process")?);
-    let grace = Duration::from_secs(10);
-    // Watch both: a signal to the bench stops both children, and an
-    // executive that dies mid-flight ends the flight (the plant has been
-    // holding position on its own watchdog since).
-    let ended = loop {
-        if signals::termination_requested() {
-            // The plant writes its record on SIGTERM: the report says how far it got.
-            sim.terminate(grace)?;
-            exec.terminate(grace)?;
-            break Ended::Signal;
-        }
-        if let Some(s) = sim.try_wait()? {
-            break Ended::Plant(s);
-        }
-        // A process killed on purpose is not a lost one: the plant flies on.
-        if args.kill != Some(KillArg::Exec)
-            && let Some(s) = exec.try_wait()?
-        {
-            sim.terminate(grace)?;
-            break Ended::ExecutiveLost(s);
-        }
-        let watched_bridge = bridge
-            .as_mut()
-            .filter(|_| args.kill != Some(KillArg::Bridge));
-        if let Some(s) = drivers
-            .iter_mut()
-            .chain(watched_bridge)
-            .find_map(|d| d.try_wait().ok().flatten())
-        {
-            sim.terminate(grace)?;
-            exec.terminate(grace)?;
-            bail!("a LiDAR driver or the bridge exited with {s}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    for d in drivers.iter_mut().chain(bridge.as_mut()) {
-        d.terminate(grace)?;
-    }
-    let lost = match ended {
-        Ended::Plant(status) => {
-            match exec.terminate(grace)? {
-                Some(s) if !s.success() && args.kill != Some(KillArg::Exec) => {
-                    bail!("the executive exited with {s}")
-                }
-                _ => {}
-            }
-            if !status.success() {
-                bail!("the plant process exited with {status}");
-            }
-            None
-        }
-        // Why the flight was cut short, and the report's `ended_by` for it.
-        Ended::ExecutiveLost(s) => Some((
-            format!("the executive exited with {s}"),
-            EndedBy::ExecutiveLost(s.to_string()),
-        )),
-        Ended::Signal => Some(("stopped by a signal".to_string(), EndedBy::Signal)),
-    };
-
-    let (mut report, rows) = match (read_record(&record_path), &lost) {
-        (Ok(record), _) => record,
-        (Err(_), Some((why, _))) => bail!("{why} before the flight began"),
-        (Err(e), None) => return Err(e),
-    };
-    report.scenario = flight.name.clone();
-    report.speed_mps = args.speed;
-    report.yaw_estimator = cfg.estimator.primary.name().to_string();
-    if let Some((why, ended_by)) = &lost {
-        if report.frames == 0 {
-            bail!("{why} before the flight began");
-        }
-        report.completed = false;
-        report.ended_by = ended_by.clone();
-    }
-    if let Some(summary) = read_summary(&summary_path) {
-        take_budget_counts(&mut report, &summary);
-    }
-    report.bridge = read_bridge_figures(&bridge_stats_path);
+    let paths = Paths::in_dir(dir.path());
+    std::fs::write(&paths.cfg, cfg.to_toml())?;
+    let mut procs = Loop::start(args, &flight, &prefix, &paths)?;
+    let ended = procs.watch(args)?;
+    let lost = procs.stop(args, ended)?;
+    let (report, rows) = flight_report(args, &flight, &cfg, &paths, &lost)?;
     println!("{}", report.table());
     if let Some(path) = &args.report {
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
@@ -402,6 +243,291 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if let Some(path) = &args.plot {
         tunnel_bench::plot::flight::write_flight_svg(path, &flight, &rows, &report)?;
     }
+    verdict(args, &report, lost)
+}
+
+impl Loop {
+    /// Starts the executive, then the bridge and the LiDAR drivers the
+    /// flight needs, then the plant.
+    fn start(args: &FlyArgs, flight: &Flight, prefix: &str, paths: &Paths) -> Result<Self> {
+        let exe = std::env::current_exe().context("locating the tunnel executable")?;
+        let exec = spawn_exec(&exe, paths, args.record.as_deref())?;
+        let mut sim_cmd = plant_command(&exe, args, prefix, max_time_s(args, flight), paths);
+        let bridge = if args.hil {
+            Some(spawn_bridge(&exe, &mut sim_cmd, args, prefix, paths)?)
+        } else {
+            None
+        };
+        if let Some(kill) = args.kill {
+            add_kill(&mut sim_cmd, kill, args.kill_at, &exec, bridge.as_ref())?;
+        }
+        let drivers = if args.lidars_on_wire() {
+            spawn_drivers(&exe, &mut sim_cmd, args.record.as_deref(), &paths.cfg)?
+        } else {
+            Vec::new()
+        };
+        if args.no_noise {
+            sim_cmd.arg("--no-noise");
+        }
+        let sim = Reaped::new(sim_cmd.spawn().context("starting the plant process")?);
+        Ok(Self {
+            exec,
+            sim,
+            bridge,
+            drivers,
+        })
+    }
+
+    /// Watches every process until the flight ends: a signal to the bench
+    /// stops the plant and the executive, and an executive that dies
+    /// mid-flight ends the flight (the plant has been holding position on its
+    /// own watchdog since). A process killed on purpose is not a lost one:
+    /// the plant flies on. A driver or bridge that exits fails the flight.
+    fn watch(&mut self, args: &FlyArgs) -> Result<Ended> {
+        loop {
+            if signals::termination_requested() {
+                // The plant writes its record on SIGTERM: the report says how far it got.
+                self.sim.terminate(GRACE)?;
+                self.exec.terminate(GRACE)?;
+                return Ok(Ended::Signal);
+            }
+            if let Some(s) = self.sim.try_wait()? {
+                return Ok(Ended::Plant(s));
+            }
+            if args.kill != Some(KillArg::Exec)
+                && let Some(s) = self.exec.try_wait()?
+            {
+                self.sim.terminate(GRACE)?;
+                return Ok(Ended::ExecutiveLost(s));
+            }
+            let watched_bridge = self
+                .bridge
+                .as_mut()
+                .filter(|_| args.kill != Some(KillArg::Bridge));
+            if let Some(s) = self
+                .drivers
+                .iter_mut()
+                .chain(watched_bridge)
+                .find_map(|d| d.try_wait().ok().flatten())
+            {
+                self.sim.terminate(GRACE)?;
+                self.exec.terminate(GRACE)?;
+                bail!("a LiDAR driver or the bridge exited with {s}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Stops what still runs once the flight `ended`; why the flight was cut
+    /// short and the report's `ended_by` for it, or `None` if the plant ended
+    /// it. A plant or (unless killed on purpose) an executive that failed
+    /// fails the flight.
+    fn stop(&mut self, args: &FlyArgs, ended: Ended) -> Result<Option<(String, EndedBy)>> {
+        for d in self.drivers.iter_mut().chain(self.bridge.as_mut()) {
+            d.terminate(GRACE)?;
+        }
+        Ok(match ended {
+            Ended::Plant(status) => {
+                match self.exec.terminate(GRACE)? {
+                    Some(s) if !s.success() && args.kill != Some(KillArg::Exec) => {
+                        bail!("the executive exited with {s}")
+                    }
+                    _ => {}
+                }
+                if !status.success() {
+                    bail!("the plant process exited with {status}");
+                }
+                None
+            }
+            Ended::ExecutiveLost(s) => Some((
+                format!("the executive exited with {s}"),
+                EndedBy::ExecutiveLost(s.to_string()),
+            )),
+            Ended::Signal => Some(("stopped by a signal".to_string(), EndedBy::Signal)),
+        })
+    }
+}
+
+/// The flight's simulated time limit, s: long enough for its distance or
+/// laps at the slowest speed flown.
+fn max_time_s(args: &FlyArgs, flight: &Flight) -> f64 {
+    let lap_len = flight
+        .world
+        .axis()
+        .filter(|a| a.is_closed())
+        .map(|a| a.length_m());
+    let min_speed = args.speed.unwrap_or(flight.speed_law.1).max(0.5);
+    let distance = match flight.end {
+        End::Distance(d) | End::Flown(d) => d,
+        End::Laps(l) => f64::from(l) * lap_len.unwrap_or(100.0),
+    };
+    args.max_time_s(distance, min_speed)
+}
+
+/// Starts `tunnel exec` on the flight's configuration.
+fn spawn_exec(exe: &Path, paths: &Paths, record: Option<&Path>) -> Result<Reaped> {
+    let mut cmd = Command::new(exe);
+    cmd.arg("exec")
+        .arg("--config")
+        .arg(&paths.cfg)
+        .arg("--summary")
+        .arg(&paths.summary);
+    if let Some(path) = record {
+        cmd.arg("--record").arg(path).arg("--record-truth");
+    }
+    Ok(Reaped::new(
+        cmd.stdout(Stdio::null())
+            .spawn()
+            .context("starting the executive process")?,
+    ))
+}
+
+/// `tunnel sim` for the course, without the options of the bridge, the
+/// kill, the drivers and the noise.
+fn plant_command(
+    exe: &Path,
+    args: &FlyArgs,
+    prefix: &str,
+    max_time_s: f64,
+    paths: &Paths,
+) -> Command {
+    let mut cmd = Command::new(exe);
+    cmd.arg("sim")
+        .args(course_args(&args.course))
+        .arg("--prefix")
+        .arg(prefix)
+        .arg("--seed")
+        .arg(args.seed.to_string())
+        .arg("--max-time")
+        .arg(max_time_s.to_string())
+        .arg("--record")
+        .arg(&paths.record)
+        .args(args.lidar.args())
+        .stdout(Stdio::null());
+    if args.realtime() {
+        cmd.arg("--realtime");
+    }
+    cmd
+}
+
+/// Starts `tunnel bridge` to the plant's emulated PX4 on a free loopback UDP
+/// port, which the plant is told to serve.
+fn spawn_bridge(
+    exe: &Path,
+    sim_cmd: &mut Command,
+    args: &FlyArgs,
+    prefix: &str,
+    paths: &Paths,
+) -> Result<Reaped> {
+    let port = free_udp_port()?;
+    sim_cmd.arg(format!("--mavlink=udpin:127.0.0.1:{port}"));
+    sim_cmd.arg(format!("--offboard-loss-s={}", args.offboard_loss_s));
+    let mut cmd = Command::new(exe);
+    cmd.args(["bridge", "--fc"])
+        .arg(format!("udpout:127.0.0.1:{port}"))
+        .arg("--prefix")
+        .arg(prefix)
+        .arg("--stats")
+        .arg(&paths.bridge_stats);
+    if let Some(path) = &args.record {
+        cmd.arg("--record").arg(beside(path, "bridge"));
+    }
+    Ok(Reaped::new(
+        cmd.stdout(Stdio::null())
+            .spawn()
+            .context("starting the bridge")?,
+    ))
+}
+
+/// Tells the plant to SIGKILL the process `kill` at `kill_at_s`.
+fn add_kill(
+    sim_cmd: &mut Command,
+    kill: KillArg,
+    kill_at_s: f64,
+    exec: &Reaped,
+    bridge: Option<&Reaped>,
+) -> Result<()> {
+    let (pid, fault) = match kill {
+        KillArg::Exec => (exec.id(), "exec-kill"),
+        KillArg::Bridge => (bridge.and_then(Reaped::id), "bridge-kill"),
+    };
+    let pid = pid.context("the process to kill is not running")?;
+    sim_cmd
+        .args(["--fault", fault, "--fault-at-s"])
+        .arg(kill_at_s.to_string())
+        .arg("--fault-pid")
+        .arg(pid.to_string());
+    Ok(())
+}
+
+/// Starts a `tunnel lidar` driver per mount on a free loopback TCP port,
+/// which the plant is told to serve as a SCIP sensor.
+fn spawn_drivers(
+    exe: &Path,
+    sim_cmd: &mut Command,
+    record: Option<&Path>,
+    cfg: &Path,
+) -> Result<Vec<Reaped>> {
+    let ports = free_ports()?;
+    sim_cmd.arg(format!(
+        "--lidar-server=top=127.0.0.1:{},bottom=127.0.0.1:{}",
+        ports[0], ports[1]
+    ));
+    let mut drivers = Vec::new();
+    for (mount, port) in ["top", "bottom"].into_iter().zip(ports) {
+        let mut cmd = Command::new(exe);
+        cmd.args(["lidar", "--mount", mount, "--addr"])
+            .arg(format!("127.0.0.1:{port}"))
+            .arg("--config")
+            .arg(cfg);
+        if let Some(path) = record {
+            cmd.arg("--record")
+                .arg(beside(path, &format!("lidar-{mount}")));
+        }
+        drivers.push(Reaped::new(
+            cmd.stdout(Stdio::null())
+                .spawn()
+                .context("starting a LiDAR driver")?,
+        ));
+    }
+    Ok(drivers)
+}
+
+/// The flight's report from the plant's record, the executive's summary and
+/// the bridge's figures, marked not completed if the flight was `lost`.
+fn flight_report(
+    args: &FlyArgs,
+    flight: &Flight,
+    cfg: &Config,
+    paths: &Paths,
+    lost: &Option<(String, EndedBy)>,
+) -> Result<(FlightReport, Vec<Row>)> {
+    let (mut report, rows) = match (read_record(&paths.record), lost) {
+        (Ok(record), _) => record,
+        (Err(_), Some((why, _))) => bail!("{why} before the flight began"),
+        (Err(e), None) => return Err(e),
+    };
+    report.scenario = flight.name.clone();
+    report.speed_mps = args.speed;
+    report.yaw_estimator = cfg.estimator.primary.name().to_string();
+    if let Some((why, ended_by)) = lost {
+        if report.frames == 0 {
+            bail!("{why} before the flight began");
+        }
+        report.completed = false;
+        report.ended_by = ended_by.clone();
+    }
+    if let Some(summary) = read_summary(&paths.summary) {
+        take_budget_counts(&mut report, &summary);
+    }
+    report.bridge = read_bridge_figures(&paths.bridge_stats);
+    Ok((report, rows))
+}
+
+/// The command's verdict on a flight: a lost flight, a collision, or (with
+/// no process killed on purpose, which is judged by its report) a flight
+/// that did not complete fails it.
+fn verdict(args: &FlyArgs, report: &FlightReport, lost: Option<(String, EndedBy)>) -> Result<()> {
     if let Some((why, _)) = lost {
         bail!(
             "{why} during the flight; the plant held position for {:.1} s",
@@ -411,7 +537,6 @@ pub fn run(args: &FlyArgs) -> Result<()> {
     if report.collisions > 0 {
         bail!("the vehicle hit a wall: {}", report.ended_by);
     }
-    // A flight with a process killed is judged by its report, not by its end.
     if !report.completed && args.kill.is_none() {
         bail!("the flight did not complete: {}", report.ended_by);
     }
@@ -440,7 +565,6 @@ fn read_bridge_figures(path: &Path) -> Option<BridgeFigures> {
     })
 }
 
-/// Two loopback TCP ports free now (bound, read and released), for the SCIP sensors.
 /// The wire recording of process `role` beside the flight recording `record`:
 /// `flight.mcap` → `flight.lidar-top.mcap`.
 fn beside(record: &Path, role: &str) -> PathBuf {
@@ -449,6 +573,7 @@ fn beside(record: &Path, role: &str) -> PathBuf {
     record.with_file_name(name)
 }
 
+/// Two loopback TCP ports free now (bound, read and released), for the SCIP sensors.
 fn free_ports() -> Result<[u16; 2]> {
     let a = std::net::TcpListener::bind("127.0.0.1:0")?;
     let b = std::net::TcpListener::bind("127.0.0.1:0")?;
