@@ -284,7 +284,16 @@ impl Watchdog {
 
     /// Decides this frame's mode.
     pub fn update(&mut self, o: &FrameObservation) -> Decision {
-        let c = &self.config;
+        self.count(o);
+        let hover = self.timing_reasons(o) | self.estimate_reasons(o);
+        let degrade = self.degrade_reasons(o);
+        self.decide(hover, degrade)
+    }
+
+    /// Counts this frame: what was ever seen, the frames since fresh data,
+    /// the run of overruns, and the hold after a late release
+    /// (`recovery_frames` on-time frames).
+    fn count(&mut self, o: &FrameObservation) {
         self.seen_scan |= o.scan_fresh;
         self.seen_imu |= o.imu_fresh;
         self.frames_without_scan = if o.scan_fresh {
@@ -304,7 +313,18 @@ impl Watchdog {
         };
         self.max_consecutive_overruns =
             self.max_consecutive_overruns.max(self.consecutive_overruns);
+        self.late_hold_frames = if o.late_release {
+            self.config.recovery_frames
+        } else {
+            self.late_hold_frames.saturating_sub(1)
+        };
+    }
 
+    /// The Hover reasons of the inputs and of time: startup, stale or
+    /// missing data, a lost flight-controller link, overruns and late
+    /// releases.
+    fn timing_reasons(&self, o: &FrameObservation) -> Reason {
+        let c = &self.config;
         let mut hover = Reason::NONE;
         if !self.seen_scan || !self.seen_imu {
             hover |= Reason::STARTUP;
@@ -322,63 +342,82 @@ impl Watchdog {
         if self.seen_imu && self.frames_without_imu >= c.stale_imu_frames {
             hover |= Reason::STALE_IMU;
         }
-        if self.consecutive_overruns >= c.overrun_frames {
+        if self.consecutive_overruns >= c.overrun_frames
+            || o.late_release
+            || self.late_hold_frames > 0
+        {
             hover |= Reason::OVERRUN;
         }
-        // A late release holds Hover until recovery_frames on-time frames.
-        self.late_hold_frames = if o.late_release {
-            c.recovery_frames
-        } else {
-            self.late_hold_frames.saturating_sub(1)
-        };
-        if o.late_release || self.late_hold_frames > 0 {
-            hover |= Reason::OVERRUN;
+        hover
+    }
+
+    /// The Hover reasons of the scan's estimates. Estimates of a frame
+    /// without fresh data are last frame's: they are judged only once a scan
+    /// has been seen.
+    fn estimate_reasons(&self, o: &FrameObservation) -> Reason {
+        let c = &self.config;
+        let mut hover = Reason::NONE;
+        if !self.seen_scan {
+            return hover;
         }
-        // Estimates of a frame without fresh data are last frame's: only judge
-        // them when there is something new to judge.
-        if self.seen_scan {
-            if !o.estimates_valid || !o.radius_m.is_finite() {
-                hover |= Reason::INVALID_ESTIMATE;
-            }
-            if o.valid_points < c.min_points {
-                hover |= Reason::TOO_FEW_POINTS;
-            }
-            if c.narrow(o.radius_m) && !o.turning_into_branch {
-                hover |= Reason::NARROW;
-            }
-            if o.implausible_scan {
-                hover |= Reason::IMPLAUSIBLE_SCAN;
-            }
-            if o.wall_ahead && !o.turning_into_branch {
-                hover |= Reason::WALL_AHEAD;
-            }
+        if !o.estimates_valid || !o.radius_m.is_finite() {
+            hover |= Reason::INVALID_ESTIMATE;
         }
+        if o.valid_points < c.min_points {
+            hover |= Reason::TOO_FEW_POINTS;
+        }
+        if c.narrow(o.radius_m) && !o.turning_into_branch {
+            hover |= Reason::NARROW;
+        }
+        if o.implausible_scan {
+            hover |= Reason::IMPLAUSIBLE_SCAN;
+        }
+        if o.wall_ahead && !o.turning_into_branch {
+            hover |= Reason::WALL_AHEAD;
+        }
+        hover
+    }
+
+    /// The Degraded reasons: the estimators disagreeing, a scan outside the
+    /// envelope, a held heading, and a wall or a narrow section met while
+    /// turning into a branch.
+    fn degrade_reasons(&self, o: &FrameObservation) -> Reason {
+        let c = &self.config;
         let mut degrade = Reason::NONE;
         // NaN (one estimator absent or invalid) compares false: no
         // disagreement claimed — the envelope judges that case.
         if o.disagreement_rad > c.disagree_rad {
             degrade |= Reason::ESTIMATOR_DISAGREE;
         }
-        if self.seen_scan && o.outside_envelope {
+        if !self.seen_scan {
+            return degrade;
+        }
+        if o.outside_envelope {
             degrade |= Reason::ENVELOPE;
         }
-        if self.seen_scan && o.heading_held {
+        if o.heading_held {
             degrade |= Reason::HEADING_HELD;
         }
-        if self.seen_scan && o.wall_ahead && o.turning_into_branch {
+        if o.wall_ahead && o.turning_into_branch {
             degrade |= Reason::WALL_AHEAD;
         }
-        if self.seen_scan && c.narrow(o.radius_m) && o.turning_into_branch {
+        if c.narrow(o.radius_m) && o.turning_into_branch {
             degrade |= Reason::NARROW;
         }
+        degrade
+    }
 
+    /// The mode of this frame's reasons: Hover on any Hover reason, Degraded
+    /// on any other, then Degraded (RECOVERING) for `recovery_frames` good
+    /// frames before Nominal.
+    fn decide(&mut self, hover: Reason, degrade: Reason) -> Decision {
         let decision = if !hover.is_empty() {
             self.good_frames = 0;
             (Mode::Hover, hover | degrade)
         } else if !degrade.is_empty() {
             self.good_frames = 0;
             (Mode::Degraded, degrade)
-        } else if self.good_frames < c.recovery_frames {
+        } else if self.good_frames < self.config.recovery_frames {
             self.good_frames += 1;
             (Mode::Degraded, Reason::RECOVERING)
         } else {
