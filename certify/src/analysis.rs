@@ -237,78 +237,30 @@ pub fn analyse(
             .ok_or_else(|| CertifyError::NoSeries(name.to_string()))?
             .percentiles()
     };
+    let counts = FrameCounts::of(recs, period, ctx.frame_budget_us);
     let frames = recs.len() as u64 + exec.dropped_records;
-    let duration_s = match (recs.first(), recs.last()) {
-        (Some(a), Some(b)) => (b.scheduled_ns + period - a.scheduled_ns) as f64 * 1e-9,
-        _ => 0.0,
-    };
-    let deadline_misses = recs
-        .iter()
-        .filter(|f| verdict::deadline_missed(f.scheduled_ns, period, f.actual_ns + f.frame_time_ns))
-        .count() as u64;
-    let cycle_slips: u64 = recs.iter().map(|f| f.missed).sum();
-    let frame_budget_ns = u64::from(ctx.frame_budget_us) * NS_PER_US;
-    let frame_overruns = recs
-        .iter()
-        .filter(|f| f.frame_time_ns > frame_budget_ns)
-        .count() as u64;
-    let mut tasks = Vec::new();
-    for (i, name) in exec.task_names.iter().enumerate() {
-        let budget_us = exec.task_budgets_us.get(i).copied().unwrap_or(0);
-        let s = series
-            .iter()
-            .find(|s| s.name == format!("task_{name}"))
-            .ok_or_else(|| CertifyError::NoTaskSeries(name.clone()))?;
-        let c = budget_counts(recs, i, u64::from(budget_us) * NS_PER_US);
-        tasks.push(TaskSummary {
-            name: name.clone().into(),
-            budget_us,
-            time_us: s.percentiles()?,
-            cpu_max_us: c.cpu_max_ns as f64 / NS_PER_US as f64,
-            overruns: c.overruns,
-            stalls: c.stalls,
-            max_consecutive_overruns: c.max_consecutive_overruns,
-            pass: c.overruns == 0,
-        });
-    }
+    let tasks = task_summaries(exec, series)?;
     let task_overruns: u64 = tasks.iter().map(|t| t.overruns).sum();
     let stalls: u64 = tasks.iter().map(|t| t.stalls).sum();
     let release_jitter_us = get("release_jitter")?;
     let frame_time_us = get("frame_time")?;
     let processing_latency_us = get("processing_latency")?;
     let fresh_scan_frames = recs.iter().filter(|f| f.scan_stamp_ns.is_some()).count() as u64;
-
-    // Release phase against the scans: (release − scan stamp) mod period.
-    let mut phase = LatencyHistogram::new(HistogramBounds::default())?;
-    let mut on_phase = 0u64;
-    let want = i128::from(ctx.scan_phase_offset_us) * i128::from(NS_PER_US);
-    for f in recs {
-        if let Some(stamp) = f.scan_stamp_ns {
-            let p = (i128::from(f.scheduled_ns) - i128::from(stamp)).rem_euclid(i128::from(period));
-            phase.record(p as u64);
-            let d = (p - want).rem_euclid(i128::from(period));
-            if d.min(i128::from(period) - d) <= i128::from(NS_PER_US) {
-                on_phase += 1;
-            }
-        }
-    }
-    let frame_phase = FramePhase {
-        align_to_scan: ctx.align_to_scan,
-        scan_phase_offset_us: ctx.scan_phase_offset_us,
-        release_phase_us: phase.summary(),
-        on_phase_fraction: on_phase as f64 / fresh_scan_frames.max(1) as f64,
-    };
-
+    let frame_phase = frame_phase(recs, period, &ctx, fresh_scan_frames)?;
     let jitter_vs_cyclictest = ctx.cyclictest.as_ref().map(|c| JitterRatios {
         avg_ratio: release_jitter_us.mean / c.avg_us.max(1.0),
         max_ratio: release_jitter_us.max / c.max_us.max(1.0),
     });
     let cr = &ctx.criteria;
     let mut checks = vec![
-        check("deadline misses", deadline_misses as f64, 0.0),
-        check("cycle slips", cycle_slips as f64, 0.0),
+        check("deadline misses", counts.deadline_misses as f64, 0.0),
+        check("cycle slips", counts.cycle_slips as f64, 0.0),
         check("task executions over budget", task_overruns as f64, 0.0),
-        check("frames over the frame budget", frame_overruns as f64, 0.0),
+        check(
+            "frames over the frame budget",
+            counts.frame_overruns as f64,
+            0.0,
+        ),
         check(
             "frame time p99.9 [us]",
             frame_time_us.p999,
@@ -330,42 +282,42 @@ pub fn analyse(
             0.0,
         ),
     ];
-    if let Some(r) = jitter_vs_cyclictest {
-        checks.push(check(
-            "release jitter avg / cyclictest avg",
-            r.avg_ratio,
-            cr.jitter_ratio,
-        ));
-        checks.push(check(
-            "release jitter max / cyclictest max",
-            r.max_ratio,
-            cr.jitter_ratio,
-        ));
-    }
     let mut skipped = Vec::new();
-    if jitter_vs_cyclictest.is_none() {
-        skipped.push(Skipped {
+    match jitter_vs_cyclictest {
+        Some(r) => checks.extend([
+            check(
+                "release jitter avg / cyclictest avg",
+                r.avg_ratio,
+                cr.jitter_ratio,
+            ),
+            check(
+                "release jitter max / cyclictest max",
+                r.max_ratio,
+                cr.jitter_ratio,
+            ),
+        ]),
+        None => skipped.push(Skipped {
             check: OS_FLOOR_CHECK.to_string(),
             why: ctx
                 .cyclictest_note
                 .clone()
                 .unwrap_or_else(|| "cyclictest did not run".to_string()),
             by_request: ctx.os_floor_skipped_by_request,
-        });
+        }),
     }
     let verdict = Verdict::of(&checks, &skipped);
     Ok(CertifyReport {
-        duration_s,
+        duration_s: counts.duration_s,
         requested_duration_s: ctx.requested_duration_s,
         rate_hz: ctx.rate_hz,
         frames,
         expected_frames: (ctx.requested_duration_s as f64 * ctx.rate_hz).round() as u64,
-        deadline_misses,
-        cycle_slips,
-        overruns: task_overruns + frame_overruns,
+        deadline_misses: counts.deadline_misses,
+        cycle_slips: counts.cycle_slips,
+        overruns: task_overruns + counts.frame_overruns,
         stalls,
         frame_budget_us: ctx.frame_budget_us,
-        frame_overruns,
+        frame_overruns: counts.frame_overruns,
         release_jitter_us,
         frame_time_us,
         scan_age_us: get("scan_age")?,
@@ -397,6 +349,101 @@ pub fn analyse(
         verdict,
         pass: verdict == Verdict::Pass,
         files: Files::default(),
+    })
+}
+
+/// What the frame records say of the frames' timing.
+struct FrameCounts {
+    /// From the first frame's release to the end of the last one's period, s.
+    duration_s: f64,
+    /// Frames that ended after their deadline.
+    deadline_misses: u64,
+    /// Periods released late enough to be skipped.
+    cycle_slips: u64,
+    /// Frames over the frame budget.
+    frame_overruns: u64,
+}
+
+impl FrameCounts {
+    fn of(recs: &[FrameRecord], period_ns: u64, frame_budget_us: u32) -> Self {
+        let duration_s = match (recs.first(), recs.last()) {
+            (Some(a), Some(b)) => (b.scheduled_ns + period_ns - a.scheduled_ns) as f64 * 1e-9,
+            _ => 0.0,
+        };
+        let frame_budget_ns = u64::from(frame_budget_us) * NS_PER_US;
+        Self {
+            duration_s,
+            deadline_misses: recs
+                .iter()
+                .filter(|f| {
+                    verdict::deadline_missed(
+                        f.scheduled_ns,
+                        period_ns,
+                        f.actual_ns + f.frame_time_ns,
+                    )
+                })
+                .count() as u64,
+            cycle_slips: recs.iter().map(|f| f.missed).sum(),
+            frame_overruns: recs
+                .iter()
+                .filter(|f| f.frame_time_ns > frame_budget_ns)
+                .count() as u64,
+        }
+    }
+}
+
+/// Each task's times, budget and overruns, from its series and the records.
+fn task_summaries(exec: &ExecOutput, series: &[Series]) -> Result<Vec<TaskSummary>> {
+    exec.task_names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let budget_us = exec.task_budgets_us.get(i).copied().unwrap_or(0);
+            let s = series
+                .iter()
+                .find(|s| s.name == format!("task_{name}"))
+                .ok_or_else(|| CertifyError::NoTaskSeries(name.clone()))?;
+            let c = budget_counts(&exec.records, i, u64::from(budget_us) * NS_PER_US);
+            Ok(TaskSummary {
+                name: name.clone().into(),
+                budget_us,
+                time_us: s.percentiles()?,
+                cpu_max_us: c.cpu_max_ns as f64 / NS_PER_US as f64,
+                overruns: c.overruns,
+                stalls: c.stalls,
+                max_consecutive_overruns: c.max_consecutive_overruns,
+                pass: c.overruns == 0,
+            })
+        })
+        .collect()
+}
+
+/// The release phase against the scans, (release − scan stamp) mod period,
+/// and the share of frames with a fresh scan released within 1 µs of the
+/// configured offset.
+fn frame_phase(
+    recs: &[FrameRecord],
+    period_ns: u64,
+    ctx: &RunContext,
+    fresh_scan_frames: u64,
+) -> Result<FramePhase> {
+    let mut phase = LatencyHistogram::new(HistogramBounds::default())?;
+    let mut on_phase = 0u64;
+    let period = i128::from(period_ns);
+    let want = i128::from(ctx.scan_phase_offset_us) * i128::from(NS_PER_US);
+    for (f, stamp) in recs.iter().filter_map(|f| f.scan_stamp_ns.map(|s| (f, s))) {
+        let p = (i128::from(f.scheduled_ns) - i128::from(stamp)).rem_euclid(period);
+        phase.record(p as u64);
+        let d = (p - want).rem_euclid(period);
+        if d.min(period - d) <= i128::from(NS_PER_US) {
+            on_phase += 1;
+        }
+    }
+    Ok(FramePhase {
+        align_to_scan: ctx.align_to_scan,
+        scan_phase_offset_us: ctx.scan_phase_offset_us,
+        release_phase_us: phase.summary(),
+        on_phase_fraction: on_phase as f64 / fresh_scan_frames.max(1) as f64,
     })
 }
 
