@@ -57,6 +57,25 @@ fn ranges(world: &World, tunnel: &Tunnel) -> Vec<f32> {
     out
 }
 
+/// The largest difference between two lists of ranges; a ray that returns in one list and
+/// not in the other (NaN) differs infinitely, so a mesh placed away from the poses cannot
+/// pass for the same one.
+fn worst_difference(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    assert!(
+        a.iter().any(|r| r.is_finite()),
+        "the reference has no return"
+    );
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| match (x.is_nan(), y.is_nan()) {
+            (true, true) => 0.0,
+            (false, false) => (x - y).abs(),
+            _ => f32::INFINITY,
+        })
+        .fold(0.0, f32::max)
+}
+
 #[test]
 fn obj_round_trip_is_exact_and_casts_the_same_ranges() {
     let dir = TempDir::new("obj");
@@ -153,10 +172,7 @@ fn stl_import_casts_the_same_ranges() {
     );
     let a = ranges(&World::from_tunnel(&tunnel).unwrap(), &tunnel);
     let b = ranges(&world, &tunnel);
-    let worst = a
-        .iter()
-        .zip(&b)
-        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    let worst = worst_difference(&a, &b);
     assert!(worst < 1e-4, "worst range difference {worst}");
 }
 
@@ -237,10 +253,7 @@ fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ran
         let mesh = read_mesh(&path).unwrap();
         assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
         let world = World::new(&mesh, None).unwrap();
-        let worst = reference
-            .iter()
-            .zip(&ranges(&world, &tunnel))
-            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+        let worst = worst_difference(&reference, &ranges(&world, &tunnel));
         // COLLADA floats are read as f32, as STL's are.
         assert!(
             worst < 1e-3,
@@ -278,6 +291,88 @@ fn collada_import_applies_the_node_transform_and_the_unit_and_casts_the_same_ran
     assert!(
         e.contains("twice.dae") && e.contains("#tunnel-mesh is instanced again"),
         "{e}"
+    );
+}
+
+#[test]
+fn a_collada_index_beyond_its_positions_or_an_instance_of_nothing_is_refused_by_line() {
+    let dir = TempDir::new("dae-bad");
+    let tunnel = rough_tunnel();
+    let doc = collada(&tunnel, 0.0, 1.0, false);
+    let line_of =
+        |text: &str, what: &str| 1 + text[..text.find(what).unwrap()].matches('\n').count();
+    // An index past the last vertex (mesh-loader would index out of bounds).
+    let n = tunnel.mesh.vertices.len();
+    let bad = doc.replacen("<p>0 ", &format!("<p>{} ", n + 5000), 1);
+    let path = dir.file("index.dae");
+    std::fs::write(&path, &bad).unwrap();
+    let e = read_mesh(&path).unwrap_err().to_string();
+    let line = line_of(&bad, "<p>");
+    assert!(
+        e.contains("index.dae")
+            && e.contains(&format!("<p> at line {line}"))
+            && e.contains(&(n + 5000).to_string()),
+        "{e}"
+    );
+    // A node instancing a geometry the file lacks.
+    let bad = doc.replace("url=\"#tunnel-mesh\"", "url=\"#nothere\"");
+    let path = dir.file("url.dae");
+    std::fs::write(&path, &bad).unwrap();
+    let e = read_mesh(&path).unwrap_err().to_string();
+    let line = line_of(&bad, "<instance_geometry");
+    assert!(
+        e.contains("#nothere") && e.contains(&format!("line {line}")),
+        "{e}"
+    );
+    // No visual scene: nothing places the geometry.
+    let start = doc.find("<library_visual_scenes>").unwrap();
+    let end = doc.find("</library_visual_scenes>").unwrap() + "</library_visual_scenes>".len();
+    let bad = format!("{}{}", &doc[..start], &doc[end..])
+        .replace("<scene><instance_visual_scene url=\"#Scene\"/></scene>", "");
+    let path = dir.file("noscene.dae");
+    std::fs::write(&path, &bad).unwrap();
+    let e = read_mesh(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("no node") && e.contains("instances a geometry"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_collada_geometry_no_node_instances_is_not_part_of_the_tunnel() {
+    let dir = TempDir::new("dae-extra");
+    let tunnel = rough_tunnel();
+    let doc = collada(&tunnel, 40.0, 0.01, false);
+    let g = &doc
+        [doc.find("<geometry ").unwrap()..doc.find("</geometry>").unwrap() + "</geometry>".len()];
+    let extra = g.replace("tunnel-", "extra-");
+    let path = dir.file("extra.dae");
+    std::fs::write(
+        &path,
+        doc.replace(
+            "</library_geometries>",
+            &format!("{extra}</library_geometries>"),
+        ),
+    )
+    .unwrap();
+    let mesh = read_mesh(&path).unwrap();
+    assert_eq!(mesh.triangles.len(), tunnel.mesh.triangles.len());
+    let (lo, hi) = mesh
+        .vertices
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), v| {
+            (lo.min(v[0]), hi.max(v[0]))
+        });
+    let (tlo, thi) = tunnel
+        .mesh
+        .vertices
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), v| {
+            (lo.min(v[0]), hi.max(v[0]))
+        });
+    assert!(
+        (lo - tlo).abs() < 1e-3 && (hi - thi).abs() < 1e-3,
+        "x {lo}..{hi}, tunnel {tlo}..{thi}"
     );
 }
 

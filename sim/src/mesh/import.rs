@@ -199,10 +199,11 @@ pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
     )
 }
 
-/// Imports a COLLADA file: every mesh of its geometries as one mesh, each placed by the
-/// node that instances it, scaled by the file's `<unit meter>` and turned Z up from its
-/// `<up_axis>`. A geometry instanced by more than one node is refused (it would be placed
-/// once).
+/// Imports a COLLADA file: every mesh of the geometries its visual scene instances as one
+/// mesh, each placed by the node that instances it, turned Z up from its `<up_axis>` and
+/// scaled by the file's `<unit meter>`. A geometry instanced by more than one node, an
+/// instance of a missing geometry, or a vertex index beyond its positions is refused
+/// naming its line (`super::collada_check`).
 pub fn read_dae(path: &Path) -> Result<Mesh, MeshImportError> {
     let bytes = std::fs::read(path).map_err(|source| MeshImportError::Missing {
         path: path.to_path_buf(),
@@ -212,21 +213,32 @@ pub fn read_dae(path: &Path) -> Result<Mesh, MeshImportError> {
         path: path.to_path_buf(),
         reason,
     };
-    let scan = scan_collada(&String::from_utf8_lossy(&bytes)).map_err(malformed)?;
-    if let Some((url, line)) = scan.instanced_twice {
-        return Err(malformed(format!(
-            "geometry {url} is instanced again at line {line}: each geometry must be placed \
-             by one node"
-        )));
+    let mut text = String::from_utf8_lossy(&bytes).into_owned();
+    let scan = scan_collada(&text).map_err(malformed)?;
+    if scan.instanced.is_empty() {
+        return Err(malformed(
+            "no node of a <library_visual_scenes> instances a geometry".to_string(),
+        ));
     }
-    let scene = mesh_loader::collada::from_slice(&bytes).map_err(|e| malformed(e.to_string()))?;
+    // The unit is applied below, to the placed vertices: mesh-loader would scale the
+    // vertices but not the nodes' translations.
+    if let Some(r) = scan.unit_value.clone() {
+        text.replace_range(r, "1");
+    }
+    let scene = std::panic::catch_unwind(|| mesh_loader::collada::from_str(&text))
+        .map_err(|_| malformed("the COLLADA reader failed on this document".to_string()))?
+        .map_err(|e| malformed(e.to_string()))?;
     let mut mesh = Mesh::default();
-    for m in &scene.meshes {
+    for m in scene
+        .meshes
+        .iter()
+        .filter(|m| scan.instanced.contains(&m.name))
+    {
         let base = mesh.vertices.len() as u32;
         mesh.vertices.extend(
             m.vertices
                 .iter()
-                .map(|v| to_z_up(scan.up_axis, v.map(f64::from))),
+                .map(|v| to_z_up(scan.up_axis, v.map(f64::from)).map(|c| c * scan.unit_m)),
         );
         mesh.triangles
             .extend(m.faces.iter().map(|f| f.map(|i| base + i)));
