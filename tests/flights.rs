@@ -109,6 +109,11 @@ fn bad_course_arguments_are_clear_errors() {
             &["--scenario", "straight", "--max-time", "0"],
             "--max-time must be",
         ),
+        // Longer than a day: refused, not an allocation the plant cannot make.
+        (
+            &["--scenario", "straight", "--max-time", "1e9"],
+            "at most 86400",
+        ),
         (&["--mesh", "none.obj", "--start", "1,2,3"], "x,y,z,yaw"),
     ] {
         assert_refused(&[&["fly"][..], args].concat(), expect);
@@ -116,6 +121,10 @@ fn bad_course_arguments_are_clear_errors() {
     assert_refused(
         &["sim", "--scenario", "straight", "--max-time", "NaN"],
         "--max-time must be",
+    );
+    assert_refused(
+        &["sim", "--scenario", "straight", "--max-time", "1e9"],
+        "at most 86400",
     );
 }
 
@@ -275,6 +284,32 @@ fn a_config_file_chooses_the_estimator_unless_the_command_line_does() {
             serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
         assert_eq!(r["yaw_estimator"], expect, "{extra:?}");
         assert_eq!(r["completed"], false);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_config_file_s_speed_limits_hold_unless_the_command_line_sets_a_speed() {
+    let dir = std::env::temp_dir().join(format!("tunnel-e2e-{}-fly-speed", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("slow.toml");
+    std::fs::write(&cfg, "[control]\nvmax_mps = 1.5\nvmin_mps = 1.0\n").unwrap();
+    let c = cfg.to_str().unwrap();
+    let common = ["--scenario", "straight", "--max-time", "12", "--config", c];
+    for (extra, slowest, fastest) in [(&[][..], 0.8, 1.55), (&["--speed", "3"][..], 2.5, 3.1)] {
+        let report = dir.join("r.json");
+        Command::new(env!("CARGO_BIN_EXE_tunnel"))
+            .arg("fly")
+            .args(common)
+            .args(extra)
+            .arg("--report")
+            .arg(&report)
+            .output_within(FLIGHT);
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let avg = f64_at(&r, "avg_speed_mps");
+        assert!((slowest..=fastest).contains(&avg), "{extra:?}: {avg} m/s");
+        assert_eq!(r["collisions"], 0, "{r:#}");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -98,6 +98,13 @@ impl Default for PlantOptions {
 /// Lock-step scans are stamped on a clock that starts here, ns, so no stamp is zero.
 const LOCKSTEP_BASE_NS: u64 = 1_000_000_000;
 
+/// The longest flight a plant flies, simulated s (a day): `tunnel sim` and `tunnel fly`
+/// refuse a longer `--max-time`.
+pub const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
+
+/// Simulated s of rows reserved before the flight starts; a longer flight grows the record.
+const ROWS_RESERVED_S: f64 = 600.0;
+
 /// Real time: the wall-clock origin of plant time, and the sweeps skipped because the plant
 /// fell behind it.
 struct WallClock {
@@ -178,7 +185,8 @@ impl<'a> PlantLoop<'a> {
             End::Laps(l) => f64::from(l) * axis.map_or(f64::INFINITY, |a| a.length_m()),
         };
         let clock = SweepClock::new([top, bottom]);
-        let rows = Vec::with_capacity((opt.max_time_s * clock.turns_per_s()) as usize + 1);
+        let reserved_s = opt.max_time_s.min(ROWS_RESERVED_S);
+        let rows = Vec::with_capacity((reserved_s * clock.turns_per_s()) as usize + 1);
         let wall = opt.realtime.then(|| WallClock {
             base_ns: now_ns(),
             skipped: 0,

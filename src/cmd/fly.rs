@@ -11,6 +11,7 @@ use std::time::Duration;
 use tunnel_bench::child::{Reaped, ScratchDir, unique_prefix};
 use tunnel_bench::ended_by::EndedBy;
 use tunnel_bench::flight::{End, Flight};
+use tunnel_bench::plant_loop::MAX_FLIGHT_TIME_S;
 use tunnel_bench::report::{BridgeFigures, FlightReport};
 use tunnel_bench::row::Row;
 use tunnel_executive::RunSummary;
@@ -35,8 +36,9 @@ pub struct FlyArgs {
     #[arg(long)]
     pub realtime: bool,
     /// Executive configuration to start from (TOML). The bench sets its
-    /// `ipc.prefix`, `frame.release` and `control` vmax/vmin (from `--speed`
-    /// or the course's speed law); the rest is the file's.
+    /// `ipc.prefix`, `frame.release` and `control` vmax/vmin (from `--speed`,
+    /// else those the file sets, else the course's speed law); the rest is
+    /// the file's.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Seed of sensor noise.
@@ -112,15 +114,17 @@ impl FlyArgs {
         match (self.max_time, self.kill) {
             (Some(t), _) => t,
             (None, Some(_)) => self.kill_at + 8.0,
-            (None, None) => 30.0 + 2.0 * distance_m / min_speed_mps,
+            (None, None) => (30.0 + 2.0 * distance_m / min_speed_mps).min(MAX_FLIGHT_TIME_S),
         }
     }
 
     fn check(&self) -> Result<()> {
         if let Some(t) = self.max_time
-            && !(t.is_finite() && t > 0.0)
+            && !(t.is_finite() && t > 0.0 && t <= MAX_FLIGHT_TIME_S)
         {
-            bail!("--max-time must be a positive number of seconds");
+            bail!(
+                "--max-time must be a positive number of seconds, at most {MAX_FLIGHT_TIME_S} (a day)"
+            );
         }
         if self.kill.is_some() && !(self.kill_at.is_finite() && self.kill_at > 0.0) {
             bail!("--kill-at must be a positive number of seconds");
@@ -161,13 +165,36 @@ fn exec_config(args: &FlyArgs, prefix: &str, flight: &Flight) -> Result<Config> 
             }
             (v, v)
         }
-        None => speed_law,
+        None => {
+            let (file_vmax, file_vmin) = match &args.config {
+                Some(p) => file_speed_limits(p)?,
+                None => (None, None),
+            };
+            let vmax = file_vmax.unwrap_or(speed_law.0);
+            (vmax, file_vmin.unwrap_or(speed_law.1.min(vmax)))
+        }
     };
     cfg.control.vmax_mps = vmax as f32;
     cfg.control.vmin_mps = vmin as f32;
     cfg.health.degraded_speed_mps = cfg.health.degraded_speed_mps.min(vmin as f32);
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// The `[control]` `vmax_mps` and `vmin_mps` that the configuration file `path` sets
+/// itself (not its defaults): without `--speed` they are the flight's limits.
+fn file_speed_limits(path: &Path) -> Result<(Option<f64>, Option<f64>)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let table: toml::Table =
+        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let control = table.get("control").and_then(|c| c.as_table());
+    let get = |key: &str| {
+        control
+            .and_then(|c| c.get(key))
+            .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+    };
+    Ok((get("vmax_mps"), get("vmin_mps")))
 }
 
 /// How the two processes ended.

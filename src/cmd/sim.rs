@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use tunnel_bench::fault::Fault;
 use tunnel_bench::fault_inject::FaultPlan;
 use tunnel_bench::flight::{Course, Flight};
+use tunnel_bench::plant_loop::MAX_FLIGHT_TIME_S;
 use tunnel_bench::plant_loop::{PlantOptions, run_plant};
 use tunnel_bench::report::FlightReport;
 use tunnel_ipc::Mount;
@@ -247,6 +248,9 @@ pub fn run(args: &SimArgs) -> Result<()> {
         if !(v.is_finite() && v > 0.0) {
             bail!("{name} must be a positive number of seconds");
         }
+    }
+    if args.max_time > MAX_FLIGHT_TIME_S {
+        bail!("--max-time must be at most {MAX_FLIGHT_TIME_S} s (a day)");
     }
     if !(args.fault_at_s.is_finite() && args.fault_at_s >= 0.0) {
         bail!("--fault-at-s must be a time in seconds, at least 0");
