@@ -55,10 +55,20 @@ fn route(name: &str, preset: &str, route: &str) -> (PathBuf, Vec<String>) {
     (dir, args)
 }
 
+/// Removes the fly line's `--branch B` from `args` (the course alone, as `tunnel sim`
+/// takes it).
+fn without_branch(args: &mut Vec<String>) {
+    if let Some(i) = args.iter().position(|a| a == "--branch") {
+        args.drain(i..i + 2);
+    }
+}
+
 /// The route's `fly` arguments at 3 m/s on `estimator`, with an executive
-/// configuration choosing `route` (`[junction] branch`).
+/// configuration choosing `route` (`[junction] branch`) in place of the fly
+/// line's `--branch`.
 fn network(name: &str, preset: &str, route_name: &str, estimator: &str) -> (PathBuf, Vec<String>) {
     let (dir, mut args) = route(name, preset, route_name);
+    without_branch(&mut args);
     let config = dir.join("exec.toml");
     std::fs::write(&config, format!("[junction]\nbranch = \"{route_name}\"\n")).unwrap();
     args.extend(["--speed", "3", "--estimator", estimator, "--config"].map(String::from));
@@ -116,6 +126,36 @@ fn at_a_t_junction_the_left_branch_is_taken_when_chosen() {
 #[test]
 fn at_a_t_junction_the_right_branch_is_taken_when_chosen() {
     assert_took_its_route("t-right", "t", "right", "cnn");
+}
+
+#[test]
+fn the_fly_line_gen_prints_takes_the_route_s_branch() {
+    let (dir, mut args) = route("t-right-line", "t", "right");
+    assert!(
+        args.windows(2).any(|w| w == ["--branch", "right"]),
+        "{args:?}"
+    );
+    args.extend(["--speed", "3"].map(String::from));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let r = fly("t-right-line", &args);
+    assert_eq!(r["completed"], true, "{r:#}");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_dead_end_is_stopped_before_and_the_flight_ends_there() {
+    // The rings see the cap about 1.5 m ahead in this 2 m tunnel: the stop
+    // holds from 2 m/s (RESULTS.md, "Stopping before walls").
+    let (dir, mut args) = route("dead-end", "dead-end", "straight");
+    args.extend(["--speed", "2", "--max-time", "60"].map(String::from));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (status, r) = common::fly_to_its_end("dead-end", &args);
+    assert!(!status.success(), "a dead end is not the end of the route");
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert_eq!(r["ended_by"], "stopped before a wall", "{r:#}");
+    assert_eq!(r["completed"], false, "{r:#}");
+    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -218,7 +258,8 @@ fn with_the_multi_scan_estimate_the_90_degree_gallery_s_left_branch_is_taken() {
 
 #[test]
 fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
-    let (dir, course) = route("bus-left", "t", "left");
+    let (dir, mut course) = route("bus-left", "t", "left");
+    without_branch(&mut course);
     let prefix = format!("junction-branch-{}", std::process::id());
     // Configured straight on: at a T that ends in a wall (it hovers there).
     let config = dir.join("exec.toml");

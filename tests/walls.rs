@@ -62,7 +62,8 @@ fn reasons(r: &serde_json::Value) -> Vec<&str> {
 fn an_end_cap_is_stopped_before_and_the_uav_hovers_there() {
     let r = into_the_cap("stop", "3", "3", "enabled = true");
     assert_eq!(r["collisions"], 0, "{r:#}");
-    assert_eq!(r["ended_by"], "time limit", "{r:#}");
+    // At rest before the cap for 3 s: the flight ends there, not at its time limit.
+    assert_eq!(r["ended_by"], "stopped before a wall", "{r:#}");
     assert!(reasons(&r).contains(&"wall_ahead"), "{r:#}");
     // Within a few metres of the cap, never within the margin.
     let d = r["distance_m"].as_f64().unwrap();

@@ -34,6 +34,9 @@ pub enum EndedBy {
     /// [`REVERSAL_M`](crate::net_progress::REVERSAL_M) back from the furthest point it
     /// reached along its start heading.
     TurnedBack,
+    /// The vehicle came to rest before a wall and stayed there
+    /// ([`WallStop`](crate::wall_stop::WallStop)): a dead end.
+    StoppedBeforeWall,
 }
 
 const TIME_LIMIT: &str = "time limit";
@@ -43,6 +46,7 @@ const CRASH: &str = "crash";
 const END_CONDITION: &str = "end condition";
 const EXECUTIVE_LOST: &str = "executive lost (";
 const TURNED_BACK: &str = "turned back";
+const STOPPED_BEFORE_WALL: &str = "stopped before a wall";
 
 impl fmt::Display for EndedBy {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -54,6 +58,7 @@ impl fmt::Display for EndedBy {
             EndedBy::EndCondition => f.write_str(END_CONDITION),
             EndedBy::ExecutiveLost(status) => write!(f, "{EXECUTIVE_LOST}{status})"),
             EndedBy::TurnedBack => f.write_str(TURNED_BACK),
+            EndedBy::StoppedBeforeWall => f.write_str(STOPPED_BEFORE_WALL),
         }
     }
 }
@@ -74,6 +79,7 @@ impl FromStr for EndedBy {
             CRASH => EndedBy::Crash,
             END_CONDITION => EndedBy::EndCondition,
             TURNED_BACK => EndedBy::TurnedBack,
+            STOPPED_BEFORE_WALL => EndedBy::StoppedBeforeWall,
             _ => match s
                 .strip_prefix(EXECUTIVE_LOST)
                 .and_then(|r| r.strip_suffix(')'))
@@ -95,5 +101,26 @@ impl<'de> serde::Deserialize<'de> for EndedBy {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = String::deserialize(d)?;
         s.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_end_reads_back_as_itself() {
+        for e in [
+            EndedBy::TimeLimit,
+            EndedBy::Signal,
+            EndedBy::NoExecutiveAnswered,
+            EndedBy::Crash,
+            EndedBy::EndCondition,
+            EndedBy::ExecutiveLost("signal: 9 (SIGKILL)".into()),
+            EndedBy::TurnedBack,
+            EndedBy::StoppedBeforeWall,
+        ] {
+            assert_eq!(e.to_string().parse::<EndedBy>(), Ok(e.clone()), "{e}");
+        }
     }
 }

@@ -37,3 +37,4 @@ pub mod record;
 pub mod report;
 pub mod row;
 pub mod sweep_clock;
+pub mod wall_stop;

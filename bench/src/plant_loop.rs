@@ -31,6 +31,7 @@ use crate::pose_history::PoseHistory;
 use crate::record::{FlightRecord, LatestEstimate, TruthRing};
 use crate::row::Row;
 use crate::sweep_clock::SweepClock;
+use crate::wall_stop::WallStop;
 pub use answer::{LOST_EXECUTIVE_WAIT_S, WITHHELD_SCAN_WAIT_S};
 use answer::{Link, Seen};
 use nalgebra::Point3;
@@ -156,6 +157,8 @@ pub struct PlantLoop<'a> {
     applied: Option<CommandSample>,
     /// The fault is in force this turn (from the scan's time).
     fault_in_force: bool,
+    /// Since when the vehicle has rested before a wall.
+    wall_stop: WallStop,
 }
 
 /// Runs the plant against an executive on the same prefix until the flight
@@ -225,6 +228,7 @@ impl<'a> PlantLoop<'a> {
             withheld: false,
             applied: None,
             fault_in_force: false,
+            wall_stop: WallStop::default(),
         };
         if let Some(c) = this.plant.check(flight.world.trimesh()) {
             return Err(PlantError::StartInWall {
@@ -473,8 +477,8 @@ impl<'a> PlantLoop<'a> {
         progressed_m
     }
 
-    /// After the row: `Some` when the flight ends (a crash, or the end condition met);
-    /// counts laps on the way.
+    /// After the row: `Some` when the flight ends (a crash, a turn back, the end condition
+    /// met, or at rest before a wall); counts laps on the way.
     fn end_after(&mut self, crash: Option<CrashRecord>, progressed_m: f64) -> Option<EndedBy> {
         if let Some(c) = crash {
             let p = c.position_m;
@@ -491,7 +495,11 @@ impl<'a> PlantLoop<'a> {
             self.rec.completed = true;
             return Some(EndedBy::EndCondition);
         }
-        None
+        let reason = self.applied.map_or(0, |c| c.reason);
+        let speed_mps = self.plant.state().velocity_world_mps.norm();
+        self.wall_stop
+            .update(self.plant.time_ns(), self.mode, reason, speed_mps)
+            .then_some(EndedBy::StoppedBeforeWall)
     }
 }
 

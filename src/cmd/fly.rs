@@ -3,6 +3,7 @@
 //! shared memory, flies the course, stops both and reports.
 
 use super::exec::{EstimatorArg, SummaryFile};
+use super::r#gen::RouteArg;
 use super::sim::{CourseArgs, LidarChoice};
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
@@ -28,6 +29,11 @@ pub struct FlyArgs {
     /// still slow it). Without it the preset's speed law applies.
     #[arg(long)]
     pub speed: Option<f64>,
+    /// The branch to take at a junction (default: the `--config` file's
+    /// `[junction] branch`, else straight on). `tunnel gen --network` prints
+    /// the one of its route.
+    #[arg(long, value_enum)]
+    pub branch: Option<RouteArg>,
     /// Where ψd comes from (default: the `--config` file's `[estimator]`, else
     /// the CNN cross-checked by the geometric estimator).
     #[arg(long, value_enum)]
@@ -157,6 +163,9 @@ fn exec_config(args: &FlyArgs, prefix: &str, flight: &Flight) -> Result<Config> 
     };
     if let Some(e) = args.estimator {
         cfg.set_estimator(e.estimator());
+    }
+    if let Some(b) = args.branch {
+        cfg.junction.branch = b.branch();
     }
     let (vmax, vmin) = match args.speed {
         Some(v) => {

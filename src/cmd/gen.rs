@@ -61,6 +61,16 @@ pub enum RouteArg {
 }
 
 impl RouteArg {
+    /// The branch the executive takes at a junction for this route.
+    pub fn branch(self) -> tunnel_tasks::junction::Branch {
+        use tunnel_tasks::junction::Branch;
+        match self {
+            Self::Straight => Branch::Straight,
+            Self::Left => Branch::Left,
+            Self::Right => Branch::Right,
+        }
+    }
+
     /// The network's route kind.
     pub fn kind(self) -> RouteKind {
         match self {
@@ -282,8 +292,12 @@ fn run_network(args: &GenArgs, name: &str) -> Result<()> {
     println!("network {}: {}", preset.name, preset.description);
     println!("route {}: {:.1} m", kind.name(), route.axis.length_m());
     let [x, y, z, yaw] = route.start_xyz_yaw();
+    let branch = match kind {
+        RouteKind::Straight => String::new(),
+        k => format!(" --branch {}", k.name()),
+    };
     println!(
-        "fly: --start={x:.3},{y:.3},{z:.3},{yaw:.6} --distance {:.1}",
+        "fly: --start={x:.3},{y:.3},{z:.3},{yaw:.6} --distance {:.1}{branch}",
         route.distance_m()
     );
     let marks: Vec<String> = route
@@ -298,6 +312,11 @@ fn run_network(args: &GenArgs, name: &str) -> Result<()> {
     }
     if let Some(s) = route.dead_end_s_m {
         println!("dead end at s = {s:.1} m");
+        println!(
+            "the rings see the cap about one radius ahead: the stop holds it up to about \
+             2 m/s in a 2 m tunnel (fly --speed 2, or from any speed with [ahead] \
+             sight_limited = true); a flight that stops before it ends \"stopped before a wall\""
+        );
     }
     if let Some(path) = &args.axis {
         export_axis_csv(&route.axis, path)?;
