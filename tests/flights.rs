@@ -220,6 +220,8 @@ fn a_mesh_far_from_its_origin_is_flown_shifted_and_warned_of_once() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert_eq!(err.matches("km from its origin").count(), 1, "{err}");
+    // Not a terminal: the warning is plain text, without colour codes.
+    assert!(!err.contains('\u{1b}'), "{err:?}");
     std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
 }
 

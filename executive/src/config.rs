@@ -539,6 +539,36 @@ impl Config {
         toml::to_string_pretty(self).unwrap_or_default()
     }
 
+    /// [`Config::to_toml`] followed by the optional keys left unset (TOML has no
+    /// null, so they are absent above), as comments that say what unset means:
+    /// every key the executive reads, as `tunnel exec --print-config` prints it.
+    pub fn to_toml_with_unset(&self) -> String {
+        let unset: [(bool, &str); 3] = [
+            (
+                self.rt.priority.is_none(),
+                "# rt.priority = 1..=99   unset: the normal scheduling policy (no SCHED_FIFO)",
+            ),
+            (
+                self.rt.cpu.is_none(),
+                "# rt.cpu = N             unset: any CPU (no pinning)",
+            ),
+            (
+                self.ipc.root_path.is_none(),
+                "# ipc.root_path = \"DIR\"  unset: iceoryx2's shared /tmp/iceoryx2/ (docs/SECURITY.md)",
+            ),
+        ];
+        let mut text = self.to_toml();
+        let lines: Vec<&str> = unset.iter().filter(|u| u.0).map(|u| u.1).collect();
+        if !lines.is_empty() {
+            text.push_str("\n# Optional keys left unset:\n");
+            for l in lines {
+                text.push_str(l);
+                text.push('\n');
+            }
+        }
+        text
+    }
+
     /// Checks every value is in range; the error names the key
     /// (`section.key: why`). The ranges are [`crate::validate`]'s.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -558,6 +588,21 @@ mod tests {
         assert_eq!(cfg.control.vmin_mps, 1.0);
         let back = Config::from_toml_str(&cfg.to_toml()).unwrap();
         assert_eq!(back, cfg);
+    }
+
+    #[test]
+    fn the_printed_configuration_names_the_unset_optional_keys_and_reads_back() {
+        let text = Config::default().to_toml_with_unset();
+        for key in ["# rt.priority", "# rt.cpu", "# ipc.root_path"] {
+            assert!(text.contains(key), "{key} missing:\n{text}");
+        }
+        let back: Config = toml::from_str(&text).unwrap();
+        assert_eq!(back.to_toml(), Config::default().to_toml());
+        let mut set = Config::default();
+        set.rt.priority = Some(80);
+        set.rt.cpu = Some(1);
+        set.ipc.root_path = Some("/run/tunnel".into());
+        assert!(!set.to_toml_with_unset().contains("unset"));
     }
 
     #[test]

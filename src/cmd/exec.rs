@@ -127,7 +127,7 @@ pub fn run(args: &ExecArgs) -> Result<()> {
     signals::install_termination_handler();
     let cfg = load_config(args)?;
     if args.print_config {
-        print!("{}", cfg.to_toml());
+        print!("{}", cfg.to_toml_with_unset());
         return Ok(());
     }
     super::outputs::check_files(&[

@@ -68,11 +68,11 @@ pub struct DatasetSpec {
 )]
 #[serde(rename_all = "lowercase")]
 pub enum DatasetKind {
-    /// Random swept tunnels (the paper's training set, [`random_tunnel_spec`]).
+    /// Random swept tunnels (the paper's training set, `random_tunnel_spec`).
     #[default]
     Tunnels,
     /// Random networks: galleries, crossings, forks, chambers, dead ends
-    /// ([`random_network`]; axis labels only).
+    /// (`random_network`; axis labels only).
     Networks,
 }
 

@@ -179,8 +179,9 @@ pub enum YawLabel {
     /// The generator's smooth axis (the paper's label).
     #[default]
     Axis,
-    /// The passage as built: the wall's ring centroids over [`PASSAGE_WINDOW_M`] around the
-    /// UAV (differs from the axis only on rough tunnels; `tunnel eval-yaw --label passage`).
+    /// The passage as built: the wall's ring centroids over 4 m around the UAV
+    /// (`PASSAGE_WINDOW_M`; differs from the axis only on rough tunnels; `tunnel eval-yaw
+    /// --label passage`).
     Passage,
 }
 
