@@ -109,6 +109,23 @@ fn bad_course_arguments_are_clear_errors() {
             &["--scenario", "straight", "--max-time", "0"],
             "--max-time must be",
         ),
+        (
+            &["--scenario", "straight", "--speed", "100"],
+            "--speed 100 m/s is not a speed the executive flies",
+        ),
+        (
+            &[
+                "--scenario",
+                "straight",
+                "--kill",
+                "exec",
+                "--kill-at",
+                "9",
+                "--max-time",
+                "5",
+            ],
+            "--kill-at 9 s comes after the flight's --max-time 5 s",
+        ),
         // Longer than a day: refused, not an allocation the plant cannot make.
         (
             &["--scenario", "straight", "--max-time", "1e9"],

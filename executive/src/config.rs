@@ -493,6 +493,16 @@ pub enum ConfigError {
         /// toml's message, which names the key and the line.
         detail: String,
     },
+    /// A value of a file is out of range.
+    #[error("{origin}: {key}: {why}")]
+    InvalidIn {
+        /// The file.
+        origin: String,
+        /// Dotted key, e.g. `frame.rate_hz`.
+        key: String,
+        /// What is wrong.
+        why: String,
+    },
     /// A value is out of range.
     #[error("{key}: {why}")]
     Invalid {
@@ -510,7 +520,11 @@ impl Config {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::parse(&text, &path.display().to_string())
+        let origin = path.display().to_string();
+        Self::parse(&text, &origin).map_err(|e| match e {
+            ConfigError::Invalid { key, why } => ConfigError::InvalidIn { origin, key, why },
+            e => e,
+        })
     }
 
     /// Parses and validates TOML text.
@@ -902,6 +916,19 @@ mod tests {
     fn missing_file_names_the_file() {
         let e = Config::from_file(Path::new("/nonexistent/exec.toml")).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/exec.toml"), "{e}");
+    }
+
+    #[test]
+    fn a_value_out_of_range_in_a_file_names_the_file_and_the_key() {
+        let path =
+            std::env::temp_dir().join(format!("tunnel-config-{}-range.toml", std::process::id()));
+        std::fs::write(&path, "[control]\nvmax_mps = -1.0\n").unwrap();
+        let e = Config::from_file(&path).unwrap_err().to_string();
+        std::fs::remove_file(&path).ok();
+        assert!(
+            e.contains(&*path.to_string_lossy()) && e.contains("control.vmax_mps"),
+            "{e}"
+        );
     }
 
     #[test]

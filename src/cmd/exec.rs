@@ -134,10 +134,20 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         ("--summary", args.summary.as_deref()),
         ("--record", args.record.as_deref()),
     ])?;
-    let bus =
-        Bus::<ipc::Service>::open_at("tunnel-exec", &cfg.ipc.prefix, cfg.ipc.root_path.as_deref())?;
-    let mut exec =
-        Executive::new(cfg.clone(), &bus).with_context(|| "building the executive".to_string())?;
+    // A stop asked for while the ports open interrupts their opening: that is the
+    // stop, not an error to report.
+    let bus = match Bus::<ipc::Service>::open_at(
+        "tunnel-exec",
+        &cfg.ipc.prefix,
+        cfg.ipc.root_path.as_deref(),
+    ) {
+        Err(_) if signals::termination_requested() => return Ok(()),
+        bus => bus?,
+    };
+    let mut exec = match Executive::new(cfg.clone(), &bus) {
+        Err(_) if signals::termination_requested() => return Ok(()),
+        exec => exec.with_context(|| "building the executive".to_string())?,
+    };
     // Started before the real-time setup: the recorder thread keeps the
     // process's ordinary scheduling.
     let recorder = match &args.record {

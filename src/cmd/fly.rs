@@ -135,6 +135,14 @@ impl FlyArgs {
         if self.kill.is_some() && !(self.kill_at.is_finite() && self.kill_at > 0.0) {
             bail!("--kill-at must be a positive number of seconds");
         }
+        if let (Some(_), Some(t)) = (self.kill, self.max_time)
+            && self.kill_at >= t
+        {
+            bail!(
+                "--kill-at {} s comes after the flight's --max-time {t} s",
+                self.kill_at
+            );
+        }
         if !(self.offboard_loss_s.is_finite() && self.offboard_loss_s > 0.0) {
             bail!("--offboard-loss-s must be a positive number of seconds");
         }
@@ -186,7 +194,10 @@ fn exec_config(args: &FlyArgs, prefix: &str, flight: &Flight) -> Result<Config> 
     cfg.control.vmax_mps = vmax as f32;
     cfg.control.vmin_mps = vmin as f32;
     cfg.health.degraded_speed_mps = cfg.health.degraded_speed_mps.min(vmin as f32);
-    cfg.validate()?;
+    cfg.validate().with_context(|| match args.speed {
+        Some(v) => format!("--speed {v} m/s is not a speed the executive flies"),
+        None => "the flight's speed limits are not ones the executive flies".to_string(),
+    })?;
     Ok(cfg)
 }
 
@@ -371,7 +382,7 @@ impl Loop {
                     _ => {}
                 }
                 if !status.success() {
-                    bail!("the plant process exited with {status}");
+                    bail!("the plant process exited with {status} (its own message is above)");
                 }
                 None
             }

@@ -161,14 +161,16 @@ pub fn run(args: &LidarArgs) -> Result<()> {
                 "lidar {}: {} sweeps, {} dropped, {} checksum errors, {} reconnects, {} not published",
                 args.mount, s.scans, s.dropped, s.checksum_errors, s.reconnects, sink.send_errors
             );
-            eprintln!(
-                "lidar {}: last byte read → sample sent p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; CPU {:.1} µs per sweep",
-                args.mount,
-                l.p50,
-                l.p99,
-                l.max,
-                cpu_ns as f64 * 1e-3 / s.scans.max(1) as f64
-            );
+            if s.scans > 0 {
+                eprintln!(
+                    "lidar {}: last byte read → sample sent p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; CPU {:.1} µs per sweep",
+                    args.mount,
+                    l.p50,
+                    l.p99,
+                    l.max,
+                    cpu_ns as f64 * 1e-3 / s.scans as f64
+                );
+            }
             Ok(())
         }
         Err(e) => bail!("lidar {} at {addr}: {e}", args.mount),
