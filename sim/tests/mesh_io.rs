@@ -392,9 +392,20 @@ fn bad_files_are_clear_errors() {
 
     let malformed = dir.file("malformed.obj");
     std::fs::write(&malformed, "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let err = read_obj(&malformed).unwrap_err();
-    assert!(matches!(err, MeshImportError::Malformed { .. }), "{err}");
-    assert!(err.to_string().contains("malformed.obj"));
+    let err = read_obj(&malformed).unwrap_err().to_string();
+    assert!(
+        err.contains("malformed.obj, line 2: \"zero\" is not a number"),
+        "{err}"
+    );
+    std::fs::write(&malformed, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 x 3\n").unwrap();
+    let err = read_obj(&malformed).unwrap_err().to_string();
+    assert!(err.contains("line 4: \"x\" is not a number"), "{err}");
+    std::fs::write(&malformed, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n").unwrap();
+    let err = read_obj(&malformed).unwrap_err().to_string();
+    assert!(
+        err.contains("line 5: face 2 has fewer than three vertices"),
+        "{err}"
+    );
 
     let bad_index = dir.file("bad_index.obj");
     std::fs::write(&bad_index, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();

@@ -63,7 +63,11 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
     }
     if let Some(c) = a.cpu {
         let online = std::thread::available_parallelism().map_or(1, |n| n.get());
-        anyhow::ensure!(c < online, "--cpu {c}: this machine has CPUs 0..{online}");
+        anyhow::ensure!(
+            c < online,
+            "--cpu {c}: this machine has {online} CPUs, 0 to {}",
+            online.saturating_sub(1)
+        );
     }
     super::outputs::check_files(&[("--report", a.report.as_deref())])?;
     signals::install_termination_handler();

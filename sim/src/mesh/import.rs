@@ -79,6 +79,26 @@ pub enum MeshImportError {
         /// The reference as written.
         reference: i64,
     },
+    /// An OBJ line holds a word where a number belongs.
+    #[error("mesh file {path}, line {line}: {word:?} is not a number")]
+    ObjNotANumber {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        line: usize,
+        /// The word.
+        word: String,
+    },
+    /// An OBJ face has fewer than three vertices.
+    #[error("mesh file {path}, line {line}: face {face} has fewer than three vertices")]
+    ObjShortFace {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        line: usize,
+        /// The face's number in the file (1-based).
+        face: usize,
+    },
     /// The file extension is none of `.obj`, `.stl`, `.dae`.
     #[error("mesh file {path}: unknown extension (expected .obj, .stl or .dae)")]
     UnknownFormat {
@@ -160,6 +180,12 @@ fn check_text(bytes: &[u8], path: &Path) -> Result<(), MeshImportError> {
             face,
             reference,
         }),
+        Some(ObjDefect::NotANumber { line, word }) => {
+            Err(MeshImportError::ObjNotANumber { path, line, word })
+        }
+        Some(ObjDefect::ShortFace { line, face }) => {
+            Err(MeshImportError::ObjShortFace { path, line, face })
+        }
     }
 }
 

@@ -4,7 +4,8 @@
 //! Each `v` line must hold finite coordinates that an `f32` can hold (the ray caster's
 //! precision); each `f` line's vertex references (`i`, `i/t`, `i//n`, `i/t/n`; 1-based,
 //! negative ones counting back from the last vertex) must name a vertex defined before
-//! it. Lines the check cannot read are left to the parser, which reports them.
+//! it, and a face needs three of them. A `v` coordinate or an `f` vertex reference that
+//! is no number is refused with its line too; other lines are left to the parser.
 //!
 //! ```
 //! use tunnel_sim::mesh::obj_check::{check_obj_text, ObjDefect};
@@ -20,7 +21,7 @@
 //! ```
 
 /// The first defect of an OBJ text, in the file's own numbering (all 1-based).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ObjDefect {
     /// Vertex `vertex` (its `v` line `line`) has a coordinate that is not a finite `f32`.
     NonFiniteVertex {
@@ -39,37 +40,85 @@ pub enum ObjDefect {
         /// The reference as written.
         reference: i64,
     },
+    /// Line `line` holds `word` where a number belongs (a `v` coordinate, an `f` vertex
+    /// reference).
+    NotANumber {
+        /// Line of the file.
+        line: usize,
+        /// The word as written (its first 32 characters).
+        word: String,
+    },
+    /// Face `face` (its `f` line `line`) has fewer than three vertices.
+    ShortFace {
+        /// Line of the file.
+        line: usize,
+        /// The face's number in the file.
+        face: usize,
+    },
 }
 
 /// The first defect of `text`, or `None`.
 pub fn check_obj_text(text: &str) -> Option<ObjDefect> {
     let (mut vertices, mut faces) = (0usize, 0usize);
     for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
         let mut words = line.split_whitespace();
         match words.next() {
             Some("v") => {
                 vertices += 1;
-                if !finite_f32(words.take(3)) {
+                let coords: Vec<&str> = words.take(3).collect();
+                if let Some(w) = coords.iter().find(|w| w.parse::<f64>().is_err()) {
+                    return Some(not_a_number(line_no, w));
+                }
+                if !finite_f32(coords.into_iter()) {
                     return Some(ObjDefect::NonFiniteVertex {
-                        line: i + 1,
+                        line: line_no,
                         vertex: vertices,
                     });
                 }
             }
             Some("f") => {
                 faces += 1;
-                if let Some(reference) = words.find_map(|w| missing(w, vertices)) {
-                    return Some(ObjDefect::MissingVertex {
-                        line: i + 1,
-                        face: faces,
-                        reference,
-                    });
+                if let Some(d) = face_defect(words, line_no, faces, vertices) {
+                    return Some(d);
                 }
             }
             _ => {}
         }
     }
     None
+}
+
+/// The defect of face `face` on line `line`, whose vertex references are `words`, with
+/// `defined` vertices before it.
+fn face_defect<'a>(
+    words: impl Iterator<Item = &'a str>,
+    line: usize,
+    face: usize,
+    defined: usize,
+) -> Option<ObjDefect> {
+    let mut count = 0usize;
+    for w in words {
+        count += 1;
+        let Ok(r) = w.split('/').next().unwrap_or_default().parse::<i64>() else {
+            return Some(not_a_number(line, w));
+        };
+        if let Some(reference) = missing(r, defined) {
+            return Some(ObjDefect::MissingVertex {
+                line,
+                face,
+                reference,
+            });
+        }
+    }
+    (count < 3).then_some(ObjDefect::ShortFace { line, face })
+}
+
+fn not_a_number(line: usize, word: &str) -> ObjDefect {
+    ObjDefect::NotANumber {
+        line,
+        word: word.chars().take(32).collect(),
+    }
 }
 
 /// False when a coordinate parses but is not finite as an `f32`; unreadable words are
@@ -80,10 +129,9 @@ fn finite_f32<'a>(words: impl Iterator<Item = &'a str>) -> bool {
         .all(|x| x.is_finite() && (x as f32).is_finite())
 }
 
-/// The reference of a face word (`i`, `i/t`, `i//n`, `i/t/n`) when it names no vertex
-/// among the `defined` ones.
-fn missing(word: &str, defined: usize) -> Option<i64> {
-    let r: i64 = word.split('/').next()?.parse().ok()?;
+/// The vertex reference `r` of a face word when it names no vertex among the `defined`
+/// ones.
+fn missing(r: i64, defined: usize) -> Option<i64> {
     let defined = i64::try_from(defined).unwrap_or(i64::MAX);
     let resolved = if r < 0 { defined + 1 + r } else { r };
     (!(1..=defined).contains(&resolved)).then_some(r)
@@ -100,6 +148,30 @@ mod tests {
         assert_eq!(
             check_obj_text(text),
             Some(ObjDefect::NonFiniteVertex { line: 8, vertex: 5 })
+        );
+    }
+
+    #[test]
+    fn a_word_that_is_no_number_and_a_face_of_two_vertices_are_named_by_line() {
+        let v = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        let word = |w: &str| w.to_string();
+        assert_eq!(
+            check_obj_text(&format!("{v}f 1 two 3\n")),
+            Some(ObjDefect::NotANumber {
+                line: 4,
+                word: word("two")
+            })
+        );
+        assert_eq!(
+            check_obj_text("v 0 zero 0\n"),
+            Some(ObjDefect::NotANumber {
+                line: 1,
+                word: word("zero")
+            })
+        );
+        assert_eq!(
+            check_obj_text(&format!("{v}f 1 2 3\nf 1 2\n")),
+            Some(ObjDefect::ShortFace { line: 5, face: 2 })
         );
     }
 
