@@ -314,18 +314,9 @@ fn a_config_file_s_speed_limits_hold_unless_the_command_line_sets_a_speed() {
     let cfg = dir.join("slow.toml");
     std::fs::write(&cfg, "[control]\nvmax_mps = 1.5\nvmin_mps = 1.0\n").unwrap();
     let c = cfg.to_str().unwrap();
-    let common = ["--scenario", "straight", "--max-time", "12", "--config", c];
+    let course = ["--scenario", "straight", "--max-time", "12", "--config", c];
     for (extra, slowest, fastest) in [(&[][..], 0.8, 1.55), (&["--speed", "3"][..], 2.5, 3.1)] {
-        let report = dir.join("r.json");
-        Command::new(env!("CARGO_BIN_EXE_tunnel"))
-            .arg("fly")
-            .args(common)
-            .args(extra)
-            .arg("--report")
-            .arg(&report)
-            .output_within(FLIGHT);
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let (_, r) = common::fly_to_its_end("fly-speed", &[&course[..], extra].concat());
         let avg = f64_at(&r, "avg_speed_mps");
         assert!((slowest..=fastest).contains(&avg), "{extra:?}: {avg} m/s");
         assert_eq!(r["collisions"], 0, "{r:#}");
