@@ -472,13 +472,10 @@ fn bad_files_are_clear_errors() {
             .to_string()
             .contains("at least two")
     );
-    std::fs::write(&axis, "0,0,0\ninf,0,0\n").unwrap();
-    assert!(
-        read_axis_csv(&axis, false)
-            .unwrap_err()
-            .to_string()
-            .contains("not finite")
-    );
+    // A point that is not finite is named by its line, after the header's.
+    std::fs::write(&axis, "x,y,z\n0,0,0\ninf,0,0\n").unwrap();
+    let err = read_axis_csv(&axis, false).unwrap_err().to_string();
+    assert!(err.contains("line 3") && err.contains("finite"), "{err}");
 }
 
 #[test]

@@ -20,8 +20,10 @@ pub enum AxisImportError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// A line is not 3 (or 4) numbers.
-    #[error("malformed axis file {path}, line {line}: expected x,y,z, got {text:?}")]
+    /// A line is not 3 (or 4) finite numbers.
+    #[error(
+        "malformed axis file {path}, line {line}: expected x,y,z (finite numbers), got {text:?}"
+    )]
     Malformed {
         /// The file.
         path: PathBuf,

@@ -106,9 +106,9 @@ impl NodeList {
     }
 }
 
-/// Parses lines of comma-separated numbers (`min..=max` per line), skipping blanks, `#`
-/// comments and a first non-numeric header line. Returns the 1-based line number and text of
-/// the first bad line on failure.
+/// Parses lines of comma-separated finite numbers (`min..=max` per line), skipping blanks,
+/// `#` comments and a first non-numeric header line. Returns the 1-based line number and text
+/// of the first bad line on failure (a NaN or an infinity is one).
 pub(crate) fn parse_number_lines(
     text: &str,
     min: usize,
@@ -130,7 +130,9 @@ pub(crate) fn parse_number_lines(
             continue;
         }
         match fields {
-            Ok(v) if (min..=max).contains(&v.len()) => rows.push(v),
+            Ok(v) if (min..=max).contains(&v.len()) && v.iter().all(|x| x.is_finite()) => {
+                rows.push(v)
+            }
             _ => return Err((i + 1, raw.to_string())),
         }
     }
