@@ -160,6 +160,17 @@ fn stl_import_casts_the_same_ranges() {
             "{what}: {e}"
         );
     }
+    // A vertex that is not finite is named by its facet, as the file holds it (the parser
+    // merges vertices, so its numbering is no place in the file).
+    let mut nan = bytes.clone();
+    let third_facet_y = 84 + 2 * 50 + 12 + 4;
+    nan[third_facet_y..third_facet_y + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&bad, &nan).unwrap();
+    let e = read_mesh(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.stl, facet 3: a vertex is not finite"),
+        "{e}"
+    );
     // STL stores f32: ranges agree to f32 rounding. Without an axis file the world has no axis.
     let world = World::new(&mesh, None).unwrap();
     assert!(world.axis().is_none());
@@ -314,6 +325,18 @@ fn a_collada_index_beyond_its_positions_or_an_instance_of_nothing_is_refused_by_
             && e.contains(&(n + 5000).to_string()),
         "{e}"
     );
+    // A position that is not finite, by its line and its place in the array.
+    let at = doc.find("<float_array").unwrap();
+    let values = at + doc[at..].find('>').unwrap() + 1;
+    let bad = format!("{}NaN {}", &doc[..values], &doc[values..]);
+    let path = dir.file("nan.dae");
+    std::fs::write(&path, &bad).unwrap();
+    let e = read_mesh(&path).unwrap_err().to_string();
+    let line = line_of(&bad, "NaN");
+    assert!(
+        e.contains("nan.dae") && e.contains(&format!("value 1 (NaN) at line {line} is not finite")),
+        "{e}"
+    );
     // A node instancing a geometry the file lacks.
     let bad = doc.replace("url=\"#tunnel-mesh\"", "url=\"#nothere\"");
     let path = dir.file("url.dae");
@@ -453,6 +476,17 @@ fn bad_files_are_clear_errors() {
     let err = read_stl(&garbage).unwrap_err();
     assert!(matches!(err, MeshImportError::Malformed { .. }), "{err}");
     assert!(err.to_string().contains("garbage.stl"));
+    std::fs::write(
+        &garbage,
+        "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n   \
+         vertex 0 NaN 0\n  endloop\n endfacet\nendsolid x\n",
+    )
+    .unwrap();
+    let err = read_stl(&garbage).unwrap_err().to_string();
+    assert!(
+        err.contains("garbage.stl, line 6: a vertex is not finite"),
+        "{err}"
+    );
 
     let other = dir.file("mesh.ply");
     std::fs::write(&other, "ply\n").unwrap();

@@ -7,7 +7,9 @@
 //!   by two nodes (mesh-loader places each geometry once), or an instance of a geometry the
 //!   document lacks, is refused with its line;
 //! - a `<p>` whose vertex index lies beyond its positions, refused with its line
-//!   (mesh-loader would index out of bounds).
+//!   (mesh-loader would index out of bounds);
+//! - a `<float_array>` value that is not finite (`NaN`, `INF`), refused with its line and
+//!   its place in the array (mesh-loader's vertex numbering is no place in the file).
 //!
 //! ```
 //! use tunnel_sim::mesh::collada_check::{UpAxis, scan_collada};
@@ -85,6 +87,7 @@ pub fn scan_collada(text: &str) -> Result<ColladaScan, String> {
     };
     let instanced = instanced_geometries(&doc)?;
     check_vertex_indices(&doc)?;
+    check_float_arrays(&doc)?;
     Ok(ColladaScan {
         up_axis,
         unit_m,
@@ -192,6 +195,33 @@ fn check_vertex_indices(doc: &Document) -> Result<(), String> {
     Ok(())
 }
 
+/// Refuses a `<float_array>` value that parses as a number but is not finite, naming its
+/// line and its place in the array (1-based); a word that is no number is left to
+/// mesh-loader, which refuses it.
+fn check_float_arrays(doc: &Document) -> Result<(), String> {
+    for text in doc
+        .descendants()
+        .filter(|n| n.has_tag_name("float_array"))
+        .filter_map(|n| n.first_child())
+        .filter(|t| t.is_text())
+    {
+        let words = text.text().unwrap_or_default();
+        let bad = words
+            .split_ascii_whitespace()
+            .enumerate()
+            .find(|(_, w)| w.parse::<f32>().is_ok_and(|v| !v.is_finite()));
+        if let Some((k, word)) = bad {
+            let offset = word.as_ptr() as usize - words.as_ptr() as usize;
+            let row = doc.text_pos_at(text.range().start + offset).row;
+            return Err(format!(
+                "<float_array> value {} ({word}) at line {row} is not finite",
+                k + 1
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The number of points of a `<source>`: its accessor's count, else its array's count / 3.
 fn position_count(source: Node) -> Option<u64> {
     let accessor = source.descendants().find(|n| n.has_tag_name("accessor"));
@@ -273,6 +303,20 @@ mod tests {
             e.contains("line 5") && e.contains("5000") && e.contains('3'),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_value_that_is_not_finite_is_refused_with_its_line_and_place() {
+        let doc = |values: &str| {
+            format!(
+                "<COLLADA>\n<source id=\"pos\"><float_array count=\"6\">{values}</float_array></source></COLLADA>"
+            )
+        };
+        assert!(scan_collada(&doc("0 0 0\n1 0 0")).is_ok());
+        let e = scan_collada(&doc("0 0 0\n1 NaN 0")).unwrap_err();
+        assert!(e.contains("value 5 (NaN) at line 3"), "{e}");
+        let e = scan_collada(&doc("-inf 0 0 1 0 0")).unwrap_err();
+        assert!(e.contains("value 1 (-inf) at line 2"), "{e}");
     }
 
     #[test]

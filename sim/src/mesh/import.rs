@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use super::collada_check::{scan_collada, to_z_up};
 use super::obj_check::ObjDefect;
+use super::stl_check::{StlDefect, first_non_finite_vertex};
 use super::{Mesh, MeshError};
 
 /// Why a mesh file could not be imported.
@@ -98,6 +99,14 @@ pub enum MeshImportError {
         line: usize,
         /// The face's number in the file (1-based).
         face: usize,
+    },
+    /// An STL vertex has a coordinate that is not finite (as the ray caster's `f32`).
+    #[error("mesh file {path}, {at}: a vertex is not finite")]
+    StlNonFiniteVertex {
+        /// The file.
+        path: PathBuf,
+        /// The vertex's line (ASCII) or facet (binary), as the file holds it.
+        at: StlDefect,
     },
     /// The file extension is none of `.obj`, `.stl`, `.dae`.
     #[error("mesh file {path}: unknown extension (expected .obj, .stl or .dae)")]
@@ -199,6 +208,12 @@ pub fn read_stl(path: &Path) -> Result<Mesh, MeshImportError> {
         return Err(MeshImportError::Malformed {
             path: path.to_path_buf(),
             reason,
+        });
+    }
+    if let Some(at) = first_non_finite_vertex(&bytes) {
+        return Err(MeshImportError::StlNonFiniteVertex {
+            path: path.to_path_buf(),
+            at,
         });
     }
     let indexed =

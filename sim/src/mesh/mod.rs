@@ -19,6 +19,7 @@ pub mod implicit;
 mod import;
 mod obj;
 pub mod obj_check;
+pub mod stl_check;
 
 pub use axis_csv::{
     AxisExportError, AxisImportError, export_axis_csv, read_axis_csv, read_axis_csv_detect,
