@@ -11,8 +11,9 @@ use tunnel_timing::signals;
 /// Arguments of `tunnel bridge`.
 #[derive(Debug, clap::Args)]
 pub struct BridgeArgs {
-    /// MAVLink URL of the flight controller: udpout:HOST:PORT, tcpout:HOST:PORT,
-    /// serial:PORT:BAUD (e.g. serial:/dev/ttyS2:921600).
+    /// MAVLink URL of the flight controller: udpout:HOST:PORT, udpin:HOST:PORT,
+    /// tcpout:HOST:PORT, tcpin:HOST:PORT or serial:PORT:BAUD (e.g.
+    /// serial:/dev/ttyS2:921600).
     #[arg(long, required_unless_present = "bench")]
     pub fc: Option<String>,
     /// The autopilot: decides how the mode request (--set-mode) is made.

@@ -297,10 +297,39 @@ type Link = (
     Option<std::net::UdpSocket>,
 );
 
+/// The flight-controller URLs the bridge connects with, as `--fc` takes them.
+pub const FC_URL_FORMS: [&str; 5] = [
+    "udpout:HOST:PORT",
+    "udpin:HOST:PORT",
+    "tcpout:HOST:PORT",
+    "tcpin:HOST:PORT",
+    "serial:PORT:BAUD",
+];
+
+/// Refuses a URL of none of the [`FC_URL_FORMS`]' schemes, naming them.
+fn check_scheme(url: &str) -> std::io::Result<()> {
+    let scheme = url.split(':').next().unwrap_or_default();
+    let known = FC_URL_FORMS
+        .iter()
+        .any(|f| f.split(':').next() == Some(scheme) && url.len() > scheme.len() + 1);
+    if known {
+        Ok(())
+    } else {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "not a flight-controller URL; expected {}",
+                FC_URL_FORMS.join(", ")
+            ),
+        ))
+    }
+}
+
 /// `mavlink::connect`, except that a `udpout:` endpoint gets a connected socket: it sends
 /// without a route lookup per datagram and hears only the flight controller.
 fn connect(url: &str) -> std::io::Result<Link> {
     use mavlink::Connectable as _;
+    check_scheme(url)?;
     let Some(addr) = url.strip_prefix("udpout:") else {
         return Ok((mavlink::connect::<MavMessage>(url)?, None, None));
     };
@@ -346,5 +375,28 @@ fn empty_stats() -> BridgeStats {
         cpu_per_setpoint_ns: 0,
         cpu_total_ns: 0,
         wall_ns: 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_url_of_no_known_scheme_is_refused_naming_the_forms() {
+        for good in [
+            "udpout:127.0.0.1:14540",
+            "serial:/dev/ttyS2:921600",
+            "tcpin:0.0.0.0:5760",
+        ] {
+            assert!(check_scheme(good).is_ok(), "{good}");
+        }
+        for bad in ["foo:bar", "127.0.0.1:14540", "udpout:", "", "udp:1.2.3.4:5"] {
+            let e = check_scheme(bad).unwrap_err().to_string();
+            assert!(
+                e.contains("udpout:HOST:PORT") && e.contains("serial:PORT:BAUD"),
+                "{bad}: {e}"
+            );
+        }
     }
 }
