@@ -21,11 +21,12 @@ use tunnel_ipc::{Bus, CommandSample};
 use tunnel_models::weights::{load_weights, write_manifest};
 
 /// The radius of the tunnel wider than the envelope, m.
-pub const WIDE_RADIUS_M: f64 = 8.0;
+pub const WIDE_RADIUS_M: f64 = 12.0;
 
 /// Where the vehicle starts in the wide tunnel: x, y, z, yaw (3 m off the axis, 0.3 rad off
-/// its direction).
-pub const WIDE_START: &str = "2,3,0,0.3";
+/// its direction; 16 m from the capped end, so that the rings, reaching r behind, see the
+/// tunnel's wall and not the cap: the cap is the stop's case, not the envelope's).
+pub const WIDE_START: &str = "16,3,0,0.3";
 
 /// How far the wide-tunnel flight goes, m (the generated straight tunnel is 60 m long).
 pub const WIDE_DISTANCE_M: f64 = 40.0;

@@ -66,7 +66,7 @@ pub enum Fault {
     ExecTerm,
     /// The executive is stopped (SIGTERM) and a new one started at once.
     ExecRestart,
-    /// The tunnel is wider than the envelope (radius 8 m, vehicle off-centre; from the start).
+    /// The tunnel is wider than the envelope (radius 12 m, vehicle off-centre; from the start).
     WideTunnel,
     /// The MAVLink bridge is killed (SIGKILL): hardware in the loop only (`tunnel fly --hil
     /// --kill bridge`), not one of the campaign's.

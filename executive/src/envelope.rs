@@ -40,6 +40,7 @@
 
 use tunnel_ipc::LidarScan;
 use tunnel_tasks::key_error::KeyError;
+pub use tunnel_tasks::raster::mean_wall_distance_m;
 
 /// Sectors each LiDAR's field of view is divided into (45° of a 360° LiDAR).
 pub const SECTORS: usize = 8;
@@ -58,8 +59,13 @@ pub struct EnvelopeConfig {
     /// Least fraction of the points inside the CNN's image window (0–1].
     pub min_in_window: f32,
     /// Largest tunnel radius ([`mean_wall_distance_m`]) the CNN is trusted
-    /// in, m: it was trained in tunnels of radius 1–5 m.
+    /// in, m: it was trained in tunnels of radius 1–5 m, and a wider one's
+    /// scan is drawn shrunk to `cnn_shrink_above_m`.
     pub max_cnn_radius_m: f32,
+    /// Tunnel radius ([`mean_wall_distance_m`]) above which the CNN's image
+    /// is drawn shrunk to a tunnel of this radius, m
+    /// ([`tunnel_tasks::raster::shrink_factor`]).
+    pub cnn_shrink_above_m: f32,
     /// Largest tunnel radius ([`mean_wall_distance_m`]) the geometric
     /// estimator is trusted in, m: 15 m (its cut) / √2.
     pub max_geometric_radius_m: f32,
@@ -74,7 +80,8 @@ impl Default for EnvelopeConfig {
             max_residual_m: 0.5,
             min_inlier_fraction: 0.5,
             min_in_window: 0.9,
-            max_cnn_radius_m: 5.5,
+            max_cnn_radius_m: 10.0,
+            cnn_shrink_above_m: tunnel_tasks::raster::CNN_SHRINK_ABOVE_M,
             max_geometric_radius_m: 10.0,
             max_rc_fraction: 0.5,
         }
@@ -114,8 +121,14 @@ impl EnvelopeConfig {
             ),
             (
                 "max_cnn_radius_m",
-                self.max_cnn_radius_m > 0.0 && self.max_cnn_radius_m <= 10.0,
-                "must be a radius in (0, 10] m (the CNN's image window is 20 m × 15 m)",
+                self.max_cnn_radius_m > 0.0 && self.max_cnn_radius_m <= 20.0,
+                "must be a radius in (0, 20] m (a 45° ring reaches r·√2, a LiDAR about 30 m)",
+            ),
+            (
+                "cnn_shrink_above_m",
+                (1.0..=7.5).contains(&self.cnn_shrink_above_m),
+                "must be a radius in [1, 7.5] m (the CNN was trained from 1 m; the image \
+                 window's half height is 7.5 m)",
             ),
             (
                 "max_geometric_radius_m",
@@ -151,13 +164,6 @@ pub fn min_sector_returns(scan: &LidarScan) -> f32 {
             returns as f32 / sector.len() as f32
         })
         .fold(1.0, f32::min)
-}
-
-/// The mean distance of `points` (stabilized, m) from the body's forward
-/// (x) axis, m: about the tunnel's radius near its axis (NaN for no point).
-pub fn mean_wall_distance_m(points: &[[f32; 3]]) -> f32 {
-    let sum: f32 = points.iter().map(|p| p[1].hypot(p[2])).sum();
-    sum / points.len() as f32
 }
 
 #[cfg(test)]
@@ -199,18 +205,6 @@ mod tests {
             "fewer beams than sectors"
         );
         assert_eq!(min_sector_returns(&scan(0, 3.0)), 0.0);
-    }
-
-    #[test]
-    fn the_mean_wall_distance_is_the_radius_on_the_axis() {
-        let ring: Vec<[f32; 3]> = (0..360)
-            .map(|k| {
-                let a = (k as f32).to_radians();
-                [a.sin(), 3.0 * a.cos(), 3.0 * a.sin()]
-            })
-            .collect();
-        assert!((mean_wall_distance_m(&ring) - 3.0).abs() < 1e-4);
-        assert!(mean_wall_distance_m(&[]).is_nan());
     }
 
     #[test]

@@ -14,7 +14,12 @@ const FRAMES: u64 = 40;
 /// Flies `scan` (made new each frame) for [`FRAMES`] frames on the shipped
 /// configuration; returns the last command and telemetry.
 fn fly(scan: ScanSample) -> (CommandSample, TelemetrySample) {
-    let mut frame = Frame::new(&Config::default()).expect("the shipped configuration");
+    fly_with(&Config::default(), scan)
+}
+
+/// [`fly`] on configuration `config`.
+fn fly_with(config: &Config, scan: ScanSample) -> (CommandSample, TelemetrySample) {
+    let mut frame = Frame::new(config).expect("a valid configuration");
     let (mut command, mut telemetry) = (CommandSample::zeroed(), TelemetrySample::zeroed());
     for n in 1..=FRAMES {
         let mut s = scan;
@@ -56,9 +61,24 @@ fn a_tunnel_inside_the_envelope_flies_nominal() {
 }
 
 #[test]
-fn a_tunnel_wider_than_the_cnn_was_trained_for_flies_degraded_on_the_fit() {
-    // 8 m: beyond the CNN's 1–5 m, within the geometric estimator's reach.
+fn a_tunnel_wider_than_the_cnn_was_trained_for_flies_nominal_on_the_shrunk_image() {
+    // 8 m: beyond the CNN's 1–5 m; drawn shrunk to 4 m (`cnn_shrink_above_m`).
     let (c, t) = fly(tunnel_scan(8.0));
+    assert_eq!((c.mode(), c.reason()), (Some(Mode::Nominal), Reason::NONE));
+    assert_eq!(PsiSource::from_code(t.psi_source), Some(PsiSource::Cnn));
+    assert!(
+        (t.psi_cnn_rad - 0.1).abs() < 0.02,
+        "the CNN on the shrunk image: {}",
+        t.psi_cnn_rad
+    );
+}
+
+#[test]
+fn a_tunnel_wider_than_the_cnn_is_trusted_in_flies_degraded_on_the_fit() {
+    // 8 m: beyond a CNN trusted to 5.5 m, within the geometric estimator's reach.
+    let mut config = Config::default();
+    config.envelope.max_cnn_radius_m = 5.5;
+    let (c, t) = fly_with(&config, tunnel_scan(8.0));
     assert_eq!(c.mode(), Some(Mode::Degraded));
     assert!(c.reason().contains(Reason::ENVELOPE), "{:?}", c.reason());
     assert_eq!(

@@ -10,7 +10,7 @@ use tunnel_sim::scenario::Scenario;
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::World;
 use tunnel_training::eval_yaw::{
-    Errors, EvalTunnel, NEAR_JUNCTION_M, SMALL_PSI_RAD, evaluate, plot, write_csv,
+    Errors, EvalSettings, EvalTunnel, NEAR_JUNCTION_M, SMALL_PSI_RAD, evaluate, plot, write_csv,
 };
 use tunnel_training::yaw_samples::YawLabel;
 
@@ -45,8 +45,9 @@ pub struct EvalYawArgs {
     /// What the ground truth ψd is measured against (`passage` needs `--scenario`).
     #[arg(long, value_enum, default_value_t = YawLabel::Axis)]
     pub label: YawLabel,
-    /// CNN weights (safetensors; manifest beside it).
-    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/models/weights/yaw_cnn.safetensors"))]
+    /// CNN weights (safetensors; manifest beside it): by default the installed shipped
+    /// weights, else the source tree's, as the executive's.
+    #[arg(long, default_value_os_t = tunnel_models::shipped::weights_path())]
     pub weights: PathBuf,
     /// Number of poses along the tunnel.
     #[arg(long, default_value_t = 1500)]
@@ -57,6 +58,10 @@ pub struct EvalYawArgs {
     /// Write the JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// The CNN's image of a tunnel wider than this radius (m, 1–7.5) is drawn shrunk to
+    /// it, as the executive's `[envelope] cnn_shrink_above_m` does.
+    #[arg(long, default_value_t = tunnel_tasks::raster::CNN_SHRINK_ABOVE_M, value_parser = shrink_radius)]
+    pub cnn_shrink_above: f32,
     /// Plot ground truth and estimates against time (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -80,8 +85,26 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
     ])?;
     let tunnel = eval_tunnel(args)?;
     let mut net = YawNet::load(&args.weights)?;
-    let eval = evaluate(&tunnel, args.label, &mut net, args.samples, args.seed)?;
+    let settings = EvalSettings {
+        label: args.label,
+        samples: args.samples,
+        seed: args.seed,
+        shrink_above_m: args.cnn_shrink_above,
+    };
+    let eval = evaluate(&tunnel, &settings, &mut net)?;
     let report = &eval.report;
+    let label = match args.label {
+        YawLabel::Axis => "the smooth axis",
+        YawLabel::Passage => "the passage",
+    };
+    println!(
+        "{}: {} poses, seed {}, against {label}, shrunk above {} m; weights {}",
+        tunnel.name,
+        args.samples,
+        args.seed,
+        args.cnn_shrink_above,
+        args.weights.display()
+    );
     for (n, e) in [
         ("cnn", &report.cnn),
         ("cnn raw", &report.cnn_raw),
@@ -122,6 +145,15 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         write_csv(p, &eval.rows).with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+/// `--cnn-shrink-above`: a radius the executive would accept.
+fn shrink_radius(s: &str) -> Result<f32, String> {
+    let m: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    (1.0..=7.5)
+        .contains(&m)
+        .then_some(m)
+        .ok_or_else(|| format!("{m} m is outside 1–7.5 m"))
 }
 
 /// One estimator's line of figures.

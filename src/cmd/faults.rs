@@ -22,7 +22,7 @@ const DEFAULT_CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/fly-r
 /// Arguments of `tunnel faults`.
 #[derive(Debug, clap::Args)]
 pub struct FaultsArgs {
-    /// Scenario preset to fly (the wide-tunnel fault flies its own straight 8 m tunnel).
+    /// Scenario preset to fly (the wide-tunnel fault flies its own straight 12 m tunnel).
     #[arg(long, default_value = "double-s")]
     pub scenario: String,
     /// Only these faults, comma-separated (default: all of them).

@@ -17,6 +17,13 @@
 //! learn that too. The cost is resolution in small tunnels (a 2 m radius
 //! tunnel spans 16 pixels).
 //!
+//! Only a tunnel wider than those the CNN was trained in is drawn at another
+//! scale: [`raster_scaled`] with a [`shrink_factor`] of the mean distance of
+//! all points from the x axis, which one outlier among hundreds barely moves,
+//! draws it as a tunnel of the trained size with the same ψd, roll and pitch
+//! (the executive's `[envelope] cnn_shrink_above_m`; a scan missing a wall is
+//! the envelope's to refuse).
+//!
 //! # Channels (each in [0, 1], 0 = no point)
 //!
 //! Where a point falls, a pixel gets
@@ -97,16 +104,65 @@ pub fn pixel_of(y_m: f32, z_m: f32) -> Option<(usize, usize)> {
     }
 }
 
+/// The tunnel radius above which the CNN's image is drawn shrunk to one of
+/// this radius, m (the executive's default `[envelope] cnn_shrink_above_m`,
+/// and the dataset generator's; see [`shrink_factor`]).
+pub const CNN_SHRINK_ABOVE_M: f32 = 4.0;
+
+/// The mean distance of `points` (stabilized, m) from the body's forward
+/// (x) axis, m: about the tunnel's radius near its axis (NaN for no point).
+pub fn mean_wall_distance_m(points: &[[f32; 3]]) -> f32 {
+    let sum: f32 = points.iter().map(|p| p[1].hypot(p[2])).sum();
+    sum / points.len() as f32
+}
+
+/// The factor that draws a scan of a tunnel of radius `radius_m` (as the scan
+/// sees it) as one of `shrink_above_m`: `shrink_above_m / radius_m` for a
+/// wider tunnel, else 1 (also for a radius that is not finite or a bound that
+/// is not positive).
+///
+/// ψd, roll and pitch are angles: a tunnel scaled about the sensor is seen by
+/// the same beams at ranges scaled alike, so a wide tunnel's scan shrunk about
+/// the UAV is the scan of a narrower tunnel with the same ψd, roll and pitch,
+/// and the CNN, trained in tunnels of radius 1–5 m, reads it as one.
+///
+/// ```
+/// use tunnel_tasks::raster::shrink_factor;
+/// assert_eq!(shrink_factor(10.0, 4.0), 0.4);
+/// assert_eq!(shrink_factor(3.0, 4.0), 1.0);
+/// assert_eq!(shrink_factor(f32::NAN, 4.0), 1.0);
+/// ```
+pub fn shrink_factor(radius_m: f32, shrink_above_m: f32) -> f32 {
+    if radius_m.is_finite() && shrink_above_m > 0.0 && radius_m > shrink_above_m {
+        shrink_above_m / radius_m
+    } else {
+        1.0
+    }
+}
+
 /// Draws stabilized points (x, y, z in m) into `out` (fully overwritten) as
 /// described in the module doc; returns how many points were drawn (inside
 /// the window, finite; a point hidden by a nearer one in the same pixel still
 /// counts). No allocation; one pass over the points.
 pub fn raster(points: &[[f32; 3]], roll_rad: f32, pitch_rad: f32, out: &mut Image) -> usize {
+    raster_scaled(points, 1.0, roll_rad, pitch_rad, out)
+}
+
+/// [`raster`] of the points scaled by `scale` about the UAV (a
+/// [`shrink_factor`]); `scale` 1 draws exactly what [`raster`] draws.
+pub fn raster_scaled(
+    points: &[[f32; 3]],
+    scale: f32,
+    roll_rad: f32,
+    pitch_rad: f32,
+    out: &mut Image,
+) -> usize {
     out.fill(0.0);
     let pitch_v = encode_angle(pitch_rad);
     let roll_v = encode_angle(roll_rad);
     let mut drawn = 0;
     for &[x, y, z] in points {
+        let [x, y, z] = [x * scale, y * scale, z * scale];
         if !x.is_finite() {
             continue;
         }
@@ -152,6 +208,42 @@ mod tests {
         assert!((img[PLANE] - (0.5 - 0.45 * 0.1 / ANGLE_RANGE_RAD)).abs() < 1e-6);
         assert!((img[2 * PLANE] - (0.5 + 0.45 * 0.2 / ANGLE_RANGE_RAD)).abs() < 1e-6);
         assert_eq!(img.iter().filter(|v| **v != 0.0).count(), 6);
+    }
+
+    #[test]
+    fn the_mean_wall_distance_is_the_radius_on_the_axis() {
+        let ring: Vec<[f32; 3]> = (0..360)
+            .map(|k| {
+                let a = (k as f32).to_radians();
+                [a.sin(), 3.0 * a.cos(), 3.0 * a.sin()]
+            })
+            .collect();
+        assert!((mean_wall_distance_m(&ring) - 3.0).abs() < 1e-4);
+        assert!(mean_wall_distance_m(&[]).is_nan());
+    }
+
+    #[test]
+    fn a_shrunk_scan_is_drawn_as_the_narrower_tunnel() {
+        // A ring of radius 8 m (beyond the window's 7.5 m half-height) and x
+        // = ±8 m, shrunk by 0.5, is the ring of radius 4 m at x = ±4 m.
+        let ring = |r: f32| -> Vec<[f32; 3]> {
+            (0..720)
+                .map(|k| {
+                    let a = (k as f32 * 0.5).to_radians();
+                    [r * a.sin(), r * a.cos(), r * a.sin()]
+                })
+                .collect()
+        };
+        let (mut wide, mut narrow) = ([0.0; IMAGE_LEN], [0.0; IMAGE_LEN]);
+        let drawn_wide = raster_scaled(&ring(8.0), shrink_factor(8.0, 4.0), 0.1, 0.0, &mut wide);
+        let drawn_narrow = raster(&ring(4.0), 0.1, 0.0, &mut narrow);
+        assert_eq!(drawn_wide, 720);
+        assert_eq!(drawn_narrow, 720);
+        assert_eq!(wide, narrow);
+        assert!(
+            raster(&ring(8.0), 0.1, 0.0, &mut wide) < 720,
+            "unshrunk it leaves the window"
+        );
     }
 
     #[test]

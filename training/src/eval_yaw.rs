@@ -10,8 +10,7 @@
 //! use tunnel_models::YawNet;
 //! use tunnel_sim::scenario::Scenario;
 //! use tunnel_sim::world::World;
-//! use tunnel_training::eval_yaw::{EvalTunnel, evaluate};
-//! use tunnel_training::yaw_samples::YawLabel;
+//! use tunnel_training::eval_yaw::{EvalSettings, EvalTunnel, evaluate};
 //!
 //! let sc = Scenario::by_name("bent")?;
 //! let tunnel = EvalTunnel {
@@ -22,7 +21,7 @@
 //!     junctions_s_m: Vec::new(),
 //! };
 //! let mut net = YawNet::load("models/weights/yaw_cnn.safetensors")?;
-//! let eval = evaluate(&tunnel, YawLabel::Axis, &mut net, 1500, 11)?;
+//! let eval = evaluate(&tunnel, &EvalSettings::default(), &mut net)?;
 //! println!("CNN RMSE {:.2}°", eval.report.cnn.rmse_deg);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -40,7 +39,7 @@ use tunnel_models::{YawEstimate, YawNet};
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::{AxisUnavailable, World};
 use tunnel_tasks::multi_scan::{GeometricPsi, MultiScanConfig, MultiScanPsi};
-use tunnel_tasks::raster::{IMAGE_LEN, Image};
+use tunnel_tasks::raster::{CNN_SHRINK_ABOVE_M, IMAGE_LEN, Image};
 
 pub use plot::{PlotError, plot};
 
@@ -237,23 +236,54 @@ pub fn profile(u: f64) -> (f64, f64, f64, f64) {
     )
 }
 
-/// Flies `samples` poses of the [`profile`] along `tunnel` with sensor noise
-/// seeded by `seed`, and measures the CNN `net` and the geometric estimator
-/// against the ground truth of `label`.
+/// How an evaluation is flown.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalSettings {
+    /// What ψd is measured against.
+    pub label: YawLabel,
+    /// Poses (at least 10).
+    pub samples: usize,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// The CNN's image of a tunnel wider than this is drawn shrunk to it, m
+    /// (the executive's `[envelope] cnn_shrink_above_m`).
+    pub shrink_above_m: f32,
+}
+
+impl Default for EvalSettings {
+    /// The paper's evaluation: the smooth axis, 1500 poses, seed 11, the
+    /// executive's default shrink.
+    fn default() -> Self {
+        Self {
+            label: YawLabel::Axis,
+            samples: 1500,
+            seed: 11,
+            shrink_above_m: CNN_SHRINK_ABOVE_M,
+        }
+    }
+}
+
+/// Flies `settings.samples` poses of the [`profile`] along `tunnel` with
+/// sensor noise seeded by `settings.seed`, and measures the CNN `net` and the
+/// geometric estimator against the ground truth of `settings.label`.
 pub fn evaluate(
     tunnel: &EvalTunnel,
-    label: YawLabel,
+    settings: &EvalSettings,
     net: &mut YawNet,
-    samples: usize,
-    seed: u64,
 ) -> Result<Evaluation, EvalError> {
+    let EvalSettings {
+        label,
+        samples,
+        seed,
+        shrink_above_m,
+    } = *settings;
     if samples < 10 {
         return Err(EvalError::TooFewSamples);
     }
     let axis = tunnel.world.require_axis().map_err(EvalError::NoAxis)?;
     let mut geo = GeometricYaw::new(GeometricConfig::default());
     let mut multi = MultiScanPsi::new(MultiScanConfig::default());
-    let mut imager = Imager::new()?;
+    let mut imager = Imager::new()?.with_shrink_above(shrink_above_m);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
     let margin = 6.0f64.min(axis.length_m() / 4.0);

@@ -18,7 +18,7 @@ use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::{Fusion, FusionError};
 
 use crate::dataset::SampleMeta;
-use tunnel_tasks::raster::{IMAGE_LEN, Image, raster};
+use tunnel_tasks::raster::{IMAGE_LEN, Image, mean_wall_distance_m, raster_scaled, shrink_factor};
 
 /// Errors of making samples: the simulator's and the fusion's, as they come.
 #[derive(Debug, thiserror::Error)]
@@ -99,8 +99,14 @@ pub struct YawSample {
 }
 
 /// Takes the executive's view from a pose: casts both LiDARs, fuses with the
-/// given roll and pitch, and rasters the image. Buffers are reused.
+/// given roll and pitch, and rasters the image. The training set's tunnels
+/// (radius 1–5 m) are drawn unshrunk; [`Imager::with_shrink_above`] draws as
+/// the executive does (a tunnel wider than its `[envelope]
+/// cnn_shrink_above_m`, by default
+/// [`tunnel_tasks::raster::CNN_SHRINK_ABOVE_M`], shrunk to it).
+/// Buffers are reused.
 pub struct Imager {
+    shrink_above_m: f32,
     lidars: LidarPair,
     scan: Box<ScanSample>,
     fusion: Option<Fusion>,
@@ -116,11 +122,19 @@ impl Imager {
             c.dropout_probability = 0.01;
         }
         Ok(Self {
+            shrink_above_m: f32::INFINITY,
             lidars: LidarPair::new(top, bottom)?,
             scan: Box::new(empty_scan_sample()),
             fusion: None,
             cloud: Box::new(PointCloud::new()),
         })
+    }
+
+    /// Draws tunnels wider than `shrink_above_m` shrunk to it, as an
+    /// executive with `[envelope] cnn_shrink_above_m = shrink_above_m` does.
+    pub fn with_shrink_above(mut self, shrink_above_m: f32) -> Self {
+        self.shrink_above_m = shrink_above_m;
+        self
     }
 
     /// Casts from `pose` and fuses with (`roll_rad`, `pitch_rad`) into the
@@ -137,7 +151,9 @@ impl Imager {
         self.lidars.cast(world, pose, 0, 0, rng, &mut self.scan);
         let f = self.fusion.get_or_insert_with(|| Fusion::new(&self.scan));
         f.step(&self.scan, roll_rad, pitch_rad, &mut self.cloud)?;
-        raster(self.cloud.points(), roll_rad, pitch_rad, image);
+        let points = self.cloud.points();
+        let scale = shrink_factor(mean_wall_distance_m(points), self.shrink_above_m);
+        raster_scaled(points, scale, roll_rad, pitch_rad, image);
         Ok(&self.cloud)
     }
 }
