@@ -106,7 +106,8 @@ pub fn pixel_of(y_m: f32, z_m: f32) -> Option<(usize, usize)> {
 
 /// The tunnel radius above which the CNN's image is drawn shrunk to one of
 /// this radius, m (the executive's default `[envelope] cnn_shrink_above_m`,
-/// and the dataset generator's; see [`shrink_factor`]).
+/// and `tunnel eval-yaw`'s; see [`shrink_factor`]). The training set, of
+/// tunnels of radius 1–5 m, is drawn unshrunk.
 pub const CNN_SHRINK_ABOVE_M: f32 = 4.0;
 
 /// The mean distance of `points` (stabilized, m) from the body's forward
