@@ -126,7 +126,7 @@ impl EnvelopeConfig {
             ),
             (
                 "cnn_shrink_above_m",
-                (1.0..=7.5).contains(&self.cnn_shrink_above_m),
+                tunnel_tasks::raster::CNN_SHRINK_RANGE_M.contains(&self.cnn_shrink_above_m),
                 "must be a radius in [1, 7.5] m (the CNN was trained from 1 m; the image \
                  window's half height is 7.5 m)",
             ),

@@ -312,12 +312,16 @@ fn a_collada_index_beyond_its_positions_or_an_instance_of_nothing_is_refused_by_
     let doc = collada(&tunnel, 0.0, 1.0, false);
     let line_of =
         |text: &str, what: &str| 1 + text[..text.find(what).unwrap()].matches('\n').count();
+    // The refusal of `text` written as `name`.
+    let refusal = |name: &str, text: &str| {
+        let path = dir.file(name);
+        std::fs::write(&path, text).unwrap();
+        read_mesh(&path).unwrap_err().to_string()
+    };
     // An index past the last vertex (mesh-loader would index out of bounds).
     let n = tunnel.mesh.vertices.len();
     let bad = doc.replacen("<p>0 ", &format!("<p>{} ", n + 5000), 1);
-    let path = dir.file("index.dae");
-    std::fs::write(&path, &bad).unwrap();
-    let e = read_mesh(&path).unwrap_err().to_string();
+    let e = refusal("index.dae", &bad);
     let line = line_of(&bad, "<p>");
     assert!(
         e.contains("index.dae")
@@ -329,9 +333,7 @@ fn a_collada_index_beyond_its_positions_or_an_instance_of_nothing_is_refused_by_
     let at = doc.find("<float_array").unwrap();
     let values = at + doc[at..].find('>').unwrap() + 1;
     let bad = format!("{}NaN {}", &doc[..values], &doc[values..]);
-    let path = dir.file("nan.dae");
-    std::fs::write(&path, &bad).unwrap();
-    let e = read_mesh(&path).unwrap_err().to_string();
+    let e = refusal("nan.dae", &bad);
     let line = line_of(&bad, "NaN");
     assert!(
         e.contains("nan.dae") && e.contains(&format!("value 1 (NaN) at line {line} is not finite")),
@@ -339,9 +341,7 @@ fn a_collada_index_beyond_its_positions_or_an_instance_of_nothing_is_refused_by_
     );
     // A node instancing a geometry the file lacks.
     let bad = doc.replace("url=\"#tunnel-mesh\"", "url=\"#nothere\"");
-    let path = dir.file("url.dae");
-    std::fs::write(&path, &bad).unwrap();
-    let e = read_mesh(&path).unwrap_err().to_string();
+    let e = refusal("url.dae", &bad);
     let line = line_of(&bad, "<instance_geometry");
     assert!(
         e.contains("#nothere") && e.contains(&format!("line {line}")),
@@ -352,9 +352,7 @@ fn a_collada_index_beyond_its_positions_or_an_instance_of_nothing_is_refused_by_
     let end = doc.find("</library_visual_scenes>").unwrap() + "</library_visual_scenes>".len();
     let bad = format!("{}{}", &doc[..start], &doc[end..])
         .replace("<scene><instance_visual_scene url=\"#Scene\"/></scene>", "");
-    let path = dir.file("noscene.dae");
-    std::fs::write(&path, &bad).unwrap();
-    let e = read_mesh(&path).unwrap_err().to_string();
+    let e = refusal("noscene.dae", &bad);
     assert!(
         e.contains("no node") && e.contains("instances a geometry"),
         "{e}"

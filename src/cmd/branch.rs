@@ -45,6 +45,16 @@ pub enum BranchArg {
 }
 
 impl BranchArg {
+    /// The branch as the executive's configuration holds it (`[junction] branch`).
+    pub fn branch(self) -> tunnel_tasks::junction::Branch {
+        use tunnel_tasks::junction::Branch;
+        match self {
+            Self::Straight => Branch::Straight,
+            Self::Left => Branch::Left,
+            Self::Right => Branch::Right,
+        }
+    }
+
     fn code(self) -> BranchCode {
         match self {
             Self::Straight => BranchCode::Straight,

@@ -150,10 +150,11 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
 /// `--cnn-shrink-above`: a radius the executive would accept.
 fn shrink_radius(s: &str) -> Result<f32, String> {
     let m: f32 = s.parse().map_err(|e| format!("{e}"))?;
-    (1.0..=7.5)
+    let range = tunnel_tasks::raster::CNN_SHRINK_RANGE_M;
+    range
         .contains(&m)
         .then_some(m)
-        .ok_or_else(|| format!("{m} m is outside 1–7.5 m"))
+        .ok_or_else(|| format!("{m} m is outside {}–{} m", range.start(), range.end()))
 }
 
 /// One estimator's line of figures.

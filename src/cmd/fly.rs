@@ -4,8 +4,8 @@
 
 mod procs;
 
+use super::branch::BranchArg;
 use super::exec::{EstimatorArg, SummaryFile};
-use super::r#gen::RouteArg;
 use super::sim::{CourseArgs, LidarChoice};
 use anyhow::{Context, Result, bail};
 use procs::{Loop, Paths};
@@ -34,7 +34,7 @@ pub struct FlyArgs {
     /// `[junction] branch`, else straight on). `tunnel gen --network` prints
     /// the one of its route.
     #[arg(long, value_enum)]
-    pub branch: Option<RouteArg>,
+    pub branch: Option<BranchArg>,
     /// Where ψd comes from (default: the `--config` file's `[estimator]`, else
     /// the CNN cross-checked by the geometric estimator).
     #[arg(long, value_enum)]

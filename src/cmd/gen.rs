@@ -61,16 +61,6 @@ pub enum RouteArg {
 }
 
 impl RouteArg {
-    /// The branch the executive takes at a junction for this route.
-    pub fn branch(self) -> tunnel_tasks::junction::Branch {
-        use tunnel_tasks::junction::Branch;
-        match self {
-            Self::Straight => Branch::Straight,
-            Self::Left => Branch::Left,
-            Self::Right => Branch::Right,
-        }
-    }
-
     /// The network's route kind.
     pub fn kind(self) -> RouteKind {
         match self {

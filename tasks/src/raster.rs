@@ -110,6 +110,10 @@ pub fn pixel_of(y_m: f32, z_m: f32) -> Option<(usize, usize)> {
 /// tunnels of radius 1–5 m, is drawn unshrunk.
 pub const CNN_SHRINK_ABOVE_M: f32 = 4.0;
 
+/// The radii a tunnel may be drawn shrunk to, m: the CNN was trained from 1 m,
+/// and the image window's half height is 7.5 m.
+pub const CNN_SHRINK_RANGE_M: core::ops::RangeInclusive<f32> = 1.0..=Z_HALF_M;
+
 /// The mean distance of `points` (stabilized, m) from the body's forward
 /// (x) axis, m: about the tunnel's radius near its axis (NaN for no point).
 pub fn mean_wall_distance_m(points: &[[f32; 3]]) -> f32 {

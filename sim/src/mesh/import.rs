@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 
 use super::collada_check::{scan_collada, to_z_up};
 use super::obj_check::ObjDefect;
-use super::stl_check::{StlDefect, first_non_finite_vertex};
+use super::stl_check::{
+    FACET_BYTES, HEADER_BYTES, StlDefect, binary_size, first_non_finite_vertex, header_facets,
+};
 use super::{Mesh, MeshError};
 
 /// Why a mesh file could not be imported.
@@ -293,22 +295,21 @@ pub fn read_dae(path: &Path) -> Result<Mesh, MeshImportError> {
 /// binary size) is left to the parser.
 fn binary_stl_size_error(bytes: &[u8]) -> Option<String> {
     let ascii = bytes.starts_with(b"solid");
-    let Some(count) = bytes.get(80..84) else {
+    let Some(n) = header_facets(bytes) else {
         return (!ascii).then(|| {
             format!(
-                "{} bytes: shorter than a binary STL header (84)",
+                "{} bytes: shorter than a binary STL header ({HEADER_BYTES})",
                 bytes.len()
             )
         });
     };
-    let n = u32::from_le_bytes([count[0], count[1], count[2], count[3]]);
-    let expected = 84 + 50 * u64::from(n);
+    let expected = binary_size(n);
     let len = bytes.len() as u64;
     (len != expected && !ascii).then(|| {
         format!(
             "binary STL header says {n} triangles ({expected} bytes) but the file has {len} bytes \
              ({} whole triangle records)",
-            (len.saturating_sub(84)) / 50
+            len.saturating_sub(HEADER_BYTES as u64) / FACET_BYTES as u64
         )
     })
 }

@@ -121,8 +121,8 @@ fn not_a_number(line: usize, word: &str) -> ObjDefect {
     }
 }
 
-/// False when a coordinate parses but is not finite as an `f32`; unreadable words are
-/// the parser's to report.
+/// False when a coordinate is not finite as an `f32` (the caller has refused a word that
+/// is no number before).
 fn finite_f32<'a>(words: impl Iterator<Item = &'a str>) -> bool {
     words
         .filter_map(|w| w.parse::<f64>().ok())

@@ -32,9 +32,9 @@ impl std::fmt::Display for StlDefect {
 }
 
 /// Bytes of a binary STL before its first facet: an 80-byte header and the count.
-const HEADER_BYTES: usize = 84;
+pub(super) const HEADER_BYTES: usize = 84;
 /// Bytes of one binary facet: normal, three vertices (f32 × 3 each) and a u16.
-const FACET_BYTES: usize = 50;
+pub(super) const FACET_BYTES: usize = 50;
 /// Offset of the first vertex in a facet record (after the normal).
 const VERTICES_AT: usize = 12;
 
@@ -49,13 +49,19 @@ pub fn first_non_finite_vertex(bytes: &[u8]) -> Option<StlDefect> {
     }
 }
 
+/// The facet count a binary STL's header gives (`None` for a file shorter than it).
+pub(super) fn header_facets(bytes: &[u8]) -> Option<u32> {
+    let c = bytes.get(80..HEADER_BYTES)?;
+    Some(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+}
+
+/// The size of a binary STL of `facets` facets, bytes.
+pub(super) fn binary_size(facets: u32) -> u64 {
+    HEADER_BYTES as u64 + FACET_BYTES as u64 * u64::from(facets)
+}
+
 fn has_binary_size(bytes: &[u8]) -> bool {
-    bytes.get(80..84).is_some_and(|c| {
-        let n = u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize;
-        n.checked_mul(FACET_BYTES)
-            .and_then(|b| b.checked_add(HEADER_BYTES))
-            == Some(bytes.len())
-    })
+    header_facets(bytes).is_some_and(|n| binary_size(n) == bytes.len() as u64)
 }
 
 fn first_in_ascii(text: &str) -> Option<StlDefect> {
