@@ -86,3 +86,38 @@ fn flying_no_faster_than_the_rings_see_stops_from_6_mps_in_a_2_m_tunnel() {
     assert_eq!(r["collisions"], 0, "{r:#}");
     assert!(reasons(&r).contains(&"wall_ahead"), "{r:#}");
 }
+
+#[test]
+fn facing_the_cap_of_a_tunnel_beyond_the_envelope_the_uav_is_not_turned() {
+    // 2 m from the cap of a 12 m tunnel, 3 m off the axis, 0.3 rad: the
+    // geometric fit's best ψ lies beyond its ±60° search (the cap, not the
+    // tunnel, in both rings). Taken at the search's edge, it was 1.4 rad off
+    // and turned the UAV by 1.1 rad; refused, the frame hovers on the start
+    // heading.
+    let (mesh, config) = capped("cap-12", "12", "enabled = true");
+    let axis = mesh.with_extension("csv");
+    let args = [
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--axis",
+        axis.to_str().unwrap(),
+        "--start",
+        "2,3,0,0.3",
+        "--distance",
+        "40",
+        "--speed",
+        "3",
+        "--estimator",
+        "geometric",
+        "--config",
+        config.to_str().unwrap(),
+        "--max-time",
+        "4",
+    ];
+    let (_, r) = fly_to_its_end("cap-12", &args);
+    std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert_eq!(r["hover_frames"], r["frames"], "{r:#}");
+    let heading = r["heading_error_rad"]["max"].as_f64().unwrap();
+    assert!((0.29..0.31).contains(&heading), "{r:#}");
+}

@@ -3,6 +3,7 @@
 //! horseshoe sections, ψd within ±40°, roll and pitch within ±20°, lateral
 //! offsets up to 1 m, with and without range noise.
 
+use tunnel_models::geometric::circle::Circle;
 use tunnel_models::geometric::{GeometricConfig, GeometricError, GeometricYaw};
 use tunnel_tasks::PointCloud;
 use tunnel_tasks::fusion::Fusion;
@@ -83,25 +84,45 @@ fn circle_centre_and_radius_are_the_section() {
 
 #[test]
 fn wrong_yaw_has_a_larger_residual() {
-    // The quality figure discriminates: forcing a narrow search range away
-    // from the truth gives a much worse fit than the free search.
+    // The quality figure discriminates: the circle fitted at a yaw 15° off
+    // the truth is a much worse fit than the free search's.
     let t = SyntheticTunnel::circle(2.0).with_attitude(25f64.to_radians(), 0.0, 0.0);
     let cloud = cloud_of(&t);
     let free = GeometricYaw::new(GeometricConfig::default())
         .estimate(cloud.top(), cloud.bottom())
         .unwrap();
-    let cfg = GeometricConfig {
-        search_half_range_rad: 10f32.to_radians(),
-        ..Default::default()
-    };
-    let forced = GeometricYaw::new(cfg)
-        .estimate(cloud.top(), cloud.bottom())
-        .unwrap();
+    let pts: Vec<[f32; 3]> = cloud.top().iter().chain(cloud.bottom()).copied().collect();
+    let forced = Circle::fit(&pts, &vec![1.0; pts.len()], 10f64.to_radians()).unwrap();
     assert!(
-        forced.residual_m > 20.0 * free.residual_m.max(1e-4),
+        forced.rms_m > 20.0 * f64::from(free.residual_m.max(1e-4)),
         "{forced:?} vs {free:?}"
     );
-    assert!((forced.psi_d_rad - 10f32.to_radians()).abs() < 0.01);
+}
+
+#[test]
+fn a_best_fit_beyond_the_search_range_is_refused() {
+    // The truth (25°) outside a ±10° search: the cost still falls at the
+    // range's edge, and the edge is no estimate.
+    let t = SyntheticTunnel::circle(2.0).with_attitude(25f64.to_radians(), 0.0, 0.0);
+    let cloud = cloud_of(&t);
+    let half_range_rad = 10f32.to_radians();
+    let cfg = GeometricConfig {
+        search_half_range_rad: half_range_rad,
+        ..Default::default()
+    };
+    match GeometricYaw::new(cfg).estimate(cloud.top(), cloud.bottom()) {
+        Err(GeometricError::BeyondSearch { psi_rad, .. }) => assert!(psi_rad > half_range_rad),
+        other => panic!("{other:?}"),
+    }
+    // Within the range the same scan is an estimate.
+    let cfg = GeometricConfig {
+        search_half_range_rad: 30f32.to_radians(),
+        ..Default::default()
+    };
+    let e = GeometricYaw::new(cfg)
+        .estimate(cloud.top(), cloud.bottom())
+        .unwrap();
+    assert!((f64::from(e.psi_d_rad) - 25f64.to_radians()).abs() < 0.01);
 }
 
 #[test]

@@ -33,7 +33,10 @@
 //! ([`YawEstimate::inlier_fraction`]) and the RMS distance of those points
 //! from C ([`YawEstimate::residual_m`]): a few millimetres to centimetres in
 //! a smooth tunnel, more in a rough one or where the section is not a
-//! circular arch. The executive's envelope judges both.
+//! circular arch. The executive's envelope judges both. A best ψ beyond the
+//! search range (the refinement carried past the grid's edge) is refused
+//! ([`GeometricError::BeyondSearch`]): the cost still fell there, so the edge
+//! is no circle (a dead end filling both rings gives one).
 //!
 //! Allocation-free after [`GeometricYaw::new`]; every loop is bounded by the
 //! point capacity and the fixed numbers of search steps and rounds.
@@ -143,6 +146,17 @@ pub enum GeometricError {
     /// The circle fit was degenerate for every candidate yaw.
     #[error("degenerate circle fit")]
     Degenerate,
+    /// The best fit lies beyond the searched range: the cost still fell at
+    /// its edge, so the circle, if any, is at a ψ the search does not cover.
+    #[error(
+        "the best circle lies at ψ = {psi_rad:.3} rad, beyond the searched ±{half_range_rad:.3} rad"
+    )]
+    BeyondSearch {
+        /// Where the refinement ended, rad.
+        psi_rad: f32,
+        /// The search's half range, rad.
+        half_range_rad: f32,
+    },
 }
 
 /// The geometric estimator and its preallocated buffers.
@@ -201,6 +215,13 @@ impl GeometricYaw {
                 break;
             }
             circle = self.search().ok_or(GeometricError::Degenerate)?;
+        }
+        let half_range_rad = self.cfg.search_half_range_rad;
+        if circle.psi_rad.abs() > f64::from(half_range_rad) {
+            return Err(GeometricError::BeyondSearch {
+                psi_rad: circle.psi_rad as f32,
+                half_range_rad,
+            });
         }
         let kept = self.weights[..self.n].iter().filter(|w| **w > 0.0).count();
         Ok(YawEstimate {
