@@ -91,9 +91,9 @@ fn flying_no_faster_than_the_rings_see_stops_from_6_mps_in_a_2_m_tunnel() {
 fn facing_the_cap_of_a_tunnel_beyond_the_envelope_the_uav_is_not_turned() {
     // 2 m from the cap of a 12 m tunnel, 3 m off the axis, 0.3 rad: the
     // geometric fit's best ψ lies beyond its ±60° search (the cap, not the
-    // tunnel, in both rings). Taken at the search's edge, it was 1.4 rad off
-    // and turned the UAV by 1.1 rad; refused, the frame hovers on the start
-    // heading.
+    // tunnel, in both rings). Taken at the search's edge, the fit would be
+    // 1.4 rad off and turn the UAV by 1.1 rad; refused, the frame hovers on
+    // the start heading.
     let (mesh, config) = capped("cap-12", "12", "enabled = true");
     let axis = mesh.with_extension("csv");
     let args = [

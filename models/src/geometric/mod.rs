@@ -36,7 +36,7 @@
 //! circular arch. The executive's envelope judges both. A best ψ beyond the
 //! search range (the refinement carried past the grid's edge) is refused
 //! ([`GeometricError::BeyondSearch`]): the cost still fell there, so the edge
-//! is no circle (a dead end filling both rings gives one).
+//! is no circle (a dead end filling both rings ends the search there).
 //!
 //! Allocation-free after [`GeometricYaw::new`]; every loop is bounded by the
 //! point capacity and the fixed numbers of search steps and rounds.
