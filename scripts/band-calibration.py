@@ -3,14 +3,17 @@
 `tunnel calibrate-yaw` (the raw CNN output against the true ψd, odd and
 piecewise linear over its default knots), made on the poses of FIT and
 inverted, applied to the raw outputs of each TEST, with the near-zero slope
-(|ψd| < 0.11 rad) and the RMSE before and after.
+(|ψd| < 0.11 rad) and the RMSE before and after; and the near-zero slope of
+the raw outputs FIT was fitted on.
 
 Every file is a `tunnel eval-yaw --csv` file (columns `truth_rad`,
-`cnn_raw_rad`) or a `tunnel calibrate-yaw --csv` file (`truth_rad`, `raw_rad`;
-fitted on the latter's 200 000 poses it gives the shipped calibration's
-knots). numpy comes with the test environment:
+`cnn_raw_rad`, `wall_distance_m`) or a `tunnel calibrate-yaw --csv` file
+(`truth_rad`, `raw_rad`, `wall_distance_m`; fitted on the latter's 200 000
+poses it gives the shipped calibration's knots). `--band LO HI` fits only on
+the poses of FIT whose scan radius (`wall_distance_m`) is in [LO, HI) m.
+numpy comes with the test environment:
 
-    target/venv/bin/python scripts/band-calibration.py FIT.csv TEST.csv [TEST.csv ...]
+    target/venv/bin/python scripts/band-calibration.py [--band LO HI] FIT.csv TEST.csv [TEST.csv ...]
 
 docs/notebook/2026-12-24-cnn-slope.md uses it to compare calibrations by
 tunnel radius.
@@ -25,10 +28,13 @@ KNOTS_RAD = np.radians([0.0, 2.0, 4.0, 6.3, 10.0, 15.0, 22.0, 30.0])
 SMALL_PSI_RAD = 0.11
 
 
-def load(path):
-    """(truth, raw) in radians, one entry per pose."""
+def load(path, band=None):
+    """(truth, raw) in radians, one entry per pose (those in `band`, m)."""
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
+    if band is not None:
+        lo, hi = band
+        rows = [r for r in rows if lo <= float(r["wall_distance_m"]) < hi]
     if not rows:
         sys.exit(f"{path}: no poses")
     truth = np.array([float(r["truth_rad"]) for r in rows])
@@ -85,11 +91,22 @@ def rmse_deg(truth, estimate):
 
 
 def main():
-    if len(sys.argv) < 3:
+    args = sys.argv[1:]
+    band = None
+    if args[:1] == ["--band"]:
+        if len(args) < 3:
+            sys.exit(__doc__)
+        band, args = (float(args[1]), float(args[2])), args[3:]
+    if len(args) < 2:
         sys.exit(__doc__)
-    raw_at_knots = forward_fit(*load(sys.argv[1]))
-    print(f"fitted on {sys.argv[1]}: raw at the knots {np.degrees(raw_at_knots).round(3)}°")
-    for path in sys.argv[2:]:
+    fit_truth, fit_raw = load(args[0], band)
+    raw_at_knots = forward_fit(fit_truth, fit_raw)
+    where = f" (scan radius in [{band[0]}, {band[1]}) m: {len(fit_truth)} poses)" if band else ""
+    print(
+        f"fitted on {args[0]}{where}: near-zero slope raw {near_zero_slope(fit_truth, fit_raw):.3f}; "
+        f"raw at the knots {np.degrees(raw_at_knots).round(3)}°"
+    )
+    for path in args[1:]:
         truth, raw = load(path)
         cal = calibrate(raw_at_knots, raw)
         print(

@@ -74,7 +74,7 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     assert_eq!(
         lines.next(),
         Some(
-            "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad"
+            "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad,wall_distance_m"
         )
     );
     let rows: Vec<Vec<f64>> = lines
@@ -109,6 +109,12 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     assert!(
         rows.iter().all(|r| r[7].is_finite()) && rows.iter().any(|r| r[7] != r[5]),
         "cnn_raw_rad is the uncalibrated output"
+    );
+    // The scan's radius as the executive measures it: about the bent
+    // tunnel's 2 m, varying with the pose.
+    assert!(
+        rows.iter().all(|r| (1.5..3.0).contains(&r[9])) && rows.iter().any(|r| r[9] != rows[0][9]),
+        "wall_distance_m is the scan's own"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use tunnel_models::weights::{load_weights, manifest_path, write_manifest};
-use tunnel_training::calibrate_yaw::{DEFAULT_KNOTS_DEG, calibration_pairs, fit_calibration};
+use tunnel_training::calibrate_yaw::{DEFAULT_KNOTS_DEG, calibration_poses, fit_calibration};
 use tunnel_training::eval_yaw::{SMALL_PSI_RAD, slope};
 use tunnel_training::generate::{DatasetKind, DatasetSpec, roughness_range};
 use tunnel_training::yaw_samples::{PAPER_ROUGHNESS, YawLabel};
@@ -37,7 +37,7 @@ pub struct CalibrateYawArgs {
     /// Date recorded with the calibration (default: today, UTC).
     #[arg(long)]
     pub date: Option<String>,
-    /// Write every calibration pose as a CSV row: `truth_rad`, `raw_rad`.
+    /// Write every calibration pose as a CSV row: `truth_rad`, `raw_rad`, `wall_distance_m` (the scan's tunnel radius as the executive measures it).
     #[arg(long)]
     pub csv: Option<PathBuf>,
 }
@@ -61,16 +61,17 @@ pub fn run(args: &CalibrateYawArgs) -> Result<()> {
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} poses ({eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let pairs = calibration_pairs(&weights, &spec, &|n| bar.inc(n))?;
+    let poses = calibration_poses(&weights, &spec, &|n| bar.inc(n))?;
     bar.finish_and_clear();
     if let Some(p) = &args.csv {
         use std::fmt::Write as _;
-        let mut out = String::from("truth_rad,raw_rad\n");
-        for (t, x) in &pairs {
-            let _ = writeln!(out, "{t},{x}");
+        let mut out = String::from("truth_rad,raw_rad,wall_distance_m\n");
+        for c in &poses {
+            let _ = writeln!(out, "{},{},{}", c.psi_d_rad, c.raw_rad, c.wall_distance_m);
         }
         std::fs::write(p, out).with_context(|| format!("writing {}", p.display()))?;
     }
+    let pairs: Vec<(f64, f64)> = poses.iter().map(|c| c.pair()).collect();
     let knots: Vec<f64> = args.knots_deg.iter().map(|d| d.to_radians()).collect();
     let mut cal = fit_calibration(&pairs, &knots)?;
     let figures = |f: &dyn Fn(f64) -> f64| {

@@ -68,7 +68,8 @@ pub struct EvalYawArgs {
     /// Write every pose as a CSV row: `s_m` (distance along the axis),
     /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
     /// `geometric_rad` (empty where the geometric estimator gave none),
-    /// `cnn_raw_rad`, `multi_scan_rad` (empty where it gave none).
+    /// `cnn_raw_rad`, `multi_scan_rad` (empty where it gave none),
+    /// `wall_distance_m` (the scan's tunnel radius as the executive measures it).
     #[arg(long)]
     pub csv: Option<PathBuf>,
 }

@@ -134,21 +134,40 @@ fn solve(a: Vec<Vec<f64>>, b: Vec<f64>) -> Option<Vec<f64>> {
         .then(|| x.iter().copied().collect())
 }
 
-/// (true ψd, raw output) in radians of the network `weights` on every
-/// sample that `tunnel dataset` would write for `spec`, tunnels in parallel;
+/// One calibration pose: the true ψd, the network's raw output (rad) and
+/// the scan's tunnel radius as the executive measures it (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CalibrationPose {
+    /// The true ψd, rad.
+    pub psi_d_rad: f64,
+    /// The raw network output, rad.
+    pub raw_rad: f64,
+    /// [`crate::yaw_samples::YawSample::wall_distance_m`], m.
+    pub wall_distance_m: f64,
+}
+
+impl CalibrationPose {
+    /// (true ψd, raw output), as [`fit_calibration`] takes them.
+    pub fn pair(&self) -> (f64, f64) {
+        (self.psi_d_rad, self.raw_rad)
+    }
+}
+
+/// Every sample that `tunnel dataset` would write for `spec` as a
+/// calibration pose of the network `weights`, tunnels in parallel;
 /// `progress` is called with the samples each tunnel added.
-pub fn calibration_pairs(
+pub fn calibration_poses(
     weights: &LoadedWeights,
     spec: &DatasetSpec,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<Vec<(f64, f64)>, FitError> {
+) -> Result<Vec<CalibrationPose>, FitError> {
     if spec.samples == 0 || spec.per_tunnel == 0 {
         return Err(GenerateDatasetError::Empty.into());
     }
     // Refused here with its reason rather than on a worker thread.
     drop(YawNet::new(weights)?);
     let tunnels = spec.samples.div_ceil(spec.per_tunnel);
-    let per_tunnel: Vec<Result<Vec<(f64, f64)>, FitError>> = (0..tunnels)
+    let per_tunnel: Vec<Result<Vec<CalibrationPose>, FitError>> = (0..tunnels)
         .into_par_iter()
         .map_init(
             || YawNet::new(weights).ok(),
@@ -158,11 +177,10 @@ pub fn calibration_pairs(
                 progress(samples.len() as u64);
                 Ok(samples
                     .iter()
-                    .map(|s| {
-                        (
-                            f64::from(s.meta.psi_d_rad),
-                            f64::from(net.infer_raw(&s.image)),
-                        )
+                    .map(|s| CalibrationPose {
+                        psi_d_rad: f64::from(s.meta.psi_d_rad),
+                        raw_rad: f64::from(net.infer_raw(&s.image)),
+                        wall_distance_m: f64::from(s.wall_distance_m),
                     })
                     .collect())
             },

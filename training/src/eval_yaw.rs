@@ -39,7 +39,7 @@ use tunnel_models::{YawEstimate, YawNet};
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::{AxisUnavailable, World};
 use tunnel_tasks::multi_scan::{GeometricPsi, MultiScanConfig, MultiScanPsi};
-use tunnel_tasks::raster::{CNN_SHRINK_ABOVE_M, IMAGE_LEN, Image};
+use tunnel_tasks::raster::{CNN_SHRINK_ABOVE_M, IMAGE_LEN, Image, mean_wall_distance_m};
 
 pub use plot::{PlotError, plot};
 
@@ -166,6 +166,8 @@ pub struct EvalRow {
     pub geometric_rad: f64,
     /// The multi-scan ψd, rad (NaN where it gave none).
     pub multi_scan_rad: f64,
+    /// The scan's tunnel radius as the executive measures it, m.
+    pub wall_distance_m: f64,
     /// Within [`NEAR_JUNCTION_M`] of a junction along the axis.
     pub near_junction: bool,
 }
@@ -327,6 +329,7 @@ pub fn evaluate(
             cnn_raw_rad: f64::from(raw),
             geometric_rad: g,
             multi_scan_rad: m,
+            wall_distance_m: f64::from(mean_wall_distance_m(cloud.points())),
             near_junction: tunnel
                 .junctions_s_m
                 .iter()
@@ -406,11 +409,12 @@ fn estimators(rows: &[EvalRow]) -> Estimators {
 /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
 /// `geometric_rad` (empty where the geometric estimator gave none),
 /// `cnn_raw_rad` (the CNN without its output calibration), `multi_scan_rad`
-/// (empty where the multi-scan estimate gave none).
+/// (empty where the multi-scan estimate gave none), `wall_distance_m` (the
+/// scan's tunnel radius as the executive measures it).
 pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
     use std::fmt::Write as _;
     let mut out = String::from(
-        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad\n",
+        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad,wall_distance_m\n",
     );
     for r in rows {
         let or_empty = |v: f64| {
@@ -423,8 +427,15 @@ pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
         let (geo, multi) = (or_empty(r.geometric_rad), or_empty(r.multi_scan_rad));
         let _ = writeln!(
             out,
-            "{:.4},{},{},{},{},{},{geo},{},{multi}",
-            r.s_m, r.truth_rad, r.roll_rad, r.pitch_rad, r.lateral_m, r.cnn_rad, r.cnn_raw_rad
+            "{:.4},{},{},{},{},{},{geo},{},{multi},{}",
+            r.s_m,
+            r.truth_rad,
+            r.roll_rad,
+            r.pitch_rad,
+            r.lateral_m,
+            r.cnn_rad,
+            r.cnn_raw_rad,
+            r.wall_distance_m
         );
     }
     std::fs::write(path, out)

@@ -96,6 +96,10 @@ pub struct YawSample {
     pub meta: SampleMeta,
     /// The network input (CHW).
     pub image: Box<Image>,
+    /// The scan's tunnel radius as the executive measures it (the mean
+    /// distance of the points from the body's x axis,
+    /// [`tunnel_tasks::raster::mean_wall_distance_m`]), m.
+    pub wall_distance_m: f32,
 }
 
 /// Takes the executive's view from a pose: casts both LiDARs, fuses with the
@@ -288,7 +292,8 @@ impl RandomPose {
             (self.pitch_rad + err * gauss(rng)) as f32,
         );
         let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
-        imager.view(world, &self.pose, r_est, p_est, rng, &mut image)?;
+        let cloud = imager.view(world, &self.pose, r_est, p_est, rng, &mut image)?;
+        let wall_distance_m = mean_wall_distance_m(cloud.points());
         Ok(YawSample {
             meta: SampleMeta {
                 psi_d_rad: psi_d_rad as f32,
@@ -296,6 +301,7 @@ impl RandomPose {
                 pitch_rad: p_est,
             },
             image,
+            wall_distance_m,
         })
     }
 }
@@ -344,6 +350,27 @@ mod tests {
         assert!(smooth_max < 0.05, "smooth: {smooth_max}°");
         let (_, rough_rms) = label_gap_deg(0.4);
         assert!(rough_rms > 0.5, "rough: {rough_rms}°");
+    }
+
+    #[test]
+    fn each_sample_carries_its_scans_radius() {
+        // Tunnels of 1.5 and 4 m: the scan's radius is near the tunnel's,
+        // and differs between poses (offsets, tilt).
+        for radius_m in [1.5f64, 4.0] {
+            let mut spec = TunnelSpec::new(Shape::Straight);
+            spec.length_m = 40.0;
+            spec.radius_m = radius_m;
+            let samples = tunnel_samples(&spec, 20, 3, YawLabel::Axis).expect("samples");
+            let r: Vec<f64> = samples
+                .iter()
+                .map(|s| f64::from(s.wall_distance_m))
+                .collect();
+            assert!(
+                r.iter().all(|d| (d / radius_m - 1.0).abs() < 0.3),
+                "{radius_m} m: {r:?}"
+            );
+            assert!(r.iter().any(|d| *d != r[0]), "{r:?}");
+        }
     }
 
     #[test]
