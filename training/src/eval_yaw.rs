@@ -39,7 +39,7 @@ use tunnel_models::{YawEstimate, YawNet};
 use tunnel_sim::tunnel::Passage;
 use tunnel_sim::world::{AxisUnavailable, World};
 use tunnel_tasks::multi_scan::{GeometricPsi, MultiScanConfig, MultiScanPsi};
-use tunnel_tasks::raster::{CNN_SHRINK_ABOVE_M, IMAGE_LEN, Image, mean_wall_distance_m};
+use tunnel_tasks::raster::{CNN_SHRINK_ABOVE_M, IMAGE_LEN, Image};
 
 pub use plot::{PlotError, plot};
 
@@ -329,7 +329,7 @@ pub fn evaluate(
             cnn_raw_rad: f64::from(raw),
             geometric_rad: g,
             multi_scan_rad: m,
-            wall_distance_m: f64::from(mean_wall_distance_m(cloud.points())),
+            wall_distance_m: f64::from(imager.wall_distance_m()),
             near_junction: tunnel
                 .junctions_s_m
                 .iter()

@@ -115,6 +115,7 @@ pub struct Imager {
     scan: Box<ScanSample>,
     fusion: Option<Fusion>,
     cloud: Box<PointCloud>,
+    wall_distance_m: f32,
 }
 
 impl Imager {
@@ -131,6 +132,7 @@ impl Imager {
             scan: Box::new(empty_scan_sample()),
             fusion: None,
             cloud: Box::new(PointCloud::new()),
+            wall_distance_m: f32::NAN,
         })
     }
 
@@ -139,6 +141,12 @@ impl Imager {
     pub fn with_shrink_above(mut self, shrink_above_m: f32) -> Self {
         self.shrink_above_m = shrink_above_m;
         self
+    }
+
+    /// The last view's tunnel radius as the executive measures it (the mean
+    /// distance of its points from the body's x axis), m; NaN before a view.
+    pub fn wall_distance_m(&self) -> f32 {
+        self.wall_distance_m
     }
 
     /// Casts from `pose` and fuses with (`roll_rad`, `pitch_rad`) into the
@@ -156,7 +164,8 @@ impl Imager {
         let f = self.fusion.get_or_insert_with(|| Fusion::new(&self.scan));
         f.step(&self.scan, roll_rad, pitch_rad, &mut self.cloud)?;
         let points = self.cloud.points();
-        let scale = shrink_factor(mean_wall_distance_m(points), self.shrink_above_m);
+        self.wall_distance_m = mean_wall_distance_m(points);
+        let scale = shrink_factor(self.wall_distance_m, self.shrink_above_m);
         raster_scaled(points, scale, roll_rad, pitch_rad, image);
         Ok(&self.cloud)
     }
@@ -292,8 +301,7 @@ impl RandomPose {
             (self.pitch_rad + err * gauss(rng)) as f32,
         );
         let mut image: Box<Image> = Box::new([0.0; IMAGE_LEN]);
-        let cloud = imager.view(world, &self.pose, r_est, p_est, rng, &mut image)?;
-        let wall_distance_m = mean_wall_distance_m(cloud.points());
+        imager.view(world, &self.pose, r_est, p_est, rng, &mut image)?;
         Ok(YawSample {
             meta: SampleMeta {
                 psi_d_rad: psi_d_rad as f32,
@@ -301,7 +309,7 @@ impl RandomPose {
                 pitch_rad: p_est,
             },
             image,
-            wall_distance_m,
+            wall_distance_m: imager.wall_distance_m(),
         })
     }
 }
