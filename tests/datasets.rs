@@ -166,3 +166,45 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_calibration_records_the_roughness_of_its_poses_and_refuses_a_bad_range() {
+    let dir = scratch("calibrate-roughness");
+    let weights = dir.join("w.safetensors");
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/models/weights/yaw_cnn");
+    std::fs::copy(format!("{shipped}.safetensors"), &weights).unwrap();
+    std::fs::copy(format!("{shipped}.json"), dir.join("w.json")).unwrap();
+    let w = weights.to_str().unwrap();
+    let calibrate = ["calibrate-yaw", "--weights", w, "--samples", "2000"];
+    let out = tunnel(
+        &[
+            &calibrate[..],
+            &[
+                "--roughness-min",
+                "0.1",
+                "--roughness-max",
+                "0.3",
+                "--write",
+            ],
+        ]
+        .concat(),
+    );
+    assert_ok(&out);
+    let cal = &json(&dir.join("w.json"))["calibration"];
+    let command = cal["command"].as_str().unwrap_or("");
+    assert!(
+        command.contains("--roughness-min 0.1 --roughness-max 0.3"),
+        "{command}"
+    );
+    let method = cal["method"].as_str().unwrap_or("");
+    assert!(method.contains("--roughness-max 0.3"), "{method}");
+    assert_refused(
+        &[
+            &calibrate[..],
+            &["--roughness-min", "0.3", "--roughness-max", "0.1"],
+        ]
+        .concat(),
+        "must satisfy 0 ≤ min ≤ max ≤ 0.5",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -119,10 +119,12 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The multi-scan goal on smooth held-out tunnels: ≤ 1.0° RMSE, better than
-/// the CNN per scan.
+/// The goals on smooth held-out tunnels: the multi-scan estimate within 1.0°
+/// RMSE and better than the CNN per scan; the CNN, as the executive reads it,
+/// with a slope of 1 ± 0.05 against ψd near zero (the raw network's is about
+/// 0.9 there, which is why the output calibration is fitted on smooth walls).
 #[test]
-fn the_multi_scan_estimate_is_within_a_degree_on_smooth_held_out_tunnels() {
+fn on_smooth_held_out_tunnels_the_multi_scan_is_within_a_degree_and_the_cnn_has_slope_one() {
     let dir = std::env::temp_dir().join(format!("tunnel-eval-multi-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     for scenario in ["bent", "double-s"] {
@@ -141,6 +143,13 @@ fn the_multi_scan_estimate_is_within_a_degree_on_smooth_held_out_tunnels() {
             "{scenario}: multi-scan {}°, CNN {}°",
             rmse("multi_scan"),
             rmse("cnn")
+        );
+        let slope_small = |key: &str| r[key]["slope_small"].as_f64().expect("slope");
+        assert!(
+            (slope_small("cnn") - 1.0).abs() <= 0.05,
+            "{scenario}: CNN slope near zero {} (raw {})",
+            slope_small("cnn"),
+            slope_small("cnn_raw")
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

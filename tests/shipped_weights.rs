@@ -31,6 +31,13 @@ fn the_shipped_weights_carry_their_provenance() {
         "{}",
         cal.command
     );
+    // On the walls where the slope near zero is the network's, not the walls'.
+    assert!(
+        cal.command
+            .contains("--roughness-min 0 --roughness-max 0.2"),
+        "{}",
+        cal.command
+    );
     assert!(
         cal.date.len() == 10 && cal.date.starts_with("20"),
         "{}",

@@ -8,10 +8,12 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use tunnel_models::weights::{load_weights, manifest_path, write_manifest};
-use tunnel_training::calibrate_yaw::{DEFAULT_KNOTS_DEG, calibration_poses, fit_calibration};
+use tunnel_training::calibrate_yaw::{
+    CALIBRATION_ROUGHNESS, DEFAULT_KNOTS_DEG, calibration_poses, fit_calibration,
+};
 use tunnel_training::eval_yaw::{SMALL_PSI_RAD, slope};
 use tunnel_training::generate::{DatasetKind, DatasetSpec, roughness_range};
-use tunnel_training::yaw_samples::{PAPER_ROUGHNESS, YawLabel};
+use tunnel_training::yaw_samples::YawLabel;
 
 /// Arguments of `tunnel calibrate-yaw`.
 #[derive(Debug, clap::Args)]
@@ -28,6 +30,12 @@ pub struct CalibrateYawArgs {
     /// Poses per tunnel.
     #[arg(long, default_value_t = 200)]
     pub per_tunnel: usize,
+    /// Smallest tunnel roughness of the poses' tunnels (as `tunnel dataset` takes it).
+    #[arg(long, default_value_t = *CALIBRATION_ROUGHNESS.start())]
+    pub roughness_min: f64,
+    /// Largest tunnel roughness of the poses' tunnels: up to 0.2 the network's slope near zero is its own, beyond it the walls' errors raise it (the generator allows at most 0.5).
+    #[arg(long, default_value_t = *CALIBRATION_ROUGHNESS.end())]
+    pub roughness_max: f64,
     /// Knots of the fit in ψd, degrees, 0 first.
     #[arg(long, value_delimiter = ',', default_values_t = DEFAULT_KNOTS_DEG)]
     pub knots_deg: Vec<f64>,
@@ -53,7 +61,7 @@ pub fn run(args: &CalibrateYawArgs) -> Result<()> {
         samples: args.samples,
         seed: args.seed,
         per_tunnel: args.per_tunnel,
-        roughness: roughness_range(*PAPER_ROUGHNESS.start(), *PAPER_ROUGHNESS.end())?,
+        roughness: roughness_range(args.roughness_min, args.roughness_max)?,
         label: YawLabel::Axis,
         kind: DatasetKind::Tunnels,
     };
@@ -100,10 +108,12 @@ pub fn run(args: &CalibrateYawArgs) -> Result<()> {
     }
     if args.write {
         let command = format!(
-            "tunnel calibrate-yaw --samples {} --seed {} --per-tunnel {} --knots-deg {} --write",
+            "tunnel calibrate-yaw --samples {} --seed {} --per-tunnel {} --roughness-min {} --roughness-max {} --knots-deg {} --write",
             args.samples,
             args.seed,
             args.per_tunnel,
+            args.roughness_min,
+            args.roughness_max,
             args.knots_deg
                 .iter()
                 .map(f64::to_string)
@@ -115,12 +125,21 @@ pub fn run(args: &CalibrateYawArgs) -> Result<()> {
         cal.samples = pairs.len();
         cal.date = args.date.clone().unwrap_or_else(today_utc);
         cal.method = format!(
-            "the raw output against the true ψd on the samples of `tunnel dataset --samples {} --seed {}` \
-             (training generator, not the paper scenarios), fitted as an odd piecewise-linear forward \
+            "the raw output against the true ψd on the samples of `tunnel dataset --samples {} --seed {} \
+             --roughness-min {} --roughness-max {}` (training generator, not the paper scenarios), fitted as an odd piecewise-linear forward \
              model over knots in ψd by least squares and inverted; slope of the estimate against ψd \
              on these poses {:.3} raw → {:.3} calibrated (|ψd| < {SMALL_PSI_RAD} rad: {:.3} → {:.3}), \
              rmse {:.2}° → {:.2}°",
-            args.samples, args.seed, before.0, after.0, before.1, after.1, before.2, after.2
+            args.samples,
+            args.seed,
+            args.roughness_min,
+            args.roughness_max,
+            before.0,
+            after.0,
+            before.1,
+            after.1,
+            before.2,
+            after.2
         );
         let mut manifest = weights.manifest.clone();
         manifest.calibration = Some(cal);

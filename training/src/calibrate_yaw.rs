@@ -21,6 +21,8 @@
 //! # Ok::<(), tunnel_training::calibrate_yaw::FitError>(())
 //! ```
 
+use std::ops::RangeInclusive;
+
 use rayon::prelude::*;
 use tunnel_models::YawNet;
 use tunnel_models::calibration::{Calibration, CalibrationError};
@@ -35,6 +37,14 @@ use crate::generate::{DatasetSpec, GenerateDatasetError, dataset_tunnel_samples}
 /// which no calibration should stretch (the last segment's slope continues
 /// there).
 pub const DEFAULT_KNOTS_DEG: [f64; 8] = [0.0, 2.0, 4.0, 6.3, 10.0, 15.0, 22.0, 30.0];
+
+/// Roughness of the calibration poses' tunnels (peak wall displacement over
+/// radius): the walls on which the network's slope near zero is its own. Up
+/// to 0.2 it is flat at about 0.91; on rougher walls the wall errors outgrow
+/// small ψd and raise it (1.03 at 0.35–0.4), so fitting over the training
+/// set's whole 0–0.4 would average the two and leave smooth tunnels short
+/// (docs/notebook/2026-12-24-cnn-slope.md).
+pub const CALIBRATION_ROUGHNESS: RangeInclusive<f64> = 0.0..=0.2;
 
 /// Errors of fitting a calibration.
 #[derive(Debug, thiserror::Error)]
