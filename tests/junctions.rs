@@ -196,6 +196,22 @@ fn past_a_chamber_the_uav_is_centred_and_flies_on_at_the_speed_it_can_stop_from(
 }
 
 #[test]
+fn at_a_chamber_s_exit_seen_off_its_axis_the_uav_centres_and_flies_on() {
+    // Noise seed 2 on the multi-scan estimate: 0.9 m right of the exit's
+    // axis, the rings' corridor met the chamber's far wall beside the mouth
+    // and the stop hovered, which commands no centring: at rest there for
+    // 3 s, the flight ended at 60 m of 106. With C's centre outside the
+    // corridor the stop now holds forward flight only while the UAV centres.
+    assert_took_its_route_at_seed(
+        "chamber-multi-scan-2",
+        "chamber",
+        "straight",
+        "multi_scan",
+        "2",
+    );
+}
+
+#[test]
 fn at_a_fork_the_geometric_estimator_never_turns_back() {
     // Slowed after the fork, its fits of both passages turned the heading
     // round scan by scan until it was held within 100° of the entry heading.

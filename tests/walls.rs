@@ -26,12 +26,22 @@ fn capped(name: &str, radius: &str, ahead: &str) -> (std::path::PathBuf, std::pa
 
 /// Flies at `speed` from x = 5 m toward the cap at x = 50 m, for at most 25 s.
 fn into_the_cap(name: &str, radius: &str, speed: &str, ahead: &str) -> serde_json::Value {
+    into_the_cap_from(name, radius, speed, ahead, &["--start", "5,0,0,0"])
+}
+
+/// As [`into_the_cap`], with the `tunnel fly` arguments `extra`, which give
+/// the `--start` pose.
+fn into_the_cap_from(
+    name: &str,
+    radius: &str,
+    speed: &str,
+    ahead: &str,
+    extra: &[&str],
+) -> serde_json::Value {
     let (mesh, config) = capped(name, radius, ahead);
     let args = [
         "--mesh",
         mesh.to_str().unwrap(),
-        "--start",
-        "5,0,0,0",
         "--distance",
         "54",
         "--speed",
@@ -43,6 +53,7 @@ fn into_the_cap(name: &str, radius: &str, speed: &str, ahead: &str) -> serde_jso
         "--max-time",
         "25",
     ];
+    let args = [&args[..], extra].concat();
     let (status, report) = fly_to_its_end(name, &args);
     assert!(!status.success(), "54 m cannot be flown in a 50 m tunnel");
     std::fs::remove_dir_all(mesh.parent().unwrap()).ok();
@@ -68,6 +79,39 @@ fn an_end_cap_is_stopped_before_and_the_uav_hovers_there() {
     // Within a few metres of the cap, never within the margin.
     let d = r["distance_m"].as_f64().unwrap();
     assert!((40.0..44.6).contains(&d), "{r:#}");
+    assert!(r["min_clearance_m"].as_f64().unwrap() > 0.5, "{r:#}");
+}
+
+#[test]
+fn an_end_cap_met_off_the_axis_is_stopped_before_and_hovered_at() {
+    // 1 m right of the axis, circle C's centre lies outside the rings'
+    // corridor. Centring on it there (as past a junction, where a wall may
+    // stand beside the passage) chased a C that the cap's points made
+    // flicker: the turns ended the stop, and the UAV flew on and stopped
+    // again 0.46 m from the cap. In a plain tunnel the stop hovers.
+    let r = into_the_cap_from(
+        "stop-off-axis",
+        "3",
+        "3",
+        "enabled = true",
+        &["--start", "5,-1,0,0"],
+    );
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert_eq!(r["ended_by"], "stopped before a wall", "{r:#}");
+    assert!(reasons(&r).contains(&"wall_ahead"), "{r:#}");
+    assert!(r["min_clearance_m"].as_f64().unwrap() > 0.5, "{r:#}");
+}
+
+#[test]
+fn a_cap_seen_closing_is_stopped_before_though_the_nose_swings_as_it_comes_near() {
+    // A 4 m tunnel at 2 m/s from 25 m before the cap, noise seed 2: the
+    // CNN's ψd swings as the cap comes into the rings, and each turn of more
+    // than 10° started the reach history again; the wall was never judged,
+    // and the UAV hit the cap. Seen closing, it is remembered.
+    let extra = ["--start", "25,0,0,0", "--seed", "2"];
+    let r = into_the_cap_from("stop-swinging", "4", "2", "enabled = true", &extra);
+    assert_eq!(r["collisions"], 0, "{r:#}");
+    assert_eq!(r["ended_by"], "stopped before a wall", "{r:#}");
     assert!(r["min_clearance_m"].as_f64().unwrap() > 0.5, "{r:#}");
 }
 

@@ -329,6 +329,7 @@ impl Frame {
             heading_held: e.forward_held,
             wall_ahead: e.wall_ahead,
             turning_into_branch: e.turning_into_branch,
+            wall_beside_passage: e.wall_beside_passage,
         }
     }
 

@@ -192,6 +192,10 @@ pub struct FrameObservation {
     /// The frame steers into a chosen side branch (a wall ahead then only
     /// stops forward flight, so the nose can turn to the branch).
     pub turning_into_branch: bool,
+    /// The wall ahead was seen with circle C's centre outside the rings'
+    /// corridor: it may stand beside the passage (a chamber's far wall by its
+    /// exit), so it only stops forward flight while the UAV centres on C.
+    pub wall_beside_passage: bool,
 }
 
 impl FrameObservation {
@@ -214,7 +218,15 @@ impl FrameObservation {
             heading_held: false,
             wall_ahead: false,
             turning_into_branch: false,
+            wall_beside_passage: false,
         }
+    }
+
+    /// A wall ahead stops forward flight only (Degraded) rather than the UAV
+    /// (Hover): while the nose turns into a branch, or while it centres on a
+    /// passage the wall stands beside.
+    fn wall_stops_forward_only(&self) -> bool {
+        self.turning_into_branch || self.wall_beside_passage
     }
 }
 
@@ -372,15 +384,15 @@ impl Watchdog {
         if o.implausible_scan {
             hover |= Reason::IMPLAUSIBLE_SCAN;
         }
-        if o.wall_ahead && !o.turning_into_branch {
+        if o.wall_ahead && !o.wall_stops_forward_only() {
             hover |= Reason::WALL_AHEAD;
         }
         hover
     }
 
     /// The Degraded reasons: the estimators disagreeing, a scan outside the
-    /// envelope, a held heading, and a wall or a narrow section met while
-    /// turning into a branch.
+    /// envelope, a held heading, a narrow section met while turning into a
+    /// branch, and a wall met then or beside the passage.
     fn degrade_reasons(&self, o: &FrameObservation) -> Reason {
         let c = &self.config;
         let mut degrade = Reason::NONE;
@@ -398,7 +410,7 @@ impl Watchdog {
         if o.heading_held {
             degrade |= Reason::HEADING_HELD;
         }
-        if o.wall_ahead && o.turning_into_branch {
+        if o.wall_ahead && o.wall_stops_forward_only() {
             degrade |= Reason::WALL_AHEAD;
         }
         if c.narrow(o.radius_m) && o.turning_into_branch {
@@ -654,6 +666,15 @@ mod tests {
                 FrameObservation {
                     wall_ahead: true,
                     turning_into_branch: true,
+                    ..FrameObservation::good()
+                },
+                Reason::WALL_AHEAD,
+                Mode::Degraded,
+            ),
+            (
+                FrameObservation {
+                    wall_ahead: true,
+                    wall_beside_passage: true,
                     ..FrameObservation::good()
                 },
                 Reason::WALL_AHEAD,

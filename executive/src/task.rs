@@ -200,6 +200,7 @@ impl FrameData {
         e.forward_held = false;
         e.free_ahead_m = f32::NAN;
         e.wall_ahead = false;
+        e.wall_beside_passage = false;
         e.speed_limit_mps = f32::INFINITY;
         e.junction = false;
         e.turning_into_branch = false;
@@ -251,6 +252,10 @@ pub struct Estimate {
     /// A wall across the passage lies within the braking distance: no
     /// forward speed (`speed_limit_mps` is 0).
     pub wall_ahead: bool,
+    /// That wall was seen with circle C's centre outside the rings' corridor
+    /// (`[ahead] half_width_m`): the passage may go on beside it, so the UAV
+    /// centres on C before a Hover is judged.
+    pub wall_beside_passage: bool,
     /// The forward speed the control law may not exceed, m/s: the junction
     /// speed while a junction is in view, the speed that stops within the
     /// reach ahead with `[ahead] sight_limited`, the lower of the two
@@ -312,6 +317,7 @@ impl Estimate {
             forward_held: false,
             free_ahead_m: f32::NAN,
             wall_ahead: false,
+            wall_beside_passage: false,
             speed_limit_mps: f32::INFINITY,
             junction: false,
             turning_into_branch: false,

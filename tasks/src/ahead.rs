@@ -6,7 +6,11 @@
 //! One scan cannot tell a wall at distance D from a tunnel whose ceiling and
 //! floor are D away (both cut the ring in the same line), so the step watches
 //! the reach over the last `window_m` flown: both rings closing at a slope of
-//! at least `closing_slope` (reach lost per metre flown) is a wall.
+//! at least `closing_slope` (reach lost per metre flown) is a wall. A turn of
+//! more than [`MAX_TURN_IN_WINDOW_RAD`] starts that history again (another
+//! corridor); a wall seen closing is remembered until a window of the new
+//! corridor judges the rings not closing, so a nose swinging before a wall
+//! does not forget it.
 //!
 //! It asks for a stop when the nearer reach, less `margin_m`, is within the
 //! braking distance at the speed flown: v²/(2·`brake_mps2`) + v·`latency_s`.
@@ -172,6 +176,9 @@ pub struct WallAhead {
     released_m: Option<f32>,
     /// The corridor seen free ([`Sight`]).
     sight: Option<Sight>,
+    /// Both rings were seen closing, and no window since has judged them
+    /// otherwise ([`WallAhead::closing_remembered`]).
+    closing_seen: bool,
 }
 
 /// The farthest the corridor was seen free, less the metres flown since, and
@@ -192,6 +199,7 @@ impl WallAhead {
             stopped: false,
             released_m: None,
             sight: None,
+            closing_seen: false,
         }
     }
 
@@ -229,6 +237,7 @@ impl WallAhead {
             self.history.clear();
             self.stopped = false;
             self.sight = None;
+            self.closing_seen = false;
             return none;
         }
         let sight_m = self.sight_m(free_m, heading_rad, flown(travelled_m));
@@ -241,15 +250,22 @@ impl WallAhead {
             self.history.clear();
             self.stopped = false;
             self.released_m = Some(0.0);
+            self.closing_seen = false;
         }
-        let wall = self.closing(|r| r.top_m) && self.closing(|r| r.bottom_m);
+        let wall = self.closing_remembered();
         let v = flown(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
         let room_m = free_m - self.config.margin_m;
         // A turn starts the history again, but a wall just beyond the margin
         // holds the stop it made: the nose swinging before it is no passage.
         let held = self.stopped && room_m <= STOP_HELD_M;
-        self.stopped = (self.stopped || room_m <= braking_m) && (wall || held);
+        // A wall remembered through a turn starts a stop; a stop is held by
+        // the wall seen in this corridor (a turn toward a passage ends it).
+        self.stopped = if self.stopped {
+            wall || held
+        } else {
+            room_m <= braking_m && (wall || self.closing_seen)
+        };
         let stoppable_mps = self.stoppable_mps(sight_m);
         AheadStep {
             wall,
@@ -335,19 +351,35 @@ impl WallAhead {
         });
     }
 
+    /// Whether both rings close over the window; and, in `closing_seen`,
+    /// whether they did over the last window that could judge. A turn of
+    /// more than [`MAX_TURN_IN_WINDOW_RAD`] starts the history again, and
+    /// until a window of the new corridor has been flown nothing is judged:
+    /// a wall seen closing stays seen through a nose swinging before it
+    /// (before an end cap the CNN's ψd swings by 0.3 rad, and each 10° of
+    /// turn used to forget the wall until the UAV reached it). A window
+    /// that judges both rings not closing, a growing reach that ends a stop,
+    /// or a ring without a reach forgets it.
+    fn closing_remembered(&mut self) -> bool {
+        let (top, bottom) = (self.closing(|r| r.top_m), self.closing(|r| r.bottom_m));
+        let wall = top == Some(true) && bottom == Some(true);
+        if let (Some(_), Some(_)) = (top, bottom) {
+            self.closing_seen = wall;
+        }
+        wall
+    }
+
     /// Whether the reach `of` fell at least `closing_slope` per metre over the
     /// last `window_m` flown (least squares over at least 3 samples spanning
-    /// three quarters of the window).
-    fn closing(&self, of: impl Fn(&Reach) -> f32) -> bool {
-        let Some(newest) = self.history.back() else {
-            return false;
-        };
+    /// three quarters of the window; None with fewer).
+    fn closing(&self, of: impl Fn(&Reach) -> f32) -> Option<bool> {
+        let newest = self.history.back()?;
         let from_m = newest.flown_m - self.config.window_m;
         let window = || self.history.iter().filter(move |r| r.flown_m >= from_m);
         let n = window().count();
         let span_m = newest.flown_m - window().next().map_or(newest.flown_m, |r| r.flown_m);
         if n < 3 || span_m < 0.75 * self.config.window_m {
-            return false;
+            return None;
         }
         let mean_s = window().map(|r| r.flown_m).sum::<f32>() / n as f32;
         let mean_d = window().map(&of).sum::<f32>() / n as f32;
@@ -355,7 +387,7 @@ impl WallAhead {
             let ds = r.flown_m - mean_s;
             (xy + ds * (of(r) - mean_d), xx + ds * ds)
         });
-        sxx > 0.0 && sxy / sxx <= -self.config.closing_slope
+        Some(sxx > 0.0 && sxy / sxx <= -self.config.closing_slope)
     }
 }
 
@@ -592,6 +624,44 @@ mod tests {
             let s = w.step(&top, &bottom, 0.05 * k as f32, 0.01, 0.4);
             assert!(!s.wall, "turn step {k}");
         }
+    }
+
+    #[test]
+    fn a_wall_seen_closing_is_remembered_through_a_nose_swinging_before_it() {
+        let mut w = WallAhead::new(AheadConfig::default());
+        // Closing from 4 m at 1 m/s: a wall, still beyond the braking distance.
+        let steps = fly(&mut w, 1.0, 1.0, |s| (4.0 - s, 4.0 - s));
+        let last = steps.last().unwrap();
+        assert!(last.wall && !last.stop, "{last:?}");
+        // The nose swings 15° each 0.1 m flown: every sample starts the
+        // history again and no window judges the rings, but the wall seen
+        // closing stops the UAV within the braking distance (0.275 m at
+        // 1 m/s) plus the margin.
+        let mut stopped_at_m = f32::NAN;
+        for k in 1..=25 {
+            let d = 3.0 - 0.1 * k as f32;
+            let (top, bottom) = rings(d, d);
+            let heading = if k % 2 == 0 { 0.0 } else { 0.26 };
+            let s = w.step(&top, &bottom, heading, 0.1, 1.0);
+            assert!(!s.wall, "{k}: {s:?}");
+            if s.stop {
+                stopped_at_m = d;
+                break;
+            }
+        }
+        assert!((0.85..0.98).contains(&stopped_at_m), "{stopped_at_m}");
+    }
+
+    #[test]
+    fn a_remembered_wall_is_forgotten_once_a_window_judges_the_rings_open() {
+        let mut w = WallAhead::new(AheadConfig::default());
+        fly(&mut w, 1.0, 1.0, |s| (4.0 - s, 4.0 - s));
+        // A bump, not a wall: the reach stays at 3 m for a window and more.
+        fly(&mut w, 1.0, 1.0, |_| (3.0, 3.0));
+        // At 6 m/s the braking distance (5.4 m) exceeds the room: only a
+        // wall would stop it, and none is remembered.
+        let steps = fly(&mut w, 0.5, 6.0, |_| (3.0, 3.0));
+        assert!(steps.iter().all(|s| !s.stop && !s.wall));
     }
 
     #[test]

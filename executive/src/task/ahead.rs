@@ -3,7 +3,14 @@
 //! braking distance at the speed sent stops the UAV: Hover (`WALL_AHEAD`),
 //! or, while the frame steers into a chosen side branch, no forward speed at
 //! once with the yaw and the centring going on (Degraded), so the nose can
-//! turn to the branch that leaves the wall's side; likewise a circle C too
+//! turn to the branch that leaves the wall's side. So too past a junction
+//! while circle C's centre lies outside the rings' corridor (`half_width_m`
+//! either side of the heading): the wall may stand beside the passage — a
+//! chamber's far wall by its exit, seen by a UAV 1 m off the exit's axis —
+//! and a Hover, which commands no centring, would hold the UAV there for
+//! good; centred, the rings see down the passage, or see the wall again and
+//! Hover. Not at an end cap of a plain tunnel: there the cap's points in the
+//! section make C flicker, and centring on it wanders. Likewise a circle C too
 //! narrow for the UAV while it turns ([`crate::health::HealthConfig::narrow`]:
 //! at a fork's septum the section across the branch's heading is narrow until
 //! the nose has turned to it). For `[junction]
@@ -21,6 +28,7 @@ use tunnel_tasks::ahead::WallAhead;
 pub struct AheadTask {
     wall: WallAhead,
     health: HealthConfig,
+    half_width_m: f32,
 }
 
 impl FrameTask for AheadTask {
@@ -28,6 +36,7 @@ impl FrameTask for AheadTask {
         Ok(Self {
             wall: WallAhead::new(b.config.ahead),
             health: b.config.health,
+            half_width_m: b.config.ahead.half_width_m,
         })
     }
 
@@ -42,6 +51,10 @@ impl FrameTask for AheadTask {
         );
         d.estimate.free_ahead_m = seen.free_m;
         d.estimate.wall_ahead = seen.stop;
+        // NaN (no circle) compares false: no passage claimed beside the wall.
+        let centre_y_m = d.estimate.circle.map_or(f32::NAN, |c| c.center_m[0]);
+        d.estimate.wall_beside_passage =
+            seen.stop && d.estimate.after_junction && centre_y_m.abs() > self.half_width_m;
         let rc_m = d.estimate.circle.map_or(f32::NAN, |c| c.radius_m);
         let narrow_turn = d.estimate.turning_into_branch && self.health.narrow(rc_m);
         let limit = &mut d.estimate.speed_limit_mps;

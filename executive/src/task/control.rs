@@ -35,6 +35,12 @@ impl FrameTask for ControlTask {
                 d.command[0] = e.speed_limit_mps.max(0.0);
                 self.controller.reset(d.command);
             }
+            if e.wall_beside_passage {
+                // Centring only: a turn would start the rings' reach history
+                // again and end the stop with the wall still there.
+                d.command[3] = 0.0;
+                self.controller.reset(d.command);
+            }
             d.control_ok = d.command.iter().all(|x| x.is_finite());
         }
     }
