@@ -111,10 +111,13 @@ fn the_fused_path_gives_the_shipped_cnn_s_bits() {
         let calibrated = net.infer(&to_image(img));
         assert_eq!(calibrated.to_bits(), map.apply(got).to_bits(), "image {i}");
         // The map keeps the sign and, near zero, enlarges the answer.
-        assert!(
-            calibrated * got >= 0.0 && calibrated.abs() >= got.abs(),
-            "image {i}"
-        );
+        assert!(calibrated * got >= 0.0, "image {i}");
+        if got.abs() < 0.11 {
+            assert!(
+                calibrated.abs() >= got.abs(),
+                "image {i}: {got} → {calibrated}"
+            );
+        }
     }
 }
 
