@@ -3,8 +3,8 @@
 //! braking distance at the speed sent stops the UAV: Hover (`WALL_AHEAD`),
 //! or, while the frame steers into a chosen side branch, no forward speed at
 //! once with the yaw and the centring going on (Degraded), so the nose can
-//! turn to the branch that leaves the wall's side. So too past a junction
-//! while circle C's centre lies outside the rings' corridor (`half_width_m`
+//! turn to the branch that leaves the wall's side. So too, with no yaw,
+//! past a junction while circle C's centre lies outside the rings' corridor (`half_width_m`
 //! either side of the heading): the wall may stand beside the passage — a
 //! chamber's far wall by its exit, seen by a UAV 1 m off the exit's axis —
 //! and a Hover, which commands no centring, would hold the UAV there for
@@ -53,8 +53,10 @@ impl FrameTask for AheadTask {
         d.estimate.wall_ahead = seen.stop;
         // NaN (no circle) compares false: no passage claimed beside the wall.
         let centre_y_m = d.estimate.circle.map_or(f32::NAN, |c| c.center_m[0]);
-        d.estimate.wall_beside_passage =
-            seen.stop && d.estimate.after_junction && centre_y_m.abs() > self.half_width_m;
+        d.estimate.wall_beside_passage = seen.stop
+            && d.estimate.after_junction
+            && !d.estimate.turning_into_branch
+            && centre_y_m.abs() > self.half_width_m;
         let rc_m = d.estimate.circle.map_or(f32::NAN, |c| c.radius_m);
         let narrow_turn = d.estimate.turning_into_branch && self.health.narrow(rc_m);
         let limit = &mut d.estimate.speed_limit_mps;
