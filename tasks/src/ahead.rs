@@ -177,7 +177,7 @@ pub struct WallAhead {
     /// The corridor seen free ([`Sight`]).
     sight: Option<Sight>,
     /// Both rings were seen closing, and no window since has judged them
-    /// otherwise ([`WallAhead::closing_remembered`]).
+    /// otherwise ([`WallAhead::judge_closing`]).
     closing_seen: bool,
 }
 
@@ -252,7 +252,7 @@ impl WallAhead {
             self.released_m = Some(0.0);
             self.closing_seen = false;
         }
-        let wall = self.closing_remembered();
+        let wall = self.judge_closing();
         let v = flown(speed_mps);
         let braking_m = v * v / (2.0 * self.config.brake_mps2) + v * self.config.latency_s;
         let room_m = free_m - self.config.margin_m;
@@ -314,6 +314,12 @@ impl WallAhead {
         sight.free_m
     }
 
+    /// A point `lateral_m` beside the heading lies outside the rings'
+    /// corridor (`half_width_m`); NaN is not outside.
+    pub fn beside_corridor(&self, lateral_m: f32) -> bool {
+        lateral_m.abs() > self.config.half_width_m
+    }
+
     /// The speed v with v²/(2a) + v·latency = `free_m` − margin.
     fn stoppable_mps(&self, free_m: f32) -> f32 {
         let c = &self.config;
@@ -351,7 +357,7 @@ impl WallAhead {
         });
     }
 
-    /// Whether both rings close over the window; and, in `closing_seen`,
+    /// Whether both rings close over the window, keeping in `closing_seen`
     /// whether they did over the last window that could judge. A turn of
     /// more than [`MAX_TURN_IN_WINDOW_RAD`] starts the history again, and
     /// until a window of the new corridor has been flown nothing is judged:
@@ -360,7 +366,7 @@ impl WallAhead {
     /// turn used to forget the wall until the UAV reached it). A window
     /// that judges both rings not closing, a growing reach that ends a stop,
     /// or a ring without a reach forgets it.
-    fn closing_remembered(&mut self) -> bool {
+    fn judge_closing(&mut self) -> bool {
         let (top, bottom) = (self.closing(|r| r.top_m), self.closing(|r| r.bottom_m));
         let wall = top == Some(true) && bottom == Some(true);
         if let (Some(_), Some(_)) = (top, bottom) {

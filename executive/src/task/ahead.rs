@@ -28,7 +28,6 @@ use tunnel_tasks::ahead::WallAhead;
 pub struct AheadTask {
     wall: WallAhead,
     health: HealthConfig,
-    half_width_m: f32,
 }
 
 impl FrameTask for AheadTask {
@@ -36,7 +35,6 @@ impl FrameTask for AheadTask {
         Ok(Self {
             wall: WallAhead::new(b.config.ahead),
             health: b.config.health,
-            half_width_m: b.config.ahead.half_width_m,
         })
     }
 
@@ -56,7 +54,7 @@ impl FrameTask for AheadTask {
         d.estimate.wall_beside_passage = seen.stop
             && d.estimate.after_junction
             && !d.estimate.turning_into_branch
-            && centre_y_m.abs() > self.half_width_m;
+            && self.wall.beside_corridor(centre_y_m);
         let rc_m = d.estimate.circle.map_or(f32::NAN, |c| c.radius_m);
         let narrow_turn = d.estimate.turning_into_branch && self.health.narrow(rc_m);
         let limit = &mut d.estimate.speed_limit_mps;
