@@ -74,7 +74,7 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     assert_eq!(
         lines.next(),
         Some(
-            "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad,wall_distance_m"
+            "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad,wall_distance_m,geometric_residual_m,gyro_yaw_rad"
         )
     );
     let rows: Vec<Vec<f64>> = lines
@@ -115,6 +115,20 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     assert!(
         rows.iter().all(|r| (1.5..3.0).contains(&r[9])) && rows.iter().any(|r| r[9] != rows[0][9]),
         "wall_distance_m is the scan's own"
+    );
+    // The fit's residual is given wherever the geometric ψd is, and the gyro's
+    // yaw is the axis heading plus ψd (plus a small drift), so the poses'
+    // axis headings are recovered from it: the bent tunnel turns.
+    assert!(
+        rows.iter()
+            .all(|r| r[6].is_finite() == r[10].is_finite() && (!r[10].is_finite() || r[10] >= 0.0)),
+        "geometric_residual_m where geometric_rad is"
+    );
+    let heading = |r: &Vec<f64>| r[11] - r[1];
+    let turned = heading(&rows[59]) - heading(&rows[0]);
+    assert!(
+        turned.abs() > 0.3,
+        "the gyro's yaw follows the bend: {turned}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -307,5 +321,62 @@ fn a_scenario_regenerated_at_another_roughness_is_evaluated_on_those_walls() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("roughness = 0.7"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `scripts/filter-bound.py` (docs/notebook/2026-12-13-cnn-on-rough-tunnels.md)
+/// reads the CSV as the eval wrote it: its per-scan figures are the report's,
+/// its filter at the shipped settings reproduces the executive's multi-scan
+/// estimate, and each searched bound is at least as good as what it contains
+/// (the α-β grid holds the fixed mix, the Kalman grid the shipped settings).
+#[test]
+fn the_filter_bound_script_reproduces_the_multi_scan_estimate_from_the_csv() {
+    let dir = std::env::temp_dir().join(format!("tunnel-eval-bound-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (report, csv) = (dir.join("eval.json"), dir.join("eval.csv"));
+    eval_yaw([
+        "--scenario".as_ref(),
+        "bent".as_ref(),
+        "--samples".as_ref(),
+        "300".as_ref(),
+        "--report".as_ref(),
+        report.as_os_str(),
+        "--csv".as_ref(),
+        csv.as_os_str(),
+    ]);
+    let r = read_report(&report);
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/filter-bound.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&csv)
+        .output_within(FLIGHT);
+    assert!(
+        out.status.success(),
+        "filter-bound.py (numpy from tests/requirements.txt, which scripts/test installs): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().expect("a figures line");
+    let figures: Vec<f64> = last
+        .rsplit(": ")
+        .next()
+        .expect("figures")
+        .split(" / ")
+        .map(|v| v.trim().parse().expect("a figure"))
+        .collect();
+    let [cnn, _geometric, multi, mix, alpha_beta, kalman, shipped] = figures[..] else {
+        panic!("seven figures: {last}");
+    };
+    let reported = |key: &str| r[key]["rmse_deg"].as_f64().expect("rmse");
+    assert!((cnn - reported("cnn")).abs() < 0.006, "{last}");
+    assert!((multi - reported("multi_scan")).abs() < 0.006, "{last}");
+    assert!(
+        (shipped - multi).abs() < 0.1,
+        "the script's filter is the executive's: {last}"
+    );
+    assert!(
+        alpha_beta <= mix + 0.005 && kalman <= shipped + 0.005,
+        "{last}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

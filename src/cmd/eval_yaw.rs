@@ -69,7 +69,9 @@ pub struct EvalYawArgs {
     /// `truth_rad`, `roll_rad`, `pitch_rad`, `lateral_m`, `cnn_rad`,
     /// `geometric_rad` (empty where the geometric estimator gave none),
     /// `cnn_raw_rad`, `multi_scan_rad` (empty where it gave none),
-    /// `wall_distance_m` (the scan's tunnel radius as the executive measures it).
+    /// `wall_distance_m` (the scan's tunnel radius as the executive measures it),
+    /// `geometric_residual_m` and `gyro_yaw_rad` (the yaw the multi-scan
+    /// estimate was given).
     #[arg(long)]
     pub csv: Option<PathBuf>,
 }

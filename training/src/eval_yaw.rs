@@ -166,6 +166,10 @@ pub struct EvalRow {
     pub geometric_rad: f64,
     /// The multi-scan ψd, rad (NaN where it gave none).
     pub multi_scan_rad: f64,
+    /// RMS residual of the geometric fit, m (NaN where it gave none).
+    pub geometric_residual_m: f64,
+    /// The gyro's integrated yaw the multi-scan estimate was given, rad.
+    pub gyro_yaw_rad: f64,
     /// The scan's tunnel radius as the executive measures it, m.
     pub wall_distance_m: f64,
     /// Within [`NEAR_JUNCTION_M`] of a junction along the axis.
@@ -329,6 +333,8 @@ pub fn evaluate(
             cnn_raw_rad: f64::from(raw),
             geometric_rad: g,
             multi_scan_rad: m,
+            geometric_residual_m: fit.map_or(f64::NAN, |e| f64::from(e.residual_m)),
+            gyro_yaw_rad: gyro_yaw,
             wall_distance_m: f64::from(imager.wall_distance_m()),
             near_junction: tunnel
                 .junctions_s_m
@@ -410,11 +416,14 @@ fn estimators(rows: &[EvalRow]) -> Estimators {
 /// `geometric_rad` (empty where the geometric estimator gave none),
 /// `cnn_raw_rad` (the CNN without its output calibration), `multi_scan_rad`
 /// (empty where the multi-scan estimate gave none), `wall_distance_m` (the
-/// scan's tunnel radius as the executive measures it).
+/// scan's tunnel radius as the executive measures it), `geometric_residual_m`
+/// (empty where the geometric estimator gave none) and `gyro_yaw_rad` (the
+/// gyro's yaw the multi-scan estimate was given): enough to run a filter
+/// over the scans offline.
 pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
     use std::fmt::Write as _;
     let mut out = String::from(
-        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad,wall_distance_m\n",
+        "s_m,truth_rad,roll_rad,pitch_rad,lateral_m,cnn_rad,geometric_rad,cnn_raw_rad,multi_scan_rad,wall_distance_m,geometric_residual_m,gyro_yaw_rad\n",
     );
     for r in rows {
         let or_empty = |v: f64| {
@@ -425,9 +434,10 @@ pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
             }
         };
         let (geo, multi) = (or_empty(r.geometric_rad), or_empty(r.multi_scan_rad));
+        let residual = or_empty(r.geometric_residual_m);
         let _ = writeln!(
             out,
-            "{:.4},{},{},{},{},{},{geo},{},{multi},{}",
+            "{:.4},{},{},{},{},{},{geo},{},{multi},{},{residual},{}",
             r.s_m,
             r.truth_rad,
             r.roll_rad,
@@ -435,7 +445,8 @@ pub fn write_csv(path: &Path, rows: &[EvalRow]) -> std::io::Result<()> {
             r.lateral_m,
             r.cnn_rad,
             r.cnn_raw_rad,
-            r.wall_distance_m
+            r.wall_distance_m,
+            r.gyro_yaw_rad
         );
     }
     std::fs::write(path, out)
