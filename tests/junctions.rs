@@ -158,6 +158,32 @@ fn a_dead_end_is_stopped_before_and_the_flight_ends_there() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// A UAV started 57° off the axis of a plain passage sees the passage behind
+/// it beside its nose, as an opening on that side. With that side's branch
+/// chosen, the turn into it flew the UAV back (-8.9 m in 10 s on the CNN,
+/// -0.7 m on the geometric estimator): an opening behind the heading of
+/// travel is no branch, and the UAV turns onto the axis and flies on.
+#[test]
+fn a_start_yawed_off_the_axis_does_not_take_the_passage_behind_for_a_branch() {
+    let (dir, args) = route("yawed-start", "dead-end", "straight");
+    let course = &args[..4]; // --mesh M --axis A
+    for (estimator, start, branch) in [
+        ("cnn", "10,0,0,1.0", "left"),
+        ("geometric", "10,0,0,-1.0", "right"),
+    ] {
+        let name = format!("yawed-start-{estimator}");
+        let start = format!("--start={start}");
+        let mut fly_args: Vec<&str> = course.iter().map(String::as_str).collect();
+        fly_args.extend([start.as_str(), "--distance", "20", "--max-time", "12"]);
+        fly_args.extend(["--estimator", estimator, "--branch", branch]);
+        let r = fly(&name, &fly_args);
+        assert_eq!(r["completed"], true, "{estimator}: {r:#}");
+        assert_eq!(r["collisions"], 0, "{r:#}");
+        assert!(r["distance_m"].as_f64().unwrap() >= 19.9, "{r:#}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn at_a_crossing_straight_on_is_kept() {
     assert_took_its_route("x-straight", "x", "straight", "cnn");

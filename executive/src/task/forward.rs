@@ -35,6 +35,14 @@ const STOPPED_MPS: f32 = 0.2;
 /// travel is still turning into it, rad (20°).
 const STILL_TURNING_RAD: f32 = 20.0 * std::f32::consts::PI / 180.0;
 
+/// An opening whose direction lies farther than this from the heading of
+/// travel the junction came into view on is behind the UAV, rad (120°): the
+/// way it came, seen beside a nose yawed off the axis (a start 57° off it
+/// saw the passage behind as the left opening, and the turn into it, clamped
+/// to 100° from that heading, flew the UAV back). A side branch is a right
+/// angle at most.
+const MAX_BRANCH_FROM_TRAVEL_RAD: f32 = 120.0 * std::f32::consts::PI / 180.0;
+
 /// Distance constant of the tunnel radius openings are judged against, m: a
 /// wall ahead brings the scan's mean wall distance down within a metre, which
 /// would make the side walls look like openings.
@@ -310,7 +318,7 @@ impl ForwardTask {
                 None => Through::Holding(f),
             }),
             Some(Through::Holding(h)) => Some(
-                self.side_branch(view, branch, yaw_rad, travelled_m, stopped, armed)
+                self.side_branch(view, branch, (yaw_rad, h), travelled_m, stopped, armed)
                     .unwrap_or(Through::Holding(h)),
             ),
             Some(Through::Turning {
@@ -328,17 +336,20 @@ impl ForwardTask {
     }
 
     /// The side branch in force, once its opening is abreast (or the UAV
-    /// has stopped) and a turn is armed.
+    /// has stopped) and a turn is armed; never one behind the heading of
+    /// travel `holding_rad` (gyro yaw `yaw_rad`).
     fn side_branch(
         &mut self,
         view: &JunctionView,
         branch: Branch,
-        yaw_rad: f32,
+        (yaw_rad, holding_rad): (f32, f32),
         travelled_m: f32,
         stopped: bool,
         armed: bool,
     ) -> Option<Through> {
-        let o = view.of(branch)?;
+        let o = view
+            .of(branch)
+            .filter(|o| !behind(yaw_rad + o.bearing_rad, holding_rad))?;
         let abreast = self
             .abreast
             .step(o.bearing_rad, travelled_m, self.junction.settle_m);
@@ -353,6 +364,13 @@ impl ForwardTask {
             chosen_rad,
         })
     }
+}
+
+/// An opening in direction `opening_rad` lies behind the heading of travel
+/// `travel_rad` (both in the gyro's frame): farther than
+/// [`MAX_BRANCH_FROM_TRAVEL_RAD`] from it.
+fn behind(opening_rad: f32, travel_rad: f32) -> bool {
+    wrap_pi(opening_rad - travel_rad).abs() > MAX_BRANCH_FROM_TRAVEL_RAD
 }
 
 #[cfg(test)]
@@ -383,6 +401,36 @@ mod tests {
         assert!(t.still_turning(0.0));
         t.take_branch(&none, Branch::Left, 0.0, None, 0.5 * rearm_m, false);
         assert!(t.turned.is_none() && !t.still_turning(0.0));
+    }
+
+    /// A UAV at rest with its nose 57° left of the heading of travel sees
+    /// the passage behind as a left opening (123° left of the nose): no turn
+    /// is taken into it. A left opening at a right angle to the heading of
+    /// travel is.
+    #[test]
+    fn an_opening_behind_the_heading_of_travel_is_never_the_branch() {
+        let c = Config::default();
+        let view = |bearing_rad: f32| JunctionView {
+            left: Some(tunnel_tasks::junction::Opening {
+                bearing_rad,
+                points: 40,
+            }),
+            ..JunctionView::default()
+        };
+        let yaw_rad = 1.0;
+        for (bearing_rad, taken) in [(2.14, false), (0.57, true)] {
+            let mut t = ForwardTask::fresh(c.forward, c.junction, c.envelope);
+            t.guard.turn_to(yaw_rad, -yaw_rad); // heading of travel 0
+            let v = view(bearing_rad);
+            // In view, then judged with the UAV stopped.
+            t.take_branch(&v, Branch::Left, yaw_rad, None, 0.0, true);
+            t.take_branch(&v, Branch::Left, yaw_rad, None, 0.0, true);
+            let turning = matches!(t.through, Some(Through::Turning { .. }));
+            assert_eq!(turning, taken, "opening {bearing_rad} rad left of the nose");
+            assert_eq!(t.turned.is_some(), taken);
+        }
+        assert!(behind(2.2, 0.0) && behind(-2.2, 0.0) && !behind(1.6, 0.0));
+        assert!(!behind(-3.0, 3.0) && behind(0.0, 3.0), "across ±π");
     }
 
     #[test]
