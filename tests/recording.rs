@@ -257,6 +257,30 @@ fn toml_with(text: &str, from: &str, to: &str) -> String {
     text.replace(from, to)
 }
 
+/// A recording with no frame (an executive killed before its first chunk
+/// closed, or one that never flew) has nothing to compare: the replay fails
+/// saying so rather than calling it identical.
+#[test]
+fn a_recording_without_frames_is_no_identical_replay() {
+    let d = dir("empty");
+    let rec = Recording::read(&fixture()).expect("the committed fixture");
+    let empty = d.join("empty.mcap");
+    FlightWriter::create(&empty, &rec.info)
+        .unwrap()
+        .finish()
+        .unwrap();
+    assert_eq!(Recording::read(&empty).unwrap().frames(), 0);
+    let (ok, out, _) = replay(&[empty.to_str().unwrap()], &d.join("r.json"));
+    assert!(!ok, "nothing replayed must fail: {out}");
+    assert!(
+        out.contains("no frames")
+            && out.contains("nothing to compare")
+            && !out.contains("identical"),
+        "{out}"
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
 #[test]
 fn a_replay_that_differs_fails_naming_the_frame_the_field_and_both_values() {
     let d = dir("differs");

@@ -226,7 +226,7 @@ fn sample<T: SampleBytes>(topic: &str, data: &[u8]) -> Result<T, RecordError> {
 mod tests {
     use super::*;
     use crate::FlightWriter;
-    use crate::writer::FLUSH_INTERVAL_NS;
+    use crate::writer::{FLUSH_INTERVAL_NS, FLUSH_STEPS};
     use tunnel_executive::Config;
     use tunnel_executive::config::Estimator;
     use tunnel_ipc::Zeroed;
@@ -302,6 +302,33 @@ mod tests {
         assert_eq!(cut.steps[2].tap, written[2].tap);
         // Not a recording: refused.
         assert!(Recording::from_bytes(b"not an mcap file").is_err());
+        std::fs::remove_file(&path).ok();
+    }
+
+    /// A flight flown faster than the host's clock (lock-step) still closes
+    /// a chunk every [`FLUSH_STEPS`] steps: a writer killed after 2.5 of
+    /// them, within one flush interval of host time, leaves the first two
+    /// chunks' steps readable.
+    #[test]
+    fn a_chunk_closes_every_flush_steps_however_little_host_time_passed() {
+        let path = std::env::temp_dir().join(format!("rec-steps-{}.mcap", std::process::id()));
+        let mut config = Config::default();
+        config.set_estimator(Estimator::Geometric);
+        let info = RunInfo::of(&config, "test").unwrap();
+        let mut w = FlightWriter::create(&path, &info).unwrap();
+        let n = FLUSH_STEPS * 5 / 2;
+        let t0 = tunnel_timing::now_ns();
+        for s in steps(n) {
+            for r in s.records() {
+                w.record(r).unwrap();
+            }
+            w.tick(t0).unwrap();
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        let cut = Recording::from_bytes(&bytes).unwrap();
+        assert!(cut.truncated, "the writer has not finished");
+        assert_eq!(cut.frames() as u64, 2 * FLUSH_STEPS);
+        assert_eq!(w.finish().unwrap().flushes, 2);
         std::fs::remove_file(&path).ok();
     }
 }

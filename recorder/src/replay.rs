@@ -92,6 +92,12 @@ pub struct ReplayReport {
 /// Why a recording cannot be replayed.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
+    /// The recording holds no frame to replay.
+    #[error("the recording holds no frames{}: nothing to compare", if *.truncated { " (it was cut short before its first chunk closed)" } else { "" })]
+    Empty {
+        /// The file ended before its summary (a killed writer).
+        truncated: bool,
+    },
     /// The recorder's queue was full: steps are missing before this one.
     #[error(
         "the recording lost {dropped} steps before step {step} (the recorder's queue was full): it cannot be replayed past them"
@@ -113,6 +119,11 @@ pub fn replay(
     frame: &mut Frame,
     stop_at_first: bool,
 ) -> Result<ReplayReport, ReplayError> {
+    if rec.frames() == 0 {
+        return Err(ReplayError::Empty {
+            truncated: rec.truncated,
+        });
+    }
     let mut run = Run {
         clock: FrameClock::new(config),
         newest: [None, None],

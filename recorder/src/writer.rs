@@ -4,8 +4,10 @@
 //! Unix time: [`crate::RunInfo::realtime_offset_ns`]) and each sample's own
 //! stamp as its publish time. Chunks are zstd-compressed; one is closed and
 //! flushed to the file at least every [`FLUSH_INTERVAL_NS`] of the
-//! recording host's time, so a process killed mid-flight leaves a file
-//! readable up to its last closed chunk.
+//! recording host's time and every [`FLUSH_STEPS`] steps (as much flight
+//! time at 60 Hz, which a lock-step bench flies many times faster than the
+//! host's clock), so a process killed mid-flight leaves a file readable up to
+//! its last closed chunk.
 
 use crate::channels::RawChannels;
 use crate::foxglove::FoxgloveChannels;
@@ -25,6 +27,11 @@ use tunnel_ipc::{SampleBytes, TruthSample};
 
 /// Longest time between two closed chunks, ns: what a crash may lose.
 pub const FLUSH_INTERVAL_NS: u64 = 500_000_000;
+
+/// Longest run of steps between two closed chunks: [`FLUSH_INTERVAL_NS`] of
+/// frames at 60 Hz, what a crash may lose of a flight flown faster than real
+/// time.
+pub const FLUSH_STEPS: u64 = 30;
 
 /// Chunks close at this size before the interval (uncompressed bytes).
 const CHUNK_SIZE: u64 = 4 << 20;
@@ -52,6 +59,8 @@ pub struct FlightWriter {
     sequence: u32,
     last_log_ns: u64,
     last_flush_ns: u64,
+    /// Steps written when the last chunk was closed.
+    steps_at_flush: u64,
     counts: WriteCounts,
 }
 
@@ -105,6 +114,7 @@ impl FlightWriter {
             sequence: 0,
             last_log_ns: 0,
             last_flush_ns: tunnel_timing::now_ns(),
+            steps_at_flush: 0,
             counts: WriteCounts::default(),
         })
     }
@@ -155,11 +165,14 @@ impl FlightWriter {
     }
 
     /// Closes the current chunk if the flush interval has passed at host
-    /// time `now_ns` (CLOCK_MONOTONIC).
+    /// time `now_ns` (CLOCK_MONOTONIC) or [`FLUSH_STEPS`] steps were written
+    /// since the last one.
     pub fn tick(&mut self, now_ns: u64) -> Result<(), RecordError> {
-        if now_ns.saturating_sub(self.last_flush_ns) >= FLUSH_INTERVAL_NS {
+        let steps = self.counts.steps - self.steps_at_flush;
+        if now_ns.saturating_sub(self.last_flush_ns) >= FLUSH_INTERVAL_NS || steps >= FLUSH_STEPS {
             self.w.flush()?;
             self.last_flush_ns = now_ns;
+            self.steps_at_flush = self.counts.steps;
             self.counts.flushes += 1;
         }
         Ok(())
