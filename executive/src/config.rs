@@ -548,6 +548,17 @@ impl Config {
         self.estimator.cross_check = estimator == Estimator::Cnn;
     }
 
+    /// Flies the speed law `vmax_mps`, `vmin_mps` (paper Eq. (1)), with the
+    /// Degraded speed no faster than vmin (left as set when vmin is 0: a
+    /// Degraded frame must still move).
+    pub fn set_speed_law(&mut self, vmax_mps: f32, vmin_mps: f32) {
+        self.control.vmax_mps = vmax_mps;
+        self.control.vmin_mps = vmin_mps;
+        if vmin_mps > 0.0 {
+            self.health.degraded_speed_mps = self.health.degraded_speed_mps.min(vmin_mps);
+        }
+    }
+
     /// The configuration as TOML (every key, with its value).
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_default()
@@ -635,10 +646,32 @@ mod tests {
     }
 
     #[test]
+    fn a_speed_law_caps_the_degraded_speed_at_vmin_but_never_to_zero() {
+        let mut c = Config::default();
+        c.set_speed_law(4.0, 0.5);
+        assert_eq!((c.control.vmax_mps, c.control.vmin_mps), (4.0, 0.5));
+        assert_eq!(c.health.degraded_speed_mps, 0.5);
+        let mut c = Config::default();
+        c.set_speed_law(4.0, 0.0);
+        assert_eq!(c.health.degraded_speed_mps, 1.0, "vmin 0: left as set");
+        assert!(c.validate().is_ok());
+    }
+
+    #[test]
     fn out_of_range_values_name_the_key() {
         for (text, key) in [
             ("[frame]\nrate_hz = 0.0\n", "frame.rate_hz"),
             ("[control]\nvmin_mps = 5.0\n", "control.vmin_mps"),
+            // A zero vmax (and vmin) never flies: the key set is named, not
+            // the degraded speed it would leave above vmax.
+            (
+                "[control]\nvmax_mps = 0.0\nvmin_mps = 0.0\n",
+                "control.vmax_mps",
+            ),
+            (
+                "[health]\ndegraded_speed_mps = 0.0\n",
+                "health.degraded_speed_mps",
+            ),
             ("[control]\nth = 1.5\n", "control.th"),
             ("[control]\nk_psi = -1.0\n", "control.k_psi"),
             (
@@ -754,6 +787,7 @@ mod tests {
             ("health", "recovery_frames", "100000"),
             ("health", "half_span_m", "0.9"),
             ("health", "degraded_speed_mps", "5.0"),
+            ("health", "degraded_speed_mps", "0.0"),
             ("health", "max_scan_age_ms", "0.5"),
             ("health", "max_release_lateness_periods", "0.05"),
             ("health", "max_release_lateness_periods", "1.5"),

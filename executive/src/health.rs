@@ -103,7 +103,8 @@ impl HealthConfig {
     /// time); `recovery_frames` within 1..=600 (at least one good frame
     /// before Nominal, at most 10 s at 60 Hz); `half_span_m` ≤ 5 m (no
     /// airframe of this class is wider; a larger one would hover in every
-    /// tunnel); `degraded_speed_mps` finite and ≥ 0 (its bound by vmax is
+    /// tunnel); `degraded_speed_mps` finite and > 0 (at 0 a Degraded frame, such
+    /// as every frame of a heading held at the start, never moves; its bound by vmax is
     /// checked with `[control]`); `max_scan_age_ms` ≤ 1000 (above 1 s a
     /// frozen sensor flies a second on old walls).
     pub fn validate(&self) -> Result<(), KeyError> {
@@ -135,8 +136,8 @@ impl HealthConfig {
         if !(self.half_span_m.is_finite() && self.half_span_m > 0.0 && self.half_span_m <= 5.0) {
             return err("half_span_m", "must be within (0, 5] m");
         }
-        if !(self.degraded_speed_mps.is_finite() && self.degraded_speed_mps >= 0.0) {
-            return err("degraded_speed_mps", "must be a speed >= 0 in m/s");
+        if !(self.degraded_speed_mps.is_finite() && self.degraded_speed_mps > 0.0) {
+            return err("degraded_speed_mps", "must be a speed > 0 in m/s");
         }
         if !(self.max_release_lateness_periods >= 0.1 && self.max_release_lateness_periods <= 1.0) {
             return err(

@@ -171,10 +171,10 @@ fn control_key(e: ControlConfigError) -> ConfigError {
 fn health(c: &Config) -> Result<(), ConfigError> {
     let h = &c.health;
     h.validate().map_err(key_error)?;
-    if !within(h.degraded_speed_mps, 0.0, f64::from(c.control.vmax_mps)) {
+    if f64::from(h.degraded_speed_mps) > f64::from(c.control.vmax_mps) {
         return Err(invalid(
             "health.degraded_speed_mps",
-            "must be within 0..=control.vmax_mps",
+            "must not exceed control.vmax_mps",
         ));
     }
     if h.half_span_m > c.control.rsc_m {

@@ -82,9 +82,7 @@ pub fn run(args: &FaultsArgs) -> Result<()> {
     let config_path = args.config.clone().unwrap_or_else(|| DEFAULT_CONFIG.into());
     let mut cfg = Config::from_file(&config_path)?;
     let (vmax, vmin) = flight.speed_law;
-    cfg.control.vmax_mps = vmax as f32;
-    cfg.control.vmin_mps = vmin as f32;
-    cfg.health.degraded_speed_mps = cfg.health.degraded_speed_mps.min(vmin as f32);
+    cfg.set_speed_law(vmax as f32, vmin as f32);
     cfg.validate()?;
     let exec_config = dir.path().join("exec.toml");
     std::fs::write(&exec_config, cfg.to_toml())?;

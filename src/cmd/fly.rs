@@ -192,9 +192,7 @@ fn exec_config(args: &FlyArgs, prefix: &str, flight: &Flight) -> Result<Config> 
             (vmax, file_vmin.unwrap_or(speed_law.1.min(vmax)))
         }
     };
-    cfg.control.vmax_mps = vmax as f32;
-    cfg.control.vmin_mps = vmin as f32;
-    cfg.health.degraded_speed_mps = cfg.health.degraded_speed_mps.min(vmin as f32);
+    cfg.set_speed_law(vmax as f32, vmin as f32);
     cfg.validate().with_context(|| match args.speed {
         Some(v) => format!("--speed {v} m/s is not a speed the executive flies"),
         None => "the flight's speed limits are not ones the executive flies".to_string(),

@@ -110,7 +110,8 @@ pub enum ControlConfigError {
     /// Need 0 < th < 1 (else a branch of Eq. (1) is empty).
     #[error("th must lie in (0, 1)")]
     Threshold,
-    /// Every limit and max_dt_s must be > 0 (a zero limit freezes the output).
+    /// vmax, every limit and max_dt_s must be > 0 (a zero vmax never flies,
+    /// a zero limit freezes the output).
     #[error("field `{0}` must be > 0")]
     ZeroLimit(&'static str),
     /// A field is above its upper bound ([`ControlConfig::UPPER_BOUNDS`]).
@@ -149,7 +150,9 @@ impl ControlConfig {
         if !(self.th > 0.0 && self.th < 1.0) {
             return Err(ControlConfigError::Threshold);
         }
-        if let Some((name, _)) = fields[7..].iter().find(|(_, v)| *v <= 0.0) {
+        // vmax and every limit: a zero vmax never flies.
+        let limits = fields[..1].iter().chain(&fields[7..]);
+        if let Some((name, _)) = limits.into_iter().find(|(_, v)| *v <= 0.0) {
             return Err(ControlConfigError::ZeroLimit(name));
         }
         for (name, bound) in Self::UPPER_BOUNDS {
