@@ -343,6 +343,12 @@ fn an_imported_axis_must_lead_from_the_start_and_a_circuit_flies_laps() {
         &["fly", "--mesh", m, "--axis", r, "--start", "5,0,0,0"],
         "points against the axis",
     );
+    // Square to the axis: the hint is to head within 90° of it, not to turn
+    // round (which would be as square the other way).
+    assert_refused(
+        &["fly", "--mesh", m, "--axis", a, "--start=5,0,0,1.5708"],
+        "90° from it: the axis runs toward 0° there (yaw 0.0000 flies along it)",
+    );
     assert_refused(
         &[
             "fly",

@@ -190,9 +190,12 @@ fn check_start_on_axis(
     let q = axis.nearest(&Point3::from(pose.translation.vector));
     let t = axis.at(q.s_m).tangent;
     if t.x * yaw_rad.cos() + t.y * yaw_rad.sin() < 0.0 {
+        let axis_rad = t.y.atan2(t.x);
+        let off_rad = (yaw_rad - axis_rad).sin().atan2((yaw_rad - axis_rad).cos());
         return Err(FlightError::AgainstAxis {
             yaw_rad,
-            axis_deg: t.y.atan2(t.x).to_degrees(),
+            axis_deg: axis_rad.to_degrees(),
+            off_deg: off_rad.abs().to_degrees(),
         });
     }
     let ahead = axis.length_m() - q.s_m;

@@ -72,16 +72,20 @@ pub enum FlightError {
         /// The range searched for walls, m.
         range_m: f64,
     },
-    /// The start heading points against the axis.
+    /// The start heading points against the axis (90° or more from it).
     #[error(
-        "the start heading (yaw {yaw_rad} rad) points against the axis, which runs toward \
-         {axis_deg:.0}° there: turn the start by π or reverse the axis file"
+        "the start heading (yaw {yaw_rad} rad) points against the axis, {off_deg:.0}° from it: \
+         the axis runs toward {axis_deg:.0}° there (yaw {axis_rad:.4} flies along it); head the \
+         start less than 90° from it, or reverse the axis file",
+        axis_rad = .axis_deg.to_radians()
     )]
     AgainstAxis {
         /// The start yaw, rad.
         yaw_rad: f64,
         /// The axis direction at the start, degrees.
         axis_deg: f64,
+        /// The start heading's angle from it, degrees (90–180).
+        off_deg: f64,
     },
     /// An open axis ends before the requested distance.
     #[error(

@@ -51,7 +51,7 @@ pub struct FlightReport {
     /// distance_m / duration_s, m/s.
     #[serde(deserialize_with = "super::nan::f64_or_nan")]
     pub avg_speed_mps: f64,
-    /// |true ψd| after take-off (the first second), rad.
+    /// |true ψd| after take-off ([`TAKE_OFF_S`]), rad.
     pub heading_error_rad: MaxRms,
     /// The executive's ψd minus the true ψd at the instant of the sweeps it was computed
     /// on, rad.
@@ -229,6 +229,11 @@ pub fn lap_spread(rows: &[Row], lap_length_m: f64) -> Option<f64> {
     (n > 0).then(|| (sum2 / n as f64).sqrt())
 }
 
+/// The first seconds of a flight, left out of the heading, ψd and lateral
+/// figures: the take-off and the turn from the start pose onto the axis
+/// (the summary says so; the clearance counts every instant).
+pub const TAKE_OFF_S: f64 = 1.0;
+
 impl FlightReport {
     /// Builds the report from the plant's record.
     pub fn new(
@@ -242,7 +247,7 @@ impl FlightReport {
         let rows = &rec.rows;
         let duration_s = rows.last().map_or(0.0, |r| r.t_s);
         let distance_m = rows.last().map_or(0.0, |r| r.progress_m);
-        let flying = || rows.iter().filter(|r| r.t_s > 1.0);
+        let flying = || rows.iter().filter(|r| r.t_s > TAKE_OFF_S);
         let measured = rec.latency.count() > 0;
         let lat = |ns: f64| if measured { ns / 1000.0 } else { f64::NAN };
         FlightReport {
@@ -335,6 +340,10 @@ impl FlightReport {
         let unavailable = || "unavailable (no axis, or nothing flown after take-off)".to_string();
         let (h, l) = (self.heading_error_rad, self.lateral_error_m);
         row(
+            "measured from",
+            format!("{TAKE_OFF_S:.1} s: heading, ψd and lateral figures leave the take-off out"),
+        );
+        row(
             "heading error",
             if h.max.is_finite() {
                 format!("max {:.3} rad, rms {:.3} rad", h.max, h.rms)
@@ -388,6 +397,15 @@ impl FlightReport {
                 self.frames, self.hover_frames, self.degraded_frames
             ),
         );
+        if self.plant_held_s > 0.0 || self.unanswered_scans > 0 {
+            row(
+                "plant held",
+                format!(
+                    "{:.2} s on its own watchdog ({} scans unanswered: no executive command)",
+                    self.plant_held_s, self.unanswered_scans
+                ),
+            );
+        }
         let by_task: Vec<String> = self
             .overruns_by_task
             .iter()
@@ -506,6 +524,24 @@ mod tests {
         assert!((slope(with_nan) - 0.65).abs() < 1e-9);
         assert!(slope([(0.1, 0.1); 30].into_iter()).is_nan());
         assert!(slope((0..9).map(|i| (f64::from(i), 1.0))).is_nan());
+    }
+
+    /// The table says from when the heading figures count, and shows a
+    /// plant that held position on its own watchdog (a killed executive).
+    #[test]
+    fn the_table_names_the_take_off_left_out_and_a_plant_hold() {
+        let rows = (0..120).map(|k| row(f64::from(k) / 60.0, 0.0, 0.0, 0.1));
+        let rec = FlightRecord::new(rows.collect()).unwrap();
+        let mut r = FlightReport::new("s", None, "cnn", None, &rec, None);
+        let t = r.table();
+        assert!(t.contains("measured from          1.0 s"), "{t}");
+        assert!(!t.contains("plant held"), "{t}");
+        (r.plant_held_s, r.unanswered_scans) = (2.78, 180);
+        let t = r.table();
+        assert!(
+            t.contains("plant held             2.78 s") && t.contains("180 scans"),
+            "{t}"
+        );
     }
 
     #[test]
