@@ -121,9 +121,20 @@ pub fn write_manifest(weights: &Path, manifest: &Manifest) -> Result<(), Weights
 /// Errors of loading weights.
 #[derive(Debug, thiserror::Error)]
 pub enum WeightsError {
-    /// A weights or manifest file does not exist.
+    /// The weights file does not exist.
     #[error("weights file {0} is missing")]
     Missing(PathBuf),
+    /// The weights' manifest does not exist beside them.
+    #[error(
+        "weights file {path}: its manifest {manifest} is missing (a safetensors file's JSON \
+         manifest lies beside it, named after it)"
+    )]
+    MissingManifest {
+        /// The weights file.
+        path: PathBuf,
+        /// The manifest it needs.
+        manifest: PathBuf,
+    },
     /// A file could not be read.
     #[error("weights file {path}: {source}")]
     Io {
@@ -246,10 +257,14 @@ impl LoadedWeights {
 pub fn load_weights(path: impl AsRef<Path>) -> Result<LoadedWeights, WeightsError> {
     let path = path.as_ref().to_path_buf();
     let mpath = manifest_path(&path);
-    for p in [&path, &mpath] {
-        if !p.is_file() {
-            return Err(WeightsError::Missing(p.clone()));
-        }
+    if !path.is_file() {
+        return Err(WeightsError::Missing(path));
+    }
+    if !mpath.is_file() {
+        return Err(WeightsError::MissingManifest {
+            path,
+            manifest: mpath,
+        });
     }
     let manifest = read_manifest(&mpath)?;
     let bytes = std::fs::read(&path).map_err(|source| WeightsError::Io {

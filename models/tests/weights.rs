@@ -92,10 +92,20 @@ fn missing_files_are_named() {
     std::fs::remove_file(manifest_path(&path)).unwrap();
     let e = YawNet::load(&path).err().unwrap();
     assert!(
-        matches!(&e, WeightsError::Missing(p) if p.ends_with("yaw_cnn.json")),
+        matches!(&e, WeightsError::MissingManifest { path: w, manifest }
+            if w == &path && manifest.ends_with("yaw_cnn.json")),
         "{e}"
     );
-    assert!(e.to_string().contains("yaw_cnn.json"));
+    // The message names the file given and calls the missing one its manifest.
+    let text = e.to_string();
+    assert!(
+        text.contains("yaw_cnn.json") && text.contains("its manifest"),
+        "{text}"
+    );
+    assert!(
+        text.starts_with(&format!("weights file {}", path.display())),
+        "{text}"
+    );
 }
 
 #[test]

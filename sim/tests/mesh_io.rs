@@ -465,6 +465,18 @@ fn bad_files_are_clear_errors() {
         })
     ));
 
+    // A vertex short of a coordinate, and bytes that are no text: the line.
+    let short = dir.file("short.obj");
+    std::fs::write(&short, "v 0 0 0\nv 1.0 2.0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let err = read_obj(&short).unwrap_err().to_string();
+    assert!(
+        err.contains("short.obj, line 2: vertex 2 has fewer than three coordinates"),
+        "{err}"
+    );
+    std::fs::write(&short, b"v 0 0 0\n\x89PNG\r\n\x1a\n\x00\xff").unwrap();
+    let err = read_obj(&short).unwrap_err().to_string();
+    assert!(err.contains("short.obj, line 2: not text"), "{err}");
+
     let garbage = dir.file("garbage.stl");
     std::fs::write(
         &garbage,

@@ -89,7 +89,8 @@ pub struct GenArgs {
     /// The network route to write the axis of (default: straight, or the preset's first).
     #[arg(long, value_enum)]
     pub route: Option<RouteArg>,
-    /// Spacing of the network's meshing grid, m (default 0.1).
+    /// Spacing of the network's meshing grid, m (0.02–0.5, and fine enough for the
+    /// narrowest passage; default 0.1).
     #[arg(long)]
     pub grid_m: Option<f64>,
     /// Node file (TOML or CSV) for `--shape nodes`.
@@ -104,7 +105,8 @@ pub struct GenArgs {
     /// Floor depth below the axis for the horseshoe section, m.
     #[arg(long)]
     pub floor_depth: Option<f64>,
-    /// Roughness: peak wall displacement as a fraction of the radius (0–0.5).
+    /// Roughness: peak wall displacement as a fraction of the radius (0–0.5; a
+    /// network's 0–0.4).
     #[arg(long)]
     pub roughness: Option<f64>,
     /// Seed of the roughness noise and of the random shape.

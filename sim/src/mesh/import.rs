@@ -59,7 +59,10 @@ pub enum MeshImportError {
         vertex: u32,
     },
     /// An OBJ vertex has a coordinate that is not finite (as the ray caster's `f32`).
-    #[error("mesh file {path}, line {line}: vertex {vertex} is not finite")]
+    #[error(
+        "mesh file {path}, line {line}: vertex {vertex} is not finite as a 32-bit float (the ray \
+         caster's precision)"
+    )]
     ObjNonFiniteVertex {
         /// The file.
         path: PathBuf,
@@ -91,6 +94,24 @@ pub enum MeshImportError {
         line: usize,
         /// The word.
         word: String,
+    },
+    /// An OBJ vertex has fewer than three coordinates.
+    #[error("mesh file {path}, line {line}: vertex {vertex} has fewer than three coordinates")]
+    ObjShortVertex {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        line: usize,
+        /// The vertex's number in the file (1-based).
+        vertex: usize,
+    },
+    /// An OBJ line is not UTF-8 text.
+    #[error("mesh file {path}, line {line}: not text (an OBJ file is UTF-8 text)")]
+    ObjNotText {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        line: usize,
     },
     /// An OBJ face has fewer than three vertices.
     #[error("mesh file {path}, line {line}: face {face} has fewer than three vertices")]
@@ -176,7 +197,7 @@ pub fn read_obj(path: &Path) -> Result<Mesh, MeshImportError> {
 /// Refuses an OBJ text with a defect, naming the file's line, vertex or face.
 fn check_text(bytes: &[u8], path: &Path) -> Result<(), MeshImportError> {
     let path = path.to_path_buf();
-    match super::obj_check::check_obj_text(&String::from_utf8_lossy(bytes)) {
+    match super::obj_check::check_obj_bytes(bytes) {
         None => Ok(()),
         Some(ObjDefect::NonFiniteVertex { line, vertex }) => {
             Err(MeshImportError::ObjNonFiniteVertex { path, line, vertex })
@@ -197,6 +218,10 @@ fn check_text(bytes: &[u8], path: &Path) -> Result<(), MeshImportError> {
         Some(ObjDefect::ShortFace { line, face }) => {
             Err(MeshImportError::ObjShortFace { path, line, face })
         }
+        Some(ObjDefect::ShortVertex { line, vertex }) => {
+            Err(MeshImportError::ObjShortVertex { path, line, vertex })
+        }
+        Some(ObjDefect::NotText { line }) => Err(MeshImportError::ObjNotText { path, line }),
     }
 }
 

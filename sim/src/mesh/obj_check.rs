@@ -48,6 +48,18 @@ pub enum ObjDefect {
         /// The word as written (its first 32 characters).
         word: String,
     },
+    /// Vertex `vertex` (its `v` line `line`) has fewer than three coordinates.
+    ShortVertex {
+        /// Line of the file.
+        line: usize,
+        /// The vertex's number in the file.
+        vertex: usize,
+    },
+    /// Line `line` is not UTF-8 text (a binary file, a wrong encoding).
+    NotText {
+        /// Line of the file.
+        line: usize,
+    },
     /// Face `face` (its `f` line `line`) has fewer than three vertices.
     ShortFace {
         /// Line of the file.
@@ -55,6 +67,19 @@ pub enum ObjDefect {
         /// The face's number in the file.
         face: usize,
     },
+}
+
+/// The first defect of an OBJ file's `bytes`: the first line that is not UTF-8
+/// text, else [`check_obj_text`]'s.
+pub fn check_obj_bytes(bytes: &[u8]) -> Option<ObjDefect> {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => check_obj_text(text),
+        Err(e) => {
+            let before = &bytes[..e.valid_up_to()];
+            let line = 1 + before.iter().filter(|b| **b == b'\n').count();
+            Some(ObjDefect::NotText { line })
+        }
+    }
 }
 
 /// The first defect of `text`, or `None`.
@@ -69,6 +94,12 @@ pub fn check_obj_text(text: &str) -> Option<ObjDefect> {
                 let coords: Vec<&str> = words.take(3).collect();
                 if let Some(w) = coords.iter().find(|w| w.parse::<f64>().is_err()) {
                     return Some(not_a_number(line_no, w));
+                }
+                if coords.len() < 3 {
+                    return Some(ObjDefect::ShortVertex {
+                        line: line_no,
+                        vertex: vertices,
+                    });
                 }
                 if !finite_f32(coords.into_iter()) {
                     return Some(ObjDefect::NonFiniteVertex {
@@ -140,6 +171,22 @@ fn missing(r: i64, defined: usize) -> Option<i64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_short_vertex_and_bytes_that_are_no_text_name_their_line() {
+        assert_eq!(
+            check_obj_text("v 0 0 0\nv 1.0 2.0\n"),
+            Some(ObjDefect::ShortVertex { line: 2, vertex: 2 })
+        );
+        assert_eq!(
+            check_obj_bytes(b"v 0 0 0\n# ok\n\xff\xfe\x00v\n"),
+            Some(ObjDefect::NotText { line: 3 })
+        );
+        assert_eq!(
+            check_obj_bytes(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+            None
+        );
+    }
 
     #[test]
     fn the_files_own_vertex_number_is_named_across_objects() {
