@@ -411,50 +411,58 @@ fn bad_files_are_clear_errors() {
             .contains("missing.stl")
     );
 
-    let malformed = dir.file("malformed.obj");
-    std::fs::write(&malformed, "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let err = read_obj(&malformed).unwrap_err().to_string();
-    assert!(
-        err.contains("malformed.obj, line 2: \"zero\" is not a number"),
-        "{err}"
-    );
-    std::fs::write(&malformed, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 x 3\n").unwrap();
-    let err = read_obj(&malformed).unwrap_err().to_string();
-    assert!(err.contains("line 4: \"x\" is not a number"), "{err}");
-    std::fs::write(&malformed, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n").unwrap();
-    let err = read_obj(&malformed).unwrap_err().to_string();
-    assert!(
-        err.contains("line 5: face 2 has fewer than three vertices"),
-        "{err}"
-    );
-
-    let bad_index = dir.file("bad_index.obj");
-    std::fs::write(&bad_index, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
-    let err = read_obj(&bad_index).unwrap_err().to_string();
-    assert!(
-        err.contains("bad_index.obj, line 4: face 1 refers to vertex 9"),
-        "{err}"
-    );
-
     let empty = dir.file("empty.obj");
     std::fs::write(&empty, "# nothing\nv 0 0 0\nv 1 0 0\n").unwrap();
     let err = read_obj(&empty).unwrap_err();
     assert!(matches!(err, MeshImportError::NoTriangles { .. }), "{err}");
     assert!(err.to_string().contains("empty.obj"));
 
-    // The file's own vertex number and line, even after another object's vertices.
-    let nan = dir.file("nan.obj");
-    std::fs::write(
-        &nan,
-        "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 0\nv NaN 0 0\nv 0 1 0\nf 4 5 6\n",
-    )
-    .unwrap();
-    let err = read_obj(&nan).unwrap_err().to_string();
-    assert!(
-        err.contains("nan.obj, line 8: vertex 5 is not finite"),
-        "{err}"
-    );
+    // Each defect named with the file's own line, vertex or face.
+    for (name, text, expect) in [
+        (
+            "malformed.obj",
+            &b"v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n"[..],
+            "malformed.obj, line 2: \"zero\" is not a number",
+        ),
+        (
+            "malformed.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 x 3\n",
+            "line 4: \"x\" is not a number",
+        ),
+        (
+            "malformed.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n",
+            "line 5: face 2 has fewer than three vertices",
+        ),
+        (
+            "bad_index.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n",
+            "bad_index.obj, line 4: face 1 refers to vertex 9",
+        ),
+        // The file's own vertex number and line, even after another object's vertices.
+        (
+            "nan.obj",
+            b"o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 0\nv NaN 0 0\nv 0 1 0\nf 4 5 6\n",
+            "nan.obj, line 8: vertex 5 is not finite",
+        ),
+        (
+            "short.obj",
+            b"v 0 0 0\nv 1.0 2.0\nv 0 1 0\nf 1 2 3\n",
+            "short.obj, line 2: vertex 2 has fewer than three coordinates",
+        ),
+        (
+            "short.obj",
+            b"v 0 0 0\n\x89PNG\r\n\x1a\n\x00\xff",
+            "short.obj, line 2: not text",
+        ),
+    ] {
+        let path = dir.file(name);
+        std::fs::write(&path, text).unwrap();
+        let err = read_obj(&path).unwrap_err().to_string();
+        assert!(err.contains(expect), "{err}");
+    }
     // Finite in f64, infinite in the f32 the ray caster holds.
+    let nan = dir.file("nan.obj");
     std::fs::write(&nan, "v 0 0 0\nv 1 1e39 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     assert!(matches!(
         read_obj(&nan),
@@ -464,18 +472,6 @@ fn bad_files_are_clear_errors() {
             ..
         })
     ));
-
-    // A vertex short of a coordinate, and bytes that are no text: the line.
-    let short = dir.file("short.obj");
-    std::fs::write(&short, "v 0 0 0\nv 1.0 2.0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let err = read_obj(&short).unwrap_err().to_string();
-    assert!(
-        err.contains("short.obj, line 2: vertex 2 has fewer than three coordinates"),
-        "{err}"
-    );
-    std::fs::write(&short, b"v 0 0 0\n\x89PNG\r\n\x1a\n\x00\xff").unwrap();
-    let err = read_obj(&short).unwrap_err().to_string();
-    assert!(err.contains("short.obj, line 2: not text"), "{err}");
 
     let garbage = dir.file("garbage.stl");
     std::fs::write(
