@@ -184,6 +184,22 @@ fn a_start_yawed_off_the_axis_does_not_take_the_passage_behind_for_a_branch() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// A `tunnel branch` timeout that no clock holds is refused, not a panic.
+#[test]
+fn a_branch_timeout_beyond_a_day_is_refused() {
+    common::assert_refused(
+        &[
+            "branch",
+            "left",
+            "--prefix",
+            "junction-timeout",
+            "--timeout",
+            "1e30",
+        ],
+        "--timeout must be a positive number of seconds up to 86400",
+    );
+}
+
 #[test]
 fn at_a_crossing_straight_on_is_kept() {
     assert_took_its_route("x-straight", "x", "straight", "cnn");
@@ -319,7 +335,9 @@ fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
         "--config",
         config.to_str().unwrap(),
     ]);
-    // The planner's choice, taken by the executive before the plant flies.
+    // The planner's choice, taken by the executive before the plant flies,
+    // once it waits for the plant's first scan.
+    std::thread::sleep(Duration::from_secs(2));
     let started = Instant::now();
     let out = loop {
         let out = Command::new(env!("CARGO_BIN_EXE_tunnel"))
@@ -335,6 +353,11 @@ fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
         "{said}{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The plant starts well after the planner's process has ended: the
+    // executive took the command while it was still offered, before any frame
+    // (a sample left in its queue cannot be received once its publisher's
+    // process is gone).
+    std::thread::sleep(Duration::from_secs(1));
     let record = dir.join("flight.json");
     let mut sim: Vec<&str> = vec!["sim", "--prefix", &prefix, "--max-time", "60"];
     sim.extend(course.iter().map(String::as_str));

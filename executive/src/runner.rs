@@ -377,8 +377,13 @@ impl<S: Service> Executive<S> {
         self.frame.last_decision()
     }
 
-    /// Lock-step without a scan: publishes the Hover of [`Frame::hold`].
+    /// Lock-step without a scan: publishes the Hover of [`Frame::hold`], and
+    /// takes a branch command that came: a planner's choice made before the
+    /// plant flies is copied out while its publisher still offers it (a
+    /// subscriber cannot receive a sample whose publisher's process has ended
+    /// before it was read; `tunnel branch` stays a few waits long).
     fn hold(&mut self) {
+        let _ = self.branch_command();
         let Some(mut loan) = self.ports.outputs.loan() else {
             self.stats.ipc_errors += 1;
             return;

@@ -3,10 +3,15 @@
 //! newest one in place of `[junction] branch` from its next frame on.
 //!
 //! One process publishes at a time (the service has one publisher slot).
-//! The command is sent until a subscriber (the executive) has it, then the
-//! process ends: a sample once delivered stays with its subscriber after its
-//! publisher is gone, and the executive keeps the newest until another
-//! replaces it.
+//! The command is sent until a subscriber (the executive) has it in its
+//! queue, and then kept offered for [`linger`]: four of the executive's
+//! reads of the bus (its frame period or, in lock-step before the plant
+//! flies, its data timeout, whichever is longer), at least 0.5 s. A sample in
+//! a subscriber's queue cannot be received once its publisher's process has
+//! ended (the executive counted an IPC error and flew its configured branch);
+//! once read, the executive keeps the newest until another replaces it.
+//! SIGINT or SIGTERM ends the wait early, and the process leaves the bus as
+//! on any other exit.
 
 use anyhow::{Context, Result, bail};
 use iceoryx2::prelude::*;
@@ -67,14 +72,37 @@ impl BranchArg {
 /// How often an undelivered command is sent again.
 const RESEND: Duration = Duration::from_millis(100);
 
+/// Longest `--timeout`, s (a day).
+const MAX_TIMEOUT_S: f64 = 86_400.0;
+
+/// How long a delivered command stays offered: four of the executive's reads
+/// of the bus under `cfg` (see the module doc), at least 0.5 s.
+fn linger(cfg: &tunnel_executive::Config) -> Duration {
+    let read_ns = cfg.frame.period_ns().max(cfg.frame.data_timeout_ns());
+    Duration::from_nanos(read_ns.saturating_mul(4)).max(Duration::from_millis(500))
+}
+
+/// Sleeps `total`, in steps of [`RESEND`], until SIGINT or SIGTERM.
+fn wait_unless_stopped(total: Duration) {
+    let end = Instant::now() + total;
+    while !tunnel_timing::signals::termination_requested() {
+        let left = end.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            break;
+        }
+        std::thread::sleep(left.min(RESEND));
+    }
+}
+
 /// Runs `tunnel branch`.
 pub fn run(a: &BranchArgs) -> Result<()> {
-    if !(a.timeout.is_finite() && a.timeout > 0.0) {
+    if !(a.timeout.is_finite() && a.timeout > 0.0 && a.timeout <= MAX_TIMEOUT_S) {
         bail!(
-            "--timeout must be a positive number of seconds, not {}",
+            "--timeout must be a positive number of seconds up to {MAX_TIMEOUT_S} (a day), not {}",
             a.timeout
         );
     }
+    tunnel_timing::signals::install_termination_handler();
     let cfg = super::exec::config_with_prefix(a.config.as_deref(), a.prefix.as_deref())?;
     let node = format!("tunnel-branch-{}", std::process::id());
     let bus = Bus::<ipc::Service>::open_at(&node, &cfg.ipc.prefix, cfg.ipc.root_path.as_deref())?;
@@ -89,11 +117,18 @@ pub fn run(a: &BranchArgs) -> Result<()> {
         sample.stamp_ns = tunnel_timing::now_ns();
         let delivered = publisher.send_copy(sample).context("sending the branch")?;
         if delivered > 0 {
+            wait_unless_stopped(linger(&cfg));
             println!(
                 "branch {:?} taken by {delivered} subscriber(s) of {}/branch",
                 a.branch, cfg.ipc.prefix
             );
             return Ok(());
+        }
+        if tunnel_timing::signals::termination_requested() {
+            bail!(
+                "stopped before an executive subscribed to {}/branch",
+                cfg.ipc.prefix
+            );
         }
         if Instant::now() >= deadline {
             bail!(
