@@ -532,6 +532,19 @@ fn bad_requests_are_clear_errors() {
         .output_within(FLIGHT);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
+    // Beyond what a run keeps in memory: refused by name before anything starts
+    // (it had panicked, or aborted on a 96 GB allocation).
+    for huge in ["100000000", "18446744073709551615"] {
+        let out = tunnel()
+            .args(["certify", "--duration", huge, "--estimator", "geometric"])
+            .output_within(FLIGHT);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("--duration must be within 1..=43200 s"),
+            "{err}"
+        );
+    }
 
     let d = scratch("errors");
     let cfg = d.join("cnn.toml");

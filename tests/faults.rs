@@ -87,3 +87,23 @@ fn an_unknown_fault_is_refused_with_the_known_names() {
         "wide-tunnel",
     );
 }
+
+/// An injection time beyond what a flight is built for is refused by name,
+/// before any flight (not as the plant's `--max-time`, an option never given).
+#[test]
+fn an_injection_time_beyond_an_hour_is_refused_by_name() {
+    common::assert_refused(
+        &[
+            "faults",
+            "--only",
+            "scans-stop",
+            "--at",
+            "1e9",
+            "--report",
+            "r.json",
+            "--markdown",
+            "r.md",
+        ],
+        "--at must be within 0.5..=3600 s",
+    );
+}

@@ -22,7 +22,8 @@ pub const INCOMPLETE_EXIT: i32 = 2;
 /// Arguments of `tunnel certify`.
 #[derive(Debug, clap::Args)]
 pub struct CertifyArgs {
-    /// Length of the run, s (frames = duration × rate).
+    /// Length of the run, s (frames = duration × rate; required, at most
+    /// 43 200 s).
     #[arg(long, required_unless_present = "exec_child")]
     pub duration: Option<u64>,
     /// Background stressor on the other cores during the run.
@@ -83,6 +84,10 @@ pub struct CertifyArgs {
     pub frames: u64,
 }
 
+/// Longest `--duration`, s (12 h): the run keeps 16 bytes a frame (41 MB at
+/// 60 Hz), and its plant flies at most a day.
+const MAX_DURATION_S: u64 = 43_200;
+
 /// Runs `tunnel certify`.
 pub fn run(args: &CertifyArgs) -> Result<()> {
     if let Some(out) = &args.exec_child {
@@ -97,6 +102,11 @@ pub fn run(args: &CertifyArgs) -> Result<()> {
             args.drop_privileges,
             args.record.as_deref(),
         )?);
+    }
+    if let Some(d) = args.duration
+        && !(1..=MAX_DURATION_S).contains(&d)
+    {
+        bail!("--duration must be within 1..={MAX_DURATION_S} s, not {d}");
     }
     super::outputs::check_files(&[
         ("--report", args.report.as_deref()),

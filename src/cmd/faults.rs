@@ -64,6 +64,10 @@ fn parse_faults(text: &str) -> Result<Faults, String> {
     Ok(Faults(v))
 }
 
+/// Longest `--at` and `--observe`, s (an hour each: a fault's flight stays well
+/// inside the day the plant flies at most).
+const MAX_PHASE_S: f64 = 3600.0;
+
 /// Runs the campaign.
 pub fn run(args: &FaultsArgs) -> Result<()> {
     signals::install_termination_handler();
@@ -72,8 +76,8 @@ pub fn run(args: &FaultsArgs) -> Result<()> {
         ("--markdown", Some(args.markdown.as_path())),
     ])?;
     for (flag, v, min) in [("--at", args.at, 0.5), ("--observe", args.observe, 0.5)] {
-        if !(v.is_finite() && v >= min) {
-            bail!("{flag} must be at least {min} s");
+        if !(v.is_finite() && (min..=MAX_PHASE_S).contains(&v)) {
+            bail!("{flag} must be within {min}..={MAX_PHASE_S} s");
         }
     }
     let faults = args.only.clone().map_or(Fault::ALL.to_vec(), |f| f.0);
