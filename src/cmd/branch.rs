@@ -82,16 +82,18 @@ fn linger(cfg: &tunnel_executive::Config) -> Duration {
     Duration::from_nanos(read_ns.saturating_mul(4)).max(Duration::from_millis(500))
 }
 
-/// Sleeps `total`, in steps of [`RESEND`], until SIGINT or SIGTERM.
-fn wait_unless_stopped(total: Duration) {
+/// Sleeps `total`, in steps of [`RESEND`]; false when SIGINT or SIGTERM
+/// ended it early.
+fn wait_unless_stopped(total: Duration) -> bool {
     let end = Instant::now() + total;
     while !tunnel_timing::signals::termination_requested() {
         let left = end.saturating_duration_since(Instant::now());
         if left.is_zero() {
-            break;
+            return true;
         }
         std::thread::sleep(left.min(RESEND));
     }
+    false
 }
 
 /// Runs `tunnel branch`.
@@ -117,7 +119,12 @@ pub fn run(a: &BranchArgs) -> Result<()> {
         sample.stamp_ns = tunnel_timing::now_ns();
         let delivered = publisher.send_copy(sample).context("sending the branch")?;
         if delivered > 0 {
-            wait_unless_stopped(linger(&cfg));
+            if !wait_unless_stopped(linger(&cfg)) {
+                bail!(
+                    "stopped while the command was offered on {}/branch: the executive may not have it",
+                    cfg.ipc.prefix
+                );
+            }
             println!(
                 "branch {:?} taken by {delivered} subscriber(s) of {}/branch",
                 a.branch, cfg.ipc.prefix
