@@ -33,7 +33,8 @@ pub enum BenchError {
 /// The measured figures.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct BenchReport {
-    /// Commands written to the board.
+    /// Commands the bench wrote to the board (after the board's initial
+    /// Hover, which the bridge forwards too).
     pub commands_written: u64,
     /// Datagrams the loopback socket received.
     pub datagrams_received: u64,

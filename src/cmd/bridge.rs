@@ -175,10 +175,11 @@ fn bench(a: &BridgeArgs) -> Result<()> {
         w.p50, w.p99
     );
     println!(
-        "bridge CPU: {:.1} µs per forwarded setpoint, {:.2} % of one core in total (1 ms poll included); {} of {} commands forwarded, {} datagrams received",
+        "bridge CPU: {:.1} µs per forwarded setpoint, {:.2} % of one core in total (1 ms poll included); {} of {} commands forwarded (the board's initial Hover and {} written), {} datagrams received",
         r.bridge.cpu_per_setpoint_ns as f64 / 1e3,
         r.cpu_percent,
         r.bridge.watchdog.forwarded,
+        r.commands_written + 1,
         r.commands_written,
         r.datagrams_received
     );
