@@ -532,6 +532,28 @@ fn bad_requests_are_clear_errors() {
         .output_within(FLIGHT);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
+    // A plant that fails (here on an unknown scenario) ends the run at once,
+    // its own message first, rather than leaving the executive running.
+    let out = tunnel()
+        .args([
+            "certify",
+            "--duration",
+            "30",
+            "--estimator",
+            "geometric",
+            "--skip-os-floor",
+        ])
+        .args(["--scenario", "nonsense"])
+        .output_within(FLIGHT);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("unknown scenario \"nonsense\"")
+            && err.contains(
+                "the plant process exited with exit status: 1 before the executive finished"
+            ),
+        "{err}"
+    );
     // Beyond what a run keeps in memory: refused by name before anything starts
     // (it had panicked, or aborted on a 96 GB allocation).
     for huge in ["100000000", "18446744073709551615"] {
@@ -541,7 +563,7 @@ fn bad_requests_are_clear_errors() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{err}");
         assert!(
-            err.contains("--duration must be within 1..=43200 s"),
+            err.contains("--duration must be within 1..=25200 s"),
             "{err}"
         );
     }

@@ -87,6 +87,12 @@ pub enum CertifyError {
     /// The plant process could not be found to stop.
     #[error("the plant process vanished")]
     PlantVanished,
+    /// The plant's process failed before the executive finished (its own
+    /// message is on stderr above); the executive was stopped.
+    #[error(
+        "the plant process exited with {0} before the executive finished; the executive was stopped"
+    )]
+    PlantFailed(ExitStatus),
     /// The executive's process did not exit successfully.
     #[error("the executive process exited with {0}")]
     ExecutiveFailed(ExitStatus),

@@ -271,6 +271,10 @@ fn await_executive(
         }
         if plant_status.is_none() {
             plant_status = sim.try_wait()?;
+            if let Some(s) = plant_status.filter(|s| !s.success()) {
+                let _ = exec.terminate(Duration::from_secs(5));
+                return Err(CertifyError::PlantFailed(s));
+            }
         }
         if start.elapsed() > limit {
             let _ = exec.terminate(Duration::from_secs(5));

@@ -23,7 +23,7 @@ pub const INCOMPLETE_EXIT: i32 = 2;
 #[derive(Debug, clap::Args)]
 pub struct CertifyArgs {
     /// Length of the run, s (frames = duration × rate; required, at most
-    /// 43 200 s).
+    /// 25 200 s).
     #[arg(long, required_unless_present = "exec_child")]
     pub duration: Option<u64>,
     /// Background stressor on the other cores during the run.
@@ -84,9 +84,9 @@ pub struct CertifyArgs {
     pub frames: u64,
 }
 
-/// Longest `--duration`, s (12 h): the run keeps 16 bytes a frame (41 MB at
-/// 60 Hz), and its plant flies at most a day.
-const MAX_DURATION_S: u64 = 43_200;
+/// Longest `--duration`, s (7 h): the run keeps 16 bytes a frame (24 MB at
+/// 60 Hz), and its plant, given 3 × the duration + 120 s, flies at most a day.
+const MAX_DURATION_S: u64 = 25_200;
 
 /// Runs `tunnel certify`.
 pub fn run(args: &CertifyArgs) -> Result<()> {
