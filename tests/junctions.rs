@@ -326,7 +326,8 @@ fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
         "[control]\nvmax_mps = 3.0\nvmin_mps = 3.0\n[health]\ndegraded_speed_mps = 3.0\n",
     )
     .unwrap();
-    let _exec = spawn(&[
+    let summary = dir.join("exec-summary.json");
+    let mut exec = spawn(&[
         "exec",
         "--prefix",
         &prefix,
@@ -334,6 +335,8 @@ fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
         "data",
         "--config",
         config.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
     ]);
     // The planner's choice, taken by the executive before the plant flies,
     // once it waits for the plant's first scan.
@@ -370,5 +373,13 @@ fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
     // Completed only at the end of the left branch's axis.
     assert_eq!(r["completed"], true, "{r:#}");
     assert_eq!(r["collisions"], 0, "{r:#}");
+    // Stopped by SIGINT: a planner that came and went, a plant that ended and
+    // the signal waking the executive's wait are no IPC errors.
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(exec.0.id() as i32, libc::SIGINT) };
+    wait_within(&mut exec.0, FLIGHT, "the executive");
+    let text = std::fs::read_to_string(&summary).expect("the executive wrote its summary");
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(s["summary"]["ipc_errors"], 0, "{:#}", s["summary"]);
     std::fs::remove_dir_all(dir).ok();
 }

@@ -9,7 +9,7 @@ use crate::pairing::Pairing;
 use crate::tap::TapRecord;
 use core::time::Duration;
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -82,8 +82,11 @@ impl<S: Service> Executive<S> {
                 break;
             }
             let left = Duration::from_nanos(left_ns);
-            if tunnel_ipc::wait::wait_at_most(&self.ports.scan_listener, |_| {}, left).is_err() {
-                self.stats.ipc_errors += 1;
+            match tunnel_ipc::wait::wait_at_most(&self.ports.scan_listener, |_| {}, left) {
+                // A signal (SIGINT or SIGTERM ending the run) woke the wait:
+                // no fault of the bus.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(_) => self.stats.ipc_errors += 1,
             }
             arrived = self.sweep_waiting();
             if !arrived && now_ns() < deadline_ns {
