@@ -358,8 +358,7 @@ fn a_branch_commanded_on_the_bus_is_taken_by_a_running_executive() {
     );
     // The plant starts well after the planner's process has ended: the
     // executive took the command while it was still offered, before any frame
-    // (a sample left in its queue cannot be received once its publisher's
-    // process is gone).
+    // (left in its queue, it was not received once the tool had ended).
     std::thread::sleep(Duration::from_secs(1));
     let record = dir.join("flight.json");
     let mut sim: Vec<&str> = vec!["sim", "--prefix", &prefix, "--max-time", "60"];

@@ -379,9 +379,9 @@ impl<S: Service> Executive<S> {
 
     /// Lock-step without a scan: publishes the Hover of [`Frame::hold`], and
     /// takes a branch command that came: a planner's choice made before the
-    /// plant flies is copied out while its publisher still offers it (a
-    /// subscriber cannot receive a sample whose publisher's process has ended
-    /// before it was read; `tunnel branch` stays a few waits long).
+    /// plant flies is copied out while its publisher still offers it (left in
+    /// the queue, it was not received once `tunnel branch` had ended; the tool
+    /// stays a few waits long).
     fn hold(&mut self) {
         let _ = self.branch_command();
         let Some(mut loan) = self.ports.outputs.loan() else {

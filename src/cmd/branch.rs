@@ -6,10 +6,10 @@
 //! The command is sent until a subscriber (the executive) has it in its
 //! queue, and then kept offered for [`linger`]: four of the executive's
 //! reads of the bus (its frame period or, in lock-step before the plant
-//! flies, its data timeout, whichever is longer), at least 0.5 s. A sample in
-//! a subscriber's queue cannot be received once its publisher's process has
-//! ended (the executive counted an IPC error and flew its configured branch);
-//! once read, the executive keeps the newest until another replaces it.
+//! flies, its data timeout, whichever is longer), at least 0.5 s: sent while
+//! the executive waited for its plant, a command left in its queue was not
+//! received once this process had ended, and the configured branch was
+//! flown. Once read, the executive keeps the newest until another replaces it.
 //! SIGINT or SIGTERM ends the wait early, and the process leaves the bus as
 //! on any other exit.
 
