@@ -525,6 +525,14 @@ fn without_cyclictest_on_path_the_verdict_is_incomplete_never_pass() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// `tunnel certify --duration 30 --estimator geometric ARGS`, to its end.
+fn certify_30s_geometric(args: &[&str]) -> std::process::Output {
+    tunnel()
+        .args(["certify", "--duration", "30", "--estimator", "geometric"])
+        .args(args)
+        .output_within(FLIGHT)
+}
+
 #[test]
 fn bad_requests_are_clear_errors() {
     let out = tunnel()
@@ -534,17 +542,7 @@ fn bad_requests_are_clear_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
     // A plant that fails (here on an unknown scenario) ends the run at once,
     // its own message first, rather than leaving the executive running.
-    let out = tunnel()
-        .args([
-            "certify",
-            "--duration",
-            "30",
-            "--estimator",
-            "geometric",
-            "--skip-os-floor",
-        ])
-        .args(["--scenario", "nonsense"])
-        .output_within(FLIGHT);
+    let out = certify_30s_geometric(&["--skip-os-floor", "--scenario", "nonsense"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{err}");
     assert!(
@@ -604,17 +602,7 @@ fn bad_requests_are_clear_errors() {
         ("--plot", &d, "is a folder"),
     ] {
         let start = std::time::Instant::now();
-        let out = tunnel()
-            .args([
-                "certify",
-                "--duration",
-                "30",
-                "--estimator",
-                "geometric",
-                flag,
-            ])
-            .arg(path)
-            .output_within(FLIGHT);
+        let out = certify_30s_geometric(&[flag, path.to_str().unwrap()]);
         assert!(!out.status.success(), "{flag}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(flag) && err.contains(expect), "{flag}: {err}");
