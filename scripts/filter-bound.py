@@ -170,7 +170,7 @@ def main(argv):
     for path, s in zip(argv, files):
         figures = [
             s.rmse_deg(s.cnn),
-            s.rmse_deg(np.where(np.isnan(s.geometric), s.cnn, s.geometric)),
+            s.rmse_deg(s.geometric),
             s.rmse_deg(s.multi),
             s.rmse_deg(s.mix(*mix[1])),
             s.rmse_deg(alpha_beta(s.mix(ab[1][0]), s.dt_s, *ab[1][1:])),

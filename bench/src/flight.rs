@@ -191,7 +191,7 @@ fn check_start_on_axis(
     let t = axis.at(q.s_m).tangent;
     if t.x * yaw_rad.cos() + t.y * yaw_rad.sin() < 0.0 {
         let axis_rad = t.y.atan2(t.x);
-        let off_rad = (yaw_rad - axis_rad).sin().atan2((yaw_rad - axis_rad).cos());
+        let off_rad = tunnel_sim::vehicle::wrap_pi(yaw_rad - axis_rad);
         return Err(FlightError::AgainstAxis {
             yaw_rad,
             axis_deg: axis_rad.to_degrees(),
