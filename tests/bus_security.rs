@@ -309,3 +309,31 @@ fn another_user_can_neither_open_nor_read_the_private_bus() {
     drop((board, scans, imu, notifier, bus));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn another_user_on_the_shared_bus_is_told_it_belongs_to_its_owner() {
+    // As above: root switches to nobody; without root and runuser this fails.
+    assert!(
+        root_with_runuser(),
+        "this test runs `tunnel branch` as another user: it needs root and runuser"
+    );
+    // Opening a bus as root makes iceoryx2's shared root (/tmp/iceoryx2/) root's.
+    let p = prefix("shared");
+    let _bus = Bus::<ipc::Service>::open("owner", &p).unwrap();
+    let bin = temp("branch-bin");
+    std::fs::copy(env!("CARGO_BIN_EXE_tunnel"), &bin).unwrap();
+    let out = Command::new("runuser")
+        .args(["-u", "nobody", "--"])
+        .arg(&bin)
+        .args(["branch", "left", "--prefix", &p, "--timeout", "1"])
+        .env_remove("RUST_BACKTRACE")
+        .output_within(FLIGHT);
+    std::fs::remove_file(&bin).ok();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("is not writable by this process's uid 65534")
+            && err.contains("belongs to the user that owns it"),
+        "{err}"
+    );
+}

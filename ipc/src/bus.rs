@@ -167,9 +167,16 @@ impl<S: Service> Bus<S> {
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<S>()
-            .map_err(|e| BusError::Node {
-                node: node_name.to_string(),
-                detail: format!("{e:?}"),
+            .map_err(|e| {
+                let root = config.global.root_path().to_string();
+                let detail = match crate::root::unwritable(&root) {
+                    Some(why) => format!("{e:?}; {why}"),
+                    None => format!("{e:?}"),
+                };
+                BusError::Node {
+                    node: node_name.to_string(),
+                    detail,
+                }
             })?;
         Ok(Self {
             node,

@@ -58,3 +58,41 @@ pub fn private_root(dir: &std::path::Path) -> Result<IoxPath, BusError> {
     }
     IoxPath::new(text.as_bytes()).map_err(|e| err(format!("not a valid iceoryx2 path: {e:?}")))
 }
+
+/// The reason a node cannot be created under iceoryx2's root `root` when it is
+/// the directory's permissions: an existing root this process can neither
+/// write nor enter belongs to another user's bus, and iceoryx2 reports that
+/// only as `InternalError`. `None` when the root is missing or usable.
+pub fn unwritable(root: &str) -> Option<String> {
+    let path = std::ffi::CString::new(root.trim_end_matches('/')).ok()?;
+    // SAFETY: `path` is a NUL-terminated string that outlives both calls;
+    // access and geteuid have no other preconditions.
+    let (exists, usable, euid) = unsafe {
+        (
+            libc::access(path.as_ptr(), libc::F_OK) == 0,
+            libc::access(path.as_ptr(), libc::W_OK | libc::X_OK) == 0,
+            libc::geteuid(),
+        )
+    };
+    (exists && !usable).then(|| {
+        format!(
+            "the iceoryx2 root {root} is not writable by this process's uid {euid}: \
+             the bus belongs to the user that owns it (run as that user, docs/SECURITY.md)"
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::unwritable;
+
+    #[test]
+    fn a_missing_or_writable_root_has_no_permission_reason() {
+        let dir = std::env::temp_dir().join(format!("root-unwritable-{}", std::process::id()));
+        let text = dir.to_str().unwrap().to_string();
+        assert_eq!(unwritable(&text), None);
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(unwritable(&format!("{text}/")), None);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
