@@ -728,6 +728,8 @@ mod tests {
             ("attitude", "accel_gate_mps2", "100.0"),
             ("attitude", "max_dt_s", "-1.0"),
             ("attitude", "max_bias_radps", "9.0"),
+            ("attitude", "max_rate_radps", "0.5"),
+            ("attitude", "max_rate_radps", "inf"),
             ("attitude", "inclinometer_max_rad", "2.0"),
             ("attitude", "inclinometer_gate_rad", "0.5"),
             ("attitude", "inclinometer_acquire_rad", "1.0"),

@@ -58,3 +58,48 @@ fn without_the_guard_the_same_scans_turn_the_uav_at_full_rate() {
     assert!(c.yaw_rate_radps < -2.0, "yaw rate {}", c.yaw_rate_radps);
     assert!(!Reason(c.reason).contains(Reason::HEADING_HELD));
 }
+
+/// Flies 60 scans on the axis, publishes `bad` (its seq set) between two
+/// scans' IMU samples, then flies 300 more; returns every later command.
+fn fly_past_one_imu_sample(prefix: &str, mut bad: ImuSample) -> Vec<CommandSample> {
+    let bus = Bus::<local::Service>::open("exec", prefix).unwrap();
+    let mut exec = Executive::new(truth_config(prefix), &bus).unwrap();
+    let mut plant = FakePlant::new(&bus);
+    for _ in 0..60 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+    }
+    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    plant.imu_seq += 1;
+    bad.seq = plant.imu_seq;
+    plant.imu.send_copy(bad).unwrap();
+    (0..300)
+        .map(|_| {
+            plant.publish(offset_scan(), 0.0);
+            exec.step_data_triggered();
+            plant.newest_command().unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn one_impossible_imu_sample_neither_turns_the_uav_nor_hovers_it_for_good() {
+    let level = |stamp_ns| {
+        let mut s = ImuSample::zeroed();
+        (s.stamp_ns, s.accel_mps2) = (stamp_ns, [0.0, 0.0, 9.806_65]);
+        s
+    };
+    // 4 ms at 600 rad/s (a bit flip) would turn the gyro's heading by 2.4 rad.
+    let p = prefix("imu-rate");
+    let mut spin = level(1_000_000_000 + 60 * 16_666_667 + 4_000_000);
+    spin.gyro_radps = [0.0, 0.0, 600.0];
+    for (k, c) in fly_past_one_imu_sample(&p, spin).iter().enumerate() {
+        assert_eq!(c.mode(), Some(Mode::Nominal), "scan {k}: {}", c.reason());
+        assert!(c.yaw_rate_radps.abs() < 0.2, "scan {k}: {c:?}");
+    }
+    // A stamp from the far future: refused, and the IMU's next samples are taken.
+    let p = prefix("imu-future");
+    let last = fly_past_one_imu_sample(&p, level(u64::MAX - 1));
+    let c = last.last().unwrap();
+    assert_eq!(c.mode(), Some(Mode::Nominal), "{}", c.reason());
+}

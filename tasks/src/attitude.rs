@@ -34,7 +34,12 @@
 //! `max_dt_s` is not integrated across: the filter starts again from the
 //! accelerometer. A source that really restarted (a new publisher, whose
 //! clock began again) is announced by the transport, not guessed from
-//! stamps: [`AttitudeFilter::restart`].
+//! stamps: [`AttitudeFilter::restart`]. Against the frame clock
+//! ([`AttitudeFilter::update_at`]) a sample stamped more than `max_dt_s`
+//! ahead is refused too, so one stamp from the future cannot refuse every
+//! later sample. A gyro reading beyond [`AttitudeConfig::max_rate_radps`]
+//! (the sensor's full scale) is refused: integrated, it would turn the
+//! gyro's heading for good.
 //!
 //! ```
 //! use tunnel_ipc::ImuSample;
@@ -72,6 +77,10 @@ pub struct AttitudeConfig {
     pub max_dt_s: f32,
     /// Bound on the estimated gyro bias per axis, rad/s.
     pub max_bias_radps: f32,
+    /// A gyro reading beyond this on any axis is refused, rad/s: the gyro's
+    /// full scale. No airframe turns that fast; one such reading integrated
+    /// would turn the gyro's heading for good (nothing corrects yaw).
+    pub max_rate_radps: f32,
     /// An inclinometer roll or pitch beyond this (in magnitude) is refused, rad.
     pub inclinometer_max_rad: f32,
     /// An inclinometer roll or pitch farther than this from the
@@ -92,6 +101,8 @@ impl Default for AttitudeConfig {
             accel_gate_mps2: 1.5,
             max_dt_s: 0.1,
             max_bias_radps: 0.1,
+            // 2000 °/s, the usual MEMS full scale; the yaw-rate limit is 2.5 rad/s.
+            max_rate_radps: 35.0,
             // 40°: far beyond any tunnel manoeuvre (≈ 10° in the tightest bend at 3 m/s).
             inclinometer_max_rad: 0.7,
             // ≈ 6°: one IMU period (5 ms) of gyro integration at the 2.5 rad/s
@@ -110,8 +121,10 @@ impl AttitudeConfig {
     /// `accel_gate_mps2` ≤ g/2 (a wider gate trusts the accelerometer while
     /// it mostly sees the vehicle's own acceleration), `max_dt_s` ≤ 0.5 s
     /// (longer gyro integration is no estimate), `max_bias_radps` ≤ 0.5 rad/s
-    /// (beyond any MEMS gyro's bias), tilt bound ≤ 80° (Euler angles degrade
-    /// near 90°), gate < acquisition gate ≤ tilt bound.
+    /// (beyond any MEMS gyro's bias), `max_rate_radps` within [1, 100] rad/s
+    /// (from a fraction of a turn a second to beyond any gyro's full scale),
+    /// tilt bound ≤ 80° (Euler angles degrade near 90°), gate < acquisition
+    /// gate ≤ tilt bound.
     pub fn validate(&self) -> Result<(), KeyError> {
         let err = |key, why| Err(KeyError::new("attitude", key, why));
         if !within(self.kp, 0.0, 50.0) || self.kp == 0.0 {
@@ -128,6 +141,9 @@ impl AttitudeConfig {
         }
         if !within(self.max_bias_radps, 0.0, 0.5) {
             return err("max_bias_radps", "must be within [0, 0.5] rad/s");
+        }
+        if !within(self.max_rate_radps, 1.0, 100.0) {
+            return err("max_rate_radps", "must be within [1, 100] rad/s");
         }
         if !within(self.inclinometer_max_rad, 0.05, 80f32.to_radians()) {
             return err(
@@ -261,11 +277,24 @@ impl AttitudeFilter {
         };
     }
 
+    /// As [`AttitudeFilter::update`], judging the stamp against the frame
+    /// clock `now_ns` too: a sample stamped more than `max_dt_s` after it is
+    /// refused and counted like a stamp going back. Stored, it would put
+    /// every later sample before it and so refuse the IMU for good.
+    pub fn update_at(&mut self, imu: &ImuSample, now_ns: u64) -> AttitudeEstimate {
+        let ahead_s = imu.stamp_ns.saturating_sub(now_ns) as f64 * 1e-9;
+        if ahead_s > f64::from(self.config.max_dt_s) {
+            self.stamp_rejections = self.stamp_rejections.saturating_add(1);
+            return self.invalid();
+        }
+        self.update(imu)
+    }
+
     /// Consumes one IMU sample and returns roll and pitch. Never panics: a
-    /// sample with non-finite gyro or accelerometer values, or a stamp not
-    /// after the previous one, leaves the state untouched and returns the
-    /// last estimate with `valid = false`. The inclinometer is used only
-    /// through its gate (module doc).
+    /// sample with non-finite gyro or accelerometer values, a gyro reading
+    /// beyond `max_rate_radps`, or a stamp not after the previous one, leaves
+    /// the state untouched and returns the last estimate with `valid =
+    /// false`. The inclinometer is used only through its gate (module doc).
     pub fn update(&mut self, imu: &ImuSample) -> AttitudeEstimate {
         if self.last_stamp_ns.is_some_and(|t| imu.stamp_ns <= t) {
             self.stamp_rejections = self.stamp_rejections.saturating_add(1);
@@ -274,7 +303,8 @@ impl AttitudeFilter {
         let claimed = (imu.inclinometer_valid == 1).then_some(imu.inclinometer_rad);
         let gyro = Vector3::from(imu.gyro_radps);
         let accel = Vector3::from(imu.accel_mps2);
-        if !gyro.iter().chain(accel.iter()).all(|v| v.is_finite()) {
+        let finite = gyro.iter().chain(accel.iter()).all(|v| v.is_finite());
+        if !finite || gyro.amax() > self.config.max_rate_radps {
             self.count_rejection(claimed.is_some());
             return self.invalid();
         }
@@ -489,6 +519,53 @@ mod tests {
             f.update(&imu(1_000_000_000 + k * 5_000_000, [0.0; 3], level));
         }
         assert!((f.estimate().gyro_yaw_rad - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_gyro_reading_beyond_full_scale_is_refused_and_does_not_turn_the_yaw() {
+        let level = [0.0, 0.0, GRAVITY_MPS2];
+        let mut f = tracking(level);
+        let yaw = f.estimate().gyro_yaw_rad;
+        // One bit flip's worth: 600 rad/s for 10 ms would turn the yaw by 6 rad.
+        assert!(
+            !f.update(&imu(11_010_000_000, [0.0, 0.0, 600.0], level))
+                .valid
+        );
+        assert!(
+            !f.update(&imu(11_020_000_000, [-36.0, 0.0, 0.0], level))
+                .valid
+        );
+        let at_scale = f.update(&imu(11_030_000_000, [0.0, 0.0, 0.0], level));
+        assert!(at_scale.valid && (at_scale.gyro_yaw_rad - yaw).abs() < 1e-6);
+        let turning = f.update(&imu(11_040_000_000, [0.0, 0.0, 35.0], level));
+        assert!(turning.valid, "full scale itself is a reading");
+    }
+
+    #[test]
+    fn a_stamp_far_ahead_of_the_frame_clock_is_refused_and_the_next_on_time_taken() {
+        let level = [0.0, 0.0, GRAVITY_MPS2];
+        let mut f = tracking(level);
+        let now_ns = 11_010_000_000;
+        for stamp_ns in [
+            u64::MAX - 1,
+            now_ns + 3_600_000_000_000,
+            now_ns + 101_000_000,
+        ] {
+            assert!(!f.update_at(&imu(stamp_ns, [0.0; 3], level), now_ns).valid);
+        }
+        assert_eq!(f.stamp_rejections(), 3);
+        // A whole max_dt_s ahead is still a sample; the ones after it follow on.
+        assert!(
+            f.update_at(&imu(now_ns + 100_000_000, [0.0; 3], level), now_ns)
+                .valid
+        );
+        for k in 1..=10u64 {
+            let stamp_ns = now_ns + 100_000_000 + k * 10_000_000;
+            assert!(
+                f.update_at(&imu(stamp_ns, [0.0; 3], level), stamp_ns).valid,
+                "{k}"
+            );
+        }
     }
 
     #[test]

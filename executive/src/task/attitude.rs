@@ -1,6 +1,7 @@
 //! The attitude task: drains the IMU queue into the complementary filter
 //! (`tunnel_tasks::attitude`), which gives the roll and pitch fusion and
-//! raster stabilize with.
+//! raster stabilize with. Each sample's stamp is judged against the frame
+//! clock as well as against the previous sample's.
 
 use super::{Build, FrameTask, Step};
 use crate::frame_error::FrameError;
@@ -28,7 +29,7 @@ impl FrameTask for AttitudeTask {
             step.data.gyro_yaw_restarted = true;
         }
         for sample in step.imu.take(MAX_IMU_SAMPLES) {
-            if self.filter.update(&sample).valid {
+            if self.filter.update_at(&sample, step.input.now_ns).valid {
                 step.data.imu_fresh = true;
             }
         }
