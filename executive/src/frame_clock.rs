@@ -71,7 +71,7 @@ impl FrameClock {
         } else if p.new_sweep && !p.stale && p.reference_ns > self.now_ns {
             p.reference_ns
         } else {
-            self.now_ns + self.period_ns
+            self.now_ns.saturating_add(self.period_ns)
         };
         p
     }

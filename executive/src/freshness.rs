@@ -40,11 +40,13 @@ pub enum Verdict {
     Stale,
 }
 
-/// The judge of scan freshness; remembers the last sample seen.
+/// The judge of scan freshness; remembers the last sample seen, and the
+/// stamp the next one must pass.
 #[derive(Debug, Clone, Copy)]
 pub struct ScanFreshness {
     max_age_ns: u64,
     last: Option<(u64, u64)>,
+    order_ns: Option<u64>,
 }
 
 impl ScanFreshness {
@@ -53,25 +55,29 @@ impl ScanFreshness {
         Self {
             max_age_ns,
             last: None,
+            order_ns: None,
         }
     }
 
     /// Judges the scan (`seq`, `stamp_ns`) against the frame clock `now_ns`
     /// (time-triggered), or against the previous stamp (`None`: lock-step).
+    /// A time-triggered stamp ahead of the clock is not remembered as the one
+    /// to pass: one stamp from the future would make every later scan stale.
     pub fn judge(&mut self, seq: u64, stamp_ns: u64, now_ns: Option<u64>) -> Verdict {
         if self.last == Some((seq, stamp_ns)) {
             return Verdict::Repeat;
         }
-        let previous_ns = self.last.map(|(_, stamp)| stamp);
         self.last = Some((seq, stamp_ns));
+        let previous_ns = self.order_ns;
+        let ahead = now_ns.is_some_and(|now| stamp_ns > now.saturating_add(FUTURE_TOLERANCE_NS));
+        if !ahead {
+            self.order_ns = Some(stamp_ns);
+        }
         if previous_ns.is_some_and(|p| stamp_ns <= p) {
             return Verdict::Stale;
         }
         let fresh = match now_ns {
-            Some(now) => {
-                stamp_ns <= now.saturating_add(FUTURE_TOLERANCE_NS)
-                    && now.saturating_sub(stamp_ns) <= self.max_age_ns
-            }
+            Some(now) => !ahead && now.saturating_sub(stamp_ns) <= self.max_age_ns,
             None => previous_ns.is_none_or(|p| stamp_ns - p <= self.max_age_ns),
         };
         if fresh {
@@ -111,6 +117,20 @@ mod tests {
             f.judge(5, 1200 * MS, Some(1150 * MS)),
             Verdict::Stale,
             "50 ms ahead"
+        );
+    }
+
+    #[test]
+    fn a_time_triggered_stamp_from_the_future_is_stale_once_and_the_next_on_time_fresh() {
+        let mut f = ScanFreshness::new(100 * MS);
+        assert_eq!(f.judge(1, 1000 * MS, Some(1001 * MS)), Verdict::Fresh);
+        assert_eq!(f.judge(2, u64::MAX - 1, Some(1018 * MS)), Verdict::Stale);
+        assert_eq!(f.judge(3, 3_600_000 * MS, Some(1035 * MS)), Verdict::Stale);
+        assert_eq!(f.judge(4, 1050 * MS, Some(1051 * MS)), Verdict::Fresh);
+        assert_eq!(
+            f.judge(5, 1040 * MS, Some(1068 * MS)),
+            Verdict::Stale,
+            "back"
         );
     }
 

@@ -99,6 +99,7 @@ impl PairJudge {
     pub fn judge(&mut self, sweeps: [Option<SweepView>; 2], now_ns: Option<u64>) -> Pairing {
         let mut out = Pairing::default();
         let mut new = [false; 2];
+        let sweeps = sweeps.map(|s| s.map(|s| self.bounded(s)));
         for (k, sweep) in sweeps.iter().enumerate() {
             let Some(s) = sweep else { continue };
             match self.freshness[k].judge(s.seq, s.stamp_ns, now_ns) {
@@ -126,6 +127,14 @@ impl PairJudge {
             out.skew_ns = 0;
         }
         out
+    }
+
+    /// The sweep with its end at most `max_age_ns` after its stamp: a sweep
+    /// that long is refused later (IMPLAUSIBLE_SCAN), and its end, a peer's
+    /// number, must not carry the lock-step frame clock with it.
+    fn bounded(&self, s: SweepView) -> SweepView {
+        let end_ns = s.end_ns.min(s.stamp_ns.saturating_add(self.max_age_ns));
+        SweepView { end_ns, ..s }
     }
 }
 
@@ -176,6 +185,19 @@ mod tests {
         assert!(p.missing && !p.fresh && p.new_sweep);
         let p = j.judge([sweep(2, 1030, 0), sweep(1, 1031, 0)], None);
         assert!(!p.missing && p.fresh && p.skew_ns == MS);
+    }
+
+    #[test]
+    fn a_sweep_claiming_to_last_for_ever_moves_the_reference_no_further_than_the_max_age() {
+        let mut j = PairJudge::new(30 * MS, 100 * MS);
+        let endless = Some(SweepView {
+            seq: 1,
+            stamp_ns: 1000 * MS,
+            end_ns: u64::MAX,
+        });
+        let p = j.judge([endless, sweep(1, 1000, 19)], None);
+        assert_eq!(p.reference_ns, 1100 * MS);
+        assert!(p.skew_ns <= 100 * MS);
     }
 
     #[test]
