@@ -184,6 +184,26 @@ impl ControlConfig {
         ("max_yaw_accel_radps2", 50.0),
         ("max_dt_s", 1.0),
     ];
+
+    /// The upper bound of `key` in [`Self::UPPER_BOUNDS`] (0 for a key it
+    /// does not list).
+    pub fn upper_bound(key: &str) -> f32 {
+        Self::UPPER_BOUNDS
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map_or(0.0, |(_, b)| *b)
+    }
+
+    /// Whether (vx, vy, vz, yaw rate) is a command some valid configuration
+    /// could give: 0 ≤ vx ≤ the bound on `vmax_mps`, |vy|, |vz| and the yaw
+    /// rate within the bounds on their limits. False for NaN.
+    pub fn within_upper_bounds(v: [f32; 4]) -> bool {
+        let [vx, vy, vz, yaw] = v;
+        (0.0..=Self::upper_bound("vmax_mps")).contains(&vx)
+            && vy.abs() <= Self::upper_bound("max_vy_mps")
+            && vz.abs() <= Self::upper_bound("max_vz_mps")
+            && yaw.abs() <= Self::upper_bound("max_yaw_rate_radps")
+    }
 }
 
 /// Which branch of Eq. (1) set vx.

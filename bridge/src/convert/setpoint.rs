@@ -26,6 +26,7 @@ use mavlink::dialects::common::{
     MavFrame, PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA,
 };
 use tunnel_ipc::{CommandSample, Mode};
+use tunnel_tasks::control::ControlConfig;
 
 /// `type_mask` that keeps velocity and yaw rate and ignores position, acceleration and
 /// yaw (bits 0–2, 6–8 and 10).
@@ -68,7 +69,10 @@ impl HeadingVelocity {
     };
 
     /// The velocity a command asks for: its numbers in Nominal and Degraded, zero for
-    /// Hover, an unknown mode or any non-finite number.
+    /// Hover, an unknown mode, or numbers no executive could send (NaN, vx < 0, any
+    /// beyond the bound every executive configuration is held to,
+    /// [`ControlConfig::within_upper_bounds`]): the board is shared memory, and this is
+    /// the last process before the autopilot.
     pub fn from_command(cmd: &CommandSample) -> Self {
         let v = Self {
             vx_mps: cmd.vx_mps,
@@ -76,8 +80,11 @@ impl HeadingVelocity {
             vz_mps: cmd.vz_mps,
             yaw_rate_radps: cmd.yaw_rate_radps,
         };
+        let numbers = [v.vx_mps, v.vy_mps, v.vz_mps, v.yaw_rate_radps];
         match cmd.mode() {
-            Some(Mode::Nominal | Mode::Degraded) if v.is_finite() => v,
+            Some(Mode::Nominal | Mode::Degraded) if ControlConfig::within_upper_bounds(numbers) => {
+                v
+            }
             _ => Self::HOVER,
         }
     }
@@ -167,9 +174,9 @@ mod tests {
         assert_eq!(d.vy, -0.5, "left is −right");
         assert_eq!(d.vz, -0.25, "up is −down");
         assert_eq!(d.yaw_rate, -0.125, "counter-clockwise is −clockwise");
-        let v = HeadingVelocity::from_command(&nominal(-1.5, -0.5, -0.25, -0.125));
+        let v = HeadingVelocity::from_command(&nominal(1.5, -0.5, -0.25, -0.125));
         let d = v.to_setpoint(7, 1, 1);
-        assert_eq!((d.vx, d.vy, d.vz, d.yaw_rate), (-1.5, 0.5, 0.25, 0.125));
+        assert_eq!((d.vx, d.vy, d.vz, d.yaw_rate), (1.5, 0.5, 0.25, 0.125));
     }
 
     #[test]
@@ -202,6 +209,29 @@ mod tests {
         c.mode = Mode::Degraded as u8;
         c.reason = Reason::RECOVERING.0;
         assert_eq!(HeadingVelocity::from_command(&c).vx_mps, 1.0);
+    }
+
+    #[test]
+    fn a_command_no_executive_could_send_is_hover() {
+        for numbers in [
+            [1e6, 0.0, 0.0, 0.0],
+            [-0.5, 0.0, 0.0, 0.0],
+            [1.0, 5.5, 0.0, 0.0],
+            [1.0, 0.0, -40.0, 0.0],
+            [1.0, 0.0, 0.0, 100.0],
+            [1.0, 0.0, 0.0, f32::INFINITY],
+        ] {
+            let [vx, vy, vz, yaw] = numbers;
+            let c = nominal(vx, vy, vz, yaw);
+            assert_eq!(
+                HeadingVelocity::from_command(&c),
+                HeadingVelocity::HOVER,
+                "{numbers:?}"
+            );
+        }
+        // The largest command some configuration allows is forwarded as it is.
+        let c = nominal(10.0, -5.0, 5.0, -core::f32::consts::TAU);
+        assert_eq!(HeadingVelocity::from_command(&c).vz_mps, 5.0);
     }
 
     #[test]
