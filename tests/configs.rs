@@ -1,11 +1,13 @@
 //! Every executive configuration shipped in `configs/` (quoted by README and
-//! the scripts) loads and validates, and sets what its comments promise.
+//! the scripts) and the package's `deploy/` files load and validate, and set
+//! what their comments promise.
 
 mod common;
 
 use common::bounded::{FLIGHT, Within};
 use std::path::Path;
 
+use tunnel_bridge::file::BridgeFile;
 use tunnel_executive::config::Config;
 
 fn load(name: &str) -> Config {
@@ -30,6 +32,15 @@ fn every_shipped_config_loads() {
         }
     }
     assert!(n >= 2, "only {n} configs in {}", dir.display());
+    // The package's own (`deploy/`, installed as /etc/tunnel/tunnel.toml).
+    let deployed = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/tunnel.toml");
+    let cfg = Config::from_file(&deployed).unwrap_or_else(|e| panic!("deploy/tunnel.toml: {e}"));
+    cfg.validate().unwrap();
+    assert!(cfg.rt.required && cfg.ipc.root_path.is_some());
+    // The bridge's, read by the code `tunnel bridge --config` runs, on the executive's bus.
+    let bridge = BridgeFile::read(&deployed.with_file_name("bridge.toml")).unwrap();
+    assert_eq!(bridge.ipc.prefix.as_ref(), Some(&cfg.ipc.prefix));
+    assert_eq!(bridge.ipc.root_path.as_ref(), cfg.ipc.root_path.as_ref());
 }
 
 #[test]

@@ -15,6 +15,7 @@ pub mod bench;
 pub mod config;
 pub mod convert;
 pub mod emulator;
+pub mod file;
 pub mod heartbeat;
 pub mod link;
 pub mod watchdog;

@@ -4,7 +4,8 @@
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
-use tunnel_bridge::{Autopilot, Bridge, BridgeConfig, BridgeOptions};
+use tunnel_bridge::file::BridgeFile;
+use tunnel_bridge::{Autopilot, Bridge, BridgeOptions};
 use tunnel_recorder::wire::WireInfo;
 use tunnel_timing::signals;
 
@@ -64,36 +65,11 @@ pub enum AutopilotArg {
     Ardupilot,
 }
 
-/// The bridge's configuration file.
-#[derive(Debug, Default, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct File {
-    #[serde(default)]
-    bridge: BridgeConfig,
-    #[serde(default)]
-    ipc: IpcKeys,
-}
-
-/// `[ipc]`: where the executive's bus is.
-#[derive(Debug, Default, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct IpcKeys {
-    prefix: Option<String>,
-    root_path: Option<PathBuf>,
-}
-
-fn read_file(path: Option<&Path>) -> Result<File> {
-    let Some(path) = path else {
-        return Ok(File::default());
-    };
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let file: File =
-        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    file.bridge
-        .validate()
-        .with_context(|| format!("in {}", path.display()))?;
-    Ok(file)
+fn read_file(path: Option<&Path>) -> Result<BridgeFile> {
+    Ok(match path {
+        Some(path) => BridgeFile::read(path)?,
+        None => BridgeFile::default(),
+    })
 }
 
 /// Runs `tunnel bridge`.
