@@ -271,10 +271,24 @@ pub fn autopilot(fc: Option<&str>) -> Outcome {
                 .map(|()| format!("a route to {a} exists (UDP: no answer awaited)"))
                 .map_err(|e| format!("{a}: {e}"))
         })
+    } else if let Some(addr) = fc.strip_prefix("udpin:") {
+        resolve(addr).and_then(|a| {
+            UdpSocket::bind(a)
+                .map(|_| format!("{a} can be bound to wait for the autopilot's datagrams"))
+                .map_err(|e| format!("{a}: {e}"))
+        })
+    } else if let Some(addr) = fc.strip_prefix("tcpin:") {
+        resolve(addr).and_then(|a| {
+            std::net::TcpListener::bind(a)
+                .map(|_| format!("{a} can be bound to wait for the autopilot's connection"))
+                .map_err(|e| format!("{a}: {e}"))
+        })
     } else {
-        Err(format!(
-            "{fc:?} is none of serial:PORT:BAUD, tcpout:HOST:PORT, udpout:HOST:PORT"
-        ))
+        let forms = tunnel_bridge::link::FC_URL_FORMS.join(", ");
+        return fail(
+            format!("{fc:?} is none of {forms}"),
+            "write TUNNEL_FC (or --fc) in one of those forms, as `tunnel bridge --fc` takes it",
+        );
     };
     match result {
         Ok(d) => pass(d),
@@ -350,5 +364,32 @@ mod tests {
         assert_eq!(parse_cpu_list("\n"), Some(vec![]));
         assert_eq!(parse_cpu_list("3-1"), None);
         assert_eq!(parse_cpu_list("x"), None);
+    }
+
+    #[test]
+    fn every_form_the_bridge_takes_is_checked_and_another_is_named_as_syntax() {
+        let held = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let free = UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap();
+        assert!(autopilot(Some(&format!("udpin:{free}"))).pass);
+        let busy = autopilot(Some(&format!("udpin:{}", held.local_addr().unwrap())));
+        assert!(
+            !busy.pass && busy.detail.contains("in use"),
+            "{}",
+            busy.detail
+        );
+        let listening = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let taken = autopilot(Some(&format!("tcpin:{}", listening.local_addr().unwrap())));
+        assert!(!taken.pass, "{}", taken.detail);
+        assert!(autopilot(Some("tcpin:127.0.0.1:0")).pass);
+        let typo = autopilot(Some("udp:127.0.0.1:14540"));
+        assert!(
+            !typo.pass && typo.detail.contains("udpin:HOST:PORT"),
+            "{}",
+            typo.detail
+        );
+        assert!(typo.fix.contains("one of those forms"), "{}", typo.fix);
     }
 }
