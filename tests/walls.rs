@@ -126,8 +126,12 @@ fn without_the_stop_the_same_flight_hits_the_cap() {
 fn flying_no_faster_than_the_rings_see_stops_from_6_mps_in_a_2_m_tunnel() {
     // The stop alone cannot: the rings see the cap 1.5 m ahead, less than the
     // braking distance from 6 m/s (RESULTS.md, "Stopping before walls").
-    let r = into_the_cap("sight", "2", "6", "sight_limited = true");
+    // From 30 m before the cap, so that at the 2 m/s the rings allow the UAV
+    // is at rest before it for the bench's 3 s within the 25 s limit.
+    let extra = ["--start", "20,0,0,0"];
+    let r = into_the_cap_from("sight", "2", "6", "sight_limited = true", &extra);
     assert_eq!(r["collisions"], 0, "{r:#}");
+    assert_eq!(r["ended_by"], "stopped before a wall", "{r:#}");
     assert!(reasons(&r).contains(&"wall_ahead"), "{r:#}");
 }
 
