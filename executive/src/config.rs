@@ -668,6 +668,8 @@ mod tests {
                 "[control]\nvmax_mps = 0.0\nvmin_mps = 0.0\n",
                 "control.vmax_mps",
             ),
+            // Alone, above the default vmin: vmax is named, not the order.
+            ("[control]\nvmax_mps = 0.0\n", "control.vmax_mps"),
             (
                 "[health]\ndegraded_speed_mps = 0.0\n",
                 "health.degraded_speed_mps",
@@ -839,7 +841,7 @@ mod tests {
                 ("tilt_deg", "90.0"),
                 ("range_min_m", "-1.0"),
                 ("range_max_m", "1000.0"),
-                ("range_max_m", "0.05"),
+                ("range_min_m", "40.0"),
                 ("mount_offset_m", "[0.0, 0.0, 5.0]"),
                 ("rate_hz", "0.0"),
                 ("rate_hz", "500.0"),

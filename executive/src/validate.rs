@@ -256,10 +256,13 @@ fn lidar(name: &str, m: &LidarMount) -> Result<(), ConfigError> {
     if !within(m.range_min_m, 0.0, 200.0) {
         return Err(invalid(&key("range_min_m"), "must be within 0..=200 m"));
     }
-    if !within(m.range_max_m, 0.0, 200.0) || m.range_max_m <= m.range_min_m {
+    if !within(m.range_max_m, 0.0, 200.0) {
+        return Err(invalid(&key("range_max_m"), "must be within 0..=200 m"));
+    }
+    if m.range_max_m <= m.range_min_m {
         return Err(invalid(
-            &key("range_max_m"),
-            "must be within (range_min_m, 200] m",
+            &key("range_min_m"),
+            format!("must be below range_max_m ({} m)", m.range_max_m),
         ));
     }
     if !(within(m.rate_hz, 1.0, 200.0)) {

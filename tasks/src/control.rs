@@ -110,9 +110,9 @@ pub enum ControlConfigError {
     /// Need 0 < th < 1 (else a branch of Eq. (1) is empty).
     #[error("th must lie in (0, 1)")]
     Threshold,
-    /// vmax, every limit and max_dt_s must be > 0 (a zero vmax never flies,
-    /// a zero limit freezes the output).
-    #[error("field `{0}` must be > 0")]
+    /// vmax, every limit and max_dt_s must be finite and > 0 (a zero vmax
+    /// never flies, a zero limit freezes the output).
+    #[error("field `{0}` must be finite and > 0")]
     ZeroLimit(&'static str),
     /// A field is above its upper bound ([`ControlConfig::UPPER_BOUNDS`]).
     #[error("field `{0}` must be at most {1}")]
@@ -138,6 +138,11 @@ impl ControlConfig {
             ("max_yaw_accel_radps2", self.max_yaw_accel_radps2),
             ("max_dt_s", self.max_dt_s),
         ];
+        // vmax and every limit first: a zero vmax never flies, whatever vmin says.
+        let mut limits = fields[..1].iter().chain(&fields[7..]);
+        if let Some((name, _)) = limits.find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return Err(ControlConfigError::ZeroLimit(name));
+        }
         if let Some((name, _)) = fields.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
             return Err(ControlConfigError::NotFiniteNonNegative(name));
         }
@@ -149,11 +154,6 @@ impl ControlConfig {
         }
         if !(self.th > 0.0 && self.th < 1.0) {
             return Err(ControlConfigError::Threshold);
-        }
-        // vmax and every limit: a zero vmax never flies.
-        let limits = fields[..1].iter().chain(&fields[7..]);
-        if let Some((name, _)) = limits.into_iter().find(|(_, v)| *v <= 0.0) {
-            return Err(ControlConfigError::ZeroLimit(name));
         }
         for (name, bound) in Self::UPPER_BOUNDS {
             if let Some((_, v)) = fields.iter().find(|(n, _)| *n == name)
