@@ -425,3 +425,17 @@ fn a_hung_command_is_killed_with_what_it_started_and_fails_by_name() {
         .output_within(MINUTE);
     assert!(!left.status.success(), "the grandchild outlived the kill");
 }
+
+#[test]
+fn an_executive_that_hears_no_sweep_says_where_it_listens() {
+    // Alone on a prefix no plant or driver uses (time-triggered, 60 Hz).
+    let p = prefix("no-sweep");
+    let out = tunnel()
+        .args(["exec", "--prefix", &p, "--frames", "130"])
+        .env_remove("RUST_LOG")
+        .output_within(MINUTE);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let notice = format!("frame 120: no LiDAR sweep yet on \"{p}/scan/top\"");
+    assert_eq!(err.matches(&notice).count(), 1, "{err}");
+}

@@ -577,8 +577,15 @@ impl<S: Service> Executive<S> {
             self.stats.transitions += 1;
             crate::transition_log::log(self.frame.frames(), &decision);
         }
+        let notice_frames = (self.config.frame.rate_hz * NO_SWEEP_NOTICE_S) as u64;
+        if self.frame.frames() == notice_frames && self.sweeps.iter().all(Option::is_none) {
+            crate::transition_log::no_sweep_yet(notice_frames, &self.config.ipc.prefix);
+        }
     }
 }
+
+/// After this long without any sweep the executive says so, once, s.
+const NO_SWEEP_NOTICE_S: f64 = 2.0;
 
 impl<S: Service> Drop for Executive<S> {
     /// Every orderly exit, an error or unwinding included, ends in Hover.
