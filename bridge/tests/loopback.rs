@@ -139,6 +139,7 @@ fn commands_reach_the_emulator_and_a_dead_executive_ends_in_its_failsafe() {
     };
     assert_eq!(accepted(511), 2, "{:?}", stats.acks);
     assert_eq!(accepted(176), 1, "{:?}", stats.acks);
+    assert_eq!(stats.unsolicited_acks, 0, "every ACK answered a request");
     assert!(
         stats.heartbeats_received >= 4 && es.peer_heartbeats >= 4,
         "{stats:?} {es:?}"
@@ -363,4 +364,40 @@ fn a_restarted_executive_is_followed_after_the_first_one_stopped() {
     assert!(seen[first..second].contains(&0.0), "hover between the runs");
     let w = stats.watchdog;
     assert_eq!((w.foreign, w.hovers), (0, 1), "{stats:?}");
+}
+
+#[test]
+fn a_flood_of_acks_for_nothing_asked_is_counted_not_kept() {
+    use mavlink::dialects::common::{COMMAND_ACK_DATA, MavCmd, MavMessage, MavResult};
+    use mavlink::{MAVLinkV2MessageRaw, MavHeader};
+    // This test is the autopilot: it hears the bridge's first datagram, then sends it
+    // 5000 COMMAND_ACKs of a command the bridge never asked for (the right ids).
+    let autopilot = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = autopilot.local_addr().unwrap().port();
+    let (stop, bridge) = spawn_bridge(port, &prefix("ack-flood"), false);
+    let mut buf = [0u8; 300];
+    let (_, peer) = autopilot.recv_from(&mut buf).unwrap();
+    let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_SERVO,
+        result: MavResult::MAV_RESULT_ACCEPTED,
+    });
+    for k in 0..5000u32 {
+        let mut raw = MAVLinkV2MessageRaw::new();
+        let header = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: k as u8,
+        };
+        raw.serialize_message(header, &ack);
+        autopilot.send_to(raw.raw_bytes(), peer).unwrap();
+        if k % 500 == 0 {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    stop.store(true, Ordering::Relaxed);
+    let stats = bridge.join().unwrap();
+    assert!(stats.acks.is_empty(), "{:?}", stats.acks);
+    // Loopback UDP may drop some of a flood; most arrive.
+    assert!(stats.unsolicited_acks >= 1000, "{}", stats.unsolicited_acks);
 }

@@ -12,7 +12,7 @@ use tunnel_timing::now_ns;
 /// Most autopilot messages handled in one turn.
 const MAX_RECEIVED_PER_TURN: usize = 256;
 /// Most COMMAND_ACKs kept in the statistics.
-const MAX_ACKS_KEPT: usize = 32;
+pub(super) const MAX_ACKS_KEPT: usize = 32;
 
 impl Bridge {
     /// Handles what the autopilot sent, up to a bound per turn.
@@ -83,8 +83,14 @@ impl Bridge {
         }
     }
 
+    /// An ACK of a request still awaited is logged and kept; any other (a repeat,
+    /// or one the bridge never asked for) is only counted, so a peer flooding ACKs
+    /// neither floods the log nor grows anything.
     pub(super) fn on_ack(&mut self, command: MavCmd, result: u32) {
-        self.requests.answer(command);
+        if !self.requests.answer(command) {
+            self.stats.unsolicited_acks += 1;
+            return;
+        }
         if self.stats.acks.len() < MAX_ACKS_KEPT {
             self.stats.acks.push(Ack {
                 command: command as u32,

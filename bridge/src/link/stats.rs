@@ -42,8 +42,10 @@ pub struct BridgeStats {
     pub timesync_rtt_us: Option<f64>,
     /// Companion minus autopilot clock at the end, ns (`None`: no reply).
     pub timesync_offset_ns: Option<i64>,
-    /// COMMAND_ACKs received, in order (at most the first 32).
+    /// COMMAND_ACKs of the bridge's requests, in order (at most the first 32).
     pub acks: Vec<Ack>,
+    /// COMMAND_ACKs of no request awaiting one (repeats, or never asked for).
+    pub unsolicited_acks: u64,
     /// Mode requests sent.
     pub mode_requests: u64,
     /// Messages that failed to send.
