@@ -339,7 +339,7 @@ pub fn noise(cfg: &Config, duration_s: f64) -> Outcome {
                 .find(|r| r.above_us == 200)
                 .map_or(f64::NAN, |r| r.interruptions_per_busy_s);
             let detail = format!(
-                "CPUs {cpus:?}, {:.1} s busy: {above_200:.2} interruptions > 200 µs per busy s, longest {:.0} µs",
+                "CPUs {cpus:?}, {:.3} s busy: {above_200:.2} interruptions > 200 µs per busy s, longest {:.0} µs",
                 f.busy_s, f.max_interruption_us
             );
             if above_200 <= 1.0 && f.max_interruption_us < 1000.0 {

@@ -161,7 +161,9 @@ pub enum RtError {
         reason: String,
     },
     /// `mlockall` failed.
-    #[error("mlockall(MCL_CURRENT|MCL_FUTURE) failed: {reason}")]
+    #[error(
+        "mlockall(MCL_CURRENT|MCL_FUTURE) failed: {reason} (needs CAP_IPC_LOCK, or a locked-memory limit above the process's size: LimitMEMLOCK=infinity in its systemd unit, memlock in limits.conf)"
+    )]
     Mlockall {
         /// Why (e.g. no privilege, RLIMIT_MEMLOCK too small).
         reason: String,
