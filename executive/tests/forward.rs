@@ -82,13 +82,15 @@ fn fly_past_one_imu_sample(prefix: &str, mut bad: ImuSample) -> Vec<CommandSampl
         .collect()
 }
 
+/// A level IMU sample at rest.
+fn level(stamp_ns: u64) -> ImuSample {
+    let mut s = ImuSample::zeroed();
+    (s.stamp_ns, s.accel_mps2) = (stamp_ns, [0.0, 0.0, 9.806_65]);
+    s
+}
+
 #[test]
 fn one_impossible_imu_sample_neither_turns_the_uav_nor_hovers_it_for_good() {
-    let level = |stamp_ns| {
-        let mut s = ImuSample::zeroed();
-        (s.stamp_ns, s.accel_mps2) = (stamp_ns, [0.0, 0.0, 9.806_65]);
-        s
-    };
     // 4 ms at 600 rad/s (a bit flip) would turn the gyro's heading by 2.4 rad.
     let p = prefix("imu-rate");
     let mut spin = level(1_000_000_000 + 60 * 16_666_667 + 4_000_000);
@@ -102,4 +104,30 @@ fn one_impossible_imu_sample_neither_turns_the_uav_nor_hovers_it_for_good() {
     let last = fly_past_one_imu_sample(&p, level(u64::MAX - 1));
     let c = last.last().unwrap();
     assert_eq!(c.mode(), Some(Mode::Nominal), "{}", c.reason());
+}
+
+#[test]
+fn no_single_bit_upset_of_an_imu_sample_outlives_it() {
+    // Every bit of a good sample (4 ms after the last, turning at 0.1 rad/s) flipped in
+    // turn: whatever the flip made of it, 5 s later the UAV flies on along the axis.
+    let mut good = level(1_000_000_000 + 60 * 16_666_667 + 4_000_000);
+    good.gyro_radps = [0.0, 0.0, 0.1];
+    let bits = 8 * core::mem::size_of::<ImuSample>();
+    for bit in 0..bits {
+        let mut flipped = good;
+        // SAFETY: ImuSample is repr(C) integers and floats (`Zeroed`): any bytes are one.
+        let bytes = unsafe {
+            core::slice::from_raw_parts_mut(
+                (&mut flipped as *mut ImuSample).cast::<u8>(),
+                core::mem::size_of::<ImuSample>(),
+            )
+        };
+        bytes[bit / 8] ^= 1 << (bit % 8);
+        let p = prefix(&format!("imu-bit-{bit}"));
+        let after = fly_past_one_imu_sample(&p, flipped);
+        for c in &after[after.len() - 60..] {
+            assert_eq!(c.mode(), Some(Mode::Nominal), "bit {bit}: {}", c.reason());
+            assert!(c.yaw_rate_radps.abs() < 0.2, "bit {bit}: {c:?}");
+        }
+    }
 }
