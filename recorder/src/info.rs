@@ -40,9 +40,9 @@ impl RunInfo {
         let weights = &config.estimator.weights;
         let (sha, manifest) = if config.estimator.uses_cnn() {
             let read = |p: &std::path::Path| {
-                std::fs::read(p).map_err(|source| RecordError::Io {
+                std::fs::read(p).map_err(|error| RecordError::Io {
                     path: p.to_path_buf(),
-                    source,
+                    error,
                 })
             };
             let bytes = read(weights)?;

@@ -1,12 +1,17 @@
 //! `Recording`: a flight recording read back, step by step, from the raw
-//! channels. A file whose writer was killed (no summary, the last chunk
-//! cut) is read up to its last whole record, and says so (`truncated`);
-//! a step cut short at the end is left out.
+//! channels, every chunk and attachment checked against its CRC on the way
+//! ([`crate::scan`]). A file whose writer was killed (no summary, the last
+//! chunk cut) is read up to its last whole record and says where it ends
+//! ([`End::CutShort`]); a step cut short at the end is left out. A damaged
+//! record is listed ([`Damage`]) and the steps after the first lost one are
+//! kept apart ([`Recording::continuous_steps`]); when the file has its summary,
+//! the steps and frames it lists are given ([`Listed`]) so a reader can tell
+//! what is missing.
 
 use crate::channels::{SAMPLE_ENCODING, SCANS, STEP};
-use crate::info::METADATA;
+use crate::info::{CONFIG_ATTACHMENT, METADATA};
+use crate::scan::{Damage, End, Item, scan};
 use crate::{RecordError, RunInfo};
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,7 +20,6 @@ use tunnel_ipc::{
     COMMAND, CommandSample, IMU, ImuSample, LidarSample, Mount, SampleBytes, TELEMETRY, TRUTH,
     TelemetrySample, TruthSample,
 };
-
 /// One recorded step: what the executive took and what it wrote.
 #[derive(Debug, Clone)]
 pub struct Step {
@@ -53,6 +57,17 @@ impl Step {
     }
 }
 
+/// What a complete file's summary lists: what a reader should find.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Listed {
+    /// Steps (messages on `step`).
+    pub steps: u64,
+    /// Frames (messages on `telemetry`).
+    pub frames: u64,
+    /// Chunks.
+    pub chunks: u64,
+}
+
 /// A flight recording read back.
 #[derive(Debug, Clone)]
 pub struct Recording {
@@ -60,12 +75,21 @@ pub struct Recording {
     pub info: RunInfo,
     /// Its steps, in order.
     pub steps: Vec<Step>,
+    /// Steps before the first damaged record: the run of steps that follow
+    /// one another (all of them when nothing is damaged).
+    pub continuous_steps: usize,
     /// Messages per topic, every channel.
     pub messages: BTreeMap<String, u64>,
     /// The simulator's ground truth, in order (a bench recording; empty otherwise).
     pub truth: Vec<TruthSample>,
-    /// The file ended before its summary (a killed writer).
+    /// The file ended before its summary (a killed writer): see `end`.
     pub truncated: bool,
+    /// How the file ends.
+    pub end: End,
+    /// Records that fail their checks.
+    pub damage: Vec<Damage>,
+    /// What the summary lists (`None`: no summary).
+    pub listed: Option<Listed>,
 }
 
 /// Reading state: channels, the step being assembled.
@@ -74,7 +98,13 @@ struct Reader {
     schemas: BTreeMap<u16, String>,
     topics: BTreeMap<u16, String>,
     info: Option<RunInfo>,
+    /// Other metadata records' names (what a non-flight file holds).
+    other_metadata: Vec<String>,
+    config_attachment: Option<String>,
     steps: Vec<Step>,
+    continuous: Option<usize>,
+    /// After a gap, until the next step: outputs of a step whose start was lost.
+    orphaned: bool,
     sweeps: Vec<(Mount, LidarSample)>,
     imu: Vec<ImuSample>,
     truth: Vec<TruthSample>,
@@ -84,50 +114,102 @@ struct Reader {
 impl Recording {
     /// Reads the recording at `path`.
     pub fn read(path: &Path) -> Result<Self, RecordError> {
-        let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+        let bytes = std::fs::read(path).map_err(|error| RecordError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         Self::from_bytes(&bytes)
     }
 
     /// Reads a recording from its bytes.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, RecordError> {
+        crate::identify::check_magic(bytes)?;
         let mut r = Reader::default();
-        let mut truncated = true;
-        for record in ChunkFlattener::new_with_options(bytes, Options::IgnoreEndMagic.into())? {
-            match record {
-                Ok(Record::Footer(_)) => truncated = false,
-                Ok(rec) => r.take(rec)?,
-                // A killed writer's last chunk: everything before it stands.
-                Err(_) => break,
-            }
-        }
+        let scanned = scan(bytes, |item| r.item(item))?;
         if r.steps.last().is_some_and(|s| !s.is_whole()) {
             r.steps.pop();
         }
-        let info = r.info.ok_or_else(|| {
-            RecordError::Format(format!("no {METADATA} metadata: not a flight recording"))
-        })?;
+        let Some(info) = r.info.take() else {
+            return Err(crate::identify::not_a_flight(
+                &r.other_metadata,
+                &r.topics,
+                &scanned,
+            ));
+        };
+        if let Some(text) = &r.config_attachment
+            && *text != info.config_toml
+        {
+            return Err(RecordError::Corrupt(format!(
+                "the {METADATA} metadata's configuration differs from the {CONFIG_ATTACHMENT} attachment, whose CRC holds: the metadata record (which has no CRC of its own) was altered"
+            )));
+        }
+        let listed = scanned.summary.as_ref().map(listed);
         Ok(Self {
             info,
+            continuous_steps: r.continuous.unwrap_or(r.steps.len()).min(r.steps.len()),
             steps: r.steps,
             messages: r.messages,
             truth: r.truth,
-            truncated,
+            truncated: matches!(scanned.end, End::CutShort { .. }),
+            end: scanned.end,
+            damage: scanned.damage,
+            listed,
         })
+    }
+
+    /// Frames recorded among the continuous steps.
+    pub fn continuous_frames(&self) -> usize {
+        frames(&self.steps[..self.continuous_steps])
     }
 
     /// Frames (not holds or the stop) recorded.
     pub fn frames(&self) -> usize {
-        self.steps
-            .iter()
-            .filter(|s| s.tap.kind == StepKind::Frame)
-            .count()
+        frames(&self.steps)
+    }
+}
+
+/// Frames among `steps`.
+fn frames(steps: &[Step]) -> usize {
+    steps
+        .iter()
+        .filter(|s| s.tap.kind == StepKind::Frame)
+        .count()
+}
+
+/// The steps, frames and chunks a summary lists.
+fn listed(s: &mcap::Summary) -> Listed {
+    let count = |topic: &str| {
+        let stats = s.stats.as_ref();
+        s.channels
+            .values()
+            .filter(|c| c.topic == topic)
+            .filter_map(|c| stats?.channel_message_counts.get(&c.id))
+            .sum()
+    };
+    Listed {
+        steps: count(STEP),
+        frames: count(TELEMETRY),
+        chunks: s.chunk_indexes.len() as u64,
     }
 }
 
 impl Reader {
+    fn item(&mut self, item: Item<'_>) -> Result<(), RecordError> {
+        match item {
+            Item::Record(rec) => self.take(rec),
+            Item::Gap => {
+                if self.steps.last().is_some_and(|s| !s.is_whole()) {
+                    self.steps.pop();
+                }
+                self.continuous.get_or_insert(self.steps.len());
+                self.orphaned = true;
+                self.sweeps.clear();
+                self.imu.clear();
+                Ok(())
+            }
+        }
+    }
+
     fn take(&mut self, rec: Record<'_>) -> Result<(), RecordError> {
         match rec {
             Record::Schema { header, .. } => {
@@ -141,6 +223,10 @@ impl Reader {
             }
             Record::Metadata(m) if m.name == METADATA => {
                 self.info = Some(RunInfo::from_metadata(&m.metadata)?);
+            }
+            Record::Metadata(m) => self.other_metadata.push(m.name),
+            Record::Attachment { header, data, .. } if header.name == CONFIG_ATTACHMENT => {
+                self.config_attachment = Some(String::from_utf8_lossy(&data).into_owned());
             }
             Record::Message { header, data } => {
                 let topic = self
@@ -179,6 +265,7 @@ impl Reader {
         match topic {
             STEP => {
                 let tap: StepTap = serde_json::from_slice(data)?;
+                self.orphaned = false;
                 self.steps.push(Step {
                     sweeps: core::mem::take(&mut self.sweeps),
                     imu: core::mem::take(&mut self.imu),
@@ -191,13 +278,13 @@ impl Reader {
             TRUTH => self.truth.push(sample(topic, data)?),
             COMMAND => {
                 let c = sample(topic, data)?;
-                if let Some(s) = self.steps.last_mut() {
+                if let Some(s) = self.steps.last_mut().filter(|_| !self.orphaned) {
                     s.command = Some(c);
                 }
             }
             TELEMETRY => {
                 let t = sample(topic, data)?;
-                if let Some(s) = self.steps.last_mut() {
+                if let Some(s) = self.steps.last_mut().filter(|_| !self.orphaned) {
                     s.telemetry = Some(t);
                 }
             }

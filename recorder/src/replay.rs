@@ -14,9 +14,15 @@
 //!
 //! With another configuration or other weights the replay does not stop at
 //! a difference: [`DecisionDiff`] says how the decisions differ.
+//!
+//! Only the steps before a recording's first damaged record are replayed
+//! ([`Recording::continuous_steps`]): the executive's state after a lost
+//! chunk is unknown. The report carries the damage, how the file ends and,
+//! when its summary lists them, how many of its frames were not replayed.
 
 use crate::diff::{FieldDifference, command_difference, telemetry_difference};
-use crate::read::{Recording, Step};
+use crate::read::{Listed, Recording, Step};
+use crate::scan::{Damage, End};
 use tunnel_executive::frame_clock::FrameClock;
 use tunnel_executive::tap::StepKind;
 use tunnel_executive::{Config, Frame, FrameInput};
@@ -81,6 +87,15 @@ pub struct ReplayReport {
     pub frames: u64,
     /// The recording ended before its summary (a killed writer).
     pub truncated: bool,
+    /// How the file ends.
+    pub end: Option<End>,
+    /// What its summary lists (`None`: no summary).
+    pub listed: Option<Listed>,
+    /// Frames the file lists (or holds) after its first damaged record: not
+    /// replayed.
+    pub frames_not_replayed: u64,
+    /// Records that fail their checks.
+    pub damage: Vec<Damage>,
     /// Every command and telemetry field came out the same, bit for bit.
     pub identical: bool,
     /// The first field that differs.
@@ -119,7 +134,7 @@ pub fn replay(
     frame: &mut Frame,
     stop_at_first: bool,
 ) -> Result<ReplayReport, ReplayError> {
-    if rec.frames() == 0 {
+    if rec.continuous_frames() == 0 && rec.damage.is_empty() {
         return Err(ReplayError::Empty {
             truncated: rec.truncated,
         });
@@ -129,10 +144,13 @@ pub fn replay(
         newest: [None, None],
         report: ReplayReport {
             truncated: rec.truncated,
+            end: Some(rec.end),
+            listed: rec.listed,
+            damage: rec.damage.clone(),
             ..ReplayReport::default()
         },
     };
-    for (i, step) in rec.steps.iter().enumerate() {
+    for (i, step) in rec.steps[..rec.continuous_steps].iter().enumerate() {
         if step.tap.dropped_before > 0 {
             return Err(ReplayError::Gap {
                 step: i,
@@ -148,7 +166,12 @@ pub fn replay(
             }
         }
     }
-    run.report.identical = run.report.first_difference.is_none();
+    let r = &mut run.report;
+    r.identical = r.first_difference.is_none();
+    // What the file lists (or, without a summary, holds) past the damage;
+    // a stop at the first difference is not counted.
+    let known = r.listed.map_or(0, |l| l.frames).max(rec.frames() as u64);
+    r.frames_not_replayed = known.saturating_sub(rec.continuous_frames() as u64);
     Ok(run.report)
 }
 

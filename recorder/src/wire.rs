@@ -103,14 +103,16 @@ pub struct WireRecorder {
 impl WireRecorder {
     /// Creates `path` for `info` and starts draining `reader` into it.
     pub fn start(reader: WireTapReader, path: &Path, info: &WireInfo) -> Result<Self, RecordError> {
-        let io = |source| RecordError::Io {
+        let io = |error| RecordError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         };
         let file = File::create(path).map_err(io)?;
         let offset_ns = crate::info::realtime_offset_ns();
         let mut w = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            // Chunks built in memory and written whole (as the flight recorder's).
+            .disable_seeking(true)
             .profile("")
             .library(format!("tunnel {}", info.version))
             .create(BufWriter::new(file))?;
@@ -223,9 +225,9 @@ pub struct WireRecording {
 
 /// Reads the wire recording at `path` (a truncated one up to its last whole chunk).
 pub fn read_wire(path: &Path) -> Result<WireRecording, RecordError> {
-    let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+    let bytes = std::fs::read(path).map_err(|error| RecordError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     let mut info = None;
     let mut topics = BTreeMap::new();

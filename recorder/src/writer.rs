@@ -7,7 +7,11 @@
 //! recording host's time and every [`FLUSH_STEPS`] steps (as much flight
 //! time at 60 Hz, which a lock-step bench flies many times faster than the
 //! host's clock), so a process killed mid-flight leaves a file readable up to
-//! its last closed chunk.
+//! its last closed chunk. Each chunk is built in memory and written whole,
+//! its length first (the library's non-seeking mode), so a killed writer
+//! leaves no chunk with a placeholder length: the file ends after its last
+//! closed chunk, or inside the one being written, as any streaming MCAP reader
+//! expects.
 
 use crate::channels::RawChannels;
 use crate::foxglove::FoxgloveChannels;
@@ -67,13 +71,14 @@ pub struct FlightWriter {
 impl FlightWriter {
     /// Creates `path` with the channels, the metadata and the attachments of `info`.
     pub fn create(path: &Path, info: &RunInfo) -> Result<Self, RecordError> {
-        let file = File::create(path).map_err(|source| RecordError::Io {
+        let file = File::create(path).map_err(|error| RecordError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
         let mut w = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
+            .disable_seeking(true)
             .profile("")
             .library(format!("tunnel {}", info.version))
             .create(BufWriter::new(file))?;
@@ -176,6 +181,11 @@ impl FlightWriter {
             self.counts.flushes += 1;
         }
         Ok(())
+    }
+
+    /// What has been handed to the writer so far.
+    pub fn counts(&self) -> WriteCounts {
+        self.counts
     }
 
     /// Writes the summary and closes the file.
