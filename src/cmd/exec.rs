@@ -8,7 +8,8 @@ use tunnel_executive::config::{Config, Estimator, ReleaseMode};
 use tunnel_executive::{Executive, RunSummary};
 use tunnel_ipc::Bus;
 use tunnel_recorder::truth::TruthSource;
-use tunnel_recorder::{Recorder, RunInfo};
+use tunnel_recorder::writer::WriteCounts;
+use tunnel_recorder::{RecordError, Recorder, RunInfo};
 use tunnel_timing::RtReport;
 use tunnel_timing::signals;
 
@@ -120,6 +121,18 @@ pub struct SummaryFile {
     pub summary: RunSummary,
     /// What the real-time setup obtained.
     pub rt: RtReport,
+    /// The `--record` file's outcome (absent without `--record`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<RecordingOutcome>,
+}
+
+/// How the `--record` file ended: what it holds, or why it stopped.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct RecordingOutcome {
+    /// Steps written (before the failure, if one came).
+    pub steps: u64,
+    /// The write failure that ended the recording mid-run (`None`: closed whole).
+    pub failure: Option<String>,
 }
 
 /// Runs the executive until SIGINT/SIGTERM (or `--frames`).
@@ -176,21 +189,50 @@ pub fn run(args: &ExecArgs) -> Result<()> {
         scan_writer_changes = summary.scan_writer_changes,
         "executive stopped (last command: Hover, stopped)"
     );
-    if let Some(r) = recorder {
-        let counts = r.finish().context("finishing the recording")?;
-        tracing::info!(
-            steps = counts.steps,
-            messages = counts.messages,
-            dropped_frames = summary.record_dropped_frames,
-            "recording closed"
-        );
-    }
+    let finished = recorder.map(Recorder::finish);
+    let recording = finished.as_ref().map(|r| recording_outcome(r, &summary));
     if let Some(path) = &args.summary {
-        let file = SummaryFile { summary, rt };
+        let file = SummaryFile {
+            summary,
+            rt,
+            recording,
+        };
         std::fs::write(path, serde_json::to_string_pretty(&file)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    // The summary is written first: a failed recording does not lose it.
+    if let Some(Err(e)) = finished {
+        return Err(e).context("the recording");
+    }
     Ok(())
+}
+
+/// The recording's outcome for the summary (and the log when it closed whole).
+fn recording_outcome(
+    finished: &Result<WriteCounts, RecordError>,
+    summary: &RunSummary,
+) -> RecordingOutcome {
+    match finished {
+        Ok(counts) => {
+            tracing::info!(
+                steps = counts.steps,
+                messages = counts.messages,
+                dropped_frames = summary.record_dropped_frames,
+                "recording closed"
+            );
+            RecordingOutcome {
+                steps: counts.steps,
+                failure: None,
+            }
+        }
+        Err(e) => RecordingOutcome {
+            steps: match e {
+                RecordError::WriteFailed { steps_written, .. } => *steps_written,
+                _ => 0,
+            },
+            failure: Some(e.to_string()),
+        },
+    }
 }
 
 /// Lock-step: how long a frame waits for the recorder to make room, well under the

@@ -426,6 +426,7 @@ mod tests {
         let file = SummaryFile {
             summary: summary(),
             rt,
+            recording: None,
         };
         std::fs::write(&path, serde_json::to_string(&file).unwrap()).unwrap();
         let s = read_summary(&path).unwrap();
