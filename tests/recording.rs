@@ -455,3 +455,135 @@ fn each_driver_of_a_flight_through_the_wire_records_its_raw_bytes_beside_the_fli
     }
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// A byte flipped inside a chunk of the committed fixture is corruption: the
+/// replay says which chunk, what it left out, and fails, never naming a
+/// difference of the executive's.
+#[test]
+fn a_corrupt_chunk_is_reported_as_corruption_not_as_a_replay_difference() {
+    let d = dir("corrupt");
+    let mut bytes = std::fs::read(fixture()).unwrap();
+    let chunks = mcap::Summary::read(&bytes).unwrap().unwrap().chunk_indexes;
+    let c = &chunks[chunks.len() / 2];
+    bytes[(c.chunk_start_offset + c.chunk_length) as usize - 1] ^= 0xff;
+    let bad = d.join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    let (ok, out, rep) = replay(&[bad.to_str().unwrap()], &d.join("r.json"));
+    assert!(!ok, "{out}");
+    let at = format!("the chunk at offset {}", c.chunk_start_offset);
+    assert!(
+        out.contains("recording corrupt") && out.contains(&at) && !out.contains("differs"),
+        "{out}"
+    );
+    assert!(rep["frames_not_replayed"].as_u64().unwrap() > 0, "{rep:#}");
+    assert!(!out.contains("cut short"), "{out}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// `--config` holding one key is laid over the recorded configuration: a
+/// flight recorded at 2 m/s replays with a file holding the recorded k_psi
+/// with no command differing, and the replay says the file changed no key;
+/// a changed k_psi is named, and only it.
+#[test]
+fn a_partial_config_is_laid_over_the_recorded_one_and_its_changes_are_listed() {
+    let d = dir("overlay");
+    let (v2, rec_file) = (d.join("v2.toml"), d.join("v2.mcap"));
+    std::fs::write(&v2, "[control]\nvmax_mps = 2.0\nvmin_mps = 0.5\n").unwrap();
+    let args = ["--scenario", "straight", "--max-time", "3", "--config"];
+    let out = tunnel(
+        &[
+            &["fly"][..],
+            &args,
+            &[v2.to_str().unwrap(), "--record", rec_file.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let rec = Recording::read(&rec_file).unwrap_or_else(|e| panic!("{e}: {}", text(&out)));
+    let recorded = tunnel_executive::Config::from_toml_str(&rec.info.config_toml).unwrap();
+    let k_psi = recorded.control.k_psi;
+    let same = d.join("same.toml");
+    std::fs::write(&same, format!("[control]\nk_psi = {k_psi:?}\n")).unwrap();
+    let file = rec_file.to_str().unwrap();
+    let (ok, out, rep) = replay(
+        &[file, "--config", same.to_str().unwrap()],
+        &d.join("a.json"),
+    );
+    assert!(ok, "{out}");
+    assert_eq!(rep["decisions"]["differing_commands"], 0, "{rep:#}");
+    assert!(out.contains("changes no key"), "{out}");
+    assert!(
+        !out.contains("largest") && !out.contains("frame -"),
+        "{out}"
+    );
+    let other = d.join("other.toml");
+    std::fs::write(&other, format!("[control]\nk_psi = {:?}\n", k_psi + 1.0)).unwrap();
+    let (_, out, rep) = replay(
+        &[file, "--config", other.to_str().unwrap()],
+        &d.join("b.json"),
+    );
+    let changes = rep["config_changes"].as_array().unwrap();
+    assert_eq!(changes.len(), 1, "{out}");
+    assert_eq!(changes[0]["key"], "control.k_psi", "{out}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// A recording whose writes start failing mid-flight (a file-size limit
+/// standing in for a full disk): the failure is logged while the flight goes
+/// on, the executive still writes its summary with the failure noted, and the
+/// replay of what was written says where the file ends.
+#[test]
+fn a_write_failure_mid_flight_is_logged_and_the_summary_still_written() {
+    let d = dir("full");
+    let (file, summary) = (d.join("full.mcap"), d.join("summary.json"));
+    let prefix = format!("rec-full-{}", std::process::id());
+    // SIGXFSZ ignored: a write past the limit fails with EFBIG.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 300; exec {} exec --prefix {prefix} --release data --frames 240 --record {} --summary {}",
+        env!("CARGO_BIN_EXE_tunnel"),
+        file.display(),
+        summary.display()
+    );
+    let mut exec = Command::new("sh")
+        .args(["-c", &script])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let sim = [
+        "sim",
+        "--scenario",
+        "straight",
+        "--prefix",
+        &prefix,
+        "--max-time",
+        "5",
+    ];
+    let _ = tunnel(&sim);
+    wait_within(&mut exec, FLIGHT, "the executive");
+    let mut err = String::new();
+    std::io::Read::read_to_string(exec.stderr.as_mut().unwrap(), &mut err).unwrap();
+    let logged = err.find("the recording").expect(&err);
+    let failed = err[logged..].lines().next().unwrap();
+    assert!(
+        failed.contains("failed") && failed.contains("File too large"),
+        "{err}"
+    );
+    // Logged by the recorder when it happened, apart from the exit's error.
+    assert!(
+        err.find("Error: the recording").is_some_and(|f| f > logged),
+        "{err}"
+    );
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect(&err)).unwrap();
+    assert_eq!(s["summary"]["frames"], 240, "{s:#}");
+    assert!(
+        s["recording"]["failure"]
+            .as_str()
+            .unwrap()
+            .contains("File too large"),
+        "{s:#}"
+    );
+    let (_, out, rep) = replay(&[file.to_str().unwrap()], &d.join("r.json"));
+    assert!(out.contains("cut short: it ends at byte"), "{out}");
+    assert_eq!(rep["truncated"], true, "{rep:#}");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -19,6 +19,8 @@ pub mod outputs;
 pub mod preflight;
 mod preflight_checks;
 pub mod replay;
+mod replay_config;
+mod replay_summary;
 pub mod sim;
 #[cfg(feature = "training")]
 pub mod train;

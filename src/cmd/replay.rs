@@ -2,10 +2,16 @@
 //! ([`tunnel_recorder::replay`]). With the recorded configuration and
 //! weights every command and telemetry field must come out the same, bit
 //! for bit: the first difference is an error naming the frame, the field and
-//! both values. With `--config` or `--weights` it reports how the decisions
-//! differ instead.
+//! both values. With `--config` (laid over the recorded configuration key by
+//! key) or `--weights` it reports how the decisions differ instead. A
+//! recording with a damaged record ends non-zero as corrupt, never as a
+//! replay difference, and so does one whose summary lists frames that were
+//! not replayed.
 
+use super::replay_config::KeyChange;
+use super::replay_summary::summary;
 use anyhow::{Context, Result, bail};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use tunnel_executive::{Config, Frame};
 use tunnel_recorder::Recording;
@@ -16,8 +22,9 @@ use tunnel_recorder::replay::{ReplayReport, replay};
 pub struct ReplayArgs {
     /// The recording (MCAP, from `--record`).
     pub recording: PathBuf,
-    /// Replay with this configuration instead of the recorded one, and
-    /// report how the decisions differ.
+    /// Lay this configuration over the recorded one, key by key (a file
+    /// holding one key changes that key only), and report the keys it changed
+    /// and how the decisions differ.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Replay with these weights (a safetensors file with its manifest
@@ -47,24 +54,79 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     }
     let recorded =
         Config::from_toml_str(&rec.info.config_toml).context("the recording's configuration")?;
-    let mut config = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => recorded.clone(),
+    let (mut config, config_changes) = match &args.config {
+        Some(p) => super::replay_config::overlay(&rec.info.config_toml, p)?,
+        None => (recorded, Vec::new()),
     };
     let compare = args.config.is_some() || args.weights.is_some();
     match &args.weights {
         Some(w) => config.estimator.weights = w.clone(),
         None if config.estimator.uses_cnn() => {
-            config.estimator.weights = recorded_weights(&rec, &config.estimator.weights)?;
+            config.estimator.weights = recorded_weights(&rec, &config.estimator.weights)
+                .map_err(|e| corrupt_first(&rec, e))?;
         }
         None => {}
     }
     let mut frame = Frame::new(&config).context("building the frame")?;
     let report = replay(&rec, &config, &mut frame, !compare)?;
-    println!("{}", summary(&args.recording, &rec, &report));
+    let text = summary(
+        &args.recording,
+        &report,
+        args.config.as_deref(),
+        &config_changes,
+    );
+    // A closed stdout (`| head`) ends the printing, not the command: the outcome
+    // still goes to --report and to the exit status.
+    if let Err(e) = writeln!(std::io::stdout().lock(), "{text}")
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+    {
+        return Err(e).context("writing to stdout");
+    }
     if let Some(path) = &args.report {
-        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+        let full = FullReport {
+            report: &report,
+            config_changes: &config_changes,
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&full)?)
             .with_context(|| format!("writing {}", path.display()))?;
+    }
+    outcome(&report, compare)
+}
+
+/// `e`, after the recording's damage when it has some (a damaged record may
+/// be why, e.g. an altered weights SHA-256 in the metadata).
+fn corrupt_first(rec: &Recording, e: anyhow::Error) -> anyhow::Error {
+    if rec.damage.is_empty() {
+        return e;
+    }
+    let list: Vec<String> = rec.damage.iter().map(ToString::to_string).collect();
+    e.context(format!("recording corrupt: {}", list.join("; ")))
+}
+
+/// The report file: the replay's and the keys `--config` changed.
+#[derive(serde::Serialize)]
+struct FullReport<'a> {
+    #[serde(flatten)]
+    report: &'a ReplayReport,
+    config_changes: &'a [KeyChange],
+}
+
+/// The exit: damage first (never a replay difference), then frames the file
+/// lists that were not replayed, then the first difference of a bit-for-bit
+/// replay.
+fn outcome(report: &ReplayReport, compare: bool) -> Result<()> {
+    if !report.damage.is_empty() {
+        bail!(
+            "recording corrupt: {} damaged record(s) (listed above); {} of its frames were not replayed",
+            report.damage.len(),
+            report.frames_not_replayed
+        );
+    }
+    if report.frames_not_replayed > 0 {
+        bail!(
+            "{} frames the recording lists were not replayed",
+            report.frames_not_replayed
+        );
     }
     if let (false, Some(d)) = (compare, &report.first_difference) {
         bail!(
@@ -100,51 +162,4 @@ fn recorded_weights(rec: &Recording, configured: &Path) -> Result<PathBuf> {
         "no weights with the recorded SHA-256 {want} (recorded at {}); pass --weights to replay with others",
         rec.info.weights_path
     )
-}
-
-/// The replay's outcome in a few lines.
-fn summary(path: &Path, rec: &Recording, r: &ReplayReport) -> String {
-    let d = &r.decisions;
-    let mut s = format!(
-        "{}: {} steps, {} frames replayed{}",
-        path.display(),
-        r.steps,
-        r.frames,
-        if rec.truncated {
-            " (the file was cut short: read to its last whole chunk)"
-        } else {
-            ""
-        }
-    );
-    if r.identical {
-        s += "\nidentical: every command and telemetry field, bit for bit";
-        return s;
-    }
-    s += &format!(
-        "\ncommands differing: {} (first at frame {}); modes differing: {}\nmodes (nominal, degraded, hover): recorded {:?}, replayed {:?}",
-        d.differing_commands,
-        d.first_frame.map_or("-".into(), |f| f.to_string()),
-        d.differing_modes,
-        d.recorded_modes,
-        d.replayed_modes
-    );
-    for (name, l) in [
-        ("vx_mps", d.vx_mps),
-        ("vy_mps", d.vy_mps),
-        ("vz_mps", d.vz_mps),
-        ("yaw_rate_radps", d.yaw_rate_radps),
-        ("psi_d_rad", d.psi_d_rad),
-    ] {
-        s += &format!(
-            "\nlargest {name} difference {} at frame {} (recorded {}, replayed {})",
-            l.difference, l.frame, l.recorded, l.replayed
-        );
-    }
-    if let Some(f) = &r.first_difference {
-        s += &format!(
-            "\nfirst field differing: frame {}: {}: recorded {}, replayed {}",
-            f.frame, f.field.field, f.field.recorded, f.field.replayed
-        );
-    }
-    s
 }
