@@ -538,12 +538,14 @@ fn a_write_failure_mid_flight_is_logged_and_the_summary_still_written() {
     let prefix = format!("rec-full-{}", std::process::id());
     // SIGXFSZ ignored: a write past the limit fails with EFBIG.
     let script = format!(
-        "trap '' XFSZ; ulimit -f 300; exec {} exec --prefix {prefix} --release data --frames 240 --record {} --summary {}",
+        "trap '' XFSZ; ulimit -f 600; exec {} exec --prefix {prefix} --release data --frames 240 --record {} --summary {}",
         env!("CARGO_BIN_EXE_tunnel"),
         file.display(),
         summary.display()
     );
-    let mut exec = Command::new("sh")
+    // bash: its `ulimit -f` counts 1024-byte blocks (600 KB: past the first chunks, short
+    // of the whole run); dash's counts 512-byte ones.
+    let mut exec = Command::new("bash")
         .args(["-c", &script])
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -585,5 +587,52 @@ fn a_write_failure_mid_flight_is_logged_and_the_summary_still_written() {
     let (_, out, rep) = replay(&[file.to_str().unwrap()], &d.join("r.json"));
     assert!(out.contains("cut short: it ends at byte"), "{out}");
     assert_eq!(rep["truncated"], true, "{rep:#}");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn a_recording_is_never_overwritten() {
+    let d = dir("no-overwrite");
+    let kept = d.join("flight.mcap");
+    std::fs::copy(fixture(), &kept).unwrap();
+    let before = std::fs::read(&kept).unwrap();
+    let k = kept.to_str().unwrap();
+    for args in [
+        &["exec", "--frames", "1", "--record", k][..],
+        &[
+            "fly",
+            "--scenario",
+            "straight",
+            "--max-time",
+            "1",
+            "--record",
+            k,
+        ],
+    ] {
+        let out = tunnel(args);
+        assert!(!out.status.success(), "{args:?}");
+        assert!(text(&out).contains("never overwritten"), "{}", text(&out));
+    }
+    // Through the wire, a driver's recording beside a new flight's counts too.
+    let new = d.join("new.mcap");
+    std::fs::write(d.join("new.lidar-bottom.mcap"), b"an earlier flight").unwrap();
+    let args = [
+        "fly",
+        "--scenario",
+        "straight",
+        "--lidar-wire",
+        "--max-time",
+        "1",
+        "--record",
+        new.to_str().unwrap(),
+    ];
+    let out = tunnel(&args);
+    assert!(
+        text(&out).contains("new.lidar-bottom.mcap: exists"),
+        "{}",
+        text(&out)
+    );
+    assert!(!new.exists(), "refused before anything ran");
+    assert_eq!(std::fs::read(&kept).unwrap(), before);
     std::fs::remove_dir_all(&d).ok();
 }

@@ -224,6 +224,11 @@ pub fn run(args: &FlyArgs) -> Result<()> {
         ("--plot", args.plot.as_deref()),
         ("--record", args.record.as_deref()),
     ])?;
+    if let Some(record) = &args.record {
+        for role in procs::wire_roles(args) {
+            super::outputs::check_file("--record", &procs::beside(record, role))?;
+        }
+    }
     args.check()?;
     let course = args.course.course()?;
     let mut flight = Flight::new(&course, args.course.laps)?;

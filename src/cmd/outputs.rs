@@ -4,11 +4,22 @@
 use anyhow::{Result, bail};
 use std::path::Path;
 
+/// The option whose file is a recording: never overwritten, so a repeated
+/// command line or a restart after a failure does not lose the flight before.
+pub const RECORD_FLAG: &str = "--record";
+
 /// Fails unless `path` can be created as a file: its folder exists and it is
-/// not itself a folder. `flag` names the option in the message.
+/// not itself a folder (nor, for [`RECORD_FLAG`], an existing file). `flag`
+/// names the option in the message.
 pub fn check_file(flag: &str, path: &Path) -> Result<()> {
     if path.is_dir() {
         bail!("{flag} {}: is a folder, not a file", path.display());
+    }
+    if flag == RECORD_FLAG && path.exists() {
+        bail!(
+            "{flag} {}: exists, and a recording is never overwritten (move it away or name another file)",
+            path.display()
+        );
     }
     let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
     if let Some(dir) = parent
@@ -68,6 +79,9 @@ mod tests {
         let e = check_dir("--hlog", &file).unwrap_err();
         assert!(e.to_string().contains("not a folder"), "{e}");
         assert!(check_files(&[("--report", Some(&file)), ("--plot", None)]).is_ok());
+        let e = check_file(RECORD_FLAG, &file).unwrap_err();
+        assert!(e.to_string().contains("never overwritten"), "{e}");
+        assert!(check_file(RECORD_FLAG, &dir.join("new.mcap")).is_ok());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

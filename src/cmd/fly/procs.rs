@@ -313,9 +313,19 @@ fn spawn_drivers(
     Ok(drivers)
 }
 
+/// The processes that record their wire beside the flight recording in this
+/// flight: both drivers when the LiDARs are on the wire, the bridge with `--hil`.
+pub(super) fn wire_roles(args: &FlyArgs) -> Vec<&'static str> {
+    let drivers = args
+        .lidars_on_wire()
+        .then_some(["lidar-top", "lidar-bottom"]);
+    let bridge = args.hil.then_some("bridge");
+    drivers.into_iter().flatten().chain(bridge).collect()
+}
+
 /// The wire recording of process `role` beside the flight recording `record`:
 /// `flight.mcap` → `flight.lidar-top.mcap`.
-fn beside(record: &Path, role: &str) -> PathBuf {
+pub(super) fn beside(record: &Path, role: &str) -> PathBuf {
     let mut name = record.file_stem().unwrap_or_default().to_os_string();
     name.push(format!(".{role}.mcap"));
     record.with_file_name(name)
