@@ -328,6 +328,21 @@ fn default_lidar_rate_hz() -> f32 {
     60.0
 }
 
+/// A parse error missing a key of a `[lidar.top]` / `[lidar.bottom]` section,
+/// with the reason: a mount describes its whole sensor, no key of it is
+/// taken from another LiDAR's defaults.
+fn with_mount_hint(detail: String) -> String {
+    let in_mount = detail.contains("[lidar.top]") || detail.contains("[lidar.bottom]");
+    if !(in_mount && detail.contains("missing field")) {
+        return detail;
+    }
+    format!(
+        "{detail}a [lidar.top] or [lidar.bottom] section describes the whole sensor: give \
+         beams, angle_min_deg, angle_increment_deg, tilt_deg, mount_offset_m, range_min_m \
+         and range_max_m (rate_hz may be left out), as configs/ust10lx.toml does\n"
+    )
+}
+
 impl LidarMount {
     /// The mount of a LiDAR of geometry `g` sweeping at `rate_hz`, in the
     /// file's units (the inverse of [`LidarMount::geometry`], to `f32`).
@@ -535,7 +550,7 @@ impl Config {
     fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
         let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
             origin: origin.to_string(),
-            detail: e.to_string(),
+            detail: with_mount_hint(e.to_string()),
         })?;
         cfg.validate()?;
         Ok(cfg)
@@ -969,6 +984,21 @@ mod tests {
             e.contains(&*path.to_string_lossy()) && e.contains("control.vmax_mps"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_mount_given_in_part_names_every_key_it_needs() {
+        let e = Config::from_toml_str("[lidar.top]\ntilt_deg = 20.0\n").unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains("missing field `beams`"), "{e}");
+        assert!(
+            e.contains("describes the whole sensor") && e.contains("range_max_m"),
+            "{e}"
+        );
+        // Other sections fill in defaults key by key, and other errors are left as they are.
+        assert!(Config::from_toml_str("[control]\nk_psi = 2.0\n").is_ok());
+        let e = Config::from_toml_str("[control]\nvmax_mps = \"fast\"\n").unwrap_err();
+        assert!(!e.to_string().contains("whole sensor"), "{e}");
     }
 
     #[test]
