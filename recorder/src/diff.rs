@@ -2,7 +2,7 @@
 //! field whose value differs, named, with both values (floats as Rust prints
 //! them, the shortest text that reads back to the same bits).
 
-use tunnel_ipc::{CommandSample, SampleBytes, TelemetrySample};
+use tunnel_ipc::{CommandSample, Mode, Reason, SampleBytes, TelemetrySample};
 
 /// One field that differs.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
@@ -32,6 +32,7 @@ macro_rules! first_difference {
                     });
                 }
             )+
+            let out = out.map(named);
             // Same printed values, other bits: a NaN's payload.
             out.or_else(|| Some(FieldDifference {
                 field: concat!($what, " (a NaN payload)").to_string(),
@@ -40,6 +41,27 @@ macro_rules! first_difference {
             }))
         }
     }};
+}
+
+/// A difference in a reason or mode code with the names of both values
+/// (`512 (startup)`); any other as it is.
+fn named(d: FieldDifference) -> FieldDifference {
+    let name = |text: &str| -> String {
+        let code: Option<u32> = text.parse().ok();
+        match (code, d.field.rsplit('.').next()) {
+            (Some(c), Some("reason")) => format!("{text} ({})", Reason(c)),
+            (Some(c), Some("mode")) => {
+                let mode = u8::try_from(c).ok().and_then(Mode::from_code);
+                format!("{text} ({})", mode.map_or("unknown mode", Mode::name))
+            }
+            _ => text.to_string(),
+        }
+    };
+    FieldDifference {
+        recorded: name(&d.recorded),
+        replayed: name(&d.replayed),
+        ..d
+    }
 }
 
 /// The first field of `replayed` that differs from `recorded`, bit for bit.
@@ -131,4 +153,30 @@ pub fn telemetry_difference(
             branch,
         ]
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reason_or_mode_that_differs_is_named() {
+        let a = CommandSample::hover(1, 2, [3, 3], 4);
+        let mut b = a;
+        b.reason = (Reason::STALE_SCAN | Reason::LIDAR_MISSING).0;
+        let d = command_difference(&a, &b).unwrap();
+        assert_eq!(d.field, "command.reason");
+        assert!(d.recorded.starts_with(&format!("{} (", a.reason)), "{d:?}");
+        assert!(
+            d.replayed.contains("stale_scan") && d.replayed.contains("lidar_missing"),
+            "{d:?}"
+        );
+        let mut c = a;
+        c.mode = 7;
+        let d = command_difference(&a, &c).unwrap();
+        assert_eq!(
+            (d.recorded.as_str(), d.replayed.as_str()),
+            ("2 (hover)", "7 (unknown mode)")
+        );
+    }
 }
