@@ -6,22 +6,13 @@
 mod common;
 
 use common::*;
-use iceoryx2::prelude::*;
-use tunnel_executive::Executive;
 use tunnel_executive::config::Config;
 use tunnel_ipc::*;
 
 /// Flies 60 scans on the axis, then `scans` scans whose ψd is `psi_d_rad`;
 /// returns the last command.
 fn fly(config: Config, prefix: &str, psi_d_rad: f32, scans: usize) -> CommandSample {
-    let bus = Bus::<local::Service>::open("exec", prefix).unwrap();
-    let mut exec = Executive::new(config, &bus).unwrap();
-    let mut plant = FakePlant::new(&bus);
-    for _ in 0..60 {
-        plant.publish(offset_scan(), 0.0);
-        exec.step_data_triggered();
-    }
-    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    let (_bus, mut exec, mut plant) = flying_nominal(config, prefix);
     for _ in 0..scans {
         plant.publish(offset_scan(), psi_d_rad);
         exec.step_data_triggered();
@@ -62,14 +53,7 @@ fn without_the_guard_the_same_scans_turn_the_uav_at_full_rate() {
 /// Flies 60 scans on the axis, publishes `bad` (its seq set) between two
 /// scans' IMU samples, then flies 300 more; returns every later command.
 fn fly_past_one_imu_sample(prefix: &str, mut bad: ImuSample) -> Vec<CommandSample> {
-    let bus = Bus::<local::Service>::open("exec", prefix).unwrap();
-    let mut exec = Executive::new(truth_config(prefix), &bus).unwrap();
-    let mut plant = FakePlant::new(&bus);
-    for _ in 0..60 {
-        plant.publish(offset_scan(), 0.0);
-        exec.step_data_triggered();
-    }
-    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    let (_bus, mut exec, mut plant) = flying_nominal(truth_config(prefix), prefix);
     plant.imu_seq += 1;
     bad.seq = plant.imu_seq;
     plant.imu.send_copy(bad).unwrap();

@@ -9,25 +9,6 @@ use iceoryx2::prelude::*;
 use tunnel_executive::Executive;
 use tunnel_ipc::*;
 
-/// An executive and a fake plant on a local bus, after 60 good frames (Nominal).
-fn flying_nominal(
-    prefix: &str,
-) -> (
-    Bus<local::Service>,
-    Executive<local::Service>,
-    FakePlant<local::Service>,
-) {
-    let bus = Bus::<local::Service>::open("exec", prefix).unwrap();
-    let mut exec = Executive::new(truth_config(prefix), &bus).unwrap();
-    let mut plant = FakePlant::new(&bus);
-    for _ in 0..60 {
-        plant.publish(offset_scan(), 0.0);
-        exec.step_data_triggered();
-    }
-    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
-    (bus, exec, plant)
-}
-
 #[test]
 fn every_scan_gets_its_command_and_the_uav_heads_for_the_centre() {
     let p = prefix("answers");
@@ -70,7 +51,7 @@ fn every_scan_gets_its_command_and_the_uav_heads_for_the_centre() {
 #[test]
 fn all_nan_scans_give_hover_and_never_panic() {
     let p = prefix("nan");
-    let (_bus, mut exec, mut plant) = flying_nominal(&p);
+    let (_bus, mut exec, mut plant) = flying_nominal(truth_config(&p), &p);
     let mut nan = offset_scan();
     nan.top.ranges_m = [f32::NAN; MAX_BEAMS];
     nan.bottom.ranges_m = [f32::NAN; MAX_BEAMS];
@@ -91,7 +72,7 @@ fn all_nan_scans_give_hover_and_never_panic() {
 #[test]
 fn a_silent_plant_makes_the_executive_hover_at_the_first_timeout() {
     let p = prefix("silent");
-    let (_bus, mut exec, plant) = flying_nominal(&p);
+    let (_bus, mut exec, plant) = flying_nominal(truth_config(&p), &p);
     let before = plant.newest_command().unwrap();
     // No more scans: the first wait that times out publishes Hover, for the
     // last scan, and runs no frame.
@@ -245,7 +226,7 @@ fn a_wake_up_without_a_scan_is_waited_through_not_a_timeout() {
 #[test]
 fn a_lidar_that_stops_is_missing_from_the_pair_and_the_uav_hovers_until_it_returns() {
     let p = prefix("lidar-missing");
-    let (_bus, mut exec, mut plant) = flying_nominal(&p);
+    let (_bus, mut exec, mut plant) = flying_nominal(truth_config(&p), &p);
     // Only the top LiDAR goes on. Its first sweep still pairs with the bottom's
     // last (16.7 ms apart, within lidar.max_pair_skew_ms); from the second on the
     // bottom is missing: every sweep is answered, none is perceived.
@@ -330,7 +311,7 @@ fn two_lidars_on_their_own_phases_are_paired_and_flown() {
 #[test]
 fn a_lost_flight_controller_link_hovers_until_the_bridge_reports_it_alive() {
     let p = prefix("fc-link");
-    let (bus, mut exec, mut plant) = flying_nominal(&p);
+    let (bus, mut exec, mut plant) = flying_nominal(truth_config(&p), &p);
     let bridge = bus.publisher(&FC_LINK_TOPIC).unwrap();
     let report = |seq: u64, link: u8| {
         let mut s = FcLinkSample::zeroed();
@@ -370,7 +351,7 @@ fn a_lost_flight_controller_link_hovers_until_the_bridge_reports_it_alive() {
 #[test]
 fn a_branch_command_is_in_force_from_its_frame_on_and_an_unknown_code_is_refused() {
     let p = prefix("branch");
-    let (bus, mut exec, mut plant) = flying_nominal(&p);
+    let (bus, mut exec, mut plant) = flying_nominal(truth_config(&p), &p);
     let planner = bus.publisher(&BRANCH_TOPIC).unwrap();
     let branch_in_force = |exec: &mut Executive<local::Service>, plant: &mut FakePlant<_>| {
         plant.publish(offset_scan(), 0.0);

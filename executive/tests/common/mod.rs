@@ -50,6 +50,27 @@ pub fn flying_config(prefix: &str, release: ReleaseMode) -> Config {
     c
 }
 
+/// An executive on `config` and a fake plant on a local bus at `prefix`,
+/// after 60 good frames on the axis of a 2 m tunnel (Nominal).
+pub fn flying_nominal(
+    config: Config,
+    prefix: &str,
+) -> (
+    Bus<local::Service>,
+    tunnel_executive::Executive<local::Service>,
+    FakePlant<local::Service>,
+) {
+    let bus = Bus::<local::Service>::open("exec", prefix).unwrap();
+    let mut exec = tunnel_executive::Executive::new(config, &bus).unwrap();
+    let mut plant = FakePlant::new(&bus);
+    for _ in 0..60 {
+        plant.publish(offset_scan(), 0.0);
+        exec.step_data_triggered();
+    }
+    assert_eq!(plant.newest_command().unwrap().mode(), Some(Mode::Nominal));
+    (bus, exec, plant)
+}
+
 /// The plant side of the test bench, on either service variant.
 pub struct FakePlant<S: Service> {
     pub scans: [Publisher<S, LidarSample, ()>; 2],
