@@ -200,6 +200,17 @@ pub enum WeightsError {
         /// Variable name.
         name: String,
     },
+    /// A variable holds NaN or infinite values (training that diverged): a
+    /// network that cannot give a number is no estimator.
+    #[error("{path}: tensor `{name}` holds {count} non-finite values (NaN or infinite)")]
+    NonFinite {
+        /// The safetensors file.
+        path: PathBuf,
+        /// Variable name.
+        name: String,
+        /// How many of its values are not finite.
+        count: usize,
+    },
     /// A variable has the wrong shape or dtype.
     #[error("{path}: tensor `{name}` has shape {found:?} ({dtype}), expected {expected:?} (f32)")]
     Shape {
@@ -354,6 +365,14 @@ fn read_tensors(path: &Path, bytes: &[u8]) -> Result<HashMap<String, WeightTenso
             });
         }
         let values = f32_from_le_bytes(view.data());
+        let count = values.iter().filter(|v| !v.is_finite()).count();
+        if count > 0 {
+            return Err(WeightsError::NonFinite {
+                path: path.to_path_buf(),
+                name,
+                count,
+            });
+        }
         tensors.insert(
             name,
             WeightTensor {

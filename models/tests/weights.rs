@@ -73,6 +73,21 @@ fn weights_that_are_not_the_manifest_s_are_refused() {
     );
 }
 
+#[test]
+fn weights_holding_a_non_finite_value_are_refused_naming_the_tensor() {
+    // Training that diverged writes NaN weights with a hash that matches them.
+    let dir = temp_dir("w-nan");
+    let path = save_seeded_weights(&dir, 1, Normalisation::default());
+    for bad in [f32::NAN, f32::INFINITY] {
+        rewrite_tensors(&path, |t| t.get_mut("l4.bias").unwrap().values[0] = bad);
+        let e = load_weights(&path).err().unwrap();
+        assert!(
+            matches!(&e, WeightsError::NonFinite { name, count: 1, .. } if name == "l4.bias"),
+            "{e}"
+        );
+    }
+}
+
 fn zeros(shape: &[usize]) -> WeightTensor {
     WeightTensor {
         shape: shape.to_vec(),
