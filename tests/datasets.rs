@@ -97,6 +97,10 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
     let dir = scratch("dataset-seed");
     let data = dir.join("ds");
     let d = data.to_str().unwrap();
+    // A larger set written there before left a part this one does not write.
+    std::fs::create_dir_all(&data).unwrap();
+    let stale = data.join("part-0099.tyaw");
+    std::fs::write(&stale, b"TYAW an earlier, larger set").unwrap();
     let out = tunnel(&[
         "dataset",
         "--samples",
@@ -123,14 +127,33 @@ fn the_dataset_seed_reaches_the_manifest_of_weights_trained_on_it() {
     let manifest = json(&dir.join("w.json"));
     assert_eq!(manifest["training"]["dataset_seed"], 7, "{manifest:#}");
     assert_eq!(manifest["training"]["dataset_samples"], 60, "{manifest:#}");
+    assert!(!stale.exists(), "the earlier set's part was removed");
 
     for (extra, expect) in [
         (["--dataset-seed", "8"], "contradicts"),
         (["--epochs", "0"], "--epochs must be at least 1"),
+        (
+            ["--lr", "NaN"],
+            "the learning rate (--lr) must be in (0, 1]",
+        ),
+        (
+            ["--lr", "-0.001"],
+            "the learning rate (--lr) must be in (0, 1]",
+        ),
     ] {
         let args = [&["train", "--data", d, "--out", w][..], &extra[..]].concat();
         assert_refused(&args, expect);
     }
+    // Outputs are judged before the training: a manifest's name would overwrite the
+    // weights, and a folder is no file.
+    let json_out = dir.join("w2.json");
+    for (out, expect) in [
+        (json_out.to_str().unwrap(), "must end in .safetensors"),
+        (d, "must end in .safetensors"),
+    ] {
+        assert_refused(&["train", "--data", d, "--out", out], expect);
+    }
+    assert!(!json_out.exists());
 
     // A network set trains beside it as one set, and the manifest names both.
     let networks = dir.join("networks");

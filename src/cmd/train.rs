@@ -76,11 +76,30 @@ pub struct TrainArgs {
     pub init: Option<PathBuf>,
 }
 
+/// Checks the outputs before any training: the weights file is a
+/// `.safetensors` (its manifest is written beside it as `.json`, so any other
+/// name would be overwritten by it), in a folder that exists, and no output
+/// is a folder.
+fn check_outputs(args: &TrainArgs) -> Result<()> {
+    if args.out.extension().is_none_or(|e| e != "safetensors") {
+        bail!(
+            "--out {}: the weights file must end in .safetensors (its manifest is written beside it as .json)",
+            args.out.display()
+        );
+    }
+    super::outputs::check_files(&[
+        ("--out", Some(args.out.as_path())),
+        ("--csv", args.csv.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])
+}
+
 /// Runs `tunnel train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
     if args.epochs == 0 {
         bail!("--epochs must be at least 1");
     }
+    check_outputs(args)?;
     let dirs: Vec<&Path> = args.data.iter().map(PathBuf::as_path).collect();
     let ds = SparseDataset::open_dirs(&dirs)
         .with_context(|| format!("reading dataset {}", data_list(&args.data)))?;
@@ -144,9 +163,6 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
 
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
     let mut info = report.training_info(&cfg, dataset_seed);
     info.method
         .push_str(&format!("; data {}", data_note(&dirs, &infos)));
@@ -171,10 +187,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         report.best_epoch,
         report.rows.len(),
         report.best_val_rmse_deg,
-        if report.stopped_early {
-            ", stopped early"
-        } else {
-            ""
+        match (report.diverged_at, report.stopped_early) {
+            (Some(e), _) => format!(", stopped: the loss of epoch {e} is not finite"),
+            (None, true) => ", stopped early".into(),
+            (None, false) => String::new(),
         },
         args.out.display(),
         csv.display(),

@@ -158,8 +158,12 @@ pub struct TrainReport {
     pub best_epoch: usize,
     /// Validation RMSE at that epoch, degrees.
     pub best_val_rmse_deg: f64,
-    /// `true` when patience ran out before `epochs`.
+    /// `true` when patience ran out, or the loss stopped being finite,
+    /// before `epochs`.
     pub stopped_early: bool,
+    /// The epoch whose loss was NaN or infinite (training diverged), which
+    /// ended the run; the kept weights are from an earlier, finite epoch.
+    pub diverged_at: Option<usize>,
     /// Training / validation sample counts.
     pub train_len: usize,
     /// Validation sample count.
@@ -221,6 +225,11 @@ pub enum TrainError {
     /// The initial weights were trained with another normalisation.
     #[error("initial weights {0} were trained with another normalisation")]
     InitNormalisation(std::path::PathBuf),
+    /// The loss was not finite from the first epoch on: no weights to keep.
+    #[error(
+        "training diverged: the loss of epoch {0} is not finite and no earlier epoch is (lower --lr, or look for NaN labels); nothing written"
+    )]
+    Diverged(usize),
 }
 
 enum Model {
@@ -313,13 +322,20 @@ pub fn train(
 ) -> Result<TrainReport, TrainError> {
     tune_allocator_for_training();
     if cfg.batch_size == 0 {
-        return Err(TrainError::Config("batch_size must be > 0"));
+        return Err(TrainError::Config("batch_size (--batch) must be > 0"));
     }
     if !(cfg.val_fraction > 0.0 && cfg.val_fraction < 1.0) {
         return Err(TrainError::Config("val_fraction must be in (0, 1)"));
     }
     if !(cfg.lr_decay > 0.0 && cfg.lr_decay <= 1.0) {
-        return Err(TrainError::Config("lr_decay must be in (0, 1]"));
+        return Err(TrainError::Config(
+            "lr_decay (--lr-decay) must be in (0, 1]",
+        ));
+    }
+    if !(cfg.optimizer.lr > 0.0 && cfg.optimizer.lr <= 1.0) {
+        return Err(TrainError::Config(
+            "the learning rate (--lr) must be in (0, 1]",
+        ));
     }
     let n = data.len();
     let val_len = ((n as f64 * cfg.val_fraction).round() as usize).max(1);
@@ -361,6 +377,7 @@ pub fn train(
     let mut rows = Vec::new();
     let mut best: Option<(f64, usize, Vec<Tensor>)> = None;
     let mut since_best = 0;
+    let mut diverged_at = None;
     let total = train_idx.len().div_ceil(cfg.batch_size);
     for epoch in 1..=cfg.epochs {
         train_idx.shuffle(&mut rng);
@@ -397,7 +414,12 @@ pub fn train(
             samples_per_s: train_idx.len() as f64 / secs.max(1e-9),
         };
         progress(TrainEvent::Epoch(&row));
+        let finite = row.train_loss.is_finite() && val_loss.is_finite();
         rows.push(row);
+        if !finite {
+            diverged_at = Some(epoch);
+            break;
+        }
         opt.set_learning_rate(opt.learning_rate() * cfg.lr_decay);
         if best.as_ref().is_none_or(|(b, _, _)| val_loss < *b) {
             let snapshot = vars
@@ -421,7 +443,12 @@ pub fn train(
             }
             (loss, epoch)
         }
-        None => (f64::NAN, 0),
+        None => {
+            return Err(diverged_at.map_or(
+                TrainError::Config("epochs (--epochs) must be > 0"),
+                TrainError::Diverged,
+            ));
+        }
     };
     Ok(TrainReport {
         varmap: vm,
@@ -429,6 +456,7 @@ pub fn train(
         best_epoch,
         best_val_rmse_deg: best_val.sqrt() * f64::from(norm.output_scale_rad).to_degrees(),
         stopped_early,
+        diverged_at,
         train_len: train_idx.len(),
         val_len,
         init_note,

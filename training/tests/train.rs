@@ -199,9 +199,9 @@ fn early_stopping_and_bad_settings() {
         seed: 1,
         ..Default::default()
     };
-    // With a zero learning rate the validation loss never improves after
-    // epoch 1: training stops after `patience` more epochs.
-    cfg.optimizer.lr = 0.0;
+    // With a learning rate too small to move an f32 weight the validation
+    // loss never improves after epoch 1: training stops after `patience` more.
+    cfg.optimizer.lr = 1e-30;
     let report = train(&cfg, data.as_slice(), &mut |_| {}).unwrap();
     assert!(report.stopped_early, "{:?}", report.rows);
     assert_eq!((report.best_epoch, report.rows.len()), (1, 3));
@@ -218,6 +218,30 @@ fn early_stopping_and_bad_settings() {
         train(&zero_batch, data.as_slice(), &mut |_| {}),
         Err(TrainError::Config(_))
     ));
+    for lr in [f64::NAN, f64::INFINITY, -1e-3, 0.0, 2.0] {
+        let mut bad = cfg.clone();
+        bad.optimizer.lr = lr;
+        let e = train(&bad, data.as_slice(), &mut |_| {}).err();
+        assert!(
+            matches!(&e, Some(TrainError::Config(m)) if m.contains("--lr")),
+            "lr {lr}: {e:?}"
+        );
+    }
+}
+
+#[test]
+fn a_loss_that_is_not_finite_from_the_first_epoch_writes_nothing() {
+    // One NaN label makes every epoch's loss NaN: nothing to keep.
+    let mut data = samples(40);
+    data[0].1 = f32::NAN;
+    let cfg = TrainConfig {
+        epochs: 3,
+        batch_size: 8,
+        seed: 1,
+        ..Default::default()
+    };
+    let e = train(&cfg, data.as_slice(), &mut |_| {}).err();
+    assert!(matches!(e, Some(TrainError::Diverged(1))), "{e:?}");
 }
 
 /// Mirroring a raster image equals the raster of the mirrored pose
@@ -289,7 +313,7 @@ fn continues_from_saved_weights() {
         init_weights: Some(path.clone()),
         ..cfg.clone()
     };
-    cont.optimizer.lr = 0.0;
+    cont.optimizer.lr = 1e-30; // too small to move an f32 weight: the weights as saved
     let again = train(&cont, data.as_slice(), &mut |_| {}).unwrap();
     let kept = first.rows[first.best_epoch - 1].val_loss;
     assert!(
