@@ -276,7 +276,7 @@ fn record_len(b: &[u8], o: usize) -> Option<usize> {
 }
 
 /// The `*.tyaw` files of `dir` in file-name order; an error if it has none.
-fn tyaw_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
+pub(crate) fn tyaw_files(dir: &Path) -> Result<Vec<PathBuf>, DatasetError> {
     let io = |source| DatasetError::Io {
         path: dir.to_path_buf(),
         source,

@@ -165,6 +165,7 @@ pub fn generate_dataset(
     if spec.kind == DatasetKind::Networks && spec.label != YawLabel::Axis {
         return Err(GenerateDatasetError::NetworkLabel);
     }
+    remove_parts(out)?;
     let tunnels = spec.samples.div_ceil(spec.per_tunnel);
     let mut written = Written {
         samples: 0,
@@ -195,6 +196,21 @@ pub fn generate_dataset(
         w.finish()?;
     }
     Ok(written)
+}
+
+/// Removes the `*.tyaw` files an earlier dataset left in `out`: a smaller set
+/// written over a larger one would otherwise keep the larger one's last parts,
+/// which training reads as if they were this set's.
+fn remove_parts(out: &Path) -> Result<(), GenerateDatasetError> {
+    let parts = match crate::dataset::tyaw_files(out) {
+        Ok(parts) => parts,
+        Err(DatasetError::Empty(_)) => return Ok(()),
+        Err(e) => return Err(e.into()),
+    };
+    for path in parts {
+        std::fs::remove_file(&path).map_err(|source| DatasetError::Io { path, source })?;
+    }
+    Ok(())
 }
 
 /// The samples of tunnel `t` of `spec` (`t` < `spec.samples.div_ceil(spec.per_tunnel)`),
