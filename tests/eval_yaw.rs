@@ -53,6 +53,17 @@ fn a_short_bent_evaluation_reports_both_estimators_and_their_disagreement() {
     ]);
     let r = read_report(&report);
     assert_eq!(r["samples"], 60);
+    // The report names the weights it is of: the shipped ones, by their manifest's hash.
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/models/weights/yaw_cnn.json");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(manifest).unwrap()).unwrap();
+    assert_eq!(r["weights_sha256"], manifest["sha256"], "{r:#}");
+    assert!(
+        r["weights"]
+            .as_str()
+            .unwrap()
+            .ends_with("yaw_cnn.safetensors")
+    );
     for key in ["cnn", "geometric", "multi_scan", "cnn_vs_geometric"] {
         let e = &r[key];
         let (rmse, max, bias) = (

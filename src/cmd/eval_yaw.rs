@@ -3,7 +3,7 @@
 
 use super::r#gen::RouteArg;
 use anyhow::{Context, Result, bail};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tunnel_models::YawNet;
 use tunnel_sim::network::{PRESET_RADIUS_M, Preset, build_mesh};
 use tunnel_sim::scenario::Scenario;
@@ -138,7 +138,12 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         }
     }
     if let Some(p) = &args.report {
-        std::fs::write(p, serde_json::to_string_pretty(report)?)
+        let file = ReportFile {
+            weights: &args.weights,
+            weights_sha256: weights_sha256(&args.weights)?,
+            report,
+        };
+        std::fs::write(p, serde_json::to_string_pretty(&file)?)
             .with_context(|| format!("writing {}", p.display()))?;
     }
     if let Some(p) = &args.plot {
@@ -148,6 +153,24 @@ pub fn run(args: &EvalYawArgs) -> Result<()> {
         write_csv(p, &eval.rows).with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+/// The `--report` file: the figures and the weights they are of.
+#[derive(serde::Serialize)]
+struct ReportFile<'a> {
+    /// The weights evaluated.
+    weights: &'a Path,
+    /// Their SHA-256 (the manifest's, checked when they were loaded).
+    weights_sha256: String,
+    #[serde(flatten)]
+    report: &'a tunnel_training::eval_yaw::EvalReport,
+}
+
+/// The SHA-256 of the weights file, as its manifest records it.
+fn weights_sha256(weights: &Path) -> Result<String> {
+    Ok(tunnel_models::weights::load_weights(weights)?
+        .manifest
+        .sha256)
 }
 
 /// `--cnn-shrink-above`: a radius the executive would accept.
