@@ -9,7 +9,7 @@ use std::net::TcpListener;
 use std::path::Path;
 use std::process::{Command, Output};
 
-const CHECKS: [&str; 11] = [
+const CHECKS: [&str; 12] = [
     "kernel",
     "isolated-cpu",
     "irq-affinity",
@@ -20,6 +20,7 @@ const CHECKS: [&str; 11] = [
     "lidar-top",
     "lidar-bottom",
     "autopilot",
+    "bus-root",
     "noise",
 ];
 
@@ -56,10 +57,19 @@ fn status_of<'a>(s: &'a [(String, String, String)], name: &str) -> &'a str {
 }
 
 fn write_config(dir: &Path, weights: &Path) -> std::path::PathBuf {
+    use std::os::unix::fs::DirBuilderExt;
     let path = dir.join("exec.toml");
+    let root = dir.join("bus");
+    if !root.exists() {
+        std::fs::DirBuilder::new()
+            .mode(0o750)
+            .create(&root)
+            .unwrap();
+    }
     let text = format!(
-        "[rt]\npriority = 80\ncpu = 1\nmlockall = true\n\n[estimator]\nweights = {:?}\n",
-        weights.display().to_string()
+        "[rt]\npriority = 80\ncpu = 1\nmlockall = true\n\n[estimator]\nweights = {:?}\n\n[ipc]\nroot_path = {:?}\n",
+        weights.display().to_string(),
+        root.display().to_string()
     );
     std::fs::write(&path, text).unwrap();
     path
@@ -91,6 +101,7 @@ fn preflight_reports_every_check_and_fails_on_a_required_one() {
     assert_eq!(status_of(&s, "lidar-bottom"), "FAIL", "{stdout}");
     assert_eq!(status_of(&s, "autopilot"), "PASS", "{stdout}");
     assert_eq!(status_of(&s, "weights"), "PASS", "{stdout}");
+    assert_eq!(status_of(&s, "bus-root"), "PASS", "{stdout}");
     // The kernel line says what the kernel is.
     let rt = std::fs::read_to_string("/sys/kernel/realtime").is_ok_and(|v| v.trim() == "1");
     assert_eq!(status_of(&s, "kernel"), if rt { "PASS" } else { "FAIL" });

@@ -23,17 +23,34 @@ use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
 /// owned by this process's effective user with no write permission for group
 /// or others, and returns it as iceoryx2's root path (with a trailing `/`).
 pub fn private_root(dir: &std::path::Path) -> Result<IoxPath, BusError> {
-    let err = |detail: String| BusError::Root {
-        path: dir.display().to_string(),
-        detail,
-    };
     if !dir.exists() {
         std::fs::DirBuilder::new()
             .recursive(true)
             .mode(0o750)
             .create(dir)
-            .map_err(|e| err(format!("cannot create it: {e}")))?;
+            .map_err(|e| root_error(dir, format!("cannot create it: {e}")))?;
     }
+    check_private(dir)?;
+    let mut text = dir.display().to_string();
+    if !text.ends_with('/') {
+        text.push('/');
+    }
+    IoxPath::new(text.as_bytes())
+        .map_err(|e| root_error(dir, format!("not a valid iceoryx2 path: {e:?}")))
+}
+
+fn root_error(dir: &std::path::Path, detail: String) -> BusError {
+    BusError::Root {
+        path: dir.display().to_string(),
+        detail,
+    }
+}
+
+/// Checks, without creating anything, that `dir` is a directory owned by this
+/// process's effective user that neither group nor others can write: what
+/// [`private_root`] demands of a root it did not make.
+pub fn check_private(dir: &std::path::Path) -> Result<(), BusError> {
+    let err = |detail: String| root_error(dir, detail);
     let meta = std::fs::metadata(dir).map_err(|e| err(format!("cannot read it: {e}")))?;
     if !meta.is_dir() {
         return Err(err("not a directory".into()));
@@ -52,11 +69,7 @@ pub fn private_root(dir: &std::path::Path) -> Result<IoxPath, BusError> {
             "mode {mode:o} lets group or others write to it (use 0750 or 0700)"
         )));
     }
-    let mut text = dir.display().to_string();
-    if !text.ends_with('/') {
-        text.push('/');
-    }
-    IoxPath::new(text.as_bytes()).map_err(|e| err(format!("not a valid iceoryx2 path: {e:?}")))
+    Ok(())
 }
 
 /// The reason a node cannot be created under iceoryx2's root `root` when it is

@@ -111,6 +111,11 @@ pub fn run(a: &PreflightArgs) -> Result<()> {
             outcome: check::autopilot(fc.as_deref()),
         },
         Line {
+            name: "bus-root",
+            required: true,
+            outcome: check::bus_root(&cfg),
+        },
+        Line {
             name: "noise",
             required: false,
             outcome: check::noise(&cfg, a.noise_s),

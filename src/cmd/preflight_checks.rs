@@ -245,6 +245,33 @@ pub fn lidar(addr: Option<&str>, mount: &str) -> Outcome {
     }
 }
 
+/// The configured iceoryx2 root (`[ipc] root_path`) exists and is private to
+/// this user (the service runs preflight as the executive's user). A missing one
+/// would be made by the first process, but at boot it is tmpfiles' to make;
+/// without `root_path` the bus is the shared /tmp/iceoryx2/, for the bench only.
+pub fn bus_root(cfg: &Config) -> Outcome {
+    let Some(root) = &cfg.ipc.root_path else {
+        return fail(
+            "no [ipc] root_path: the shared /tmp/iceoryx2/, which any local user can write",
+            "set [ipc] root_path to the flight user's directory (docs/SECURITY.md, \"Deployment set-up\")",
+        );
+    };
+    let fix = format!(
+        "make it as docs/SECURITY.md says (install -d -o tunnel -g tunnel -m 0750 {})",
+        root.display()
+    );
+    if !root.exists() {
+        return fail(format!("{} does not exist", root.display()), fix);
+    }
+    match tunnel_ipc::root::check_private(root) {
+        Ok(()) => pass(format!(
+            "{} is this user's, written by no one else",
+            root.display()
+        )),
+        Err(e) => fail(e.to_string(), fix),
+    }
+}
+
 /// The autopilot's link opens: the serial port, a TCP connection, or a route to its UDP
 /// address (UDP has no connection: no answer is awaited).
 pub fn autopilot(fc: Option<&str>) -> Outcome {
@@ -364,6 +391,36 @@ mod tests {
         assert_eq!(parse_cpu_list("\n"), Some(vec![]));
         assert_eq!(parse_cpu_list("3-1"), None);
         assert_eq!(parse_cpu_list("x"), None);
+    }
+
+    #[test]
+    fn the_bus_root_must_be_configured_exist_and_be_private() {
+        let mut cfg = Config::default();
+        assert!(
+            !bus_root(&cfg).pass,
+            "the shared root is for the bench only"
+        );
+        let dir = std::env::temp_dir().join(format!("preflight-root-{}", std::process::id()));
+        cfg.ipc.root_path = Some(dir.clone());
+        let missing = bus_root(&cfg);
+        assert!(
+            !missing.pass && missing.detail.contains("does not exist"),
+            "{}",
+            missing.detail
+        );
+        assert!(!dir.exists(), "preflight makes nothing");
+        std::fs::create_dir_all(&dir).unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o750)).unwrap();
+        assert!(bus_root(&cfg).pass);
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o777)).unwrap();
+        let open = bus_root(&cfg);
+        assert!(
+            !open.pass && open.detail.contains("lets group or others write"),
+            "{}",
+            open.detail
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
