@@ -12,7 +12,7 @@
 //! beside them ([`truth`]).
 //!
 //! [`Recording::read`] reads a file back, checking every chunk's and
-//! attachment's CRC and the data section's ([`scan`]), and tells a file cut
+//! attachment's CRC, the data section's and the summary's ([`scan`]), and tells a file cut
 //! short (read up to its last whole chunk) from a corrupt one; and
 //! [`replay::replay`] re-runs the executive's frames on its inputs, comparing
 //! every command and telemetry field bit for bit.

@@ -3,20 +3,29 @@
 //! short is told from a corrupt one.
 //!
 //! The MCAP library does the checking: [`mcap::parse_record`] checks an
-//! attachment's CRC, [`mcap::read::ChunkReader`] decompresses a chunk and
-//! checks its CRC after its last record, and [`mcap::Summary::read`] reads the
-//! summary and its indexes. The walk itself only steps over each record's
-//! opcode and length, so it knows every record's offset and can step over a
-//! bad one: a chunk whose CRC fails is reported and its records are dropped
-//! whole, and the walk goes on with the next record. The data-section CRC
-//! (the DataEnd record) covers the records outside chunks and attachments,
-//! among them the metadata, which has no CRC of its own.
+//! attachment's CRC, its linear reader decompresses a chunk within a bounded
+//! size and checks its CRC before any record is parsed ([`chunk`]), and
+//! [`mcap::Summary::read`] reads the summary once the footer's CRC of it holds
+//! ([`ending`]). The walk itself only steps over each record's opcode and
+//! length, so it knows every record's offset and can step over a bad one: a
+//! chunk that fails its check is reported and its records are dropped whole,
+//! and the walk goes on with the next record; where a damaged length or opcode
+//! loses its place, it goes on at the next record the summary lists. The
+//! data-section CRC (the DataEnd record) covers the records outside chunks and
+//! attachments, among them the metadata, which has no CRC of its own.
 //!
 //! A file is *complete* when it ends with its footer and the closing magic; a
 //! record that runs past the end of an incomplete file is where a killed writer
-//! stopped ([`End::CutShort`]), but in a complete file it is damage.
+//! stopped ([`End::CutShort`]), but in a complete file it is damage, and so is
+//! a file cut after its writer finished, a damaged closing magic, or data after
+//! the footer.
 
-use mcap::read::ChunkReader;
+mod chunk;
+mod damage;
+mod ending;
+
+pub use damage::{Damage, Resume, ResumeAt};
+
 use mcap::records::{Record, op};
 use mcap::{MAGIC, Summary};
 
@@ -39,101 +48,6 @@ pub enum End {
     },
 }
 
-/// A record that fails its check, by offset in the file.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
-#[serde(tag = "record", rename_all = "snake_case")]
-pub enum Damage {
-    /// A chunk fails its CRC or does not decompress; its records are dropped.
-    Chunk {
-        /// Offset of the chunk record.
-        offset: u64,
-        /// Messages its message indexes list (0 if they are unknown).
-        messages: u64,
-        /// Log times of its first and last message, ns (from its header).
-        log_time_ns: [u64; 2],
-        /// What the check found.
-        why: String,
-    },
-    /// An attachment fails its CRC.
-    Attachment {
-        /// Offset of the attachment record.
-        offset: u64,
-        /// Its name, from the summary's index (empty without one).
-        name: String,
-        /// What the check found.
-        why: String,
-    },
-    /// A record that does not parse, or whose length runs past the end of a
-    /// complete file; the walk went on at `resumed_at` (the next chunk the
-    /// summary lists) or stopped there.
-    Record {
-        /// Offset of the record.
-        offset: u64,
-        /// Its opcode as read.
-        opcode: u8,
-        /// Where reading went on (`None`: it stopped).
-        resumed_at: Option<u64>,
-        /// What the check found.
-        why: String,
-    },
-    /// The data section's CRC (DataEnd) fails though every chunk and
-    /// attachment passes its own: a record outside them (the metadata, a
-    /// schema, a channel, a message index) was altered.
-    DataSection {
-        /// The CRC the file stores.
-        stored: u32,
-        /// The CRC of its bytes.
-        computed: u32,
-    },
-    /// The summary section does not read.
-    Summary {
-        /// What the reader found.
-        why: String,
-    },
-}
-
-impl std::fmt::Display for Damage {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Chunk {
-                offset,
-                messages,
-                why,
-                ..
-            } => write!(
-                f,
-                "the chunk at offset {offset} ({messages} messages) fails its check ({why}): its messages are left out"
-            ),
-            Self::Attachment { offset, name, why } => {
-                write!(
-                    f,
-                    "the attachment {name:?} at offset {offset} fails its CRC ({why})"
-                )
-            }
-            Self::Record {
-                offset,
-                opcode,
-                resumed_at,
-                why,
-            } => {
-                write!(
-                    f,
-                    "the record at offset {offset} (opcode {opcode:#04x}): {why}"
-                )?;
-                match resumed_at {
-                    Some(at) => write!(f, "; read on from the next chunk, at offset {at}"),
-                    None => write!(f, "; nothing after it was read"),
-                }
-            }
-            Self::DataSection { stored, computed } => write!(
-                f,
-                "the data section fails its CRC (stored {stored:08x}, computed {computed:08x}) though every chunk and attachment passes its own: a record outside them, such as the metadata, was altered"
-            ),
-            Self::Summary { why } => write!(f, "the summary section does not read ({why})"),
-        }
-    }
-}
-
 /// What the walk found besides the records it handed on.
 #[derive(Debug)]
 pub struct Scan {
@@ -141,8 +55,13 @@ pub struct Scan {
     pub end: End,
     /// Records that fail their checks, in file order.
     pub damage: Vec<Damage>,
-    /// The summary, when the file is complete and it reads.
+    /// The summary, when the file is complete, the footer's CRC of it holds
+    /// and it reads.
     pub summary: Option<Summary>,
+    /// Where that summary begins.
+    summary_start: Option<u64>,
+    /// The last record was a damaged chunk or one of its message indexes.
+    lost_chunk: bool,
 }
 
 /// What the walk hands on.
@@ -155,84 +74,36 @@ pub enum Item<'a> {
     Gap,
 }
 
+/// Where the walk of the data section stopped.
+enum Stop {
+    /// At its DataEnd record (at `at`); the summary begins at `next`.
+    DataEnd { at: usize, next: usize },
+    /// At a footer record, with no DataEnd before it.
+    Footer(usize),
+    /// At the file's end, or where it lost its place with nothing to go on at.
+    Done,
+}
+
 /// Walks `bytes` (which begin with the MCAP magic), handing each sound
 /// record to `take` in file order, the records of a chunk once the whole chunk
-/// passed its CRC, and a [`Item::Gap`] where records were lost; stops at the
-/// data section's end.
+/// passed its CRC, and a [`Item::Gap`] where records were lost; then checks
+/// the file's ending.
 pub fn scan<E>(bytes: &[u8], mut take: impl FnMut(Item<'_>) -> Result<(), E>) -> Result<Scan, E> {
     let complete = mcap::read::footer(bytes).is_ok();
     let mut s = Scan {
         end: End::Complete,
         damage: Vec::new(),
         summary: None,
+        summary_start: None,
+        lost_chunk: false,
     };
-    if complete {
-        match Summary::read(bytes) {
-            Ok(summary) => s.summary = summary,
-            Err(e) => s.damage.push(Damage::Summary { why: e.to_string() }),
-        }
+    if let Some((summary, start)) = ending::trusted_summary(bytes, &mut s.damage) {
+        (s.summary, s.summary_start) = (Some(summary), Some(start));
     }
-    let mut pos = MAGIC.len();
-    let mut gaps = 0;
-    while pos < bytes.len() {
-        if s.gaps() > gaps {
-            gaps = s.gaps();
-            take(Item::Gap)?;
-        }
-        let rest = &bytes[pos..];
-        let Some((opcode, body)) = record_at(rest) else {
-            if !complete {
-                s.end = End::CutShort {
-                    offset: bytes.len() as u64,
-                    mid_record: true,
-                };
-                return Ok(s);
-            }
-            let opcode = rest[0];
-            pos = match s.resume_after(pos as u64, opcode, "its length runs past the file's end") {
-                Some(at) => at as usize,
-                None => return Ok(s),
-            };
-            continue;
-        };
-        let next = pos + RECORD_PREFIX + body.len();
-        match opcode {
-            op::FOOTER => return Ok(s),
-            op::DATA_END => {
-                s.check_data_section(&bytes[..pos], body);
-                if complete {
-                    return Ok(s);
-                }
-            }
-            op::CHUNK => s.chunk(pos as u64, body, &mut take)?,
-            op::MESSAGE_INDEX => s.count_lost(body),
-            _ => match mcap::parse_record(opcode, body) {
-                Ok(rec) => take(Item::Record(rec))?,
-                Err(e @ mcap::McapError::BadAttachmentCrc { .. }) => {
-                    let name = s.attachment_name(pos as u64);
-                    s.damage.push(Damage::Attachment {
-                        offset: pos as u64,
-                        name,
-                        why: e.to_string(),
-                    });
-                }
-                Err(e) => {
-                    s.damage.push(Damage::Record {
-                        offset: pos as u64,
-                        opcode,
-                        resumed_at: Some(next as u64),
-                        why: e.to_string(),
-                    });
-                }
-            },
-        }
-        pos = next;
-    }
-    if !complete {
-        s.end = End::CutShort {
-            offset: bytes.len() as u64,
-            mid_record: false,
-        };
+    match s.walk(bytes, complete, &mut take)? {
+        Stop::DataEnd { at, next } => s.check_ending(bytes, next, Some(at), complete),
+        Stop::Footer(at) => s.check_ending(bytes, at, None, complete),
+        Stop::Done => {}
     }
     Ok(s)
 }
@@ -247,31 +118,165 @@ fn record_at(rest: &[u8]) -> Option<(u8, &[u8])> {
 }
 
 impl Scan {
-    /// The records of the chunk at `offset` (its record body `body`), handed
-    /// on only if the whole chunk decompresses and passes its CRC.
+    /// The data section, record by record, up to its DataEnd.
+    fn walk<E>(
+        &mut self,
+        bytes: &[u8],
+        complete: bool,
+        take: &mut impl FnMut(Item<'_>) -> Result<(), E>,
+    ) -> Result<Stop, E> {
+        let len = bytes.len();
+        let mut pos = MAGIC.len();
+        let mut prev = None;
+        let mut gaps = 0;
+        loop {
+            if self.gaps() > gaps {
+                gaps = self.gaps();
+                take(Item::Gap)?;
+            }
+            let rest = &bytes[pos..];
+            if rest.starts_with(MAGIC) {
+                let why =
+                    format!("a second MCAP file begins at offset {pos}, inside the data section");
+                self.damage.push(Damage::Ending {
+                    offset: pos as u64,
+                    why,
+                });
+                return Ok(Stop::Done);
+            }
+            let Some((opcode, body)) = record_at(rest) else {
+                if !complete {
+                    let mid_record = !rest.is_empty();
+                    self.end = End::CutShort {
+                        offset: len as u64,
+                        mid_record,
+                    };
+                    return Ok(Stop::Done);
+                }
+                let opcode = rest.first().copied().unwrap_or(0);
+                let why = match self.misplaced(pos, pos, opcode, prev) {
+                    Some(before @ Misplaced::Before(_)) => before,
+                    _ => Misplaced::Here("its length runs past the file's end".into()),
+                };
+                match self.blame(pos, opcode, prev, why) {
+                    Some(at) => (pos, prev) = (at, None),
+                    None => return Ok(Stop::Done),
+                }
+                continue;
+            };
+            let next = pos + RECORD_PREFIX + body.len();
+            if opcode != op::DATA_END && self.summary_start == Some(next as u64) {
+                let why = format!(
+                    "its opcode reads {opcode:#04x}, damaged: the DataEnd record belongs here, where the summary begins"
+                );
+                self.damage.push(Damage::Record {
+                    offset: pos as u64,
+                    opcode: op::DATA_END,
+                    why,
+                    resumed_at: Some(Resume {
+                        offset: next as u64,
+                        at: ResumeAt::NextRecord,
+                    }),
+                });
+                return Ok(Stop::DataEnd { at: pos, next });
+            }
+            let Some(why) = self.misplaced(pos, next, opcode, prev) else {
+                self.lost_chunk &= opcode == op::MESSAGE_INDEX;
+                match opcode {
+                    op::FOOTER => return Ok(Stop::Footer(pos)),
+                    op::DATA_END => {
+                        self.check_data_section(&bytes[..pos], body);
+                        return Ok(Stop::DataEnd { at: pos, next });
+                    }
+                    _ => self.record(pos, &bytes[pos..next], take)?,
+                }
+                (pos, prev) = (next, Some((pos, opcode)));
+                continue;
+            };
+            match self.blame(pos, opcode, prev, why) {
+                Some(at) => (pos, prev) = (at, None),
+                None => return Ok(Stop::Done),
+            }
+        }
+    }
+
+    /// Notes where the walk lost its place at `pos` (opcode `opcode` there,
+    /// `prev` before it): the record `why` names; where it goes on.
+    fn blame(
+        &mut self,
+        pos: usize,
+        opcode: u8,
+        prev: Option<(usize, u8)>,
+        why: Misplaced,
+    ) -> Option<usize> {
+        let (at, blamed) = match why {
+            Misplaced::Here(_) => (pos, self.listed_opcode(pos).unwrap_or(opcode)),
+            Misplaced::Before(_) => prev.unwrap_or((pos, opcode)),
+        };
+        // A parse failure of the record blamed is said again, better.
+        if let Some(Damage::Record { offset, .. }) = self.damage.last()
+            && *offset == at as u64
+        {
+            self.damage.pop();
+        }
+        self.lost(at, blamed, why.into_text(), pos)
+    }
+
+    /// Hands on the record `record` at `offset` (a chunk's records once the
+    /// chunk passes its check), or notes its damage.
+    fn record<E>(
+        &mut self,
+        offset: usize,
+        record: &[u8],
+        take: &mut impl FnMut(Item<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let (opcode, body) = (record[0], &record[RECORD_PREFIX..]);
+        match opcode {
+            op::CHUNK => return self.chunk(offset as u64, record, take),
+            op::MESSAGE_INDEX => self.count_lost(body),
+            _ => match mcap::parse_record(opcode, body) {
+                Ok(rec) => take(Item::Record(rec))?,
+                Err(e @ mcap::McapError::BadAttachmentCrc { .. }) => {
+                    let name = self.attachment_name(offset as u64);
+                    self.damage.push(Damage::Attachment {
+                        offset: offset as u64,
+                        name,
+                        why: e.to_string(),
+                    });
+                }
+                Err(e) => self.damage.push(Damage::Record {
+                    offset: offset as u64,
+                    opcode,
+                    why: format!("it does not parse ({e})"),
+                    resumed_at: Some(Resume {
+                        offset: (offset + record.len()) as u64,
+                        at: ResumeAt::NextRecord,
+                    }),
+                }),
+            },
+        }
+        Ok(())
+    }
+
+    /// The records of the chunk `record` at `offset`, handed on only if the
+    /// whole chunk decompresses and passes its CRC.
     fn chunk<E>(
         &mut self,
         offset: u64,
-        body: &[u8],
+        record: &[u8],
         take: &mut impl FnMut(Item<'_>) -> Result<(), E>,
     ) -> Result<(), E> {
-        let (header, inner) = match mcap::parse_record(op::CHUNK, body) {
-            Ok(Record::Chunk { header, data }) => (header, data),
-            Ok(_) => unreachable!("a chunk's opcode parses as a chunk"),
-            Err(e) => {
-                self.damage.push(Damage::Record {
-                    offset,
-                    opcode: op::CHUNK,
-                    resumed_at: Some(offset + (RECORD_PREFIX + body.len()) as u64),
-                    why: e.to_string(),
-                });
-                return Ok(());
-            }
+        let time = |at: usize| {
+            let b = record.get(RECORD_PREFIX + at..RECORD_PREFIX + at + 8);
+            b.map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap_or_default()))
         };
-        let span = [header.message_start_time, header.message_end_time];
-        let records: Result<Vec<_>, _> =
-            ChunkReader::new(header, &inner).and_then(Iterator::collect);
-        match records {
+        let mut listed = self.summary.iter().flat_map(|s| &s.chunk_indexes);
+        let limit = listed
+            .find(|c| c.chunk_start_offset == offset)
+            .map_or(chunk::CHUNK_LIMIT, |c| {
+                usize::try_from(c.uncompressed_size).unwrap_or(usize::MAX)
+            });
+        match chunk::records(record, limit) {
             Ok(records) => {
                 for r in records {
                     take(Item::Record(r))?;
@@ -281,16 +286,21 @@ impl Scan {
                 self.damage.push(Damage::Chunk {
                     offset,
                     messages: 0,
-                    log_time_ns: span,
+                    log_time_ns: [time(0), time(8)],
                     why: e.to_string(),
                 });
+                self.lost_chunk = true;
             }
         }
         Ok(())
     }
 
-    /// A message index after a damaged chunk: counts the messages lost with it.
+    /// A message index right after a damaged chunk: counts the messages
+    /// lost with it.
     fn count_lost(&mut self, body: &[u8]) {
+        if !self.lost_chunk {
+            return;
+        }
         if let Some(Damage::Chunk { messages, .. }) = self.damage.last_mut()
             && let Ok(Record::MessageIndex(index)) = mcap::parse_record(op::MESSAGE_INDEX, body)
         {
@@ -299,12 +309,14 @@ impl Scan {
     }
 
     /// Compares the DataEnd record `body` with the CRC of `data`, only when
-    /// nothing else was found (it cannot tell where the damage is).
+    /// nothing in the data section was found damaged (it cannot tell where
+    /// the damage is).
     fn check_data_section(&mut self, data: &[u8], body: &[u8]) {
         let Ok(Record::DataEnd(end)) = mcap::parse_record(op::DATA_END, body) else {
             return;
         };
-        if end.data_section_crc == 0 || !self.damage.is_empty() {
+        let in_data = |d: &Damage| !matches!(d, Damage::SummaryCrc { .. } | Damage::Summary { .. });
+        if end.data_section_crc == 0 || self.damage.iter().any(in_data) {
             return;
         }
         let computed = crc32fast::hash(data);
@@ -316,31 +328,101 @@ impl Scan {
         }
     }
 
-    /// Notes the damaged record at `offset`; where the walk goes on: the next
-    /// chunk the summary lists after it.
-    fn resume_after(&mut self, offset: u64, opcode: u8, why: &str) -> Option<u64> {
-        let resumed_at = self.summary.as_ref().and_then(|s| {
-            s.chunk_indexes
-                .iter()
-                .map(|c| c.chunk_start_offset)
-                .filter(|&o| o > offset)
-                .min()
-        });
-        self.damage.push(Damage::Record {
-            offset,
-            opcode,
-            resumed_at,
-            why: why.to_string(),
-        });
-        resumed_at
+    /// Whether the record at `pos` (opcode `opcode`, ending at `next`) is
+    /// out of place: an opcode no data section holds, a record the summary
+    /// does not list where it lists that kind, or one that runs over a
+    /// record the summary lists; `prev` is the record before it.
+    fn misplaced(
+        &self,
+        pos: usize,
+        next: usize,
+        opcode: u8,
+        prev: Option<(usize, u8)>,
+    ) -> Option<Misplaced> {
+        let listed_here = self.listed().find(|(o, _)| *o == pos as u64);
+        let fits = match opcode {
+            op::HEADER => pos == MAGIC.len(),
+            op::SCHEMA | op::CHANNEL | op::MESSAGE | op::MESSAGE_INDEX => true,
+            op::DATA_END | op::FOOTER => true,
+            op::CHUNK | op::ATTACHMENT | op::METADATA => {
+                let kind = ResumeAt::of(opcode);
+                listed_here.is_some_and(|(_, k)| k == kind)
+                    || !self.listed().any(|(_, k)| k == kind)
+            }
+            _ => false,
+        };
+        if !fits {
+            if prev.is_some() && listed_here.is_none() {
+                return Some(Misplaced::Before(format!(
+                    "its length is damaged: it ends at offset {pos}, where no record begins (opcode {opcode:#04x} there)"
+                )));
+            }
+            let why = match listed_here {
+                Some((_, kind)) => format!("the summary lists a {} here", kind.name()),
+                None => "a file's first record is its header".into(),
+            };
+            return Some(Misplaced::Here(format!(
+                "its opcode reads {opcode:#04x}, damaged: {why}"
+            )));
+        }
+        let over = self
+            .listed()
+            .filter(|(o, _)| *o > pos as u64 && *o < next as u64)
+            .min_by_key(|(o, _)| *o)?;
+        Some(Misplaced::Here(format!(
+            "its length ({}) is damaged: it runs over the {} the summary lists at offset {}",
+            next - pos - RECORD_PREFIX,
+            over.1.name(),
+            over.0
+        )))
     }
 
-    /// Damaged chunks and records so far: places where records were lost.
+    /// Notes the record at `at` where the walk lost its place; where it goes
+    /// on: the next record the summary lists after `after`.
+    fn lost(&mut self, at: usize, opcode: u8, why: String, after: usize) -> Option<usize> {
+        let resumed_at = self
+            .listed()
+            .filter(|(o, _)| *o > after as u64)
+            .min_by_key(|(o, _)| *o)
+            .map(|(offset, at)| Resume { offset, at });
+        self.damage.push(Damage::Record {
+            offset: at as u64,
+            opcode,
+            why,
+            resumed_at,
+        });
+        resumed_at.map(|r| r.offset as usize)
+    }
+
+    /// The records the (trusted) summary lists: chunks, attachments,
+    /// metadata, by offset.
+    fn listed(&self) -> impl Iterator<Item = (u64, ResumeAt)> + '_ {
+        self.summary.iter().flat_map(|s| {
+            let chunks = s
+                .chunk_indexes
+                .iter()
+                .map(|c| (c.chunk_start_offset, ResumeAt::Chunk));
+            let attachments = s
+                .attachment_indexes
+                .iter()
+                .map(|a| (a.offset, ResumeAt::Attachment));
+            let metadata = s
+                .metadata_indexes
+                .iter()
+                .map(|m| (m.offset, ResumeAt::Metadata));
+            chunks.chain(attachments).chain(metadata)
+        })
+    }
+
+    /// The opcode of the record the summary lists at `pos`.
+    fn listed_opcode(&self, pos: usize) -> Option<u8> {
+        let (_, kind) = self.listed().find(|(o, _)| *o == pos as u64)?;
+        Some(kind.opcode())
+    }
+
+    /// Damaged records so far where messages may have been lost.
     fn gaps(&self) -> usize {
-        self.damage
-            .iter()
-            .filter(|d| matches!(d, Damage::Chunk { .. } | Damage::Record { .. }))
-            .count()
+        self.damage.iter().filter(|d| d.is_gap()).count()
     }
 
     /// The name the summary's attachment index gives the attachment at `offset`.
@@ -351,5 +433,21 @@ impl Scan {
             .find(|a| a.offset == offset)
             .map(|a| a.name.clone())
             .unwrap_or_default()
+    }
+}
+
+/// Why a record is out of place.
+enum Misplaced {
+    /// Its own opcode or length is damaged.
+    Here(String),
+    /// It is no record: the length of the one before it is damaged.
+    Before(String),
+}
+
+impl Misplaced {
+    fn into_text(self) -> String {
+        match self {
+            Self::Here(s) | Self::Before(s) => s,
+        }
     }
 }

@@ -87,6 +87,7 @@ fn a_byte_flipped_in_a_chunk_is_corruption_and_the_chunks_after_it_are_still_rea
         .iter()
         .find(|c| c.chunk_start_offset as usize >= ends[1])
         .unwrap();
+    let own = messages_in(&bytes, c);
     bytes[(c.chunk_start_offset + c.chunk_length) as usize - 1] ^= 0xff;
     let rec = Recording::from_bytes(&bytes).unwrap();
     assert_eq!(
@@ -103,7 +104,10 @@ fn a_byte_flipped_in_a_chunk_is_corruption_and_the_chunks_after_it_are_still_rea
         panic!("{:?}", rec.damage);
     };
     assert_eq!(*offset, c.chunk_start_offset);
-    assert!(*messages > 0);
+    assert_eq!(
+        *messages, own,
+        "its own messages, not those of the chunks after it"
+    );
     // The two frames after the bad chunk are read, apart from the first two.
     assert_eq!((rec.continuous_steps, rec.frames()), (2, 4));
     assert_eq!(rec.listed.map(|l| l.frames), Some(5));
@@ -216,6 +220,18 @@ fn a_file_that_is_no_flight_recording_says_what_it_is() {
     // An OS error is said once.
     let e = Recording::read(&std::env::temp_dir()).unwrap_err();
     assert!(std::error::Error::source(&e).is_none(), "{e}");
+}
+
+/// The messages in the chunk `c` of the sound file `bytes`.
+fn messages_in(bytes: &[u8], c: &mcap::records::ChunkIndex) -> u64 {
+    let at = c.chunk_start_offset as usize;
+    let body = &bytes[at + 9..at + c.chunk_length as usize];
+    let Ok(mcap::records::Record::Chunk { header, data }) = mcap::parse_record(0x06, body) else {
+        panic!("no chunk at {at}");
+    };
+    let records = mcap::read::ChunkReader::new(header, &data).unwrap();
+    let messages = records.filter(|r| matches!(r, Ok(mcap::records::Record::Message { .. })));
+    messages.count() as u64
 }
 
 /// Where `needle` last occurs in `hay`.
