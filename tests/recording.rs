@@ -342,6 +342,7 @@ fn the_committed_fixture_replays_bit_for_bit_and_the_python_reader_opens_it() {
     let (ok, out, rep) = replay(&[f.to_str().unwrap()], &d.join("r.json"));
     assert!(ok, "{out}");
     assert_eq!(rep["identical"], true, "{rep:#}");
+    assert_eq!(rep["outcome"], "identical", "{rep:#}");
     assert_python_reads(&f, true);
     std::fs::remove_dir_all(&d).ok();
 }
@@ -383,8 +384,16 @@ fn a_sigkill_mid_flight_leaves_a_readable_recording_missing_at_most_a_second() {
     let (ok, out, rep) = replay(&[file.to_str().unwrap()], &d.join("r.json"));
     assert!(ok, "{out}");
     assert_eq!(
-        (rep["identical"].clone(), rep["truncated"].clone()),
-        (Value::Bool(true), Value::Bool(true)),
+        (
+            rep["identical"].clone(),
+            rep["truncated"].clone(),
+            rep["outcome"].clone()
+        ),
+        (
+            Value::Bool(true),
+            Value::Bool(true),
+            Value::from("cut_short")
+        ),
         "{rep:#}"
     );
     std::fs::remove_dir_all(&d).ok();
@@ -482,6 +491,20 @@ fn a_corrupt_chunk_is_reported_as_corruption_not_as_a_replay_difference() {
     );
     assert!(rep["frames_not_replayed"].as_u64().unwrap() > 0, "{rep:#}");
     assert!(!out.contains("cut short"), "{out}");
+    // The verdict is the exit's: corrupt, not identical, though every frame
+    // replayed before the damage agrees.
+    assert_eq!(
+        (rep["outcome"].as_str(), rep["identical"].as_bool()),
+        (Some("corrupt"), Some(false)),
+        "{rep:#}"
+    );
+    // The fixture's frames are in one chunk: none replayed, none called identical.
+    let frames = rep["frames"].as_u64().unwrap();
+    let replayed = format!("the {frames} frames replayed are identical");
+    assert!(
+        (frames > 0) == out.contains(&replayed) && !out.contains("identical: every"),
+        "{out}"
+    );
     std::fs::remove_dir_all(&d).ok();
 }
 

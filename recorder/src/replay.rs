@@ -78,9 +78,29 @@ pub struct DecisionDiff {
     pub psi_d_rad: Largest,
 }
 
+/// A replay's verdict, as its exit status gives it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Every frame the recording lists was replayed, every command and
+    /// telemetry field the same.
+    #[default]
+    Identical,
+    /// A field differs (an error of a bit-for-bit replay; what a replay with
+    /// another configuration or weights reports).
+    Differs,
+    /// A record is damaged, or frames the recording lists were not replayed.
+    Corrupt,
+    /// The file ends where its writer stopped (killed): every frame it holds
+    /// was replayed, each the same.
+    CutShort,
+}
+
 /// What a replay found.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct ReplayReport {
+    /// The verdict.
+    pub outcome: Outcome,
     /// Steps replayed (frames, holds and the stop).
     pub steps: u64,
     /// Frames replayed.
@@ -96,7 +116,9 @@ pub struct ReplayReport {
     pub frames_not_replayed: u64,
     /// Records that fail their checks.
     pub damage: Vec<Damage>,
-    /// Every command and telemetry field came out the same, bit for bit.
+    /// Every frame the recording lists (cut short by a killed writer: holds)
+    /// was replayed, every command and telemetry field the same, bit for bit;
+    /// false for a damaged recording, however many of its frames agree.
     pub identical: bool,
     /// The first field that differs.
     pub first_difference: Option<Difference>,
@@ -167,12 +189,27 @@ pub fn replay(
         }
     }
     let r = &mut run.report;
-    r.identical = r.first_difference.is_none();
     // What the file lists (or, without a summary, holds) past the damage;
     // a stop at the first difference is not counted.
     let known = r.listed.map_or(0, |l| l.frames).max(rec.frames() as u64);
     r.frames_not_replayed = known.saturating_sub(rec.continuous_frames() as u64);
+    r.outcome = outcome(r);
+    r.identical = matches!(r.outcome, Outcome::Identical | Outcome::CutShort);
     Ok(run.report)
+}
+
+/// The verdict: damage first (never a replay difference), then a
+/// difference, then how the file ends.
+fn outcome(r: &ReplayReport) -> Outcome {
+    if !r.damage.is_empty() || r.frames_not_replayed > 0 {
+        Outcome::Corrupt
+    } else if r.first_difference.is_some() {
+        Outcome::Differs
+    } else if r.truncated {
+        Outcome::CutShort
+    } else {
+        Outcome::Identical
+    }
 }
 
 /// A replay in progress.

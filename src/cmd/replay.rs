@@ -6,7 +6,10 @@
 //! key) or `--weights` it reports how the decisions differ instead. A
 //! recording with a damaged record ends non-zero as corrupt, never as a
 //! replay difference, and so does one whose summary lists frames that were
-//! not replayed.
+//! not replayed. The report's `outcome` is the verdict the exit status gives:
+//! `identical` and `cut_short` (a killed writer's file, every frame it holds
+//! the same) exit 0, `corrupt` exits 1, and so does `differs` unless
+//! `--config` or `--weights` asked for the comparison.
 
 use super::replay_config::KeyChange;
 use super::replay_summary::summary;
@@ -15,7 +18,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use tunnel_executive::{Config, Frame};
 use tunnel_recorder::Recording;
-use tunnel_recorder::replay::{ReplayReport, replay};
+use tunnel_recorder::replay::{Outcome, ReplayReport, replay};
 
 /// Arguments of `tunnel replay`.
 #[derive(Debug, clap::Args)]
@@ -111,18 +114,18 @@ struct FullReport<'a> {
     config_changes: &'a [KeyChange],
 }
 
-/// The exit: damage first (never a replay difference), then frames the file
-/// lists that were not replayed, then the first difference of a bit-for-bit
-/// replay.
+/// The exit, as the report's outcome says: damage first (never a replay
+/// difference), then frames the file lists that were not replayed, then the
+/// first difference of a bit-for-bit replay.
 fn outcome(report: &ReplayReport, compare: bool) -> Result<()> {
-    if !report.damage.is_empty() {
-        bail!(
-            "recording corrupt: {} damaged record(s) (listed above); {} of its frames were not replayed",
-            report.damage.len(),
-            report.frames_not_replayed
-        );
-    }
-    if report.frames_not_replayed > 0 {
+    if report.outcome == Outcome::Corrupt {
+        if !report.damage.is_empty() {
+            bail!(
+                "recording corrupt: {} damaged record(s) (listed above); {} of its frames were not replayed",
+                report.damage.len(),
+                report.frames_not_replayed
+            );
+        }
         bail!(
             "{} frames the recording lists were not replayed",
             report.frames_not_replayed

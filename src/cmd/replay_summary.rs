@@ -5,7 +5,7 @@
 use super::replay_config::KeyChange;
 use std::fmt::Write;
 use std::path::Path;
-use tunnel_recorder::replay::{Largest, ReplayReport};
+use tunnel_recorder::replay::{Largest, Outcome, ReplayReport};
 use tunnel_recorder::scan::End;
 
 /// The replay's outcome in a few lines.
@@ -94,10 +94,19 @@ fn config_lines(path: &Path, changes: &[KeyChange]) -> String {
     s
 }
 
-/// Identical, or the differences that exist.
+/// Identical (the whole recording, or the frames replayed of a part), or
+/// the differences that exist.
 fn differences(r: &ReplayReport) -> String {
-    if r.identical {
-        return "\nidentical: every command and telemetry field, bit for bit".into();
+    if r.first_difference.is_none() {
+        return match (r.outcome, r.frames) {
+            (_, 0) => String::new(),
+            (Outcome::Identical, _) => {
+                "\nidentical: every command and telemetry field, bit for bit".into()
+            }
+            (_, n) => format!(
+                "\nthe {n} frames replayed are identical: every command and telemetry field, bit for bit"
+            ),
+        };
     }
     let d = &r.decisions;
     let mut s = String::new();
