@@ -505,6 +505,20 @@ fn a_corrupt_chunk_is_reported_as_corruption_not_as_a_replay_difference() {
         (frames > 0) == out.contains(&replayed) && !out.contains("identical: every"),
         "{out}"
     );
+    // A damaged weights SHA-256 in the metadata: the corruption leads, with
+    // no hint to replay with other weights.
+    let mut bytes = std::fs::read(fixture()).unwrap();
+    let key = b"weights_sha256";
+    let at = bytes.windows(key.len()).position(|w| w == key).unwrap() + key.len() + 4;
+    bytes[at] ^= 0x01;
+    std::fs::write(&bad, &bytes).unwrap();
+    let (ok, out, _) = replay(&[bad.to_str().unwrap()], &d.join("r2.json"));
+    assert!(!ok, "{out}");
+    assert!(
+        out.contains("Error: recording corrupt: the data section fails its CRC")
+            && !out.contains("pass --weights"),
+        "{out}"
+    );
     std::fs::remove_dir_all(&d).ok();
 }
 

@@ -109,6 +109,10 @@ struct Reader {
     imu: Vec<ImuSample>,
     truth: Vec<TruthSample>,
     messages: BTreeMap<String, u64>,
+    /// The first record that could not be read: the rest are passed over
+    /// (the walk still checks them) and it is reported once the walk ends,
+    /// after any damage the walk found.
+    failed: Option<RecordError>,
 }
 
 impl Recording {
@@ -125,7 +129,15 @@ impl Recording {
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, RecordError> {
         crate::identify::check_magic(bytes)?;
         let mut r = Reader::default();
-        let scanned = scan(bytes, |item| r.item(item))?;
+        let scanned = scan(bytes, |item| {
+            if r.failed.is_none() {
+                r.failed = r.item(item).err();
+            }
+            Ok::<_, RecordError>(())
+        })?;
+        if let Some(e) = r.failed.take() {
+            return Err(corrupt_first(&scanned.damage, e));
+        }
         if r.steps.last().is_some_and(|s| !s.is_whole()) {
             r.steps.pop();
         }
@@ -166,6 +178,16 @@ impl Recording {
     pub fn frames(&self) -> usize {
         frames(&self.steps)
     }
+}
+
+/// `e`, or, when the walk found damage, the damage first (a record that
+/// does not read may be why, e.g. a metadata key altered).
+fn corrupt_first(damage: &[Damage], e: RecordError) -> RecordError {
+    if damage.is_empty() {
+        return e;
+    }
+    let list: Vec<String> = damage.iter().map(ToString::to_string).collect();
+    RecordError::Corrupt(format!("{}; then: {e}", list.join("; ")))
 }
 
 /// Frames among `steps`.

@@ -150,6 +150,26 @@ fn a_second_recording_after_the_footer_is_damage() {
 }
 
 #[test]
+fn damage_to_a_metadata_key_is_corruption_first() {
+    let bytes = fixture();
+    let meta = 37..5029;
+    let key = b"\x06\x00\x00\x00config";
+    let at = meta.start
+        + bytes[meta]
+            .windows(key.len())
+            .position(|w| w == key)
+            .unwrap();
+    let mut e = bytes.clone();
+    e[at + 5] ^= 0x01;
+    let err = Recording::from_bytes(&e).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        matches!(err, RecordError::Corrupt(_)) && text.contains("data section fails its CRC"),
+        "{text}"
+    );
+}
+
+#[test]
 fn a_damaged_length_names_the_record_where_the_walk_lost_its_place() {
     let bytes = fixture();
     // The header's length (offset 8 + 1), the metadata's (37 + 1).

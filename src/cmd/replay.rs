@@ -96,14 +96,18 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     outcome(&report, compare)
 }
 
-/// `e`, after the recording's damage when it has some (a damaged record may
-/// be why, e.g. an altered weights SHA-256 in the metadata).
+/// The recording's damage, then `e`, when it has some (a damaged record may
+/// be why, e.g. an altered weights SHA-256 in the metadata); otherwise `e`
+/// with the way round it.
 fn corrupt_first(rec: &Recording, e: anyhow::Error) -> anyhow::Error {
     if rec.damage.is_empty() {
-        return e;
+        return e.context("pass --weights to replay with others");
     }
     let list: Vec<String> = rec.damage.iter().map(ToString::to_string).collect();
-    e.context(format!("recording corrupt: {}", list.join("; ")))
+    anyhow::anyhow!(
+        "recording corrupt: {}; then: {e:#} (the damage may have altered what the recording names)",
+        list.join("; ")
+    )
 }
 
 /// The report file: the replay's and the keys `--config` changed.
@@ -162,7 +166,7 @@ fn recorded_weights(rec: &Recording, configured: &Path) -> Result<PathBuf> {
         }
     }
     bail!(
-        "no weights with the recorded SHA-256 {want} (recorded at {}); pass --weights to replay with others",
+        "no weights with the recorded SHA-256 {want} (recorded at {})",
         rec.info.weights_path
     )
 }
