@@ -42,16 +42,8 @@ fn exec(prefix: &str) -> Proc {
 /// `max_time` simulated seconds, recording to `record` if given.
 fn straight_plant(prefix: &str, max_time: &str, record: Option<&std::path::Path>) -> Command {
     let mut c = tunnel();
-    c.args([
-        "sim",
-        "--scenario",
-        "straight",
-        "--prefix",
-        prefix,
-        "--max-time",
-        max_time,
-    ])
-    .stdout(Stdio::null());
+    c.args(common::straight_plant_args(prefix, max_time))
+        .stdout(Stdio::null());
     if let Some(r) = record {
         c.arg("--record").arg(r);
     }

@@ -59,19 +59,6 @@ fn text(out: &Output) -> String {
     )
 }
 
-/// `tunnel sim` arguments: the straight scenario's plant on `prefix` for `max_time_s`.
-fn straight_plant<'a>(prefix: &'a str, max_time_s: &'a str) -> [&'a str; 7] {
-    [
-        "sim",
-        "--scenario",
-        "straight",
-        "--prefix",
-        prefix,
-        "--max-time",
-        max_time_s,
-    ]
-}
-
 /// `tunnel replay ARGS --report R`: its exit status, output and report.
 fn replay(args: &[&str], report: &Path) -> (bool, String, Value) {
     let mut all = vec!["replay"];
@@ -363,7 +350,7 @@ fn a_sigkill_mid_flight_leaves_a_readable_recording_missing_at_most_a_second() {
         file.to_str().unwrap(),
     ]);
     std::thread::sleep(Duration::from_millis(500));
-    let _sim = spawn(&straight_plant(&prefix, "60"));
+    let _sim = spawn(&common::straight_plant_args(&prefix, "60"));
     std::thread::sleep(Duration::from_secs(3));
     let killed_ns = tunnel_timing::now_ns();
     // SAFETY: a signal to the child this test started.
@@ -593,7 +580,7 @@ fn a_write_failure_mid_flight_is_logged_and_the_summary_still_written() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    let _ = tunnel(&straight_plant(&prefix, "5"));
+    let _ = tunnel(&common::straight_plant_args(&prefix, "5"));
     wait_within(&mut exec, FLIGHT, "the executive");
     let mut err = String::new();
     std::io::Read::read_to_string(exec.stderr.as_mut().unwrap(), &mut err).unwrap();

@@ -9,6 +9,20 @@ pub mod proc;
 
 use bounded::Within;
 
+/// `tunnel sim` arguments: the straight scenario's plant on `prefix` for
+/// `max_time_s` simulated seconds.
+pub fn straight_plant_args<'a>(prefix: &'a str, max_time_s: &'a str) -> [&'a str; 7] {
+    [
+        "sim",
+        "--scenario",
+        "straight",
+        "--prefix",
+        prefix,
+        "--max-time",
+        max_time_s,
+    ]
+}
+
 /// `tunnel fly ARGS --report R`, which must succeed; the report as JSON (`name` keeps the
 /// report file of parallel tests apart).
 pub fn fly(name: &str, args: &[&str]) -> serde_json::Value {

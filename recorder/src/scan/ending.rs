@@ -76,15 +76,9 @@ impl Scan {
         }
         let magic = &bytes[after..len.min(after + MAGIC.len())];
         if magic.len() < MAGIC.len() && MAGIC.starts_with(magic) {
-            self.end = End::CutShort {
-                offset: len as u64,
-                mid_record: true,
-            };
-            self.ending(
+            self.truncated_after_written(
                 len,
-                format!(
-                    "the file was truncated after it was written: it ends at byte {len}, inside its closing magic (at offset {after})"
-                ),
+                format!("inside its closing magic (at offset {after})"),
             );
         } else if magic != MAGIC {
             self.ending(
@@ -121,15 +115,24 @@ impl Scan {
             }
             return;
         }
+        self.truncated_after_written(
+            len,
+            format!(
+                "before its footer and closing magic (its DataEnd record at offset {data_end} is there: its writer finished)"
+            ),
+        );
+    }
+
+    /// A file of `len` bytes cut after its writer finished it, `where_` it
+    /// ends: cut short, and damage (a killed writer leaves no such file).
+    fn truncated_after_written(&mut self, len: usize, where_: String) {
         self.end = End::CutShort {
             offset: len as u64,
             mid_record: true,
         };
         self.ending(
             len,
-            format!(
-                "the file was truncated after it was written: its DataEnd record at offset {data_end} is there (its writer finished), but it ends at byte {len}, before its footer and closing magic"
-            ),
+            format!("the file was truncated after it was written: it ends at byte {len}, {where_}"),
         );
     }
 
