@@ -166,11 +166,10 @@ struct ReportFile<'a> {
     report: &'a tunnel_training::eval_yaw::EvalReport,
 }
 
-/// The SHA-256 of the weights file, as its manifest records it.
+/// The SHA-256 of the weights file (loading them checked it is the manifest's).
 fn weights_sha256(weights: &Path) -> Result<String> {
-    Ok(tunnel_models::weights::load_weights(weights)?
-        .manifest
-        .sha256)
+    let bytes = std::fs::read(weights).with_context(|| format!("reading {}", weights.display()))?;
+    Ok(tunnel_models::weights::sha256_hex(&bytes))
 }
 
 /// `--cnn-shrink-above`: a radius the executive would accept.

@@ -174,35 +174,33 @@ impl ControlConfig {
     /// bounds depend on the frame rate and are the executive's
     /// (`Config::validate`).
     pub const UPPER_BOUNDS: [(&'static str, f32); 9] = [
-        ("vmax_mps", 10.0),
+        ("vmax_mps", Self::VMAX_BOUND_MPS),
         ("rsc_m", 5.0),
-        ("max_vy_mps", 5.0),
-        ("max_vz_mps", 5.0),
-        ("max_yaw_rate_radps", core::f32::consts::TAU),
+        ("max_vy_mps", Self::LATERAL_BOUND_MPS),
+        ("max_vz_mps", Self::LATERAL_BOUND_MPS),
+        ("max_yaw_rate_radps", Self::YAW_RATE_BOUND_RADPS),
         ("max_accel_x_mps2", 20.0),
         ("max_accel_yz_mps2", 20.0),
         ("max_yaw_accel_radps2", 50.0),
         ("max_dt_s", 1.0),
     ];
 
-    /// The upper bound of `key` in [`Self::UPPER_BOUNDS`] (0 for a key it
-    /// does not list).
-    pub fn upper_bound(key: &str) -> f32 {
-        Self::UPPER_BOUNDS
-            .iter()
-            .find(|(k, _)| *k == key)
-            .map_or(0.0, |(_, b)| *b)
-    }
+    /// The bound on `vmax_mps`, m/s.
+    pub const VMAX_BOUND_MPS: f32 = 10.0;
+    /// The bound on `max_vy_mps` and `max_vz_mps`, m/s.
+    pub const LATERAL_BOUND_MPS: f32 = 5.0;
+    /// The bound on `max_yaw_rate_radps`, rad/s.
+    pub const YAW_RATE_BOUND_RADPS: f32 = core::f32::consts::TAU;
 
     /// Whether (vx, vy, vz, yaw rate) is a command some valid configuration
     /// could give: 0 ≤ vx ≤ the bound on `vmax_mps`, |vy|, |vz| and the yaw
     /// rate within the bounds on their limits. False for NaN.
     pub fn within_upper_bounds(v: [f32; 4]) -> bool {
         let [vx, vy, vz, yaw] = v;
-        (0.0..=Self::upper_bound("vmax_mps")).contains(&vx)
-            && vy.abs() <= Self::upper_bound("max_vy_mps")
-            && vz.abs() <= Self::upper_bound("max_vz_mps")
-            && yaw.abs() <= Self::upper_bound("max_yaw_rate_radps")
+        (0.0..=Self::VMAX_BOUND_MPS).contains(&vx)
+            && vy.abs() <= Self::LATERAL_BOUND_MPS
+            && vz.abs() <= Self::LATERAL_BOUND_MPS
+            && yaw.abs() <= Self::YAW_RATE_BOUND_RADPS
     }
 }
 
